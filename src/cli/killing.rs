@@ -1,0 +1,10 @@
+//! `isopanel killing`.
+
+use crate::{Error, Result};
+
+#[derive(clap::Args, Debug)]
+pub struct Args {}
+
+pub fn run(_args: Args) -> Result<i32> {
+    Err(Error::Usage("`isopanel killing` is not built yet".into()))
+}

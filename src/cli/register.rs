@@ -1,0 +1,10 @@
+//! `isopanel register`.
+
+use crate::{Error, Result};
+
+#[derive(clap::Args, Debug)]
+pub struct Args {}
+
+pub fn run(_args: Args) -> Result<i32> {
+    Err(Error::Usage("`isopanel register` is not built yet".into()))
+}

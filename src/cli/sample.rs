@@ -1,0 +1,10 @@
+//! `isopanel sample`.
+
+use crate::{Error, Result};
+
+#[derive(clap::Args, Debug)]
+pub struct Args {}
+
+pub fn run(_args: Args) -> Result<i32> {
+    Err(Error::Usage("`isopanel sample` is not built yet".into()))
+}

@@ -1,0 +1,1 @@
+//! Deterministic 1-D k-means.

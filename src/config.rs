@@ -1,0 +1,1 @@
+//! The project config (TOML), one per job.

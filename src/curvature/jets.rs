@@ -1,0 +1,1 @@
+//! Osculating jets (Cazals & Pouget 2003).

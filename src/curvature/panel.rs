@@ -1,0 +1,1 @@
+//! Per-panel curvature summaries (area-weighted).

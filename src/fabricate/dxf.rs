@@ -1,0 +1,1 @@
+//! DXF cut files.

@@ -1,0 +1,1 @@
+//! Least-distortion flattening of an on-mold panel into a sheet blank.

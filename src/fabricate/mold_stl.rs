@@ -1,0 +1,1 @@
+//! Mold solids as STL.

@@ -1,0 +1,1 @@
+//! Isometric bending guided by trajectories (§5.2.2).

@@ -1,0 +1,1 @@
+//! Gauss-Newton / Levenberg-Marquardt over Terms with faer sparse Cholesky.

@@ -1,0 +1,1 @@
+//! i-velocity fields (§3.1).

@@ -1,0 +1,1 @@
+//! Near-Killing vector fields (§3.2).

@@ -1,0 +1,1 @@
+//! Isometric mapping (§2).

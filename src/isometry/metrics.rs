@@ -1,0 +1,1 @@
+//! Isometry error measures: L-err, face-diagonal error.

@@ -1,0 +1,1 @@
+//! Closeness to points and tangent planes (8),(9).

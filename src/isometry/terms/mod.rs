@@ -1,0 +1,7 @@
+//! The energy terms of the paper, each a [`crate::isometry::Term`].
+
+pub mod close;
+pub mod fair;
+pub mod iso;
+pub mod orth;
+pub mod tangential_fair;

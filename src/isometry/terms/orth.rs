@@ -1,0 +1,1 @@
+//! Linearized isometry / orthogonality (4),(6) for a velocity field.

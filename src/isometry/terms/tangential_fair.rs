@@ -1,0 +1,1 @@
+//! Tangential fairness (§2.2.2).

@@ -1,0 +1,36 @@
+//! isopanel — isometric paneling of freeform architectural skins onto molds
+//! of constant Gaussian curvature, after Jiang et al. 2021, "Using isometries
+//! for computational design and fabrication" (ACM TOG 40(4)).
+//!
+//! The library is the product; `src/main.rs` is a thin command-line shell over
+//! it. Folders mirror the pipeline of `shared/DESIGN.md`:
+//!
+//! | module | pipeline step |
+//! |---|---|
+//! | [`mesh`] | quad grids, triangle meshes, OBJ/STL/PLY, samples, panel layout |
+//! | [`curvature`] | Gaussian curvature by osculating jets (Cazals & Pouget 2003) |
+//! | [`cluster`] | flat / K>0 / K<0 split and 1-D k-means on K (paper §5.1.1) |
+//! | [`molds`] | plane, sphere, pseudosphere: closest point, normal, distance |
+//! | [`isometry`] | the least-squares engine, its terms, i-fields, Killing fields (§2, §3) |
+//! | [`registration`] | global placement and Algorithm 1 (§4, §5.1.1) |
+//! | [`fabricate`] | mold STL, cut DXF |
+//! | [`report`] | tolerance report (JSON, CSV, HTML) |
+//! | [`pipeline`] | `analyze` and `run`, joining the steps |
+
+pub mod cli;
+pub mod cluster;
+pub mod config;
+pub mod curvature;
+pub mod error;
+pub mod fabricate;
+pub mod isometry;
+pub mod mesh;
+pub mod molds;
+pub mod pipeline;
+pub mod registration;
+pub mod report;
+
+pub use error::{Error, Result};
+
+/// 3-vectors everywhere: points, normals, velocities.
+pub type Vec3 = nalgebra::Vector3<f64>;

@@ -1,0 +1,1 @@
+//! PLY output with vertex colours.

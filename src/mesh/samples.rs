@@ -1,0 +1,1 @@
+//! Built-in analytic design surfaces as structured quad grids, in metres.

@@ -1,0 +1,1 @@
+//! VTK legacy output of a grid with point-vector arrays (ParaView).

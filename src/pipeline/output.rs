@@ -1,0 +1,1 @@
+//! Output directory handling: write to a temporary dir, move into place.

@@ -1,0 +1,1 @@
+//! Global registration: initial placement of a mold against a panel.

@@ -1,0 +1,1 @@
+//! Local registration: Algorithm 1.

@@ -1,0 +1,1 @@
+//! Per-panel registration metrics.

@@ -1,0 +1,1 @@
+//! Seam metrics: kink angle, gap.
