@@ -1,1 +1,493 @@
-//! Osculating jets (Cazals & Pouget 2003).
+//! Osculating jets (Cazals & Pouget 2003): per-vertex Gaussian curvature,
+//! principal curvatures and directions, and normal — the "intrinsic patch
+//! analysis" of paper §5.1.1.
+//!
+//! In: sample points with a neighbourhood each (grid rings for
+//! [`jets_on_grid`], the `k` nearest points via a kiddo k-d tree for
+//! [`jets_on_points`]) and a normal hint per point (used for the first frame
+//! and for orientation).
+//! Out: one [`PointCurvature`] per point, in input order.
+//!
+//! Per point `p`:
+//! 1. a local frame `(t1, t2, n)` with `n` the first normal estimate (grid:
+//!    the grid vertex normal; points: the PCA normal of the neighbourhood);
+//! 2. neighbour offsets `q − p` in that frame, divided by the neighbourhood's
+//!    in-plane radius `s` so the monomials are `O(1)` (conditioning);
+//! 3. least squares for the height function `z = f(x, y) = Σ_{1≤i+j≤d} a_ij x^i y^j`
+//!    (normal equations on fixed-size stack matrices, Cholesky). The jet has
+//!    no constant term: the samples lie on the design surface, so the surface
+//!    passes through `p` exactly and one fewer unknown improves accuracy;
+//! 4. the fitted normal `(−f_x, −f_y, 1)/W` re-orients the frame and the fit
+//!    is repeated once (Cazals & Pouget's re-orientation pass);
+//! 5. curvature from the fit with the full first and second fundamental
+//!    forms of the graph `(x, y, f(x, y))`:
+//!    `K = (f_xx f_yy − f_xy²) / (1 + f_x² + f_y²)²`, principal curvatures and
+//!    directions as eigenpairs of the shape operator `I⁻¹ II`, mapped to 3-D.
+//!
+//! Sign convention: the normal is oriented like the hint; a principal
+//! curvature is positive where the surface bends towards the normal (a sphere
+//! with outward normals has `k1 = k2 = −1/R`, `mean = −1/R`, `gauss = 1/R²`).
+//! A neighbourhood too degenerate for even a quadratic fit yields NaN
+//! curvatures (and the hint as normal).
+//!
+//! Measured accuracy (tests/curvature.rs): degree 4 with 24 neighbours
+//! (a 2-ring on grids) is the default; see the test file for the figures.
+
+use crate::mesh::Grid;
+use crate::Vec3;
+use nalgebra::{SMatrix, SVector};
+use rayon::prelude::*;
+
+/// Jet fitting parameters.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct JetOptions {
+    /// Degree `d` of the fitted height function, 2..=4.
+    pub degree: usize,
+    /// Neighbourhood size. Points: the `k` nearest other points. Grids: the
+    /// smallest square ring window `(2r+1)²` with at least `neighbours + 1`
+    /// vertices (24 → the 2-ring, 5×5), shifted inwards at the boundary so every
+    /// vertex gets a full window.
+    pub neighbours: usize,
+}
+
+impl Default for JetOptions {
+    fn default() -> Self {
+        JetOptions {
+            degree: 4,
+            neighbours: 24,
+        }
+    }
+}
+
+/// Differential quantities at one point (see the module doc for signs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointCurvature {
+    /// Unit normal of the fitted surface, oriented like the hint.
+    pub normal: Vec3,
+    /// Maximal principal curvature.
+    pub k1: f64,
+    /// Minimal principal curvature, `k2 <= k1`.
+    pub k2: f64,
+    /// Unit principal direction of `k1` (tangent).
+    pub d1: Vec3,
+    /// Unit principal direction of `k2`; `(d1, d2, normal)` is right-handed.
+    pub d2: Vec3,
+    /// Gaussian curvature `K = k1·k2`.
+    pub gauss: f64,
+    /// Mean curvature `(k1 + k2)/2`.
+    pub mean: f64,
+}
+
+impl PointCurvature {
+    fn degenerate(hint: &Vec3) -> Self {
+        let n = if hint.norm() > 0.0 {
+            hint.normalize()
+        } else {
+            Vec3::z()
+        };
+        let (t1, t2) = tangent_basis(&n);
+        PointCurvature {
+            normal: n,
+            k1: f64::NAN,
+            k2: f64::NAN,
+            d1: t1,
+            d2: t2,
+            gauss: f64::NAN,
+            mean: f64::NAN,
+        }
+    }
+}
+
+/// Number of jet coefficients of degree `d` without the constant term.
+pub const fn unknowns(d: usize) -> usize {
+    (d + 1) * (d + 2) / 2 - 1
+}
+
+/// Refits in the frame of the fitted normal after the first fit.
+const REORIENTATIONS: usize = 1;
+
+/// Jets on a structured quad grid, neighbourhoods from grid rings; normals
+/// oriented like `g.vertex_normals()`. Parallel over vertices, output in
+/// vertex order (deterministic).
+pub fn jets_on_grid(g: &Grid, opts: &JetOptions) -> Vec<PointCurvature> {
+    let hints = g.vertex_normals();
+    let mut r = 1usize;
+    while (2 * r + 1) * (2 * r + 1) < opts.neighbours + 1 {
+        r += 1;
+    }
+    let wr = (2 * r + 1).min(g.rows);
+    let wc = (2 * r + 1).min(g.cols);
+    // A window of wr distinct rows cannot determine powers of degree ≥ wr.
+    let degree = opts.degree.clamp(2, 4).min(wr.min(wc) - 1).max(1);
+    (0..g.pts.len())
+        .into_par_iter()
+        .with_min_len(64)
+        .map_init(
+            || Vec::with_capacity(wr * wc),
+            |buf: &mut Vec<Vec3>, k| {
+                let (i, j) = (k / g.cols, k % g.cols);
+                let i0 = i.saturating_sub(r).min(g.rows - wr);
+                let j0 = j.saturating_sub(r).min(g.cols - wc);
+                buf.clear();
+                for ii in i0..i0 + wr {
+                    for jj in j0..j0 + wc {
+                        if (ii, jj) != (i, j) {
+                            buf.push(g.at(ii, jj));
+                        }
+                    }
+                }
+                let hint = hints[k];
+                jet_at(&g.pts[k], buf, &hint, &hint, degree)
+            },
+        )
+        .collect()
+}
+
+/// Jets on a point sample: neighbourhood = the `opts.neighbours` nearest other
+/// points (kiddo k-d tree), first normal = PCA of the neighbourhood oriented
+/// like `normal_hints[i]`. Parallel, output in input order (deterministic).
+///
+/// Panics if `normal_hints.len() != points.len()`.
+pub fn jets_on_points(
+    points: &[Vec3],
+    normal_hints: &[Vec3],
+    opts: &JetOptions,
+) -> Vec<PointCurvature> {
+    assert_eq!(
+        points.len(),
+        normal_hints.len(),
+        "one normal hint per point"
+    );
+    if points.is_empty() {
+        return Vec::new();
+    }
+    let coords: Vec<[f64; 3]> = points.iter().map(|p| [p.x, p.y, p.z]).collect();
+    let tree: kiddo::ImmutableKdTree<f64, 3> =
+        kiddo::ImmutableKdTree::new_from_slice(&coords).expect("k-d tree over the sample points");
+    let k = (opts.neighbours + 1).min(points.len());
+    let kq = std::num::NonZeroUsize::new(k).expect("at least one point");
+    let degree = opts.degree.clamp(2, 4);
+    (0..points.len())
+        .into_par_iter()
+        .with_min_len(64)
+        .map_init(
+            || Vec::with_capacity(k),
+            |buf: &mut Vec<Vec3>, i| {
+                let found = tree
+                    .query(&coords[i])
+                    .nearest_n::<kiddo::SquaredEuclidean<f64>>(kq)
+                    .execute();
+                buf.clear();
+                // The query point itself (and exact duplicates) carry no information.
+                buf.extend(
+                    found
+                        .iter()
+                        .map(|q| points[q.item as usize])
+                        .filter(|q| *q != points[i]),
+                );
+                let n0 = pca_normal(&points[i], buf, &normal_hints[i]);
+                jet_at(&points[i], buf, &n0, &normal_hints[i], degree)
+            },
+        )
+        .collect()
+}
+
+/// Smallest-variance direction of the neighbourhood around `p`, oriented like
+/// `hint` (the hint itself if the neighbourhood is degenerate).
+fn pca_normal(p: &Vec3, nbrs: &[Vec3], hint: &Vec3) -> Vec3 {
+    if nbrs.len() < 2 {
+        return *hint;
+    }
+    let c = nbrs.iter().sum::<Vec3>() / nbrs.len() as f64;
+    let mut cov = nalgebra::Matrix3::<f64>::zeros();
+    for q in nbrs.iter().chain(std::iter::once(p)) {
+        let d = q - c;
+        cov += d * d.transpose();
+    }
+    let eig = nalgebra::SymmetricEigen::new(cov);
+    let imin = (0..3)
+        .min_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]))
+        .unwrap_or(2);
+    let n: Vec3 = eig.eigenvectors.column(imin).into_owned();
+    if !n.iter().all(|x| x.is_finite()) || n.norm() == 0.0 {
+        return *hint;
+    }
+    if n.dot(hint) < 0.0 {
+        -n
+    } else {
+        n
+    }
+}
+
+/// A deterministic orthonormal tangent basis `(t1, t2)` with `t1 × t2 = n`.
+fn tangent_basis(n: &Vec3) -> (Vec3, Vec3) {
+    // The coordinate axis least aligned with n keeps the cross product well-sized.
+    let a = if n.x.abs() <= n.y.abs() && n.x.abs() <= n.z.abs() {
+        Vec3::x()
+    } else if n.y.abs() <= n.z.abs() {
+        Vec3::y()
+    } else {
+        Vec3::z()
+    };
+    let t1 = a.cross(n).normalize();
+    let t2 = n.cross(&t1);
+    (t1, t2)
+}
+
+/// First and second derivatives of the fitted height function at the origin
+/// of its frame (in model units).
+#[derive(Clone, Copy, Debug)]
+struct Derivs {
+    fx: f64,
+    fy: f64,
+    fxx: f64,
+    fxy: f64,
+    fyy: f64,
+}
+
+/// The full jet pipeline at one point: fit, re-orient, refit, read curvature.
+fn jet_at(p: &Vec3, nbrs: &[Vec3], n0: &Vec3, hint: &Vec3, degree: usize) -> PointCurvature {
+    let n0 = if n0.norm() > 0.0 && n0.iter().all(|x| x.is_finite()) {
+        n0.normalize()
+    } else {
+        Vec3::z()
+    };
+    let mut frame = tangent_basis(&n0);
+    let mut n = n0;
+    let mut d = match fit_height(p, nbrs, &frame, &n, degree) {
+        Some(d) => d,
+        None => return PointCurvature::degenerate(hint),
+    };
+    for _ in 0..REORIENTATIONS {
+        let w = (1.0 + d.fx * d.fx + d.fy * d.fy).sqrt();
+        let nn = ((n - frame.0 * d.fx - frame.1 * d.fy) / w).normalize();
+        let (t1, t2) = tangent_basis(&nn);
+        match fit_height(p, nbrs, &(t1, t2), &nn, degree) {
+            Some(d2) => {
+                frame = (t1, t2);
+                n = nn;
+                d = d2;
+            }
+            None => break,
+        }
+    }
+    let mut pc = curvature_of_graph(&d, &frame, &n);
+    if pc.normal.dot(hint) < 0.0 {
+        // Flip the orientation: curvatures change sign, k1/k2 swap.
+        pc = PointCurvature {
+            normal: -pc.normal,
+            k1: -pc.k2,
+            k2: -pc.k1,
+            d1: pc.d2,
+            d2: Vec3::zeros(),
+            gauss: pc.gauss,
+            mean: -pc.mean,
+        };
+        pc.d2 = pc.normal.cross(&pc.d1);
+    }
+    pc
+}
+
+/// Least-squares height function of the highest degree ≤ `degree` whose
+/// normal equations are well conditioned; `None` if not even a quadratic is.
+fn fit_height(
+    p: &Vec3,
+    nbrs: &[Vec3],
+    (t1, t2): &(Vec3, Vec3),
+    n: &Vec3,
+    degree: usize,
+) -> Option<Derivs> {
+    // Local coordinates on the stack for the common sizes.
+    let mut local_small = [[0.0f64; 3]; 48];
+    let mut local_big = Vec::new();
+    let local: &mut [[f64; 3]] = if nbrs.len() <= local_small.len() {
+        &mut local_small[..nbrs.len()]
+    } else {
+        local_big.resize(nbrs.len(), [0.0; 3]);
+        &mut local_big[..]
+    };
+    let mut s = 0.0f64;
+    for (l, q) in local.iter_mut().zip(nbrs) {
+        let d = q - p;
+        *l = [d.dot(t1), d.dot(t2), d.dot(n)];
+        s = s.max(l[0].abs()).max(l[1].abs());
+    }
+    if !(s > 0.0 && s.is_finite()) {
+        return None;
+    }
+    for l in local.iter_mut() {
+        l[0] /= s;
+        l[1] /= s;
+        l[2] /= s;
+    }
+    let mut d = degree.min(4);
+    while d >= 2 {
+        let coef = match d {
+            2 => solve_jet::<{ unknowns(2) }>(local, 2),
+            3 => solve_jet::<{ unknowns(3) }>(local, 3),
+            _ => solve_jet::<{ unknowns(4) }>(local, 4),
+        };
+        if let Some(c) = coef {
+            // Coefficients order: x, y, x², xy, y², ...; undo the scaling
+            // z/s = f̃(x/s, y/s): first derivatives unchanged, second ÷ s.
+            return Some(Derivs {
+                fx: c[0],
+                fy: c[1],
+                fxx: 2.0 * c[2] / s,
+                fxy: c[3] / s,
+                fyy: 2.0 * c[4] / s,
+            });
+        }
+        d -= 1;
+    }
+    None
+}
+
+/// Monomials `x^i y^j`, `1 ≤ i+j ≤ d`, ordered by total degree then by
+/// decreasing power of `x`.
+#[inline]
+fn monomials<const N: usize>(x: f64, y: f64, d: usize) -> SVector<f64, N> {
+    let mut xp = [1.0f64; 5];
+    let mut yp = [1.0f64; 5];
+    for e in 1..=d {
+        xp[e] = xp[e - 1] * x;
+        yp[e] = yp[e - 1] * y;
+    }
+    let mut m = SVector::<f64, N>::zeros();
+    let mut c = 0;
+    for t in 1..=d {
+        for j in 0..=t {
+            m[c] = xp[t - j] * yp[j];
+            c += 1;
+        }
+    }
+    m
+}
+
+/// Normal equations `AᵀA a = Aᵀz` of the degree-`d` jet (N = unknowns(d)),
+/// solved by Cholesky; `None` if there are too few points or the system is
+/// numerically rank deficient (pivot ratio below 1e-7, i.e. cond > 1e14).
+/// Returns the first- and second-order coefficients `[x, y, x², xy, y²]`.
+fn solve_jet<const N: usize>(local: &[[f64; 3]], d: usize) -> Option<[f64; 5]> {
+    if local.len() < N {
+        return None;
+    }
+    let mut ata = SMatrix::<f64, N, N>::zeros();
+    let mut atz = SVector::<f64, N>::zeros();
+    for l in local {
+        let m = monomials::<N>(l[0], l[1], d);
+        for a in 0..N {
+            let ma = m[a];
+            for b in a..N {
+                ata[(a, b)] += ma * m[b];
+            }
+            atz[a] += ma * l[2];
+        }
+    }
+    for a in 0..N {
+        for b in 0..a {
+            ata[(a, b)] = ata[(b, a)];
+        }
+    }
+    let chol = ata.cholesky()?;
+    let l = chol.l_dirty();
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for a in 0..N {
+        lo = lo.min(l[(a, a)]);
+        hi = hi.max(l[(a, a)]);
+    }
+    if !(lo > 1e-7 * hi) {
+        return None;
+    }
+    let c = chol.solve(&atz);
+    let first = [c[0], c[1], c[2], c[3], c[4]];
+    first.iter().all(|v| v.is_finite()).then_some(first)
+}
+
+/// Curvature of the graph `(x, y, f(x, y))` at the origin of the frame
+/// `(t1, t2, n)`, from its first and second fundamental forms.
+fn curvature_of_graph(d: &Derivs, (t1, t2): &(Vec3, Vec3), n: &Vec3) -> PointCurvature {
+    let (fx, fy) = (d.fx, d.fy);
+    let w2 = 1.0 + fx * fx + fy * fy;
+    let w = w2.sqrt();
+    // First form I = [[e, f], [f, g]], second form II = [[l, m], [m, nn]]
+    // for the normal (−f_x, −f_y, 1)/W.
+    let (e, f, g) = (1.0 + fx * fx, fx * fy, 1.0 + fy * fy);
+    let (l, m, nn) = (d.fxx / w, d.fxy / w, d.fyy / w);
+    let gauss = (d.fxx * d.fyy - d.fxy * d.fxy) / (w2 * w2);
+    // I = RᵀR, R = [[r11, r12], [0, r22]]; B = R⁻ᵀ II R⁻¹ is symmetric with
+    // the principal curvatures as eigenvalues.
+    let r11 = e.sqrt();
+    let r12 = f / r11;
+    let r22 = (g - r12 * r12).sqrt();
+    // R⁻¹ = [[1/r11, −r12/(r11 r22)], [0, 1/r22]]
+    let ri = [[1.0 / r11, -r12 / (r11 * r22)], [0.0, 1.0 / r22]];
+    // B = R⁻ᵀ II R⁻¹
+    let ii = [[l, m], [m, nn]];
+    let mut t = [[0.0; 2]; 2]; // II R⁻¹
+    for a in 0..2 {
+        for b in 0..2 {
+            t[a][b] = ii[a][0] * ri[0][b] + ii[a][1] * ri[1][b];
+        }
+    }
+    let mut bm = [[0.0; 2]; 2]; // R⁻ᵀ (II R⁻¹)
+    for a in 0..2 {
+        for b in 0..2 {
+            bm[a][b] = ri[0][a] * t[0][b] + ri[1][a] * t[1][b];
+        }
+    }
+    let (ba, bb, bc) = (bm[0][0], 0.5 * (bm[0][1] + bm[1][0]), bm[1][1]);
+    let mid = 0.5 * (ba + bc);
+    let rad = (0.25 * (ba - bc) * (ba - bc) + bb * bb).sqrt();
+    let (k1, k2) = (mid + rad, mid - rad);
+    let theta = 0.5 * (2.0 * bb).atan2(ba - bc);
+    let u = [theta.cos(), theta.sin()];
+    // Parameter-space direction v = R⁻¹u (unit in the metric I), then
+    // the tangent v0·r_x + v1·r_y with r_x = (1,0,f_x), r_y = (0,1,f_y).
+    let v = [ri[0][0] * u[0] + ri[0][1] * u[1], ri[1][1] * u[1]];
+    let d1 = (t1 * v[0] + t2 * v[1] + n * (fx * v[0] + fy * v[1])).normalize();
+    let normal = ((n - t1 * fx - t2 * fy) / w).normalize();
+    let d2 = normal.cross(&d1);
+    PointCurvature {
+        normal,
+        k1,
+        k2,
+        d1,
+        d2,
+        gauss,
+        mean: 0.5 * (k1 + k2),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn graph_curvature_of_tilted_paraboloid() {
+        // z = x² + 3y² + x (so f_x = 1 at the origin): K = 2·6/(1+1)² = 3.
+        let d = Derivs {
+            fx: 1.0,
+            fy: 0.0,
+            fxx: 2.0,
+            fxy: 0.0,
+            fyy: 6.0,
+        };
+        let pc = curvature_of_graph(&d, &(Vec3::x(), Vec3::y()), &Vec3::z());
+        assert!((pc.gauss - 3.0).abs() < 1e-12);
+        assert!((pc.k1 * pc.k2 - pc.gauss).abs() < 1e-12);
+        // Along y: normal curvature II(y,y)/I(y,y) = (6/√2)/1.
+        assert!((pc.k1 - 6.0 / 2f64.sqrt()).abs() < 1e-12, "{}", pc.k1);
+        assert!((pc.d1.dot(&Vec3::y()).abs() - 1.0).abs() < 1e-12);
+        assert!(pc.d1.dot(&pc.normal).abs() < 1e-12);
+        assert!((pc.d1.cross(&pc.d2) - pc.normal).norm() < 1e-12);
+    }
+
+    #[test]
+    fn unknown_counts() {
+        assert_eq!(unknowns(2), 5);
+        assert_eq!(unknowns(3), 9);
+        assert_eq!(unknowns(4), 14);
+    }
+}

@@ -1,4 +1,11 @@
-//! Gaussian curvature of the design surface (paper §5.1.1, "intrinsic patch analysis").
+//! Gaussian curvature of the design surface by osculating jets (Cazals &
+//! Pouget 2003) — the "intrinsic patch analysis" of paper §5.1.1.
+//!
+//! [`jets`]: per-vertex curvature, principal directions and normal;
+//! [`panel`]: area-weighted per-panel summaries for clustering and placement.
 
 pub mod jets;
 pub mod panel;
+
+pub use jets::{jets_on_grid, jets_on_points, JetOptions, PointCurvature};
+pub use panel::{panel_curvature, vertex_areas, PanelCurvature};
