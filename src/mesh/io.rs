@@ -1,1 +1,636 @@
-//! Reading design surfaces (OBJ via tobj, STL via stl_io) and writing OBJ; input validation.
+//! Reading design surfaces (OBJ via tobj, STL via stl_io) and writing OBJ grids,
+//! with input validation.
+//!
+//! In: a path. Out: a [`PolyMesh`] (OBJ: polygons and groups, connectivity
+//! recovered), a [`TriMesh`] (STL, or any mesh triangulated), or a [`Grid`].
+//! Every refusal is an [`Error::Input`] naming the file, the element (vertex,
+//! face or triangle number, 1-based as in the file, and the line for OBJ) and
+//! what to fix: missing, empty or non-OBJ/STL files, no faces, non-finite
+//! coordinates, degenerate faces (a repeated corner or zero area), face
+//! indices out of range.
+//!
+//! tobj starts a new model at every `g`/`o` and stores vertices per model, so a
+//! vertex shared by two groups arrives twice: we weld by exact position, which
+//! also joins objects a modeller exported separately.
+
+use crate::mesh::{layout, Grid, TriMesh};
+use crate::{Error, Result, Vec3};
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::Path;
+
+/// A polygon mesh as read from an OBJ file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PolyMesh {
+    /// Every `v` record in file order (vertex `k` of the file is `vertices[k-1]`).
+    pub vertices: Vec<Vec3>,
+    /// Faces in file order, as indices into `vertices`; coincident vertices are
+    /// welded to the first one in the file.
+    pub faces: Vec<Vec<usize>>,
+    /// OBJ groups/objects in order of first appearance with their face indices;
+    /// faces outside any group are in group `default`.
+    pub groups: Vec<(String, Vec<usize>)>,
+}
+
+impl PolyMesh {
+    /// The triangulation: quads split along `v0–v2` (as [`Grid::triangles`]),
+    /// larger polygons as fans from their first corner.
+    pub fn triangulated(&self) -> TriMesh {
+        let mut triangles = Vec::with_capacity(2 * self.faces.len());
+        for f in &self.faces {
+            for k in 1..f.len() - 1 {
+                triangles.push([f[0], f[k], f[k + 1]]);
+            }
+        }
+        TriMesh {
+            vertices: self.vertices.clone(),
+            triangles,
+        }
+    }
+
+    /// The sub-mesh of the given faces, with only the vertices they use
+    /// (renumbered in order of first use).
+    pub fn submesh(&self, faces: &[usize]) -> PolyMesh {
+        let mut map: HashMap<usize, usize> = HashMap::new();
+        let mut vertices = Vec::new();
+        let mut out = Vec::with_capacity(faces.len());
+        for &f in faces {
+            let face = self.faces[f]
+                .iter()
+                .map(|&v| {
+                    *map.entry(v).or_insert_with(|| {
+                        vertices.push(self.vertices[v]);
+                        vertices.len() - 1
+                    })
+                })
+                .collect();
+            out.push(face);
+        }
+        PolyMesh {
+            vertices,
+            faces: out,
+            groups: vec![("default".into(), (0..faces.len()).collect())],
+        }
+    }
+}
+
+fn read_bytes(path: &Path, what: &str) -> Result<Vec<u8>> {
+    match std::fs::read(path) {
+        Ok(b) => Ok(b),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Err(Error::input(
+            path,
+            format!("{what} file not found; check the path (paths in a project config are relative to the config file)"),
+        )),
+        Err(e) => Err(Error::input(path, format!("cannot read the {what} file: {e}"))),
+    }
+}
+
+/// What a first pass over the OBJ text finds: the vertices with their
+/// lines, and the line of every polygon face, so messages can point there.
+struct ObjScan {
+    vertices: Vec<Vec3>,
+    face_lines: Vec<usize>,
+}
+
+fn scan_obj(path: &Path, text: &str) -> Result<ObjScan> {
+    let mut vertices = Vec::new();
+    let mut face_lines = Vec::new();
+    // (face number, line, index as written, resolved 0-based index or None)
+    let mut out_of_range: Option<(usize, usize, String)> = None;
+    let mut faces_seen = 0usize;
+    let mut first_content: Option<(usize, String)> = None;
+    for (ln0, line) in text.lines().enumerate() {
+        let ln = ln0 + 1;
+        let mut words = line.split_whitespace();
+        let Some(key) = words.next() else { continue };
+        if key.starts_with('#') {
+            continue;
+        }
+        if first_content.is_none() {
+            first_content = Some((ln, line.chars().take(60).collect()));
+        }
+        match key {
+            "v" => {
+                let n = vertices.len() + 1;
+                let vals: Vec<&str> = words.collect();
+                let bad = || {
+                    Error::input(
+                        path,
+                        format!("line {ln}: vertex {n} cannot be read: `{}`; a vertex is `v x y z` with three numbers", line.trim()),
+                    )
+                };
+                if vals.len() < 3 {
+                    return Err(bad());
+                }
+                let mut c = [0.0f64; 3];
+                for k in 0..3 {
+                    c[k] = vals[k].parse().map_err(|_| bad())?;
+                }
+                if vals.len() == 4 {
+                    // homogeneous `w`, as tobj reads it
+                    let w: f64 = vals[3].parse().map_err(|_| bad())?;
+                    for x in &mut c {
+                        *x /= w;
+                    }
+                }
+                if let Some(k) = c.iter().position(|x| !x.is_finite()) {
+                    return Err(Error::input(
+                        path,
+                        format!(
+                            "line {ln}: vertex {n} has a non-finite coordinate ({} = {}); every coordinate must be a finite number — repair or remove this vertex in the modelling tool",
+                            ["x", "y", "z"][k],
+                            vals[k]
+                        ),
+                    ));
+                }
+                vertices.push(Vec3::new(c[0], c[1], c[2]));
+            }
+            "f" => {
+                let toks: Vec<&str> = words.collect();
+                if toks.len() < 3 {
+                    // tobj reads 1- and 2-vertex `f` records as points and lines, which we ignore
+                    continue;
+                }
+                faces_seen += 1;
+                face_lines.push(ln);
+                for t in &toks {
+                    let first = t.split('/').next().unwrap_or("");
+                    let Ok(i) = first.parse::<i64>() else {
+                        return Err(Error::input(
+                            path,
+                            format!("line {ln}: face {faces_seen} cannot be read: `{t}` is not a vertex index; a face is `f i j k ...` with 1-based vertex numbers"),
+                        ));
+                    };
+                    let resolved = if i > 0 {
+                        Some(i - 1)
+                    } else if i < 0 {
+                        Some(vertices.len() as i64 + i).filter(|&r| r >= 0)
+                    } else {
+                        None
+                    };
+                    if out_of_range.is_none() {
+                        match resolved {
+                            None => {
+                                out_of_range = Some((faces_seen, ln, t.to_string()));
+                            }
+                            // positive indices may refer to vertices defined later: checked below
+                            Some(r) if i < 0 && r as usize >= vertices.len() => {
+                                out_of_range = Some((faces_seen, ln, t.to_string()));
+                            }
+                            _ => {}
+                        }
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    if first_content.is_none() {
+        return Err(Error::input(
+            path,
+            "the OBJ file is empty; export the design surface as an OBJ mesh of quads",
+        ));
+    }
+    if vertices.is_empty() && face_lines.is_empty() {
+        let (ln, head) = first_content.unwrap_or_default();
+        return Err(Error::input(
+            path,
+            format!("not an OBJ file: no vertex (`v`) or face (`f`) records (line {ln} reads `{head}`); export the design surface as Wavefront OBJ"),
+        ));
+    }
+    if face_lines.is_empty() {
+        return Err(Error::input(
+            path,
+            format!(
+                "the OBJ file has {} vertices but no faces (`f` records); export the surface as a mesh, not as points or curves",
+                vertices.len()
+            ),
+        ));
+    }
+    // Second look at absolute indices, now that the vertex count is known.
+    if out_of_range.is_none() {
+        let mut k = 0usize;
+        'lines: for (ln0, line) in text.lines().enumerate() {
+            let mut words = line.split_whitespace();
+            if words.next() != Some("f") {
+                continue;
+            }
+            let toks: Vec<&str> = words.collect();
+            if toks.len() < 3 {
+                continue;
+            }
+            k += 1;
+            for t in toks {
+                let i: i64 = t.split('/').next().unwrap_or("").parse().unwrap_or(0);
+                if i > vertices.len() as i64 {
+                    out_of_range = Some((k, ln0 + 1, t.to_string()));
+                    break 'lines;
+                }
+            }
+        }
+    }
+    if let Some((f, ln, t)) = out_of_range {
+        return Err(Error::input(
+            path,
+            format!(
+                "line {ln}: face {f} refers to vertex `{t}`, but the file defines vertices 1..{} only; the file is truncated or its indices are wrong",
+                vertices.len()
+            ),
+        ));
+    }
+    Ok(ObjScan {
+        vertices,
+        face_lines,
+    })
+}
+
+fn position_key(p: &Vec3) -> [u64; 3] {
+    // +0.0 and -0.0 are the same point
+    [p.x + 0.0, p.y + 0.0, p.z + 0.0].map(f64::to_bits)
+}
+
+/// Read an OBJ file: polygons (not triangulated), groups, vertices welded by
+/// exact position. Refuses bad input with [`Error::Input`] (see module doc).
+pub fn read_obj(path: &Path) -> Result<PolyMesh> {
+    let bytes = read_bytes(path, "OBJ")?;
+    let text = std::str::from_utf8(&bytes).map_err(|e| {
+        Error::input(
+            path,
+            format!(
+                "not a text OBJ file (byte {} is not UTF-8 text); is it a binary file? export the design surface as Wavefront OBJ",
+                e.valid_up_to()
+            ),
+        )
+    })?;
+    let scan = scan_obj(path, text)?;
+
+    let opts = tobj::LoadOptions {
+        single_index: false,
+        triangulate: false,
+        ignore_points: true,
+        ignore_lines: true,
+        ..Default::default()
+    };
+    let (models, _materials) = tobj::load_obj_buf(&mut text.as_bytes(), &opts, |_| {
+        Err(tobj::LoadError::OpenFileFailed)
+    })
+    .map_err(|e| Error::input(path, format!("cannot read as OBJ: {e}")))?;
+
+    // Weld: each position maps to the first file vertex there.
+    let mut first_at: HashMap<[u64; 3], usize> = HashMap::with_capacity(scan.vertices.len());
+    for (k, p) in scan.vertices.iter().enumerate() {
+        first_at.entry(position_key(p)).or_insert(k);
+    }
+    let mut vertices = scan.vertices;
+    let mut faces: Vec<Vec<usize>> = Vec::new();
+    let mut groups: Vec<(String, Vec<usize>)> = Vec::new();
+    for m in models {
+        let mesh = &m.mesh;
+        if mesh.indices.is_empty() {
+            continue;
+        }
+        let name = if m.name == "unnamed_object" {
+            "default".to_string()
+        } else {
+            m.name.clone()
+        };
+        let gi = match groups.iter().position(|(n, _)| *n == name) {
+            Some(i) => i,
+            None => {
+                groups.push((name, Vec::new()));
+                groups.len() - 1
+            }
+        };
+        let arities: Vec<usize> = if mesh.face_arities.is_empty() {
+            vec![3; mesh.indices.len() / 3]
+        } else {
+            mesh.face_arities.iter().map(|&a| a as usize).collect()
+        };
+        let mut at = 0usize;
+        for a in arities {
+            let face = mesh.indices[at..at + a]
+                .iter()
+                .map(|&i| {
+                    let i = i as usize;
+                    let p = Vec3::new(
+                        mesh.positions[3 * i],
+                        mesh.positions[3 * i + 1],
+                        mesh.positions[3 * i + 2],
+                    );
+                    *first_at.entry(position_key(&p)).or_insert_with(|| {
+                        vertices.push(p);
+                        vertices.len() - 1
+                    })
+                })
+                .collect();
+            at += a;
+            groups[gi].1.push(faces.len());
+            faces.push(face);
+        }
+    }
+    let line_of = |f: usize| {
+        scan.face_lines
+            .get(f)
+            .map(|l| format!("line {l}: "))
+            .unwrap_or_default()
+    };
+    for (f, face) in faces.iter().enumerate() {
+        check_polygon(&vertices, face).map_err(|what| {
+            Error::input(
+                path,
+                format!(
+                    "{}face {} is degenerate: {what}; remove or repair it (e.g. merge its collapsed edge) in the modelling tool",
+                    line_of(f),
+                    f + 1
+                ),
+            )
+        })?;
+    }
+    Ok(PolyMesh {
+        vertices,
+        faces,
+        groups,
+    })
+}
+
+/// Why a polygon is degenerate: a repeated corner or zero area (relative to
+/// its longest edge, so scale does not matter).
+fn check_polygon(vertices: &[Vec3], face: &[usize]) -> std::result::Result<(), String> {
+    for a in 0..face.len() {
+        for b in a + 1..face.len() {
+            if face[a] == face[b] {
+                return Err(format!(
+                    "corners {} and {} are the same point (vertex {} at {})",
+                    a + 1,
+                    b + 1,
+                    face[a] + 1,
+                    fmt_point(&vertices[face[a]])
+                ));
+            }
+        }
+    }
+    let n = face.len();
+    let mut area = Vec3::zeros();
+    let mut longest = 0.0f64;
+    for k in 0..n {
+        let p = vertices[face[k]];
+        let q = vertices[face[(k + 1) % n]];
+        area += p.cross(&q);
+        longest = longest.max((q - p).norm());
+    }
+    if 0.5 * area.norm() <= 1e-12 * longest * longest {
+        return Err(format!(
+            "zero area (its {n} corners are collinear, starting at vertex {} at {})",
+            face[0] + 1,
+            fmt_point(&vertices[face[0]])
+        ));
+    }
+    Ok(())
+}
+
+fn fmt_point(p: &Vec3) -> String {
+    format!(
+        "({}, {}, {})",
+        fmt_sig(p.x, 9),
+        fmt_sig(p.y, 9),
+        fmt_sig(p.z, 9)
+    )
+}
+
+/// Read an STL file (ASCII or binary; stl_io merges duplicate vertices).
+pub fn read_stl(path: &Path) -> Result<TriMesh> {
+    let bytes = read_bytes(path, "STL")?;
+    if bytes.iter().all(|b| b.is_ascii_whitespace()) {
+        return Err(Error::input(
+            path,
+            "the STL file is empty; export the surface as STL (ASCII or binary)",
+        ));
+    }
+    let binary_size_ok = |b: &[u8]| {
+        b.len() >= 84 && {
+            let n = u32::from_le_bytes([b[80], b[81], b[82], b[83]]) as usize;
+            b.len() >= 84 + 50 * n
+        }
+    };
+    let parsed = if bytes.starts_with(b"solid ") {
+        match stl_io::read_stl(&mut std::io::Cursor::new(&bytes)) {
+            Ok(m) => Ok(m),
+            // Some exporters start binary files with "solid" too.
+            Err(e) if binary_size_ok(&bytes) => {
+                let mut b = bytes.clone();
+                b[..5].copy_from_slice(b"SOLID");
+                stl_io::read_stl(&mut std::io::Cursor::new(&b)).map_err(|_| e)
+            }
+            Err(e) => Err(e),
+        }
+    } else if !binary_size_ok(&bytes) {
+        return Err(Error::input(
+            path,
+            format!(
+                "not an STL file: it does not start with `solid ` (ASCII STL) and its {} bytes do not hold the triangles a binary STL header announces; export the surface as STL",
+                bytes.len()
+            ),
+        ));
+    } else {
+        stl_io::read_stl(&mut std::io::Cursor::new(&bytes))
+    };
+    let m = parsed.map_err(|e| {
+        Error::input(
+            path,
+            format!("not a readable STL file ({e}); export the surface as STL (ASCII or binary)"),
+        )
+    })?;
+    if m.faces.is_empty() {
+        return Err(Error::input(path, "the STL file contains no triangles"));
+    }
+    let vertices: Vec<Vec3> = m
+        .vertices
+        .iter()
+        .map(|v| Vec3::new(v.0[0] as f64, v.0[1] as f64, v.0[2] as f64))
+        .collect();
+    let triangles: Vec<[usize; 3]> = m.faces.iter().map(|f| f.vertices).collect();
+    for (t, tri) in triangles.iter().enumerate() {
+        if let Some(&v) = tri
+            .iter()
+            .find(|&&v| !vertices[v].iter().all(|x| x.is_finite()))
+        {
+            return Err(Error::input(
+                path,
+                format!(
+                    "triangle {} has a non-finite coordinate at its corner {}; repair the mesh",
+                    t + 1,
+                    fmt_point(&vertices[v])
+                ),
+            ));
+        }
+        check_polygon(&vertices, tri).map_err(|what| {
+            Error::input(
+                path,
+                format!(
+                    "triangle {} is degenerate: {what}; remove zero-area triangles (e.g. MeshLab: Remove Zero Area Faces) and export again",
+                    t + 1
+                ),
+            )
+        })?;
+    }
+    Ok(TriMesh {
+        vertices,
+        triangles,
+    })
+}
+
+/// Read an OBJ or STL file (by extension) as a triangle mesh.
+pub fn read_mesh(path: &Path) -> Result<TriMesh> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase());
+    match ext.as_deref() {
+        Some("obj") => Ok(read_obj(path)?.triangulated()),
+        Some("stl") => read_stl(path),
+        _ => Err(Error::input(
+            path,
+            "unsupported mesh format: give an `.obj` or `.stl` file",
+        )),
+    }
+}
+
+/// Read an OBJ file that is one structured quad grid ([`layout::detect_grid`]).
+pub fn read_obj_grid(path: &Path) -> Result<Grid> {
+    let mesh = read_obj(path)?;
+    layout::detect_grid(&mesh, path)
+}
+
+/// `x` with `digits` significant digits, in the shortest form that reads
+/// back to the rounded value (like C's `%.9g` without padding zeros).
+pub fn fmt_sig(x: f64, digits: usize) -> String {
+    if x == 0.0 {
+        return "0".into();
+    }
+    let r: f64 = format!("{:.*e}", digits.saturating_sub(1), x)
+        .parse()
+        .unwrap_or(x);
+    let a = r.abs();
+    if (1e-5..1e15).contains(&a) {
+        format!("{r}")
+    } else {
+        format!("{r:e}")
+    }
+}
+
+/// Options for OBJ output.
+#[derive(Clone, Debug)]
+pub struct ObjWriteOptions {
+    /// Significant digits of coordinates (17 reads back bit-exactly).
+    pub digits: usize,
+    /// Comment lines written at the top (without `#`).
+    pub header: Vec<String>,
+}
+
+impl Default for ObjWriteOptions {
+    fn default() -> Self {
+        ObjWriteOptions {
+            digits: 9,
+            header: Vec::new(),
+        }
+    }
+}
+
+/// Write an OBJ atomically: to a temporary file beside `path`, then renamed,
+/// so a failure leaves no partial file.
+pub(crate) fn write_atomic(
+    path: &Path,
+    body: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<()> {
+    let out_err = |source| Error::Output {
+        path: path.to_path_buf(),
+        source,
+    };
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    let mut tmp = tempfile::NamedTempFile::new_in(&dir).map_err(out_err)?;
+    {
+        let mut w = std::io::BufWriter::new(tmp.as_file_mut());
+        body(&mut w).map_err(out_err)?;
+        w.flush().map_err(out_err)?;
+    }
+    tmp.persist(path).map_err(|e| out_err(e.error))?;
+    Ok(())
+}
+
+fn write_grid_body(
+    w: &mut dyn Write,
+    g: &Grid,
+    digits: usize,
+    first_vertex: usize,
+) -> std::io::Result<()> {
+    for p in &g.pts {
+        writeln!(
+            w,
+            "v {} {} {}",
+            fmt_sig(p.x, digits),
+            fmt_sig(p.y, digits),
+            fmt_sig(p.z, digits)
+        )?;
+    }
+    for f in g.faces() {
+        let o = first_vertex + 1;
+        writeln!(w, "f {} {} {} {}", f[0] + o, f[1] + o, f[2] + o, f[3] + o)?;
+    }
+    Ok(())
+}
+
+/// Write a grid as an OBJ of quads (1-based, row-major vertices, faces in
+/// [`Grid::faces`] order) with 9 significant digits.
+pub fn write_obj_grid(path: &Path, g: &Grid) -> Result<()> {
+    write_obj_grid_with(path, g, &ObjWriteOptions::default())
+}
+
+/// [`write_obj_grid`] with explicit options.
+pub fn write_obj_grid_with(path: &Path, g: &Grid, o: &ObjWriteOptions) -> Result<()> {
+    write_atomic(path, |w| {
+        for h in &o.header {
+            writeln!(w, "# {h}")?;
+        }
+        writeln!(
+            w,
+            "# structured quad grid: {} rows x {} columns of vertices",
+            g.rows, g.cols
+        )?;
+        write_grid_body(w, g, o.digits, 0)
+    })
+}
+
+/// Write several grids as OBJ groups (`g NAME`), each with its own vertices
+/// (seams are welded again on reading).
+pub fn write_obj_groups(path: &Path, groups: &[(String, Grid)], o: &ObjWriteOptions) -> Result<()> {
+    write_atomic(path, |w| {
+        for h in &o.header {
+            writeln!(w, "# {h}")?;
+        }
+        let mut first = 0;
+        for (name, g) in groups {
+            writeln!(w, "g {name}")?;
+            write_grid_body(w, g, o.digits, first)?;
+            first += g.pts.len();
+        }
+        Ok(())
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn significant_digits() {
+        assert_eq!(fmt_sig(0.0, 9), "0");
+        assert_eq!(fmt_sig(1.0, 9), "1");
+        assert_eq!(fmt_sig(-12.3456789012, 9), "-12.3456789");
+        assert_eq!(fmt_sig(1.0 / 3.0, 9), "0.333333333");
+        assert_eq!(fmt_sig(3.2e-15, 9), "3.2e-15");
+        assert_eq!(fmt_sig(0.1 + 0.2, 17), "0.30000000000000004");
+    }
+}

@@ -10,3 +10,10 @@ pub mod trimesh;
 pub mod vtk;
 
 pub use grid::{Grid, Normalization};
+pub use io::{read_mesh, read_obj, read_obj_grid, read_stl, write_obj_grid, PolyMesh};
+pub use layout::{
+    check_split, detect_grid, split_design_grid, split_grid, split_groups, GridSurface, Panel,
+};
+pub use ply::{colormap_diverging, write_ply_colored};
+pub use samples::{ParamSurface, SampleInfo};
+pub use trimesh::{Foot, SurfaceIndex, TriMesh};
