@@ -1,1 +1,706 @@
-//! Local registration: Algorithm 1.
+//! Local registration: Algorithm 1 of the paper (§4) with the extension of
+//! §5.1.1 (the design-side panel free to move, its boundary fixed), and
+//! registration up to scale (§4).
+//!
+//! In: a panel `M` (quad grid, model units), a placed mold, optionally the
+//! design surface `M` must stay close to, and [`RegistrationParams`].
+//! Out: a [`PanelFit`] — the design-side panel `M`, the on-mold panel `M'`
+//! isometric to it, the mold, [`FitMetrics`] and the energy history.
+//!
+//! The energy (10) is one list of engine terms over the variables
+//! `x = [v' + w' | v]` (`M'` first, then the interior of `M` when it moves):
+//! `λ_iso E_iso(M, M') + λ_close^panel E_close^panel(M) + λ_close^mold
+//! E_close^mold(M') (9) + λ_orth E_orth(w') (6) + λ_fair E_fair` (3) on each
+//! variable mesh. Every outer iteration refreshes the foot points on the
+//! mold and on the design surface, takes one Levenberg–Marquardt step and
+//! updates the weights.
+//!
+//! "Update weights" (Alg. 1): the paper keeps them constant, but on
+//! unit-sized panels `λ_fair = 0.01` outweighs isometry (E_iso scales like
+//! L⁴, E_fair like L²) and keeping `M` on the design surface outweighs it
+//! too, so the minimizer is not isometric (`shared/DESIGN.md`, "What the
+//! paper's constant weights cannot do"). Once fairness has steered the first
+//! steps, `λ_fair` and `λ_close^panel` decay geometrically to small floors,
+//! and the final iterate is isometric to working precision; the price is
+//! paid on the design side, where δ_panel is reported.
+//!
+//! Panels are normalized (centre at the origin, bounding-box diagonal 1)
+//! before optimizing and scaled back after, so the weights mean the same
+//! for every panel. A [`Registrar`] keeps one engine [`Solver`] per problem
+//! shape; the solver keeps only the sparsity pattern and its symbolic
+//! factorization between calls (every step starts from fresh damping), so
+//! a result does not depend on which panels the solver saw before.
+
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
+
+use crate::curvature::jets::{jets_on_grid, JetOptions};
+use crate::curvature::panel::panel_curvature;
+use crate::error::{Error, Result};
+use crate::isometry::engine::{Solver, Timing};
+use crate::isometry::terms::close::PlaneTerm;
+use crate::isometry::terms::fair::FairTerm;
+use crate::isometry::terms::iso::{IsoScaleTerm, IsoTerm};
+use crate::isometry::terms::orth::OrthTerm;
+use crate::isometry::{Term, Weighted};
+use crate::mesh::trimesh::SurfaceIndex;
+use crate::mesh::Grid;
+use crate::molds::{Mold, MoldKind, PlacedMold};
+use crate::registration::global::place;
+use crate::registration::metrics::{fit_metrics, FitMetrics};
+use crate::Vec3;
+use nalgebra::{Isometry3, Translation3};
+
+/// Weights, iteration count and schedule of Algorithm 1 (energy (10)).
+/// Defaults: the paper's weights (Fig. 17) with our weight-update schedule.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RegistrationParams {
+    pub lambda_iso: f64,
+    /// Starting weight of plain fairness (3) on every variable mesh.
+    pub lambda_fair: f64,
+    /// Starting weight of `M`'s closeness to the design surface.
+    pub lambda_close_panel: f64,
+    pub lambda_close_mold: f64,
+    pub lambda_orth: f64,
+    /// The regularizer `ε` of (9).
+    pub epsilon: f64,
+    /// Maximum outer iterations.
+    pub iterations: usize,
+    /// Stop once the energy (10) is at or below this (`E_reg,min`).
+    pub energy_threshold: f64,
+    /// Let the interior of the design-side panel `M` move (§5.1.1).
+    pub move_panel: bool,
+    /// After each outer iteration `λ_fair ← max(λ_fair·fair_decay, fair_floor)`
+    /// (1 keeps the paper's constant weight).
+    pub fair_decay: f64,
+    pub fair_floor: f64,
+    /// The same schedule for `λ_close^panel`.
+    pub close_panel_decay: f64,
+    pub close_panel_floor: f64,
+    /// Converged when the weights have settled and the largest vertex
+    /// update of an iteration is at most this (units of the panel diagonal).
+    pub step_tolerance: f64,
+    /// With `move_panel`, the design side stays fixed until the on-mold
+    /// panel first lies within this of the mold (units of the panel diagonal).
+    pub panel_release: f64,
+    /// Bound on the design-side panel's distance from the design surface
+    /// (model units) when `move_panel`: while exceeded, `λ_close^panel`
+    /// rises tenfold per iteration instead of decaying.
+    pub delta_panel_max: Option<f64>,
+}
+
+impl Default for RegistrationParams {
+    fn default() -> Self {
+        RegistrationParams {
+            lambda_iso: 1.0,
+            lambda_fair: 0.01,
+            lambda_close_panel: 0.01,
+            lambda_close_mold: 0.1,
+            lambda_orth: 0.1,
+            epsilon: 0.0,
+            iterations: 10,
+            energy_threshold: 1e-14,
+            move_panel: true,
+            fair_decay: 0.1,
+            fair_floor: 1e-8,
+            close_panel_decay: 0.1,
+            close_panel_floor: 1e-6,
+            step_tolerance: 1e-7,
+            panel_release: 1e-4,
+            delta_panel_max: None,
+        }
+    }
+}
+
+impl RegistrationParams {
+    /// The paper's recipe exactly: constant weights.
+    pub fn paper() -> Self {
+        RegistrationParams {
+            fair_decay: 1.0,
+            close_panel_decay: 1.0,
+            ..Default::default()
+        }
+    }
+
+    /// Refuse weights the optimization cannot use, naming the key.
+    pub fn validate(&self) -> std::result::Result<(), (String, String)> {
+        let nonneg = [
+            ("lambda_iso", self.lambda_iso),
+            ("lambda_fair", self.lambda_fair),
+            ("lambda_close_panel", self.lambda_close_panel),
+            ("lambda_close_mold", self.lambda_close_mold),
+            ("lambda_orth", self.lambda_orth),
+            ("epsilon", self.epsilon),
+            ("energy_threshold", self.energy_threshold),
+            ("fair_floor", self.fair_floor),
+            ("close_panel_floor", self.close_panel_floor),
+            ("step_tolerance", self.step_tolerance),
+            ("panel_release", self.panel_release),
+        ];
+        for (k, v) in nonneg {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err((k.into(), format!("must be a finite number ≥ 0, got {v}")));
+            }
+        }
+        for (k, v) in [
+            ("fair_decay", self.fair_decay),
+            ("close_panel_decay", self.close_panel_decay),
+        ] {
+            if !(v.is_finite() && v > 0.0 && v <= 1.0) {
+                return Err((k.into(), format!("must be in (0, 1], got {v}")));
+            }
+        }
+        if !(self.lambda_iso > 0.0) {
+            return Err(("lambda_iso".into(), "must be > 0".into()));
+        }
+        if !(self.lambda_close_mold > 0.0) {
+            return Err(("lambda_close_mold".into(), "must be > 0".into()));
+        }
+        if let Some(t) = self.delta_panel_max {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(("delta_panel_max".into(), format!("must be > 0, got {t}")));
+            }
+        }
+        if self.iterations == 0 {
+            return Err(("iterations".into(), "must be at least 1".into()));
+        }
+        Ok(())
+    }
+}
+
+/// Closest points on the surface the design-side panel must stay near
+/// (model units): foot point and unit normal.
+pub trait DesignSurface: Sync {
+    fn foot(&self, p: &Vec3) -> (Vec3, Vec3);
+}
+
+/// A triangle mesh: the exact closest point, with the normal interpolated
+/// from vertex normals (the tangent plane of the smooth surface the mesh
+/// samples, also where the foot is a mesh vertex).
+impl DesignSurface for SurfaceIndex {
+    fn foot(&self, p: &Vec3) -> (Vec3, Vec3) {
+        let (f, n) = self.closest_smooth_normal(p);
+        (f.point, n)
+    }
+}
+
+/// A placed analytic surface is a design surface too (e.g. an exact sphere).
+impl DesignSurface for PlacedMold {
+    fn foot(&self, p: &Vec3) -> (Vec3, Vec3) {
+        let f = self.closest(p);
+        (f.point, f.normal)
+    }
+}
+
+/// Where the time of a registration went.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RegistrationTiming {
+    /// Closest points on the mold and the design surface.
+    pub closest: Duration,
+    /// The engine: assembly, factorization, solve, symbolic.
+    pub engine: Timing,
+    /// Everything, including term construction and metrics.
+    pub total: Duration,
+}
+
+/// One registered panel (model units).
+#[derive(Clone, Debug)]
+pub struct PanelFit {
+    /// `M`: the design-side panel (moved off the design surface a little
+    /// when `move_panel`; boundary as given).
+    pub design: Grid,
+    /// `M'`: the panel bent onto the mold, isometric to `M`.
+    pub on_mold: Grid,
+    pub mold: PlacedMold,
+    pub metrics: FitMetrics,
+    /// Energy (10) (normalized units) before the first step and after each.
+    pub energy: Vec<f64>,
+    /// Unweighted energy of each term after the last step (normalized units).
+    pub terms: Vec<(String, f64)>,
+    pub timing: RegistrationTiming,
+}
+
+/// What a solver is built for: grid size and variable layout.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Layout {
+    /// `x = M'`, `M` fixed.
+    Fixed,
+    /// `x = [M' | M]`, boundary of `M` fixed.
+    MovePanel,
+    /// `x = [M' | κ²]`, `M` fixed, isometry up to scale.
+    Scale,
+}
+
+/// Reusable engine solvers, one per grid size and variable layout. Give
+/// each thread its own (e.g. rayon `map_init`); results do not depend on
+/// the solver's history.
+#[derive(Default)]
+pub struct Registrar {
+    solvers: BTreeMap<(usize, usize, Layout), Solver>,
+}
+
+/// Register `panel` to `mold` (Algorithm 1); `design` is the surface the
+/// design side must stay near (`None`: the panel's own start shape).
+pub fn register(
+    panel: &Grid,
+    mold: &PlacedMold,
+    design: Option<&SurfaceIndex>,
+    p: &RegistrationParams,
+) -> Result<PanelFit> {
+    Registrar::new().register(panel, mold, design, p)
+}
+
+/// [`register`] against any [`DesignSurface`] (e.g. an analytic one).
+pub fn register_to(
+    panel: &Grid,
+    mold: &PlacedMold,
+    design: Option<&dyn DesignSurface>,
+    p: &RegistrationParams,
+) -> Result<PanelFit> {
+    Registrar::new().register_to(panel, mold, design, p)
+}
+
+/// Register `panel` to the unit mold of `kind` isometrically up to scale
+/// (§4); returns the fit and the best-fitting Gaussian curvature `K` (model units).
+pub fn register_up_to_scale(
+    panel: &Grid,
+    kind: MoldKind,
+    p: &RegistrationParams,
+) -> Result<(PanelFit, f64)> {
+    Registrar::new().register_up_to_scale(panel, kind, p)
+}
+
+fn check_params(p: &RegistrationParams) -> Result<()> {
+    p.validate()
+        .map_err(|(k, msg)| Error::Usage(format!("registration parameter `{k}`: {msg}")))
+}
+
+fn check_panel(panel: &Grid) -> Result<()> {
+    if panel.pts.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
+        return Err(Error::Numerical("panel has non-finite coordinates".into()));
+    }
+    if !(panel.bbox_diagonal() > 0.0) {
+        return Err(Error::Numerical("panel is a single point".into()));
+    }
+    Ok(())
+}
+
+impl Registrar {
+    pub fn new() -> Self {
+        Registrar::default()
+    }
+
+    fn solver(&mut self, rows: usize, cols: usize, layout: Layout) -> &mut Solver {
+        self.solvers.entry((rows, cols, layout)).or_insert_with(|| {
+            let n = rows * cols;
+            match layout {
+                Layout::Fixed => Solver::new(3 * n, &[]),
+                Layout::Scale => Solver::new(3 * n + 1, &[]),
+                Layout::MovePanel => {
+                    let fixed: Vec<usize> = (0..n)
+                        .filter(|&k| {
+                            let (i, j) = (k / cols, k % cols);
+                            i == 0 || j == 0 || i == rows - 1 || j == cols - 1
+                        })
+                        .flat_map(|k| (0..3).map(move |d| 3 * n + 3 * k + d))
+                        .collect();
+                    Solver::new(6 * n, &fixed)
+                }
+            }
+        })
+    }
+
+    /// [`register`] with this registrar's solvers.
+    pub fn register(
+        &mut self,
+        panel: &Grid,
+        mold: &PlacedMold,
+        design: Option<&SurfaceIndex>,
+        p: &RegistrationParams,
+    ) -> Result<PanelFit> {
+        self.register_to(panel, mold, design.map(|d| d as &dyn DesignSurface), p)
+    }
+
+    /// [`register_to`] with this registrar's solvers.
+    pub fn register_to(
+        &mut self,
+        panel: &Grid,
+        mold: &PlacedMold,
+        design: Option<&dyn DesignSurface>,
+        p: &RegistrationParams,
+    ) -> Result<PanelFit> {
+        let t_all = Instant::now();
+        check_params(p)?;
+        check_panel(panel)?;
+        let nz = panel.normalization();
+        let m0 = panel.normalized(&nz);
+        let mold_n = mold.normalized(&nz);
+        let start;
+        let design: &dyn DesignSurface = match design {
+            Some(d) => d,
+            None => {
+                start = SurfaceIndex::from_grid(panel);
+                &start
+            }
+        };
+        let foot = |q: &Vec3| {
+            let (f, n) = design.foot(&nz.inverse(q));
+            (nz.forward(&f), n)
+        };
+        let layout = if p.move_panel {
+            Layout::MovePanel
+        } else {
+            Layout::Fixed
+        };
+        let tol = p.delta_panel_max.map(|t| t / nz.scale);
+        let out = algorithm1(self, &m0, &mold_n, layout, &foot, tol, p)?;
+        // Unmoved, the design side is the input exactly (no round trip).
+        let m = match &out.m {
+            Some(m) => m.map(|q| nz.inverse(q)),
+            None => panel.clone(),
+        };
+        let mp = out.mp.map(|q| nz.inverse(q));
+        let dist = |q: &Vec3| (design.foot(q).0 - q).norm();
+        let metrics = fit_metrics(&m, &mp, mold, &dist, out.iterations, out.converged);
+        let mut timing = out.timing;
+        timing.total = t_all.elapsed();
+        Ok(PanelFit {
+            design: m,
+            on_mold: mp,
+            mold: *mold,
+            metrics,
+            energy: out.energy,
+            terms: out.terms,
+            timing,
+        })
+    }
+
+    /// [`register_up_to_scale`] with this registrar's solvers.
+    ///
+    /// The paper registers to the unit mold with `κ²` variable. We solve the
+    /// same problem magnified so that `M'` keeps unit size (the weights are
+    /// meant for unit-sized panels): the mold is the one of the panel's
+    /// estimated curvature `K0` (normalized units), placed by global
+    /// registration, and `M'` is isometric to `M` up to the factor
+    /// `σ = κ²/K0` (the extra variable), so that `K = σ·K0`. The returned
+    /// fit is scaled back by `1/√σ`: `M'` isometric to `M` on the mold of
+    /// curvature `K`.
+    pub fn register_up_to_scale(
+        &mut self,
+        panel: &Grid,
+        kind: MoldKind,
+        p: &RegistrationParams,
+    ) -> Result<(PanelFit, f64)> {
+        check_panel(panel)?;
+        let nz = panel.normalization();
+        let m0 = panel.normalized(&nz);
+        let pc = panel_curvature(&m0, &jets_on_grid(&m0, &JetOptions::default()));
+        // A start curvature of a sane size (normalized units: curvature
+        // radius between ~0.1 and 100 panel diagonals).
+        let k0 = if pc.k_mean.is_finite() {
+            pc.k_mean.abs().clamp(1e-4, 1e2)
+        } else {
+            1.0
+        };
+        self.register_up_to_scale_from(panel, kind, k0 / (nz.scale * nz.scale), p)
+    }
+
+    /// [`Registrar::register_up_to_scale`] from a given start curvature
+    /// `|K0|` (model units) instead of the panel's jet estimate.
+    pub fn register_up_to_scale_from(
+        &mut self,
+        panel: &Grid,
+        kind: MoldKind,
+        k_start: f64,
+        p: &RegistrationParams,
+    ) -> Result<(PanelFit, f64)> {
+        let t_all = Instant::now();
+        check_params(p)?;
+        check_panel(panel)?;
+        if kind == MoldKind::Plane {
+            return Err(Error::Usage(
+                "registration up to scale needs a sphere or pseudosphere (the plane has no scale)"
+                    .into(),
+            ));
+        }
+        if !(k_start.is_finite() && k_start != 0.0) {
+            return Err(Error::Usage(format!(
+                "start curvature must be finite and non-zero, got {k_start}"
+            )));
+        }
+        let nz = panel.normalization();
+        let m0 = panel.normalized(&nz);
+        let pc = panel_curvature(&m0, &jets_on_grid(&m0, &JetOptions::default()));
+        let k0 = k_start.abs() * nz.scale * nz.scale;
+        let mold_n = place(&m0, &pc, &Mold::with_curvature(kind, k0));
+        let none = |q: &Vec3| (*q, Vec3::z());
+        let out = algorithm1(self, &m0, &mold_n, Layout::Scale, &none, None, p)?;
+        if !(out.sigma > 0.0) {
+            return Err(Error::Numerical(format!(
+                "registration up to scale found no positive scale (κ²/K0 = {})",
+                out.sigma
+            )));
+        }
+        let k_norm = mold_n.mold.gaussian_curvature() * out.sigma;
+        let k_model = k_norm / (nz.scale * nz.scale);
+        // Back by 1/√σ about the normalized origin, then to model units.
+        let back = 1.0 / out.sigma.sqrt();
+        let mold_fit = PlacedMold::new(
+            mold_n.mold.scaled(back),
+            Isometry3::from_parts(
+                Translation3::from(mold_n.placement.translation.vector * back),
+                mold_n.placement.rotation,
+            ),
+        )
+        .denormalized(&nz);
+        let mp = out.mp.map(|q| nz.inverse(&(q * back)));
+        let zero = |_: &Vec3| 0.0;
+        let metrics = fit_metrics(panel, &mp, &mold_fit, &zero, out.iterations, out.converged);
+        let mut timing = out.timing;
+        timing.total = t_all.elapsed();
+        Ok((
+            PanelFit {
+                design: panel.clone(),
+                on_mold: mp,
+                mold: mold_fit,
+                metrics,
+                energy: out.energy,
+                terms: out.terms,
+                timing,
+            },
+            k_model,
+        ))
+    }
+}
+
+/// A term evaluated on the displacement `x − origin` (same Jacobian): e.g.
+/// fairness (3) of the design-side panel's change `M − M₀` rather than of
+/// `M` itself, which vanishes at the start and so does not pull `M` off a
+/// curved design surface.
+struct Displacement<'a> {
+    term: &'a dyn Term,
+    origin: Vec<f64>,
+    name: String,
+}
+
+impl Term for Displacement<'_> {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn eval(&self, x: &[f64], out: &mut crate::isometry::Rows) {
+        let shifted: Vec<f64> = x.iter().zip(&self.origin).map(|(a, b)| a - b).collect();
+        self.term.eval(&shifted, out);
+    }
+}
+
+/// Result of Algorithm 1 in normalized coordinates.
+struct Alg1 {
+    /// The moved design side, `None` when it never moved.
+    m: Option<Grid>,
+    mp: Grid,
+    /// `κ²/K0` of the up-to-scale layout (1 otherwise).
+    sigma: f64,
+    energy: Vec<f64>,
+    terms: Vec<(String, f64)>,
+    iterations: usize,
+    converged: bool,
+    timing: RegistrationTiming,
+}
+
+/// `(vertex, foot, normal)` for a [`PlaneTerm`], all feet at the origin.
+fn blank_feet(vertices: impl Iterator<Item = usize>) -> Vec<(usize, Vec3, Vec3)> {
+    vertices.map(|k| (k, Vec3::zeros(), Vec3::z())).collect()
+}
+
+#[inline]
+fn vertex(x: &[f64], offset: usize, k: usize) -> Vec3 {
+    let b = offset + 3 * k;
+    Vec3::new(x[b], x[b + 1], x[b + 2])
+}
+
+/// The design side is released once `λ_fair` has fallen by this factor.
+const RELEASE_FAIR_FACTOR: f64 = 1e-4;
+
+/// Algorithm 1 on a normalized panel `m0` (also the start of `M'`, "v' ← v").
+///
+/// `layout` is `Fixed`, `Scale`, or `MovePanel`; with `MovePanel` the design
+/// side is held fixed (the `Fixed` layout) until `M'` lies within
+/// `p.panel_release` of the mold and fairness has faded (or half the
+/// iterations are spent), then it is released. Released earlier, `M` would
+/// take up part of the large first steps that bend `M'` onto the mold, and
+/// the fairness bias of `M'`, through the isometry term, and keep them:
+/// `M` moves only to absorb a genuine misfit between panel and mold.
+/// `panel_tolerance`: bound on `M`'s distance to the design surface
+/// (normalized units), enforced by raising `λ_close^panel` while exceeded.
+#[allow(clippy::too_many_arguments)]
+fn algorithm1(
+    registrar: &mut Registrar,
+    m0: &Grid,
+    mold: &PlacedMold,
+    layout: Layout,
+    panel_foot: &dyn Fn(&Vec3) -> (Vec3, Vec3),
+    panel_tolerance: Option<f64>,
+    p: &RegistrationParams,
+) -> Result<Alg1> {
+    let (rows, cols) = (m0.rows, m0.cols);
+    let n = m0.vertex_count();
+    // x = [M'], [M' | M] or [M' | κ²]: M' at 0, the second block at 3n.
+    let off_m = 3 * n;
+    let mut x = m0.to_flat();
+    if layout == Layout::Scale {
+        x.push(1.0);
+    }
+    let mut phase = if layout == Layout::MovePanel {
+        Layout::Fixed
+    } else {
+        layout
+    };
+    let interior: Vec<usize> = (0..n).filter(|&k| !m0.is_boundary(k)).collect();
+
+    let iso_fixed = IsoTerm::to_reference(m0, 0);
+    let iso_between = IsoTerm::between(rows, cols, off_m, 0);
+    let iso_scale = IsoScaleTerm::new(m0, 0, off_m);
+    let fair_mp = FairTerm::new(rows, cols, 0);
+    let fair_m_plain = FairTerm::new(rows, cols, off_m);
+    let mut m0_flat = m0.to_flat();
+    m0_flat.splice(0..0, m0.to_flat());
+    let fair_m = Displacement {
+        term: &fair_m_plain,
+        origin: m0_flat,
+        name: "fair_panel".into(),
+    };
+    let mut close_mold = PlaneTerm::new(blank_feet(0..n), 0, p.epsilon).named("close_mold");
+    let mut close_panel =
+        PlaneTerm::new(blank_feet(interior.iter().copied()), off_m, 0.0).named("close_panel");
+
+    let mut timing = RegistrationTiming::default();
+    let mut energy = Vec::new();
+    let mut terms_last = Vec::new();
+    let (mut lf, mut lp) = (p.lambda_fair, p.lambda_close_panel);
+    let mut iterations = 0;
+    let mut converged = false;
+    let mut before = x.clone();
+    while iterations < p.iterations {
+        // Closest points v* on the mold for M'.
+        let tc = Instant::now();
+        let mut mold_worst = 0.0f64;
+        close_mold.set_feet(
+            (0..n)
+                .map(|k| {
+                    let f = mold.closest(&vertex(&x, 0, k));
+                    mold_worst = mold_worst.max(f.signed_distance.abs());
+                    (k, f.point, f.normal)
+                })
+                .collect(),
+        );
+        let fair_faded = lf <= p.lambda_fair * RELEASE_FAIR_FACTOR || lf <= p.fair_floor;
+        if phase == Layout::Fixed
+            && layout == Layout::MovePanel
+            && ((mold_worst <= p.panel_release && fair_faded) || iterations >= p.iterations / 2)
+        {
+            phase = Layout::MovePanel;
+            x.extend_from_slice(&fair_m.origin[off_m..]);
+            before = x.clone();
+        }
+        let moving = phase == Layout::MovePanel;
+        // Closest points on the design surface for M.
+        let mut panel_within = true;
+        if moving {
+            let mut worst = 0.0f64;
+            close_panel.set_feet(
+                interior
+                    .iter()
+                    .map(|&k| {
+                        let v = vertex(&x, off_m, k);
+                        let (f, nrm) = panel_foot(&v);
+                        worst = worst.max((v - f).norm());
+                        (k, f, nrm)
+                    })
+                    .collect(),
+            );
+            if let Some(tol) = panel_tolerance {
+                panel_within = worst <= tol;
+                if worst > 0.9 * tol {
+                    lp = (lp * 10.0).min(p.lambda_close_panel.max(lp));
+                }
+            }
+        }
+        timing.closest += tc.elapsed();
+
+        // E_orth(w') at the current M', w' = x − v' (6).
+        let orth = OrthTerm::new(&m0.with_flat(&x[..3 * n]), 0, Some(x[..3 * n].to_vec()));
+        // Up to scale, plain fairness of M' would shrink it (E_fair scales
+        // with the size²) and so bias κ²: smooth the update w' instead.
+        let fair_update = Displacement {
+            term: &fair_mp,
+            origin: x.clone(),
+            name: "fair_update".into(),
+        };
+        let (iso, fair_mp_term): (&dyn Term, &dyn Term) = match phase {
+            Layout::Fixed => (&iso_fixed, &fair_mp),
+            Layout::MovePanel => (&iso_between, &fair_mp),
+            Layout::Scale => (&iso_scale, &fair_update),
+        };
+        let mut list = vec![
+            Weighted::new(p.lambda_iso, iso),
+            Weighted::new(p.lambda_close_mold, &close_mold),
+            Weighted::new(p.lambda_orth, &orth),
+            Weighted::new(lf, fair_mp_term),
+        ];
+        if moving {
+            list.push(Weighted::new(lp, &close_panel));
+            list.push(Weighted::new(lf, &fair_m));
+        }
+        before.copy_from_slice(&x);
+        let rep = registrar.solver(rows, cols, phase).step(&list, &mut x)?;
+        timing.engine.add(&rep.timing);
+        if energy.is_empty() {
+            energy.push(rep.energy[0]);
+        }
+        let e = *rep.energy.last().expect("the engine records the energy");
+        energy.push(e);
+        terms_last = rep.terms.last().cloned().unwrap_or_default();
+        iterations += 1;
+
+        // Largest vertex update of this iteration (M' and M).
+        let moved = (0..x.len() / 3)
+            .map(|k| (vertex(&x, 0, k) - vertex(&before, 0, k)).norm())
+            .fold(0.0f64, f64::max);
+        let fair_settled = p.fair_decay >= 1.0 || lf <= p.fair_floor;
+        let panel_settled = layout != Layout::MovePanel
+            || (moving
+                && (p.close_panel_decay >= 1.0
+                    || lp <= p.close_panel_floor
+                    || (panel_tolerance.is_some() && panel_within)));
+        if e <= p.energy_threshold || (fair_settled && panel_settled && moved <= p.step_tolerance) {
+            converged = true;
+            break;
+        }
+        // Update weights (Alg. 1).
+        lf = (lf * p.fair_decay).max(p.fair_floor.min(lf));
+        if panel_within {
+            lp = (lp * p.close_panel_decay).max(p.close_panel_floor.min(lp));
+        }
+    }
+    if !x.iter().all(|v| v.is_finite()) {
+        return Err(Error::Numerical(
+            "registration diverged (non-finite vertices)".into(),
+        ));
+    }
+    Ok(Alg1 {
+        mp: m0.with_flat(&x[..3 * n]),
+        m: (phase == Layout::MovePanel).then(|| m0.with_flat(&x[off_m..])),
+        sigma: if layout == Layout::Scale {
+            x[off_m]
+        } else {
+            1.0
+        },
+        energy,
+        terms: terms_last,
+        iterations,
+        converged,
+        timing,
+    })
+}

@@ -1,5 +1,14 @@
-//! Isometric registration of panels to molds (paper §4, §5.1.1).
+//! Isometric registration of panels to molds (paper §4, §5.1.1): global
+//! placement ([`global`]), Algorithm 1 and registration up to scale
+//! ([`local`]), per-panel metrics ([`metrics`]).
 
 pub mod global;
 pub mod local;
 pub mod metrics;
+
+pub use global::place;
+pub use local::{
+    register, register_to, register_up_to_scale, DesignSurface, PanelFit, Registrar,
+    RegistrationParams, RegistrationTiming,
+};
+pub use metrics::FitMetrics;
