@@ -97,6 +97,13 @@ use isopanel::registration::{
     RegistrationParams,
 };
 
+fn env_params(mut p: RegistrationParams) -> RegistrationParams {
+    if let Ok(v) = std::env::var("LF_FLOOR") {
+        p.fair_floor = v.parse().unwrap();
+    }
+    p
+}
+
 fn report(name: &str, f: &PanelFit) {
     let m = &f.metrics;
     eprintln!(
@@ -197,10 +204,10 @@ fn sphere_piece_onto_its_sphere_from_a_displaced_start() {
         "the start is displaced"
     );
     for move_panel in [true, false] {
-        let p = RegistrationParams {
+        let p = env_params(RegistrationParams {
             move_panel,
             ..Default::default()
-        };
+        });
         let f = register(&g, &start, None, &p).unwrap();
         report(&format!("sphere R=3 move_panel={move_panel}"), &f);
         assert!(f.metrics.delta_mold_max_rel < 1e-6);
@@ -224,7 +231,7 @@ fn developable_panels_unroll_exactly_onto_the_plane() {
             max_distance(&g, &plane) / g.bbox_diagonal() > 1e-2,
             "curved panel"
         );
-        let p = RegistrationParams::default();
+        let p = env_params(RegistrationParams::default());
         let f = register(&g, &plane, None, &p).unwrap();
         report(name, &f);
         assert!(f.metrics.delta_mold_max_rel < 1e-6, "{name}: planar");
@@ -247,7 +254,7 @@ fn pseudosphere_piece_onto_its_pseudosphere_from_the_curvature_placement() {
     let start = place_pseudosphere_by_curvature(&g, &pc, a);
     let d0 = max_distance(&g, &start) / g.bbox_diagonal();
     assert!(d0 > 1e-3, "the curvature placement alone is {d0:.2e} off");
-    let p = RegistrationParams::default();
+    let p = env_params(RegistrationParams::default());
     let f = register(&g, &start, None, &p).unwrap();
     report("pseudosphere a=2", &f);
     assert!(f.metrics.delta_mold_avg_rel < 1e-5);
@@ -293,10 +300,10 @@ fn freeform_panels_fit_the_mold_of_a_nearby_curvature() {
             let mold = place(&g, &pc, &Mold::with_curvature(kind, factor * pc.k_mean));
             // δ_panel bounded by 1e-3 of the panel diagonal.
             let tol = 1e-3 * g.bbox_diagonal();
-            let free = RegistrationParams {
+            let free = env_params(RegistrationParams {
                 delta_panel_max: Some(tol),
                 ..Default::default()
-            };
+            });
             let fixed = RegistrationParams {
                 move_panel: false,
                 ..free.clone()
@@ -423,4 +430,138 @@ fn bad_parameters_are_refused() {
         let e = register(&g, &m, None, &p).unwrap_err();
         assert_eq!(e.exit_code(), 2, "{e}");
     }
+}
+
+/// An OBJ of grid `g` with its vertices in reversed file order.
+fn write_shuffled_obj(path: &std::path::Path, g: &Grid) {
+    use std::fmt::Write;
+    let n = g.pts.len();
+    let file_index = |k: usize| n - k; // 1-based, reversed
+    let mut s = String::new();
+    for k in (0..n).rev() {
+        let p = g.pts[k];
+        writeln!(s, "v {:.17} {:.17} {:.17}", p.x, p.y, p.z).unwrap();
+    }
+    for f in g.faces() {
+        let idx: Vec<String> = f.iter().map(|&v| file_index(v).to_string()).collect();
+        writeln!(s, "f {}", idx.join(" ")).unwrap();
+    }
+    std::fs::write(path, s).unwrap();
+}
+
+fn face_lines(path: &std::path::Path) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .filter(|l| l.starts_with("f "))
+        .map(String::from)
+        .collect()
+}
+
+#[test]
+fn cli_register_writes_panels_and_metrics() {
+    let dir = tempfile::tempdir().unwrap();
+    let panel = dir.path().join("panel.obj");
+    let g = sphere_piece(16, 3.0);
+    write_shuffled_obj(&panel, &g);
+    let out = dir.path().join("out");
+    let bin = env!("CARGO_BIN_EXE_isopanel");
+    let run = std::process::Command::new(bin)
+        .args(["register", "--panel"])
+        .arg(&panel)
+        .args(["--mold", "sphere:3", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    for key in [
+        "delta_panel_max",
+        "delta_panel_avg",
+        "delta_mold_max",
+        "delta_mold_avg",
+        "delta_panel_max_rel",
+        "delta_panel_avg_rel",
+        "delta_mold_max_rel",
+        "delta_mold_avg_rel",
+        "l_err",
+        "diag_err",
+        "iterations",
+        "converged",
+        "energy",
+    ] {
+        assert!(m.get(key).is_some(), "metrics.json lacks {key}");
+    }
+    assert!(m.get("curvature").is_none());
+    assert!(m["l_err"].as_f64().unwrap() < 1e-6);
+    assert!(m["delta_mold_max_rel"].as_f64().unwrap() < 1e-6);
+    assert_eq!(m["converged"], serde_json::json!(true));
+    assert!(m["energy"].as_array().unwrap().len() >= 2);
+    // Both panels keep the input's connectivity and vertex order: the
+    // face lines are the input's, and on-mold vertices lie on the sphere
+    // of radius 3 (the mold was fitted to the panel itself).
+    for name in ["on-mold.obj", "placed.obj"] {
+        assert_eq!(face_lines(&out.join(name)), face_lines(&panel), "{name}");
+    }
+    let placed = isopanel::mesh::io::read_obj(&out.join("placed.obj")).unwrap();
+    let input = isopanel::mesh::io::read_obj(&panel).unwrap();
+    for (a, b) in placed.vertices.iter().zip(&input.vertices) {
+        assert!(
+            (a - b).norm() < 1e-6,
+            "the panel on its own design stays put"
+        );
+    }
+
+    // Up to scale: the curvature key.
+    let out2 = dir.path().join("scale");
+    let run = std::process::Command::new(bin)
+        .args(["register", "--panel"])
+        .arg(&panel)
+        .args(["--mold", "sphere", "--up-to-scale", "-o"])
+        .arg(&out2)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out2.join("metrics.json")).unwrap()).unwrap();
+    let k = m["curvature"].as_f64().unwrap();
+    assert!((k * 9.0 - 1.0).abs() < 5e-3, "K = {k}");
+
+    // Bad --mold syntax: exit 2 with a message naming the option.
+    for bad in ["cylinder:2", "sphere:-1", "sphere:abc", "plane:3", "sphere"] {
+        let run = std::process::Command::new(bin)
+            .args(["register", "--panel"])
+            .arg(&panel)
+            .args(["--mold", bad, "-o"])
+            .arg(dir.path().join("bad"))
+            .output()
+            .unwrap();
+        assert_eq!(run.status.code(), Some(2), "--mold {bad}");
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert!(err.contains("--mold"), "--mold {bad}: {err}");
+    }
+    // A missing panel file: exit 2 naming the file.
+    let run = std::process::Command::new(bin)
+        .args([
+            "register",
+            "--panel",
+            "/nonexistent/panel.obj",
+            "--mold",
+            "plane",
+            "-o",
+        ])
+        .arg(dir.path().join("bad"))
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&run.stderr).contains("panel.obj"));
 }

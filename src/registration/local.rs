@@ -103,7 +103,7 @@ impl Default for RegistrationParams {
             energy_threshold: 1e-14,
             move_panel: true,
             fair_decay: 0.1,
-            fair_floor: 1e-8,
+            fair_floor: 1e-6,
             close_panel_decay: 0.1,
             close_panel_floor: 1e-6,
             step_tolerance: 1e-7,
@@ -226,7 +226,8 @@ pub struct PanelFit {
 enum Layout {
     /// `x = M'`, `M` fixed.
     Fixed,
-    /// `x = [M' | M]`, boundary of `M` fixed.
+    /// `x = [M' | h]`, `M = M₀ + h·n` moving along the design normals,
+    /// boundary of `M` fixed.
     MovePanel,
     /// `x = [M' | κ²]`, `M` fixed, isometry up to scale.
     Scale,
@@ -237,7 +238,9 @@ enum Layout {
 /// the solver's history.
 #[derive(Default)]
 pub struct Registrar {
-    solvers: BTreeMap<(usize, usize, Layout), Solver>,
+    /// Keyed by grid size, layout, and whether fairness is in the list
+    /// (each a different sparsity pattern).
+    solvers: BTreeMap<(usize, usize, Layout, bool), Solver>,
 }
 
 /// Register `panel` to `mold` (Algorithm 1); `design` is the surface the
@@ -291,24 +294,45 @@ impl Registrar {
         Registrar::default()
     }
 
-    fn solver(&mut self, rows: usize, cols: usize, layout: Layout) -> &mut Solver {
-        self.solvers.entry((rows, cols, layout)).or_insert_with(|| {
-            let n = rows * cols;
-            match layout {
-                Layout::Fixed => Solver::new(3 * n, &[]),
-                Layout::Scale => Solver::new(3 * n + 1, &[]),
-                Layout::MovePanel => {
-                    let fixed: Vec<usize> = (0..n)
-                        .filter(|&k| {
-                            let (i, j) = (k / cols, k % cols);
-                            i == 0 || j == 0 || i == rows - 1 || j == cols - 1
-                        })
-                        .flat_map(|k| (0..3).map(move |d| 3 * n + 3 * k + d))
-                        .collect();
-                    Solver::new(6 * n, &fixed)
+    /// Per solver built so far: `(description, free variables, nonzeros of
+    /// the lower triangle of JᵀJ, nonzeros of its Cholesky factor)`.
+    pub fn solver_sizes(&self) -> Vec<(String, usize, usize, usize)> {
+        self.solvers
+            .iter()
+            .filter_map(|((r, c, l, faired), s)| {
+                let fair = if *faired {
+                    "with fairness"
+                } else {
+                    "fairness dropped"
+                };
+                s.nnz()
+                    .map(|(a, f)| (format!("{r}x{c} {l:?} {fair}"), s.n_free(), a, f))
+            })
+            .collect()
+    }
+
+    fn solver(&mut self, rows: usize, cols: usize, layout: Layout, faired: bool) -> &mut Solver {
+        self.solvers
+            .entry((rows, cols, layout, faired))
+            .or_insert_with(|| {
+                let n = rows * cols;
+                match layout {
+                    Layout::Fixed => Solver::new(3 * n, &[]),
+                    Layout::Scale => Solver::new(3 * n + 1, &[]),
+                    Layout::MovePanel => {
+                        // [M' | h]: one normal offset per vertex of M, the
+                        // boundary's fixed.
+                        let fixed: Vec<usize> = (0..n)
+                            .filter(|&k| {
+                                let (i, j) = (k / cols, k % cols);
+                                i == 0 || j == 0 || i == rows - 1 || j == cols - 1
+                            })
+                            .map(|k| 3 * n + k)
+                            .collect();
+                        Solver::new(4 * n, &fixed)
+                    }
                 }
-            }
-        })
+            })
     }
 
     /// [`register`] with this registrar's solvers.
@@ -474,6 +498,53 @@ impl Registrar {
     }
 }
 
+/// The design side moving along fixed normals, `M = M₀ + h·n`, one offset
+/// `h_k = x[3n + k]` per vertex: presents the full vector `[M' | M]` to the
+/// inner term and maps its Jacobian columns of `M` onto the offsets
+/// (`∂r/∂h_k = ⟨∂r/∂v_k, n_k⟩`). Tangential moves of `M` would only
+/// reparametrize the same piece of design surface; without them the coupled
+/// system has one unknown per design vertex instead of three.
+struct AlongNormals<'a> {
+    inner: &'a dyn Term,
+    base: &'a [Vec3],
+    normals: &'a [Vec3],
+}
+
+impl AlongNormals<'_> {
+    /// `M₀ + h·n` from the reduced vector.
+    fn design(base: &[Vec3], normals: &[Vec3], x: &[f64]) -> Vec<Vec3> {
+        let n = base.len();
+        (0..n)
+            .map(|k| base[k] + normals[k] * x[3 * n + k])
+            .collect()
+    }
+}
+
+impl Term for AlongNormals<'_> {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+
+    fn eval(&self, x: &[f64], out: &mut crate::isometry::Rows) {
+        let n = self.base.len();
+        let mut full = Vec::with_capacity(6 * n);
+        full.extend_from_slice(&x[..3 * n]);
+        for v in Self::design(self.base, self.normals, x) {
+            full.extend_from_slice(&[v.x, v.y, v.z]);
+        }
+        let first = out.cols.len();
+        self.inner.eval(&full, out);
+        for e in first..out.cols.len() {
+            let c = out.cols[e];
+            if c >= 3 * n {
+                let (k, d) = ((c - 3 * n) / 3, (c - 3 * n) % 3);
+                out.cols[e] = 3 * n + k;
+                out.vals[e] *= self.normals[k][d];
+            }
+        }
+    }
+}
+
 /// A term evaluated on the displacement `x − origin` (same Jacobian): e.g.
 /// fairness (3) of the design-side panel's change `M − M₀` rather than of
 /// `M` itself, which vanishes at the start and so does not pull `M` off a
@@ -520,6 +591,11 @@ fn vertex(x: &[f64], offset: usize, k: usize) -> Vec3 {
     Vec3::new(x[b], x[b + 1], x[b + 2])
 }
 
+/// `a ≤ b` up to the rounding of repeated decay factors.
+fn at_or_below(a: f64, b: f64) -> bool {
+    a <= b * (1.0 + 1e-9)
+}
+
 /// The design side is released once `λ_fair` has fallen by this factor.
 const RELEASE_FAIR_FACTOR: f64 = 1e-4;
 
@@ -546,7 +622,8 @@ fn algorithm1(
 ) -> Result<Alg1> {
     let (rows, cols) = (m0.rows, m0.cols);
     let n = m0.vertex_count();
-    // x = [M'], [M' | M] or [M' | κ²]: M' at 0, the second block at 3n.
+    // x = [M'], [M' | h] or [M' | κ²]: M' at 0, the second block at 3n.
+    // The M-terms see the full vector [M' | M] through `AlongNormals`.
     let off_m = 3 * n;
     let mut x = m0.to_flat();
     if layout == Layout::Scale {
@@ -564,16 +641,32 @@ fn algorithm1(
     let iso_scale = IsoScaleTerm::new(m0, 0, off_m);
     let fair_mp = FairTerm::new(rows, cols, 0);
     let fair_m_plain = FairTerm::new(rows, cols, off_m);
-    let mut m0_flat = m0.to_flat();
-    m0_flat.splice(0..0, m0.to_flat());
-    let fair_m = Displacement {
+    let mut m0_full = vec![0.0; 3 * n];
+    m0_full.extend(m0.to_flat());
+    let fair_m_disp = Displacement {
         term: &fair_m_plain,
-        origin: m0_flat,
+        origin: m0_full,
         name: "fair_panel".into(),
     };
     let mut close_mold = PlaneTerm::new(blank_feet(0..n), 0, p.epsilon).named("close_mold");
     let mut close_panel =
         PlaneTerm::new(blank_feet(interior.iter().copied()), off_m, 0.0).named("close_panel");
+    // The design normals along which M moves (only when it may move).
+    let normals: Vec<Vec3> = if layout == Layout::MovePanel {
+        m0.pts.iter().map(|q| panel_foot(q).1).collect()
+    } else {
+        Vec::new()
+    };
+    let iso_between_n = AlongNormals {
+        inner: &iso_between,
+        base: &m0.pts,
+        normals: &normals,
+    };
+    let fair_m = AlongNormals {
+        inner: &fair_m_disp,
+        base: &m0.pts,
+        normals: &normals,
+    };
 
     let mut timing = RegistrationTiming::default();
     let mut energy = Vec::new();
@@ -582,6 +675,7 @@ fn algorithm1(
     let mut iterations = 0;
     let mut converged = false;
     let mut before = x.clone();
+    let mut panel_feet_found = false;
     while iterations < p.iterations {
         // Closest points v* on the mold for M'.
         let tc = Instant::now();
@@ -595,31 +689,40 @@ fn algorithm1(
                 })
                 .collect(),
         );
-        let fair_faded = lf <= p.lambda_fair * RELEASE_FAIR_FACTOR || lf <= p.fair_floor;
+        let fair_at_floor = at_or_below(lf, p.fair_floor);
+        let fair_faded = at_or_below(lf, p.lambda_fair * RELEASE_FAIR_FACTOR) || fair_at_floor;
         if phase == Layout::Fixed
             && layout == Layout::MovePanel
             && ((mold_worst <= p.panel_release && fair_faded) || iterations >= p.iterations / 2)
         {
             phase = Layout::MovePanel;
-            x.extend_from_slice(&fair_m.origin[off_m..]);
+            x.extend(std::iter::repeat_n(0.0, n));
             before = x.clone();
         }
         let moving = phase == Layout::MovePanel;
-        // Closest points on the design surface for M.
+        // Closest points on the design surface for M. M moves along the
+        // design normals, which keeps the foot points where they were at the
+        // start (to first order in the surface's curvature): found once.
         let mut panel_within = true;
         if moving {
-            let mut worst = 0.0f64;
-            close_panel.set_feet(
-                interior
-                    .iter()
-                    .map(|&k| {
-                        let v = vertex(&x, off_m, k);
-                        let (f, nrm) = panel_foot(&v);
-                        worst = worst.max((v - f).norm());
-                        (k, f, nrm)
-                    })
-                    .collect(),
-            );
+            if !panel_feet_found {
+                close_panel.set_feet(
+                    interior
+                        .iter()
+                        .map(|&k| {
+                            let (f, nrm) = panel_foot(&m0.pts[k]);
+                            (k, f, nrm)
+                        })
+                        .collect(),
+                );
+                panel_feet_found = true;
+            }
+            let m = AlongNormals::design(&m0.pts, &normals, &x);
+            let worst = close_panel
+                .feet()
+                .iter()
+                .map(|(k, f, nrm)| (m[*k] - f).dot(nrm).abs())
+                .fold(0.0f64, f64::max);
             if let Some(tol) = panel_tolerance {
                 panel_within = worst <= tol;
                 if worst > 0.9 * tol {
@@ -640,21 +743,36 @@ fn algorithm1(
         };
         let (iso, fair_mp_term): (&dyn Term, &dyn Term) = match phase {
             Layout::Fixed => (&iso_fixed, &fair_mp),
-            Layout::MovePanel => (&iso_between, &fair_mp),
+            Layout::MovePanel => (&iso_between_n, &fair_mp),
             Layout::Scale => (&iso_scale, &fair_update),
         };
+        // Fairness at its floor has done its work: dropped, it no longer
+        // widens the normal equations' stencil (second differences couple
+        // vertices two apart), which makes factorizations much cheaper.
+        let faired = !fair_at_floor;
         let mut list = vec![
             Weighted::new(p.lambda_iso, iso),
             Weighted::new(p.lambda_close_mold, &close_mold),
             Weighted::new(p.lambda_orth, &orth),
-            Weighted::new(lf, fair_mp_term),
         ];
+        if faired {
+            list.push(Weighted::new(lf, fair_mp_term));
+        }
+        let close_panel_n = AlongNormals {
+            inner: &close_panel,
+            base: &m0.pts,
+            normals: &normals,
+        };
         if moving {
-            list.push(Weighted::new(lp, &close_panel));
-            list.push(Weighted::new(lf, &fair_m));
+            list.push(Weighted::new(lp, &close_panel_n));
+            if faired {
+                list.push(Weighted::new(lf, &fair_m));
+            }
         }
         before.copy_from_slice(&x);
-        let rep = registrar.solver(rows, cols, phase).step(&list, &mut x)?;
+        let rep = registrar
+            .solver(rows, cols, phase, faired)
+            .step(&list, &mut x)?;
         timing.engine.add(&rep.timing);
         if energy.is_empty() {
             energy.push(rep.energy[0]);
@@ -665,14 +783,24 @@ fn algorithm1(
         iterations += 1;
 
         // Largest vertex update of this iteration (M' and M).
-        let moved = (0..x.len() / 3)
+        let moved_mp = (0..n)
             .map(|k| (vertex(&x, 0, k) - vertex(&before, 0, k)).norm())
             .fold(0.0f64, f64::max);
-        let fair_settled = p.fair_decay >= 1.0 || lf <= p.fair_floor;
+        let moved_m = x[3 * n..]
+            .iter()
+            .zip(&before[3 * n..])
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f64, f64::max);
+        let moved = if layout == Layout::Scale {
+            moved_mp
+        } else {
+            moved_mp.max(moved_m)
+        };
+        let fair_settled = p.fair_decay >= 1.0 || fair_at_floor;
         let panel_settled = layout != Layout::MovePanel
             || (moving
                 && (p.close_panel_decay >= 1.0
-                    || lp <= p.close_panel_floor
+                    || at_or_below(lp, p.close_panel_floor)
                     || (panel_tolerance.is_some() && panel_within)));
         if e <= p.energy_threshold || (fair_settled && panel_settled && moved <= p.step_tolerance) {
             converged = true;
@@ -691,7 +819,8 @@ fn algorithm1(
     }
     Ok(Alg1 {
         mp: m0.with_flat(&x[..3 * n]),
-        m: (phase == Layout::MovePanel).then(|| m0.with_flat(&x[off_m..])),
+        m: (phase == Layout::MovePanel)
+            .then(|| Grid::new(rows, cols, AlongNormals::design(&m0.pts, &normals, &x))),
         sigma: if layout == Layout::Scale {
             x[off_m]
         } else {

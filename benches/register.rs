@@ -1,0 +1,97 @@
+//! Registering one 32×32 panel (10 iterations of Algorithm 1, the design
+//! side free to move) on one thread — issue 4's speed target (< 40 ms;
+//! the paper: 0.3–0.4 s). The registrar is reused across calls as the
+//! pipeline reuses one per thread, so the symbolic factorization is paid
+//! once per pattern. Prints the split into closest-point queries,
+//! assembly, factorization and solve.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use isopanel::curvature::jets::{jets_on_grid, JetOptions};
+use isopanel::curvature::panel::panel_curvature;
+use isopanel::mesh::samples;
+use isopanel::mesh::trimesh::SurfaceIndex;
+use isopanel::mesh::Grid;
+use isopanel::molds::{Mold, MoldKind};
+use isopanel::registration::{place, PanelFit, Registrar, RegistrationParams};
+use std::time::Duration;
+
+fn panel_of(name: &str, u: (f64, f64), v: (f64, f64), n: usize) -> Grid {
+    let s = samples::surface(name).unwrap();
+    Grid::from_fn(n, n, u, v, |a, b| s.eval(a, b))
+}
+
+fn split(name: &str, fits: &[PanelFit]) {
+    let n = fits.len() as f64;
+    let ms = |d: Duration| d.as_secs_f64() * 1e3 / n;
+    let t = |f: fn(&PanelFit) -> Duration| ms(fits.iter().map(f).sum());
+    eprintln!(
+        "{name}: per panel {:.2} ms = closest points {:.2} + assembly {:.2} + factorization {:.2} + solve {:.2} + symbolic {:.3} (+ rest); {} factorizations",
+        t(|f| f.timing.total),
+        t(|f| f.timing.closest),
+        t(|f| f.timing.engine.assembly),
+        t(|f| f.timing.engine.factorization),
+        t(|f| f.timing.engine.solve),
+        t(|f| f.timing.engine.symbolic),
+        fits[0].timing.engine.factorizations,
+    );
+}
+
+fn bench(c: &mut Criterion) {
+    // A panel of the wave roof's bump (K > 0) against the sphere of 1.2×
+    // its mean curvature (a cluster centre nearby), its design surface a
+    // finer mesh of the roof around it.
+    let (u, v) = ((0.7, 0.75), (0.7, 0.75));
+    let g = panel_of("wave-roof", u, v, 32);
+    let design = SurfaceIndex::from_grid(&panel_of("wave-roof", (0.68, 0.77), (0.68, 0.77), 97));
+    let pc = panel_curvature(&g, &jets_on_grid(&g, &JetOptions::default()));
+    let mold = place(
+        &g,
+        &pc,
+        &Mold::with_curvature(MoldKind::Sphere, 1.2 * pc.k_mean),
+    );
+    // Exactly 10 outer iterations: no early stop.
+    let p = RegistrationParams {
+        iterations: 10,
+        move_panel: true,
+        energy_threshold: 0.0,
+        step_tolerance: 0.0,
+        ..Default::default()
+    };
+    let mut reg = Registrar::new();
+    let fits: Vec<PanelFit> = (0..20)
+        .map(|_| reg.register(&g, &mold, Some(&design), &p).unwrap())
+        .collect();
+    assert_eq!(fits[0].metrics.iterations, 10);
+    split("register 32x32, 10 iterations, panel free", &fits[1..]);
+    for (what, n, a, l) in reg.solver_sizes() {
+        eprintln!("  solver {what}: {n} unknowns, JᵀJ lower nnz {a}, factor nnz {l}");
+    }
+    eprintln!(
+        "  L-err {:.2e}, δ_mold avg {:.2e} (rel), δ_panel max {:.2e} (rel)",
+        fits[0].metrics.l_err,
+        fits[0].metrics.delta_mold_avg_rel,
+        fits[0].metrics.delta_panel_max_rel
+    );
+
+    let mut group = c.benchmark_group("register");
+    group.sample_size(20);
+    group.measurement_time(Duration::from_secs(8));
+    group.bench_function("32x32_10_iterations_panel_free", |b| {
+        b.iter(|| reg.register(&g, &mold, Some(&design), &p).unwrap())
+    });
+    let fixed = RegistrationParams {
+        move_panel: false,
+        ..p.clone()
+    };
+    group.bench_function("32x32_10_iterations_panel_fixed", |b| {
+        b.iter(|| reg.register(&g, &mold, Some(&design), &fixed).unwrap())
+    });
+    group.finish();
+    let fits: Vec<PanelFit> = (0..10)
+        .map(|_| reg.register(&g, &mold, Some(&design), &fixed).unwrap())
+        .collect();
+    split("register 32x32, 10 iterations, panel fixed", &fits);
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
