@@ -596,18 +596,20 @@ fn at_or_below(a: f64, b: f64) -> bool {
     a <= b * (1.0 + 1e-9)
 }
 
-/// The design side is released once `λ_fair` has fallen by this factor.
-const RELEASE_FAIR_FACTOR: f64 = 1e-4;
+/// The design side is released once the last update of the fixed-design
+/// phase is below this multiple of the step tolerance.
+const RELEASE_STEP_FACTOR: f64 = 100.0;
 
 /// Algorithm 1 on a normalized panel `m0` (also the start of `M'`, "v' ← v").
 ///
 /// `layout` is `Fixed`, `Scale`, or `MovePanel`; with `MovePanel` the design
-/// side is held fixed (the `Fixed` layout) until `M'` lies within
-/// `p.panel_release` of the mold and fairness has faded (or half the
-/// iterations are spent), then it is released. Released earlier, `M` would
-/// take up part of the large first steps that bend `M'` onto the mold, and
-/// the fairness bias of `M'`, through the isometry term, and keep them:
-/// `M` moves only to absorb a genuine misfit between panel and mold.
+/// side is held fixed (the `Fixed` layout) until that registration has
+/// settled — `M'` within `p.panel_release` of the mold, fairness at its
+/// floor, the last update small — or half the iterations are spent; then
+/// it is released. Released earlier, `M` would take up part of the large
+/// first steps that bend `M'` onto the mold, and the fairness bias of `M'`,
+/// through the isometry term, and keep them: `M` moves only to absorb a
+/// genuine misfit between panel and mold.
 /// `panel_tolerance`: bound on `M`'s distance to the design surface
 /// (normalized units), enforced by raising `λ_close^panel` while exceeded.
 #[allow(clippy::too_many_arguments)]
@@ -676,6 +678,7 @@ fn algorithm1(
     let mut converged = false;
     let mut before = x.clone();
     let mut panel_feet_found = false;
+    let mut last_moved = f64::INFINITY;
     while iterations < p.iterations {
         // Closest points v* on the mold for M'.
         let tc = Instant::now();
@@ -690,10 +693,13 @@ fn algorithm1(
                 .collect(),
         );
         let fair_at_floor = at_or_below(lf, p.fair_floor);
-        let fair_faded = at_or_below(lf, p.lambda_fair * RELEASE_FAIR_FACTOR) || fair_at_floor;
+        // Release M once the fixed-design registration has settled (fairness
+        // gone, the last update small, M' on the mold): it then moves only
+        // to absorb what the mold cannot fit.
+        let settled_fixed = fair_at_floor && last_moved <= RELEASE_STEP_FACTOR * p.step_tolerance;
         if phase == Layout::Fixed
             && layout == Layout::MovePanel
-            && ((mold_worst <= p.panel_release && fair_faded) || iterations >= p.iterations / 2)
+            && ((mold_worst <= p.panel_release && settled_fixed) || iterations >= p.iterations / 2)
         {
             phase = Layout::MovePanel;
             x.extend(std::iter::repeat_n(0.0, n));
@@ -796,6 +802,7 @@ fn algorithm1(
         } else {
             moved_mp.max(moved_m)
         };
+        last_moved = moved;
         let fair_settled = p.fair_decay >= 1.0 || fair_at_floor;
         let panel_settled = layout != Layout::MovePanel
             || (moving
