@@ -264,13 +264,12 @@ pub fn read_obj(path: &Path) -> Result<PolyMesh> {
     })?;
     let scan = scan_obj(path, text)?;
 
-    let opts = tobj::LoadOptions {
-        single_index: false,
-        triangulate: false,
-        ignore_points: true,
-        ignore_lines: true,
-        ..Default::default()
-    };
+    // polygons stay polygons; points and lines are not surface
+    let mut opts = tobj::LoadOptions::default();
+    opts.single_index = false;
+    opts.triangulate = false;
+    opts.ignore_points = true;
+    opts.ignore_lines = true;
     let (models, _materials) = tobj::load_obj_buf(&mut text.as_bytes(), &opts, |_| {
         Err(tobj::LoadError::OpenFileFailed)
     })
@@ -550,7 +549,15 @@ pub(crate) fn write_atomic(
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => std::path::PathBuf::from("."),
     };
-    let mut tmp = tempfile::NamedTempFile::new_in(&dir).map_err(out_err)?;
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".isopanel-").suffix(".tmp");
+    // a normal file (0666 less the umask), not the temporary file's private 0600
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    let mut tmp = builder.tempfile_in(&dir).map_err(out_err)?;
     {
         let mut w = std::io::BufWriter::new(tmp.as_file_mut());
         body(&mut w).map_err(out_err)?;

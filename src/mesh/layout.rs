@@ -469,13 +469,22 @@ pub fn split_grid(
         .into_par_iter()
         .map(|k| {
             let (r, c) = (k / cols, k % cols);
-            let u = (r as f64 / rows as f64, (r + 1) as f64 / rows as f64);
-            let v = (c as f64 / cols as f64, (c + 1) as f64 / cols as f64);
+            // Parameters as exact ratios of integers, so the points two panels
+            // share on a seam are computed from identical (u, v): seams close exactly.
+            let n = resolution - 1;
+            let mut pts = Vec::with_capacity(resolution * resolution);
+            for i in 0..resolution {
+                let u = (r * n + i) as f64 / (rows * n) as f64;
+                for j in 0..resolution {
+                    let v = (c * n + j) as f64 / (cols * n) as f64;
+                    pts.push(surface.eval(u, v));
+                }
+            }
             Panel {
                 id: panel_id(r, c),
                 row: Some(r),
                 col: Some(c),
-                grid: Grid::from_fn(resolution, resolution, u, v, |u, v| surface.eval(u, v)),
+                grid: Grid::new(resolution, resolution, pts),
             }
         })
         .collect()

@@ -89,7 +89,7 @@ pub fn colormap_diverging(value: f64, max_abs: f64) -> [u8; 3] {
     const WHITE: [f64; 3] = [247.0, 247.0, 247.0];
     const RED: [f64; 3] = [178.0, 24.0, 43.0];
     const BLUE: [f64; 3] = [33.0, 102.0, 172.0];
-    if !(max_abs > 0.0) || value.is_nan() {
+    if max_abs.is_nan() || max_abs <= 0.0 || value.is_nan() {
         return WHITE.map(|c| c as u8);
     }
     let t = (value / max_abs).clamp(-1.0, 1.0);
@@ -125,7 +125,7 @@ mod tests {
         assert_eq!(f[2], vec![6, 8, 9, 7]);
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("a.ply");
-        write_ply_colored(&p, &v, &f, &vec![[1, 2, 3]; 12]).unwrap();
+        write_ply_colored(&p, &v, &f, &[[1, 2, 3]; 12]).unwrap();
         let bytes = std::fs::read(&p).unwrap();
         let text = String::from_utf8_lossy(&bytes);
         let header_end = text.find("end_header\n").unwrap() + "end_header\n".len();

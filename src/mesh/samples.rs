@@ -52,7 +52,7 @@ const SAMPLES: [SampleInfo; 6] = [
     },
     SampleInfo {
         name: "wave-roof",
-        description: "freeform roof, 40 x 40 m: a barrel of radius 60 m (developable, K = 0) carrying a bump (K > 0) and a dip (K < 0); curvature radii >= 15 m",
+        description: "freeform roof, 40 x 40 m: a barrel of radius 40 m, developable (K = 0) for x < 10 m, then a wave across it (crest K > 0, trough K < 0) with a bump and a dip; curvature radii >= 15 m",
     },
 ];
 
@@ -367,15 +367,22 @@ impl Bump {
     }
 }
 
-/// Freeform roof over `[0, size]²`: `z = height + slope·x − (y − size/2)²/(2·barrel_radius)`
-/// plus bumps. Where no bump reaches (x < 14 m) it is exactly a cylinder
-/// (developable, K = 0); a bump on the barrel gives K > 0, a dip a saddle (K < 0).
+/// Freeform roof over `[0, size]²`:
+/// `z = height − (y − size/2)²/(2·barrel_radius) + h(x) + bumps`, where the
+/// wave `h` is linear for `x < flat_until` (so the roof is exactly a cylinder
+/// there: developable, K = 0) and `h'' = −wave_curvature · sin(2π(x − flat_until)/wave_length)`
+/// beyond (C² join). On the barrel (curved down across y) the crest of the wave
+/// (h'' < 0) gives K > 0 and the trough (h'' > 0) K < 0; a bump on the crest
+/// and a dip in the trough (which cancels the barrel's curvature there: a
+/// near-flat island) make it freeform.
 #[derive(Clone, Debug)]
 pub struct WaveRoof {
     pub size: f64,
     pub height: f64,
-    pub slope: f64,
     pub barrel_radius: f64,
+    pub flat_until: f64,
+    pub wave_curvature: f64,
+    pub wave_length: f64,
     pub bumps: Vec<Bump>,
 }
 
@@ -383,21 +390,23 @@ impl Default for WaveRoof {
     fn default() -> Self {
         WaveRoof {
             size: 40.0,
-            height: 10.0,
-            slope: 0.04,
-            barrel_radius: 60.0,
+            height: 8.0,
+            barrel_radius: 40.0,
+            flat_until: 10.0,
+            wave_curvature: 0.04,
+            wave_length: 30.0,
             bumps: vec![
                 Bump {
-                    x: 27.0,
-                    y: 12.0,
-                    radius: 13.0,
-                    amplitude: 1.0,
+                    x: 18.0,
+                    y: 14.0,
+                    radius: 8.0,
+                    amplitude: 0.2,
                 },
                 Bump {
-                    x: 29.0,
-                    y: 30.0,
-                    radius: 12.0,
-                    amplitude: -1.0,
+                    x: 33.0,
+                    y: 28.0,
+                    radius: 8.0,
+                    amplitude: -0.2,
                 },
             ],
         }
@@ -408,11 +417,20 @@ impl HeightField for WaveRoof {
     fn jet(&self, x: f64, y: f64) -> [f64; 6] {
         let c = self.size / 2.0;
         let rb = self.barrel_radius;
+        let w = std::f64::consts::TAU / self.wave_length;
+        let a = self.wave_curvature;
+        let xi = x - self.flat_until;
+        let (h, h1, h2) = if xi < 0.0 {
+            (a / w * xi, a / w, 0.0)
+        } else {
+            let (s, co) = (w * xi).sin_cos();
+            (a / (w * w) * s, a / w * co, -a * s)
+        };
         let mut j = [
-            self.height + self.slope * x - (y - c) * (y - c) / (2.0 * rb),
-            self.slope,
+            self.height - (y - c) * (y - c) / (2.0 * rb) + h,
+            h1,
             -(y - c) / rb,
-            0.0,
+            h2,
             0.0,
             -1.0 / rb,
         ];
@@ -481,7 +499,13 @@ mod tests {
     fn bump_derivatives_match_finite_differences() {
         let w = WaveRoof::default();
         let h = 1e-5;
-        for &(x, y) in &[(25.0, 14.0), (31.0, 27.0), (20.0, 20.0), (5.0, 3.0)] {
+        for &(x, y) in &[
+            (19.0, 13.0),
+            (31.0, 27.0),
+            (20.0, 20.0),
+            (5.0, 3.0),
+            (36.0, 2.0),
+        ] {
             let j = w.jet(x, y);
             let jx = w.jet(x + h, y);
             let jxm = w.jet(x - h, y);
