@@ -97,7 +97,12 @@ fn param_normal(f: Param, u: f64, v: f64) -> Vec3 {
 
 /// Points whose parameters are at least `margin` (fraction of the range)
 /// inside the rectangle: their k-nearest neighbourhoods are not one-sided.
-fn inner(params: &[(f64, f64)], (u0, u1): (f64, f64), (v0, v1): (f64, f64), margin: f64) -> Vec<usize> {
+fn inner(
+    params: &[(f64, f64)],
+    (u0, u1): (f64, f64),
+    (v0, v1): (f64, f64),
+    margin: f64,
+) -> Vec<usize> {
     let (mu, mv) = (margin * (u1 - u0), margin * (v1 - v0));
     (0..params.len())
         .filter(|&i| {
@@ -107,7 +112,14 @@ fn inner(params: &[(f64, f64)], (u0, u1): (f64, f64), (v0, v1): (f64, f64), marg
         .collect()
 }
 
-fn points_test(f: Param, ur: (f64, f64), vr: (f64, f64), n: usize, k_true: f64, seed: u64) -> (f64, f64) {
+fn points_test(
+    f: Param,
+    ur: (f64, f64),
+    vr: (f64, f64),
+    n: usize,
+    k_true: f64,
+    seed: u64,
+) -> (f64, f64) {
     let (pts, params) = random_points(n, ur, vr, f, seed);
     let hints: Vec<Vec3> = params.iter().map(|&(u, v)| param_normal(f, u, v)).collect();
     let pc = jets_on_points(&pts, &hints, &JetOptions::default());
@@ -184,7 +196,9 @@ fn pseudosphere_principal_curvatures_and_directions() {
             (c.k2.abs(), c.k1.abs())
         };
         let (tb, ts) = (km.max(kp), km.min(kp));
-        ek = ek.max(((big - tb) / tb).abs()).max(((small - ts) / ts).abs());
+        ek = ek
+            .max(((big - tb) / tb).abs())
+            .max(((small - ts) / ts).abs());
         // The principal direction of |k| = 1/(a sinh t) is the meridian.
         let h = 1e-6;
         let meridian = (pseudosphere(t + h, phi) - pseudosphere(t - h, phi)).normalize();
@@ -197,7 +211,9 @@ fn pseudosphere_principal_curvatures_and_directions() {
         assert!((c.gauss - c.k1 * c.k2).abs() < 1e-9 * c.gauss.abs());
         assert!(c.d1.dot(&c.normal).abs() < 1e-9 && c.d1.dot(&c.d2).abs() < 1e-9);
     }
-    eprintln!("pseudosphere jittered 32x32: max rel |k| err {ek:.3e}, max 1-|cos| direction {ed:.3e}");
+    eprintln!(
+        "pseudosphere jittered 32x32: max rel |k| err {ek:.3e}, max 1-|cos| direction {ed:.3e}"
+    );
     assert!(ek < 0.01, "{ek}");
     assert!(ed < 1e-4, "{ed}");
 }
@@ -232,11 +248,16 @@ fn cylinder_flat_gauss_and_principal_circle_direction() {
     for (n, jitter) in [(32, 0.0), (32, 0.3), (16, 0.3)] {
         let (g, _) = jittered_grid(n, n, CU, CV, cylinder, jitter, 6);
         let pc = jets_on_grid(&g, &JetOptions::default());
-        let idx: Vec<usize> = (0..g.vertex_count()).filter(|&k| !g.is_boundary(k)).collect();
+        let idx: Vec<usize> = (0..g.vertex_count())
+            .filter(|&k| !g.is_boundary(k))
+            .collect();
         cylinder_check(&g.pts, &pc, &format!("grid {n}x{n} jitter {jitter}"), &idx);
     }
     let (pts, params) = random_points(3000, CU, CV, cylinder, 7);
-    let hints: Vec<Vec3> = params.iter().map(|&(u, v)| param_normal(cylinder, u, v)).collect();
+    let hints: Vec<Vec3> = params
+        .iter()
+        .map(|&(u, v)| param_normal(cylinder, u, v))
+        .collect();
     let pc = jets_on_points(&pts, &hints, &JetOptions::default());
     cylinder_check(&pts, &pc, "random points", &inner(&params, CU, CV, 0.1));
 }
@@ -252,7 +273,10 @@ fn saddle_origin_gauss_minus_one() {
         g.pts[o] = Vec3::zeros();
         let pc = jets_on_grid(&g, &opts);
         let e = (pc[o].gauss + 1.0).abs();
-        eprintln!("z=xy grid {n}x{n} jitter {jitter}: K(0) = {:.6}, rel err {e:.3e}", pc[o].gauss);
+        eprintln!(
+            "z=xy grid {n}x{n} jitter {jitter}: K(0) = {:.6}, rel err {e:.3e}",
+            pc[o].gauss
+        );
         assert!(e < 0.01, "{e}");
         // Principal curvatures ±1 along the diagonals.
         assert!((pc[o].k1 - 1.0).abs() < 0.01 && (pc[o].k2 + 1.0).abs() < 0.01);
@@ -264,7 +288,10 @@ fn saddle_origin_gauss_minus_one() {
     let hints = vec![Vec3::z(); pts.len()];
     let pc = jets_on_points(&pts, &hints, &opts);
     let e = (pc[0].gauss + 1.0).abs();
-    eprintln!("z=xy random points: K(0) = {:.6}, rel err {e:.3e}", pc[0].gauss);
+    eprintln!(
+        "z=xy random points: K(0) = {:.6}, rel err {e:.3e}",
+        pc[0].gauss
+    );
     assert!(e < 0.01, "{e}");
 }
 
@@ -292,7 +319,10 @@ fn normals_follow_the_hint_orientation() {
 #[test]
 fn jets_are_deterministic_across_thread_counts() {
     let (g, _) = jittered_grid(40, 40, PU, PV, pseudosphere, 0.3, 11);
-    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
     let a = one.install(|| jets_on_grid(&g, &JetOptions::default()));
     let b = jets_on_grid(&g, &JetOptions::default());
     assert_eq!(a, b);
@@ -333,7 +363,47 @@ fn panel_directions_on_a_cylinder_piece() {
     // This parametrization's normals point to the axis: the surface bends
     // towards them along the circle, k1 = +1/R there, and k2 = 0 along the axis.
     assert!(p.normal.dot(&centre) < 0.0);
-    assert!((p.k1 * RC - 1.0).abs() < 1e-3 && p.k2.abs() * RC < 1e-3, "{} {}", p.k1, p.k2);
+    assert!(
+        (p.k1 * RC - 1.0).abs() < 1e-3 && p.k2.abs() * RC < 1e-3,
+        "{} {}",
+        p.k1,
+        p.k2
+    );
     assert!(p.d1.dot(&circle).abs() > 1.0 - 1e-9);
     assert!(p.d2.dot(&Vec3::y()).abs() > 1.0 - 1e-9);
+}
+
+#[test]
+fn reorientation_pass_keeps_the_accuracy() {
+    let opts = JetOptions {
+        refits: 1,
+        ..JetOptions::default()
+    };
+    let (g, _) = jittered_grid(16, 16, SU, SV, sphere, 0.3, 14);
+    let e = max_rel_err_interior(&g, &jets_on_grid(&g, &opts), 1.0 / (R * R));
+    let e0 = max_rel_err_interior(&g, &jets_on_grid(&g, &JetOptions::default()), 1.0 / (R * R));
+    let (h, _) = jittered_grid(16, 16, PU, PV, pseudosphere, 0.3, 15);
+    let f = max_rel_err_interior(&h, &jets_on_grid(&h, &opts), -1.0 / (A * A));
+    let f0 = max_rel_err_interior(
+        &h,
+        &jets_on_grid(&h, &JetOptions::default()),
+        -1.0 / (A * A),
+    );
+    eprintln!("refits 1 vs 0, jittered 16x16: sphere {e:.3e} vs {e0:.3e}, pseudosphere {f:.3e} vs {f0:.3e}");
+    assert!(e < 0.005 && f < 0.01, "{e} {f}");
+}
+
+#[test]
+fn degree_three_is_less_accurate_than_four() {
+    // Why the default degree is 4: on a 16×16 sphere piece degree 3 errs
+    // about 50× more (measured 1.4e-2 against 2.5e-4).
+    let (g, _) = jittered_grid(16, 16, SU, SV, sphere, 0.0, 16);
+    let d3 = JetOptions {
+        degree: 3,
+        ..JetOptions::default()
+    };
+    let e3 = max_rel_err_interior(&g, &jets_on_grid(&g, &d3), 1.0 / (R * R));
+    let e4 = max_rel_err_interior(&g, &jets_on_grid(&g, &JetOptions::default()), 1.0 / (R * R));
+    eprintln!("sphere 16x16: degree 3 max rel K err {e3:.3e}, degree 4 {e4:.3e}");
+    assert!(e4 < 0.1 * e3, "{e3} {e4}");
 }

@@ -14,11 +14,12 @@
 //! 2. neighbour offsets `q − p` in that frame, divided by the neighbourhood's
 //!    in-plane radius `s` so the monomials are `O(1)` (conditioning);
 //! 3. least squares for the height function `z = f(x, y) = Σ_{1≤i+j≤d} a_ij x^i y^j`
-//!    (normal equations on fixed-size stack matrices, Cholesky). The jet has
+//!    (normal equations from 2-D moments on fixed-size stack arrays, Cholesky). The jet has
 //!    no constant term: the samples lie on the design surface, so the surface
 //!    passes through `p` exactly and one fewer unknown improves accuracy;
-//! 4. the fitted normal `(−f_x, −f_y, 1)/W` re-orients the frame and the fit
-//!    is repeated once (Cazals & Pouget's re-orientation pass);
+//! 4. optionally ([`JetOptions::refits`]) the fitted normal `(−f_x, −f_y, 1)/W`
+//!    re-orients the frame and the fit is repeated (Cazals & Pouget's
+//!    re-orientation pass; measured to gain little here, off by default);
 //! 5. curvature from the fit with the full first and second fundamental
 //!    forms of the graph `(x, y, f(x, y))`:
 //!    `K = (f_xx f_yy − f_xy²) / (1 + f_x² + f_y²)²`, principal curvatures and
@@ -35,7 +36,6 @@
 
 use crate::mesh::Grid;
 use crate::Vec3;
-use nalgebra::{SMatrix, SVector};
 use rayon::prelude::*;
 
 /// Jet fitting parameters.
@@ -49,6 +49,12 @@ pub struct JetOptions {
     /// vertices (24 → the 2-ring, 5×5), shifted inwards at the boundary so every
     /// vertex gets a full window.
     pub neighbours: usize,
+    /// Re-orientation passes: refit in the frame of the fitted normal
+    /// (Cazals & Pouget). Because curvature is read with the full first and
+    /// second fundamental forms of the graph, a tilted frame costs almost no
+    /// accuracy (tests/curvature.rs: max K errors change by < 25%, either
+    /// way), while each pass doubles the cost — so the default is 0.
+    pub refits: usize,
 }
 
 impl Default for JetOptions {
@@ -56,6 +62,7 @@ impl Default for JetOptions {
         JetOptions {
             degree: 4,
             neighbours: 24,
+            refits: 0,
         }
     }
 }
@@ -104,9 +111,6 @@ pub const fn unknowns(d: usize) -> usize {
     (d + 1) * (d + 2) / 2 - 1
 }
 
-/// Refits in the frame of the fitted normal after the first fit.
-const REORIENTATIONS: usize = 1;
-
 /// Jets on a structured quad grid, neighbourhoods from grid rings; normals
 /// oriented like `g.vertex_normals()`. Parallel over vertices, output in
 /// vertex order (deterministic).
@@ -138,7 +142,7 @@ pub fn jets_on_grid(g: &Grid, opts: &JetOptions) -> Vec<PointCurvature> {
                     }
                 }
                 let hint = hints[k];
-                jet_at(&g.pts[k], buf, &hint, &hint, degree)
+                jet_at(&g.pts[k], buf, &hint, &hint, degree, opts.refits)
             },
         )
         .collect()
@@ -187,7 +191,7 @@ pub fn jets_on_points(
                         .filter(|q| *q != points[i]),
                 );
                 let n0 = pca_normal(&points[i], buf, &normal_hints[i]);
-                jet_at(&points[i], buf, &n0, &normal_hints[i], degree)
+                jet_at(&points[i], buf, &n0, &normal_hints[i], degree, opts.refits)
             },
         )
         .collect()
@@ -246,8 +250,15 @@ struct Derivs {
     fyy: f64,
 }
 
-/// The full jet pipeline at one point: fit, re-orient, refit, read curvature.
-fn jet_at(p: &Vec3, nbrs: &[Vec3], n0: &Vec3, hint: &Vec3, degree: usize) -> PointCurvature {
+/// The jet pipeline at one point: fit, (re-orient and refit)×`refits`, read curvature.
+fn jet_at(
+    p: &Vec3,
+    nbrs: &[Vec3],
+    n0: &Vec3,
+    hint: &Vec3,
+    degree: usize,
+    refits: usize,
+) -> PointCurvature {
     let n0 = if n0.norm() > 0.0 && n0.iter().all(|x| x.is_finite()) {
         n0.normalize()
     } else {
@@ -259,7 +270,7 @@ fn jet_at(p: &Vec3, nbrs: &[Vec3], n0: &Vec3, hint: &Vec3, degree: usize) -> Poi
         Some(d) => d,
         None => return PointCurvature::degenerate(hint),
     };
-    for _ in 0..REORIENTATIONS {
+    for _ in 0..refits {
         let w = (1.0 + d.fx * d.fx + d.fy * d.fy).sqrt();
         let nn = ((n - frame.0 * d.fx - frame.1 * d.fy) / w).normalize();
         let (t1, t2) = tangent_basis(&nn);
@@ -324,9 +335,9 @@ fn fit_height(
     let mut d = degree.min(4);
     while d >= 2 {
         let coef = match d {
-            2 => solve_jet::<{ unknowns(2) }>(local, 2),
-            3 => solve_jet::<{ unknowns(3) }>(local, 3),
-            _ => solve_jet::<{ unknowns(4) }>(local, 4),
+            2 => solve_jet::<{ unknowns(2) }>(local),
+            3 => solve_jet::<{ unknowns(3) }>(local),
+            _ => solve_jet::<{ unknowns(4) }>(local),
         };
         if let Some(c) = coef {
             // Coefficients order: x, y, x², xy, y², ...; undo the scaling
@@ -344,65 +355,163 @@ fn fit_height(
     None
 }
 
-/// Monomials `x^i y^j`, `1 ≤ i+j ≤ d`, ordered by total degree then by
-/// decreasing power of `x`.
-#[inline]
-fn monomials<const N: usize>(x: f64, y: f64, d: usize) -> SVector<f64, N> {
-    let mut xp = [1.0f64; 5];
-    let mut yp = [1.0f64; 5];
-    for e in 1..=d {
-        xp[e] = xp[e - 1] * x;
-        yp[e] = yp[e - 1] * y;
+/// Exponents `(i, j)` of the monomials `x^i y^j`, `1 ≤ i+j ≤ 4`, ordered by
+/// total degree then by decreasing power of `x`; a jet of degree `d` uses the
+/// first `unknowns(d)` of them.
+const EXPONENTS: [(usize, usize); 14] = [
+    (1, 0),
+    (0, 1),
+    (2, 0),
+    (1, 1),
+    (0, 2),
+    (3, 0),
+    (2, 1),
+    (1, 2),
+    (0, 3),
+    (4, 0),
+    (3, 1),
+    (2, 2),
+    (1, 3),
+    (0, 4),
+];
+
+/// The degree whose jet has `n` coefficients.
+const fn degree_of(n: usize) -> usize {
+    let mut d = 1;
+    while unknowns(d) < n {
+        d += 1;
     }
-    let mut m = SVector::<f64, N>::zeros();
-    let mut c = 0;
-    for t in 1..=d {
-        for j in 0..=t {
-            m[c] = xp[t - j] * yp[j];
-            c += 1;
-        }
-    }
-    m
+    d
 }
 
-/// Normal equations `AᵀA a = Aᵀz` of the degree-`d` jet (N = unknowns(d)),
-/// solved by Cholesky; `None` if there are too few points or the system is
-/// numerically rank deficient (pivot ratio below 1e-7, i.e. cond > 1e14).
-/// Returns the first- and second-order coefficients `[x, y, x², xy, y²]`.
-fn solve_jet<const N: usize>(local: &[[f64; 3]], d: usize) -> Option<[f64; 5]> {
+/// Least squares for the jet with `N = unknowns(d)` coefficients by its
+/// normal equations `AᵀA a = Aᵀz`, solved by Cholesky. Returns the first- and
+/// second-order coefficients `[x, y, x², xy, y²]`, or `None` if there are too
+/// few points or the system is numerically rank deficient (pivot ratio below
+/// 1e-7, i.e. cond(AᵀA) > 1e14).
+///
+/// `(AᵀA)_ab = Σ x^(ia+ib) y^(ja+jb)` depends only on the summed exponents, so
+/// per point we accumulate the 2-D moments `Σ x^p y^q`, `p+q ≤ 2d` (42 for
+/// d = 4) instead of all `N²` products — the fit's dominant cost.
+fn solve_jet<const N: usize>(local: &[[f64; 3]]) -> Option<[f64; 5]> {
+    let d = degree_of(N);
     if local.len() < N {
         return None;
     }
-    let mut ata = SMatrix::<f64, N, N>::zeros();
-    let mut atz = SVector::<f64, N>::zeros();
-    for l in local {
-        let m = monomials::<N>(l[0], l[1], d);
-        for a in 0..N {
-            let ma = m[a];
-            for b in a..N {
-                ata[(a, b)] += ma * m[b];
+    // Powers x^p, y^p of a chunk of points, stored by power so that each
+    // moment is a dot product over contiguous lanes (LANES independent
+    // accumulators keep the loop pipelined; zero padding adds nothing).
+    const M: usize = 9; // powers up to 8 = 2·4
+    const CHUNK: usize = 32;
+    const LANES: usize = 4;
+    let mut mom = [[0.0f64; M]; M];
+    let mut zmom = [0.0f64; N];
+    for chunk in local.chunks(CHUNK) {
+        let n = chunk.len().div_ceil(LANES) * LANES;
+        let mut xp = [[0.0f64; CHUNK]; M];
+        let mut yp = [[0.0f64; CHUNK]; M];
+        let mut z = [0.0f64; CHUNK];
+        let (mut x1, mut y1) = ([0.0f64; CHUNK], [0.0f64; CHUNK]);
+        for (k, l) in chunk.iter().enumerate() {
+            x1[k] = l[0];
+            y1[k] = l[1];
+            z[k] = l[2];
+            xp[0][k] = 1.0;
+            yp[0][k] = 1.0;
+        }
+        for e in 1..=2 * d {
+            let (lo, hi) = xp.split_at_mut(e);
+            for k in 0..CHUNK {
+                hi[0][k] = lo[e - 1][k] * x1[k];
             }
-            atz[a] += ma * l[2];
+            let (lo, hi) = yp.split_at_mut(e);
+            for k in 0..CHUNK {
+                hi[0][k] = lo[e - 1][k] * y1[k];
+            }
+        }
+        let dot = |a: &[f64; CHUNK], b: &[f64; CHUNK]| {
+            let mut acc = [0.0f64; LANES];
+            for k in (0..n).step_by(LANES) {
+                for t in 0..LANES {
+                    acc[t] += a[k + t] * b[k + t];
+                }
+            }
+            (acc[0] + acc[1]) + (acc[2] + acc[3])
+        };
+        for p in 0..=2 * d {
+            for q in 0..=2 * d - p {
+                if p + q >= 2 {
+                    mom[p][q] += dot(&xp[p], &yp[q]);
+                }
+            }
+        }
+        // z·x^i for i ≤ d, then Σ z x^i y^j as dot products with y^j.
+        let mut zx = [[0.0f64; CHUNK]; 5];
+        for i in 0..=d {
+            for k in 0..CHUNK {
+                zx[i][k] = z[k] * xp[i][k];
+            }
+        }
+        for (a, &(i, j)) in EXPONENTS[..N].iter().enumerate() {
+            zmom[a] += dot(&zx[i], &yp[j]);
         }
     }
-    for a in 0..N {
-        for b in 0..a {
-            ata[(a, b)] = ata[(b, a)];
+    let mut ata = [[0.0f64; N]; N];
+    for (a, &(ia, ja)) in EXPONENTS[..N].iter().enumerate() {
+        for (b, &(ib, jb)) in EXPONENTS[..N].iter().enumerate() {
+            ata[a][b] = mom[ia + ib][ja + jb];
         }
     }
-    let chol = ata.cholesky()?;
-    let l = chol.l_dirty();
-    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
-    for a in 0..N {
-        lo = lo.min(l[(a, a)]);
-        hi = hi.max(l[(a, a)]);
+    let c = cholesky_solve(ata, zmom)?;
+    let first = [c[0], c[1], c[2], c[3], c[4]];
+    first.iter().all(|v| v.is_finite()).then_some(first)
+}
+
+/// Solves the symmetric positive definite `a x = b` in place by Cholesky
+/// (`a = L Lᵀ`, lower triangle used); `None` if a pivot is not positive or
+/// the pivots' ratio shows rank deficiency (`min/max < 1e-7`).
+fn cholesky_solve<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> Option<[f64; N]> {
+    let mut hi = 0.0f64;
+    let mut lo = f64::INFINITY;
+    for j in 0..N {
+        let mut djj = a[j][j];
+        for k in 0..j {
+            djj -= a[j][k] * a[j][k];
+        }
+        if !(djj > 0.0) {
+            return None;
+        }
+        let ljj = djj.sqrt();
+        hi = hi.max(ljj);
+        lo = lo.min(ljj);
+        a[j][j] = ljj;
+        for i in j + 1..N {
+            let mut s = a[i][j];
+            for k in 0..j {
+                s -= a[i][k] * a[j][k];
+            }
+            a[i][j] = s / ljj;
+        }
     }
     if !(lo > 1e-7 * hi) {
         return None;
     }
-    let c = chol.solve(&atz);
-    let first = [c[0], c[1], c[2], c[3], c[4]];
-    first.iter().all(|v| v.is_finite()).then_some(first)
+    // L y = b, then Lᵀ x = y.
+    for i in 0..N {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= a[i][k] * b[k];
+        }
+        b[i] = s / a[i][i];
+    }
+    for i in (0..N).rev() {
+        let mut s = b[i];
+        for k in i + 1..N {
+            s -= a[k][i] * b[k];
+        }
+        b[i] = s / a[i][i];
+    }
+    Some(b)
 }
 
 /// Curvature of the graph `(x, y, f(x, y))` at the origin of the frame
