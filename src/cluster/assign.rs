@@ -1,1 +1,190 @@
-//! Flat / positive / negative split and mold assignment (§5.1.1).
+//! Assigning a mold to every panel (paper §5.1.1, "Clustering").
+//!
+//! In: each panel's area-weighted mean Gaussian curvature `K_mean` and area,
+//! and [`ClusterParams`].
+//! Out: [`Clustering`] — the molds (`F` plane, `S1..` spheres, `N1..`
+//! pseudospheres) with their curvature `K_i` and panels, and each panel's mold.
+//!
+//! 1. A panel is intrinsically flat when the dimensionless total curvature
+//!    `|K_mean|·area` (the area of its Gauss image) is below
+//!    `flat_threshold`. Default 1e-3: bending such a panel flat needs an
+//!    in-plane strain of about `|K|·A/(6π)` ≈ 5e-5 (geodesic circles of
+//!    radius `r` have circumference `2πr(1 − K r²/6)`), far below what sheet
+//!    materials take up elastically. `K_mean = 0` and non-finite `K_mean`
+//!    (a panel whose curvature could not be measured) are flat too.
+//! 2. Panels with `K > 0` and `K < 0` are clustered separately by exact 1-D
+//!    k-means ([`super::kmeans1d`]) into at most `positive_molds` /
+//!    `negative_molds` clusters, weighted by panel area. With 0 molds of a
+//!    sign, its panels go to the flat mold.
+//! 3. Clusters whose centres agree within `merge_tolerance`, i.e.
+//!    `|K_a − K_b| ≤ tol·min(|K_a|, |K_b|)`, are merged — closest adjacent pair
+//!    first, repeatedly — so there are never more molds than the data needs.
+//! 4. Mold curvature `K_i` = area-weighted mean of its panels' `K_mean`
+//!    (exact when they are all equal); `F` has `K = 0`.
+//!
+//! Ids: `F`, then `S1..Sk` by increasing `K`, then `N1..Nk` by increasing
+//! `|K|` (for both kinds: flattest first). `molds` lists them in that order,
+//! only the ones used; each mold's `panels` are increasing indices.
+
+use super::kmeans1d::{kmeans_1d, weighted_mean};
+use crate::molds::MoldKind;
+
+/// Clustering parameters (`[clustering]` of the project config).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ClusterParams {
+    /// Panels with `|K_mean|·area` below this are flat (dimensionless).
+    pub flat_threshold: f64,
+    /// At most this many sphere molds (the paper uses 5).
+    pub positive_molds: usize,
+    /// At most this many pseudosphere molds (the paper uses 5).
+    pub negative_molds: usize,
+    /// Relative tolerance under which two clusters are one mold.
+    pub merge_tolerance: f64,
+}
+
+impl Default for ClusterParams {
+    fn default() -> Self {
+        ClusterParams {
+            flat_threshold: 1e-3,
+            positive_molds: 5,
+            negative_molds: 5,
+            merge_tolerance: 0.01,
+        }
+    }
+}
+
+/// One mold and the panels assigned to it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MoldCluster {
+    /// `F`, `S1..`, `N1..`.
+    pub id: String,
+    pub kind: MoldKind,
+    /// The mold's Gaussian curvature `K_i` (0 for `F`).
+    pub curvature: f64,
+    /// Indices of its panels, increasing.
+    pub panels: Vec<usize>,
+}
+
+/// Molds and the mold of every panel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Clustering {
+    pub molds: Vec<MoldCluster>,
+    /// `panel_mold[p]` indexes `molds`.
+    pub panel_mold: Vec<usize>,
+}
+
+/// Cluster the panels (`k_mean[p]`, `area[p]`) into molds.
+///
+/// Areas weight the k-means and the mold curvatures; if any area is not a
+/// positive finite number all panels weigh the same.
+///
+/// Panics if `k_mean.len() != area.len()`.
+pub fn assign(k_mean: &[f64], area: &[f64], p: &ClusterParams) -> Clustering {
+    assert_eq!(k_mean.len(), area.len(), "one area per panel");
+    let n = k_mean.len();
+    let weights: Vec<f64> = if area.iter().all(|a| a.is_finite() && *a > 0.0) {
+        area.to_vec()
+    } else {
+        vec![1.0; n]
+    };
+
+    let (mut flat, mut pos, mut neg) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..n {
+        let k = k_mean[i];
+        if !k.is_finite() || k == 0.0 || k.abs() * area[i] < p.flat_threshold {
+            flat.push(i);
+        } else if k > 0.0 {
+            if p.positive_molds > 0 {
+                pos.push(i)
+            } else {
+                flat.push(i)
+            }
+        } else if p.negative_molds > 0 {
+            neg.push(i)
+        } else {
+            flat.push(i)
+        }
+    }
+    flat.sort_unstable();
+
+    let sphere = clusters(&pos, k_mean, &weights, p.positive_molds, p.merge_tolerance);
+    let mut pseudo = clusters(&neg, k_mean, &weights, p.negative_molds, p.merge_tolerance);
+    pseudo.reverse(); // increasing |K|
+
+    let mut molds = Vec::new();
+    if !flat.is_empty() {
+        molds.push(MoldCluster {
+            id: "F".into(),
+            kind: MoldKind::Plane,
+            curvature: 0.0,
+            panels: flat,
+        });
+    }
+    for (t, (k, panels)) in sphere.into_iter().enumerate() {
+        molds.push(MoldCluster {
+            id: format!("S{}", t + 1),
+            kind: MoldKind::Sphere,
+            curvature: k,
+            panels,
+        });
+    }
+    for (t, (k, panels)) in pseudo.into_iter().enumerate() {
+        molds.push(MoldCluster {
+            id: format!("N{}", t + 1),
+            kind: MoldKind::Pseudosphere,
+            curvature: k,
+            panels,
+        });
+    }
+    let mut panel_mold = vec![0usize; n];
+    for (m, c) in molds.iter().enumerate() {
+        for &i in &c.panels {
+            panel_mold[i] = m;
+        }
+    }
+    Clustering { molds, panel_mold }
+}
+
+/// k-means of the panels `members` then tolerance merging; clusters as
+/// `(K_i, increasing panel indices)`, ordered by increasing `K_i`.
+fn clusters(
+    members: &[usize],
+    k_mean: &[f64],
+    weights: &[f64],
+    k: usize,
+    tol: f64,
+) -> Vec<(f64, Vec<usize>)> {
+    if members.is_empty() || k == 0 {
+        return Vec::new();
+    }
+    let values: Vec<f64> = members.iter().map(|&i| k_mean[i]).collect();
+    let w: Vec<f64> = members.iter().map(|&i| weights[i]).collect();
+    let km = kmeans_1d(&values, &w, k);
+    let mut groups: Vec<Vec<usize>> = vec![Vec::new(); km.centres.len()];
+    for (t, &l) in km.labels.iter().enumerate() {
+        groups[l].push(members[t]);
+    }
+    let mut cl: Vec<(f64, Vec<usize>)> = km.centres.into_iter().zip(groups).collect();
+
+    // Merge the closest adjacent pair within tolerance until none is left.
+    loop {
+        let mut best: Option<(usize, f64)> = None;
+        for a in 0..cl.len().saturating_sub(1) {
+            let (x, y) = (cl[a].0, cl[a + 1].0);
+            let gap = (y - x).abs() / x.abs().min(y.abs());
+            if gap <= tol && best.is_none_or(|(_, g)| gap < g) {
+                best = Some((a, gap));
+            }
+        }
+        let Some((a, _)) = best else { break };
+        let (_, tail) = cl.remove(a + 1);
+        cl[a].1.extend(tail);
+        cl[a].1.sort_unstable();
+        cl[a].0 = weighted_mean(k_mean, weights, &cl[a].1);
+    }
+    for c in &mut cl {
+        c.1.sort_unstable();
+    }
+    cl
+}

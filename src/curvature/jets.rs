@@ -470,6 +470,8 @@ fn solve_jet<const N: usize>(local: &[[f64; 3]]) -> Option<[f64; 5]> {
 /// Solves the symmetric positive definite `a x = b` in place by Cholesky
 /// (`a = L Lᵀ`, lower triangle used); `None` if a pivot is not positive or
 /// the pivots' ratio shows rank deficiency (`min/max < 1e-7`).
+// Index loops mirror the textbook recurrence; `!(x > 0)` also rejects NaN.
+#[allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 fn cholesky_solve<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> Option<[f64; N]> {
     let mut hi = 0.0f64;
     let mut lo = f64::INFINITY;
