@@ -293,6 +293,20 @@ fn saddle_origin_gauss_minus_one() {
         pc[0].gauss
     );
     assert!(e < 0.01, "{e}");
+    // The same sample rotated in space, with a hint tilted by 0.3 rad: the
+    // PCA frame is no longer the graph's, the height function not a polynomial.
+    let rot = nalgebra::Rotation3::from_euler_angles(0.7, -0.4, 1.1);
+    let tilt = nalgebra::Rotation3::from_euler_angles(0.3, 0.0, 0.0);
+    let rp: Vec<Vec3> = pts.iter().map(|p| rot * p).collect();
+    let rh = vec![rot * (tilt * Vec3::z()); pts.len()];
+    let pc = jets_on_points(&rp, &rh, &opts);
+    let e = (pc[0].gauss + 1.0).abs();
+    eprintln!(
+        "z=xy rotated random points: K(0) = {:.6}, rel err {e:.3e}",
+        pc[0].gauss
+    );
+    assert!(e < 0.01, "{e}");
+    assert!((pc[0].normal - rot * Vec3::z()).norm() < 1e-6);
 }
 
 #[test]
