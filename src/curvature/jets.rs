@@ -429,19 +429,10 @@ fn solve_jet<const N: usize>(local: &[[f64; 3]]) -> Option<[f64; 5]> {
                 hi[0][k] = lo[e - 1][k] * y1[k];
             }
         }
-        let dot = |a: &[f64; CHUNK], b: &[f64; CHUNK]| {
-            let mut acc = [0.0f64; LANES];
-            for k in (0..n).step_by(LANES) {
-                for t in 0..LANES {
-                    acc[t] += a[k + t] * b[k + t];
-                }
-            }
-            (acc[0] + acc[1]) + (acc[2] + acc[3])
-        };
         for p in 0..=2 * d {
             for q in 0..=2 * d - p {
                 if p + q >= 2 {
-                    mom[p][q] += dot(&xp[p], &yp[q]);
+                    mom[p][q] += dot(&xp[p], &yp[q], n);
                 }
             }
         }
@@ -453,7 +444,7 @@ fn solve_jet<const N: usize>(local: &[[f64; 3]]) -> Option<[f64; 5]> {
             }
         }
         for (a, &(i, j)) in EXPONENTS[..N].iter().enumerate() {
-            zmom[a] += dot(&zx[i], &yp[j]);
+            zmom[a] += dot(&zx[i], &yp[j], n);
         }
     }
     let mut ata = [[0.0f64; N]; N];
@@ -465,6 +456,20 @@ fn solve_jet<const N: usize>(local: &[[f64; 3]]) -> Option<[f64; 5]> {
     let c = cholesky_solve(ata, zmom)?;
     let first = [c[0], c[1], c[2], c[3], c[4]];
     first.iter().all(|v| v.is_finite()).then_some(first)
+}
+
+/// `Σ_{k<n} a_k b_k` with `LANES` independent partial sums (`n` a multiple of
+/// `LANES`): breaks the add latency chain and lets the compiler use SIMD.
+#[inline(always)]
+fn dot<const C: usize>(a: &[f64; C], b: &[f64; C], n: usize) -> f64 {
+    const LANES: usize = 4;
+    let mut acc = [0.0f64; LANES];
+    for (ca, cb) in a[..n].chunks_exact(LANES).zip(b[..n].chunks_exact(LANES)) {
+        for t in 0..LANES {
+            acc[t] += ca[t] * cb[t];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
 /// Solves the symmetric positive definite `a x = b` in place by Cholesky
