@@ -143,6 +143,14 @@ fn sphere_grid_gauss_within_half_percent() {
         let e = max_rel_err_interior(&g, &pc, 1.0 / (R * R));
         eprintln!("sphere grid {n}x{n} jitter {jitter}: max rel K err {e:.3e}");
         assert!(e < 0.005, "sphere {n}x{n} jitter {jitter}: {e}");
+        // Boundary vertices get a one-sided (shifted) window: reported, and
+        // held to 2% (they weigh a quarter or half in panel means).
+        let eb = (0..g.vertex_count())
+            .filter(|&k| g.is_boundary(k))
+            .map(|k| (pc[k].gauss * R * R - 1.0).abs())
+            .fold(0.0, f64::max);
+        eprintln!("sphere grid {n}x{n} jitter {jitter}: boundary max rel K err {eb:.3e}");
+        assert!(eb < 0.02, "{eb}");
         // Outward normals (the grid's orientation): k1 = k2 = -1/R.
         for k in (0..g.vertex_count()).filter(|&k| !g.is_boundary(k)) {
             assert!((pc[k].mean * R + 1.0).abs() < 0.005, "mean {}", pc[k].mean);

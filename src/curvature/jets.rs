@@ -31,8 +31,11 @@
 //! A neighbourhood too degenerate for even a quadratic fit yields NaN
 //! curvatures (and the hint as normal).
 //!
-//! Measured accuracy (tests/curvature.rs): degree 4 with 24 neighbours
-//! (a 2-ring on grids) is the default; see the test file for the figures.
+//! Default: degree 4, 24 neighbours (the 5×5 window on grids). Measured
+//! (tests/curvature.rs), max relative K error at interior vertices: sphere
+//! 32×32 1.4e-5 (jittered 1.7e-5), 16×16 2.5e-4; pseudosphere 32×32 4.7e-4,
+//! 16×16 3.1e-3; degree 3 errs ~50× more (16×16 sphere 1.4e-2). Cost ≈ 1.5 µs
+//! per vertex on one core.
 
 use crate::mesh::Grid;
 use crate::Vec3;
@@ -42,7 +45,8 @@ use rayon::prelude::*;
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct JetOptions {
-    /// Degree `d` of the fitted height function, 2..=4.
+    /// Degree `d` of the fitted height function, 2..=4 (clamped into that
+    /// range; lowered where a neighbourhood cannot determine it).
     pub degree: usize,
     /// Neighbourhood size. Points: the `k` nearest other points. Grids: the
     /// smallest square ring window `(2r+1)²` with at least `neighbours + 1`
