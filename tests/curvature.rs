@@ -429,3 +429,26 @@ fn degree_three_is_less_accurate_than_four() {
     eprintln!("sphere 16x16: degree 3 max rel K err {e3:.3e}, degree 4 {e4:.3e}");
     assert!(e4 < 0.1 * e3, "{e3} {e4}");
 }
+
+#[test]
+fn small_grids_lower_the_degree_and_degenerate_input_gives_nan() {
+    // A 3×3 grid can only determine a quadratic jet.
+    let g = Grid::from_fn(3, 3, (1.0, 1.1), (0.0, 0.1), sphere);
+    let pc = jets_on_grid(&g, &JetOptions::default());
+    let e = (pc[4].gauss * R * R - 1.0).abs();
+    eprintln!("sphere 3x3 (degree 2): centre rel K err {e:.3e}");
+    assert!(e < 0.01, "{e}");
+    // Collinear points: no surface, NaN curvature, the hint as normal.
+    let line: Vec<Vec3> = (0..30).map(|i| Vec3::new(i as f64, 0.0, 0.0)).collect();
+    let pc = jets_on_points(&line, &vec![Vec3::z(); 30], &JetOptions::default());
+    assert!(pc.iter().all(|c| c.gauss.is_nan() && c.normal == Vec3::z()));
+    // Panel means skip such vertices.
+    let (g, _) = jittered_grid(8, 8, SU, SV, sphere, 0.0, 17);
+    let mut pc = jets_on_grid(&g, &JetOptions::default());
+    let before = panel_curvature(&g, &pc).k_mean;
+    pc[20].gauss = f64::NAN;
+    pc[20].k1 = f64::NAN;
+    pc[20].k2 = f64::NAN;
+    let after = panel_curvature(&g, &pc).k_mean;
+    assert!(after.is_finite() && (after - before).abs() < 1e-3 * before);
+}
