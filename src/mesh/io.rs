@@ -265,11 +265,12 @@ pub fn read_obj(path: &Path) -> Result<PolyMesh> {
     let scan = scan_obj(path, text)?;
 
     // polygons stay polygons; points and lines are not surface
-    let mut opts = tobj::LoadOptions::default();
-    opts.single_index = false;
-    opts.triangulate = false;
-    opts.ignore_points = true;
-    opts.ignore_lines = true;
+    let opts = tobj::LoadOptions {
+        single_index: false,
+        triangulate: false,
+        ignore_points: true,
+        ignore_lines: true,
+    };
     let (models, _materials) = tobj::load_obj_buf(&mut text.as_bytes(), &opts, |_| {
         Err(tobj::LoadError::OpenFileFailed)
     })
