@@ -219,3 +219,188 @@ fn pseudosphere_mold_closed_exact_and_finely_faceted() {
         );
     }
 }
+
+// ---------------------------------------------------------------- flattening
+
+use isopanel::fabricate::flatten::{flatten, offset_outline, signed_area, FlattenOptions};
+use isopanel::mesh::Grid;
+
+/// Max relative difference between corresponding edge lengths of two grids.
+fn edge_len_err(a: &Grid, b: &Grid) -> f64 {
+    a.edges()
+        .iter()
+        .map(|&(i, j)| {
+            let l = (a.pts[i] - a.pts[j]).norm();
+            ((b.pts[i] - b.pts[j]).norm() - l).abs() / l
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Discretely developable panels — one grid direction along the rulings, so
+/// every face is planar and the angles around each interior vertex sum to
+/// 2π — sampled with deliberately uneven spacing: a cone piece and a cylinder
+/// with a wavy cross-section (mm sizes). Their flattening must reproduce every
+/// edge length and face diagonal.
+#[test]
+fn flattening_of_developable_panels_is_exact() {
+    let cone = Grid::from_fn(32, 32, (0.0, 1.0), (0.0, 1.0), |u, v| {
+        // apex at the origin, half-angle 35°; rulings are v = const
+        let (s, th) = (1.0 + 0.8 * u + 0.1 * u * v, 1.2 * v + 0.3 * v * v);
+        let a = 35f64.to_radians();
+        Vec3::new(s * a.sin() * th.cos(), s * a.sin() * th.sin(), s * a.cos())
+    });
+    let wavy = Grid::from_fn(24, 40, (0.0, 1.0), (0.0, 1.0), |u, v| {
+        // rulings along y at x = x(v); y may vary freely along them
+        let x = 1200.0 * v + 40.0 * (3.0 * v).sin();
+        let y = 800.0 * u + 100.0 * v * v + 30.0 * (2.0 * u + v).sin();
+        Vec3::new(x, y, 150.0 * (x / 300.0).sin())
+    });
+    for (name, g) in [("cone", cone), ("wavy cylinder", wavy)] {
+        let f = flatten(&g, &FlattenOptions::default()).unwrap();
+        let e = edge_len_err(&g, &f.flat);
+        println!(
+            "{name}: L-err {:.2e}, max edge err {e:.2e}, diag err {:.2e}, {} iterations",
+            f.l_err, f.diag_err, f.report.iterations
+        );
+        assert!(f.flat.pts.iter().all(|p| p.z == 0.0));
+        assert!(f.l_err < 1e-9, "{name}: L-err {}", f.l_err);
+        assert!(e < 1e-8, "{name}: edge err {e}");
+        assert!(f.diag_err < 1e-8, "{name}: diagonal err {}", f.diag_err);
+        assert!((f.edge_err_max - e).abs() < 1e-12);
+    }
+}
+
+/// A non-developable panel (a piece of a sphere of radius 3 m, 0.8 m across,
+/// in mm): the flattening is a compromise, far better than projecting.
+#[test]
+fn flattening_of_a_sphere_piece_beats_projection() {
+    let r = 3000.0;
+    let g = Grid::from_fn(32, 32, (-0.13, 0.13), (-0.13, 0.13), |u, v| {
+        Vec3::new(r * u.sin() * v.cos(), r * v.sin(), r * u.cos() * v.cos())
+    });
+    let f = flatten(&g, &FlattenOptions::default()).unwrap();
+    let projected = g.map(|p| Vec3::new(p.x, p.y, 0.0));
+    let lp = isopanel::isometry::metrics::l_err(&g, &projected);
+    println!(
+        "sphere piece: flattening L-err {:.3e}, projection {:.3e}, converged {}",
+        f.l_err, lp, f.report.converged
+    );
+    assert!(f.report.converged);
+    assert!(
+        f.l_err < 0.3 * lp,
+        "flattening {} vs projection {lp}",
+        f.l_err
+    );
+    // A disk of geodesic radius ρ on a sphere cannot be flattened with strains
+    // below ~ρ²/(8R²)·(a few); here ρ²/R² ≈ 0.034 ⇒ an L-err of order 1e-3.
+    assert!(f.l_err < 1.2e-3, "L-err {}", f.l_err);
+    // Same input, same bytes.
+    let g2 = flatten(&g, &FlattenOptions::default()).unwrap();
+    assert_eq!(f.flat, g2.flat);
+}
+
+/// Shortest distance from `p` to the closed polygon's boundary.
+fn dist_to_polygon(p: [f64; 2], poly: &[[f64; 2]]) -> f64 {
+    let n = poly.len();
+    (0..n)
+        .map(|k| {
+            let (a, b) = (poly[k], poly[(k + 1) % n]);
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let t =
+                (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
+            ((p[0] - a[0] - t * dx).powi(2) + (p[1] - a[1] - t * dy).powi(2)).sqrt()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn point_in_polygon(p: [f64; 2], poly: &[[f64; 2]]) -> bool {
+    let n = poly.len();
+    let mut inside = false;
+    for k in 0..n {
+        let (a, b) = (poly[k], poly[(k + 1) % n]);
+        if (a[1] > p[1]) != (b[1] > p[1]) {
+            let x = a[0] + (p[1] - a[1]) * (b[0] - a[0]) / (b[1] - a[1]);
+            if p[0] < x {
+                inside = !inside;
+            }
+        }
+    }
+    inside
+}
+
+#[test]
+fn outline_offset_keeps_its_distance() {
+    // Square: mitre corners give the exact bigger square.
+    let sq = [[0.0, 0.0], [100.0, 0.0], [100.0, 60.0], [0.0, 60.0]];
+    let mut o = offset_outline(&sq, 5.0).unwrap();
+    assert_eq!(o.len(), 4);
+    o.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let want = [[-5.0, -5.0], [-5.0, 65.0], [105.0, -5.0], [105.0, 65.0]];
+    for (p, q) in o.iter().zip(want) {
+        assert!(
+            (p[0] - q[0]).abs() < 1e-6 && (p[1] - q[1]).abs() < 1e-6,
+            "{p:?} vs {q:?}"
+        );
+    }
+    // Clockwise input gives the same (counter-clockwise) result.
+    let mut cw = sq.to_vec();
+    cw.reverse();
+    let o2 = offset_outline(&cw, 5.0).unwrap();
+    assert!(signed_area(&o2) > 0.0);
+    assert!((signed_area(&o2) - 110.0 * 70.0).abs() < 1e-4);
+
+    // A flattened panel outline (many nearly collinear points) and an L shape
+    // (a reflex corner): every point of the offset boundary is at least the
+    // margin away, the original lies inside, and the offset edges sit at the
+    // margin from the original edges.
+    let g = Grid::from_fn(32, 32, (-0.13, 0.13), (-0.13, 0.13), |u, v| {
+        Vec3::new(
+            3000.0 * u.sin() * v.cos(),
+            3000.0 * v.sin(),
+            3000.0 * u.cos() * v.cos(),
+        )
+    });
+    let panel = flatten(&g, &FlattenOptions::default()).unwrap().outline();
+    let ell = vec![
+        [0.0, 0.0],
+        [300.0, 0.0],
+        [300.0, 100.0],
+        [100.0, 100.0],
+        [100.0, 250.0],
+        [0.0, 250.0],
+    ];
+    for (name, poly, margin) in [("panel", panel, 12.5), ("L", ell, 7.0)] {
+        let o = offset_outline(&poly, margin).unwrap();
+        let n = o.len();
+        let mut min_d = f64::INFINITY;
+        for k in 0..n {
+            for s in 0..8 {
+                let t = s as f64 / 8.0;
+                let (a, b) = (o[k], o[(k + 1) % n]);
+                let p = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+                min_d = min_d.min(dist_to_polygon(p, &poly));
+            }
+        }
+        assert!(
+            min_d > margin * (1.0 - 1e-6),
+            "{name}: offset boundary {min_d} from the outline"
+        );
+        assert!(
+            poly.iter().all(|&p| point_in_polygon(p, &o)),
+            "{name}: outline not inside"
+        );
+        // Midpoints of original edges are exactly `margin` from the offset.
+        let m = poly.len();
+        let mut worst = 0.0f64;
+        for k in 0..m {
+            let (a, b) = (poly[k], poly[(k + 1) % m]);
+            let mid = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])];
+            worst = worst.max((dist_to_polygon(mid, &o) - margin).abs());
+        }
+        println!("offset {name}: {} → {n} points, min distance {min_d:.6}, edge-midpoint error {worst:.2e}", poly.len());
+        assert!(
+            worst < 1e-6 * margin.max(1.0),
+            "{name}: edge offset error {worst}"
+        );
+    }
+}
