@@ -126,7 +126,7 @@ fn pseudosphere_distance(a: f64, q: &Vec3, t_lo: f64, t_hi: f64) -> f64 {
         let (r, y) = (a / t.cosh(), a * (t - t.tanh()));
         ((r - rho).powi(2) + (y - q.y).powi(2)).sqrt()
     };
-    let n = 2000;
+    let n = 400;
     let mut best = (f64::INFINITY, t_lo);
     for k in 0..=n {
         let t = t_lo + (t_hi - t_lo) * k as f64 / n as f64;

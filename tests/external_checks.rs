@@ -1,0 +1,352 @@
+//! Fabrication files checked by real, independent clients (issue 5): every
+//! DXF must open in ezdxf with no audit errors, in millimetres, with closed
+//! outlines (and, for a developable panel, outline edge lengths equal to the
+//! 3-D boundary's within the L-err); every STL must load in trimesh as a
+//! watertight, consistently wound solid of positive volume with its base at
+//! z = 0, and a sphere mold's top vertices must lie on one sphere of the
+//! milled radius within 0.01 mm.
+//!
+//! The checks run `tests/external/check_{dxf,stl}.py` in a Python venv that
+//! this test provisions itself when missing (`<target>/test-venv`, packages
+//! from `tests/external/requirements.txt`), so `cargo test --release` works on
+//! a fresh machine with Python 3 and network access to PyPI. Without them the
+//! tests fail and say what to install. Each check also runs on deliberately
+//! broken files and must reject them, so a checker that accepts anything
+//! cannot pass.
+
+use std::fs::{self, File};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+use isopanel::fabricate::dxf::{write_cut_dxf, write_layout_dxf, CutFile};
+use isopanel::fabricate::flatten::{flatten, grid_outline_2d, offset_outline, FlattenOptions};
+use isopanel::fabricate::mold_stl::{
+    height_field_mold, pseudosphere_mold, sphere_mold, CapSize, Footprint, PanelSide, Solid,
+};
+use isopanel::mesh::Grid;
+use isopanel::Vec3;
+use serde_json::json;
+
+const MANIFEST_DIR: &str = env!("CARGO_MANIFEST_DIR");
+
+static PYTHON: OnceLock<Result<PathBuf, String>> = OnceLock::new();
+
+/// The venv's interpreter, provisioned once per test binary; a file lock
+/// keeps concurrent test binaries from installing into the same venv at once.
+fn python() -> PathBuf {
+    match PYTHON.get_or_init(provision) {
+        Ok(p) => p.clone(),
+        Err(msg) => panic!("{msg}"),
+    }
+}
+
+fn run(cmd: &mut Command) -> Result<std::process::Output, String> {
+    cmd.output().map_err(|e| format!("cannot run {cmd:?}: {e}"))
+}
+
+fn provision() -> Result<PathBuf, String> {
+    const HELP: &str = "the external checks need Python 3 with the venv module and pip, and \
+         network access to PyPI (Debian: `apt-get install python3 python3-venv python3-pip`; \
+         or set ISOPANEL_PYTHON to a Python 3 interpreter)";
+    let target = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .parent()
+        .expect("target dir")
+        .to_path_buf();
+    fs::create_dir_all(&target).map_err(|e| format!("{}: {e}", target.display()))?;
+    let lock_path = target.join("test-venv.lock");
+    let lock = File::create(&lock_path).map_err(|e| format!("{}: {e}", lock_path.display()))?;
+    lock.lock()
+        .map_err(|e| format!("cannot lock {}: {e}", lock_path.display()))?;
+
+    let req_path = Path::new(MANIFEST_DIR).join("tests/external/requirements.txt");
+    let req = fs::read_to_string(&req_path).map_err(|e| format!("{}: {e}", req_path.display()))?;
+    let venv = target.join("test-venv");
+    let py = venv.join("bin").join("python");
+    let stamp = venv.join(".isopanel-requirements");
+    if py.exists() && fs::read_to_string(&stamp).ok().as_deref() == Some(req.as_str()) {
+        return Ok(py);
+    }
+
+    let base = std::env::var("ISOPANEL_PYTHON").unwrap_or_else(|_| "python3".into());
+    let v = run(Command::new(&base).arg("--version")).map_err(|e| format!("{e}; {HELP}"))?;
+    if !v.status.success() {
+        return Err(format!("`{base} --version` failed; {HELP}"));
+    }
+    if venv.exists() {
+        fs::remove_dir_all(&venv).map_err(|e| format!("{}: {e}", venv.display()))?;
+    }
+    let out = run(Command::new(&base).args(["-m", "venv"]).arg(&venv))?;
+    if !out.status.success() {
+        return Err(format!(
+            "`{base} -m venv {}` failed: {}; {HELP}",
+            venv.display(),
+            String::from_utf8_lossy(&out.stderr)
+        ));
+    }
+    let out = run(Command::new(&py)
+        .args([
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--disable-pip-version-check",
+            "-r",
+        ])
+        .arg(&req_path))?;
+    if !out.status.success() {
+        return Err(format!(
+            "pip could not install {} into {}: {}; {HELP}",
+            req_path.display(),
+            venv.display(),
+            String::from_utf8_lossy(&out.stderr)
+        ));
+    }
+    let out = run(Command::new(&py).args(["-c", "import ezdxf, trimesh, numpy"]))?;
+    if !out.status.success() {
+        return Err(format!(
+            "the venv cannot import ezdxf/trimesh/numpy: {}; {HELP}",
+            String::from_utf8_lossy(&out.stderr)
+        ));
+    }
+    fs::write(&stamp, &req).map_err(|e| format!("{}: {e}", stamp.display()))?;
+    Ok(py)
+}
+
+/// Run one checker script on a manifest; returns (exit ok, stdout + stderr).
+fn check(script: &str, manifest: &serde_json::Value, dir: &Path, name: &str) -> (bool, String) {
+    let path = dir.join(name);
+    fs::write(&path, serde_json::to_vec_pretty(manifest).unwrap()).unwrap();
+    let script = Path::new(MANIFEST_DIR).join("tests/external").join(script);
+    let out = Command::new(python())
+        .arg(&script)
+        .arg(&path)
+        .output()
+        .expect("run checker");
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    println!("{text}");
+    (out.status.success(), text)
+}
+
+/// Files the checker passed.
+fn oks(out: &str) -> usize {
+    out.lines().filter(|l| l.starts_with("ok ")).count()
+}
+
+fn p(dir: &Path, name: &str) -> String {
+    dir.join(name).to_string_lossy().into_owned()
+}
+
+/// Boundary edge lengths of a 3-D grid in `boundary_loop` order, closing edge last.
+fn boundary_edge_lengths(g: &Grid) -> Vec<f64> {
+    let b = g.boundary_loop();
+    (0..b.len())
+        .map(|k| (g.pts[b[k]] - g.pts[b[(k + 1) % b.len()]]).norm())
+        .collect()
+}
+
+/// A developable cone panel, 32×32, in mm (rulings along v = const).
+fn cone_panel() -> Grid {
+    Grid::from_fn(32, 32, (0.0, 1.0), (0.0, 1.0), |u, v| {
+        let (s, th) = (1500.0 + 900.0 * u + 80.0 * u * v, 0.9 * v + 0.2 * v * v);
+        let a = 30f64.to_radians();
+        Vec3::new(s * a.sin() * th.cos(), s * a.sin() * th.sin(), s * a.cos())
+    })
+}
+
+/// A developable wavy-cylinder panel in mm (rulings along y).
+fn cylinder_panel() -> Grid {
+    Grid::from_fn(20, 28, (0.0, 1.0), (0.0, 1.0), |u, v| {
+        let x = 900.0 * v + 30.0 * (2.0 * v).sin();
+        let y = 600.0 * u + 50.0 * v * v;
+        Vec3::new(x, y, 120.0 * (x / 250.0).sin())
+    })
+}
+
+/// A piece of a sphere of radius `r` mm about the origin, around +z.
+fn sphere_panel(r: f64) -> Grid {
+    Grid::from_fn(32, 32, (-0.12, 0.12), (-0.12, 0.12), |u, v| {
+        Vec3::new(r * u.sin() * v.cos(), r * v.sin(), r * u.cos() * v.cos())
+    })
+}
+
+#[test]
+fn dxf_files_pass_ezdxf() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut entries = Vec::new();
+
+    // Flat (developable) panels: the cut outline is the exact unrolling.
+    for (id, g) in [("R01C01", cone_panel()), ("R01C02", cylinder_panel())] {
+        let f = flatten(&g, &FlattenOptions::default()).unwrap();
+        assert!(f.l_err < 1e-9, "{id}: flattening L-err {}", f.l_err);
+        let name = format!("{id}.dxf");
+        write_cut_dxf(
+            &d.join(&name),
+            &CutFile {
+                panel_id: id.into(),
+                mold_id: "F".into(),
+                outline: f.outline(),
+                trim_3d: None,
+                trim_2d: None,
+            },
+        )
+        .unwrap();
+        entries.push(json!({
+            "path": p(d, &name), "cut": 1, "labels": [format!("{id} / F")],
+            "edge_lengths": boundary_edge_lengths(&g), "l_err": f.l_err,
+        }));
+    }
+
+    // A curved panel: blank = flattening offset by the margin, trim line on
+    // the mold in the mold's STL coordinates.
+    let r = 2500.0;
+    let g = sphere_panel(r);
+    let mold = sphere_mold(r, CapSize::FootprintRadius(450.0), 2.0, true, 10.0).unwrap();
+    let f = flatten(&g, &FlattenOptions::default()).unwrap();
+    let blank = offset_outline(&f.outline(), 20.0).unwrap();
+    let trim: Vec<[f64; 3]> = g
+        .boundary_loop()
+        .iter()
+        .map(|&k| {
+            let q = mold.placement * nalgebra::Point3::from(g.pts[k]);
+            [q.x, q.y, q.z]
+        })
+        .collect();
+    write_cut_dxf(
+        &d.join("R02C01.dxf"),
+        &CutFile {
+            panel_id: "R02C01".into(),
+            mold_id: "S1".into(),
+            outline: blank,
+            trim_3d: Some(trim),
+            trim_2d: Some(f.outline()),
+        },
+    )
+    .unwrap();
+    entries.push(json!({
+        "path": p(d, "R02C01.dxf"), "cut": 1, "trim": 1, "trim_3d": true,
+        "labels": ["R02C01 / S1"],
+    }));
+
+    // A layout sheet: three panels' outlines seen from above on the mold.
+    let layout: Vec<(String, Vec<[f64; 2]>)> = (0..3)
+        .map(|k| {
+            let shift = Vec3::new(300.0 * (k as f64 - 1.0), 0.0, 0.0);
+            let on_mold = sphere_panel(r)
+                .map(|q| (mold.placement * nalgebra::Point3::from(q + shift)).coords);
+            (format!("R0{}C03", k + 1), grid_outline_2d(&on_mold))
+        })
+        .collect();
+    write_layout_dxf(&d.join("S1-layout.dxf"), "S1", &layout).unwrap();
+    entries.push(json!({
+        "path": p(d, "S1-layout.dxf"), "cut": 0, "trim": 3,
+        "labels": ["R01C03", "R02C03", "R03C03"],
+    }));
+
+    let (ok, out) = check("check_dxf.py", &json!({ "dxf": entries }), d, "dxf.json");
+    assert!(ok, "ezdxf rejected our DXF files:\n{out}");
+    assert_eq!(oks(&out), 4, "{out}");
+
+    // Negative controls: an R12 drawing (the dxf crate's default, which drops
+    // LWPOLYLINE), a drawing without units, and outline lengths that are off
+    // by 0.1 %: the checker must reject all three.
+    let mut r12 = ::dxf::Drawing::new();
+    let mut lw = ::dxf::entities::LwPolyline::default();
+    lw.set_is_closed(true);
+    for (x, y) in [(0.0, 0.0), (10.0, 0.0), (10.0, 5.0)] {
+        lw.vertices.push(::dxf::LwPolylineVertex {
+            x,
+            y,
+            ..Default::default()
+        });
+    }
+    let mut e = ::dxf::entities::Entity::new(::dxf::entities::EntityType::LwPolyline(lw));
+    e.common.layer = "CUT".into();
+    r12.add_entity(e.clone());
+    r12.save_file(d.join("r12.dxf")).unwrap();
+    let mut unitless = ::dxf::Drawing::new();
+    unitless.header.version = ::dxf::enums::AcadVersion::R2000;
+    unitless.add_entity(e);
+    unitless.save_file(d.join("unitless.dxf")).unwrap();
+    let g = cylinder_panel();
+    let wrong: Vec<f64> = boundary_edge_lengths(&g)
+        .iter()
+        .map(|l| l * 1.001)
+        .collect();
+    let bad = json!({ "dxf": [
+        { "path": p(d, "r12.dxf"), "cut": 1 },
+        { "path": p(d, "unitless.dxf"), "cut": 1 },
+        { "path": p(d, "R01C02.dxf"), "cut": 1, "edge_lengths": wrong, "l_err": 1e-6 },
+    ]});
+    let (ok, out) = check("check_dxf.py", &bad, d, "bad-dxf.json");
+    assert!(!ok, "the DXF checker accepted broken files:\n{out}");
+    assert_eq!(out.matches("FAIL").count(), 3, "{out}");
+    assert!(out.contains("$INSUNITS"), "{out}");
+    assert!(out.contains("edge lengths differ"), "{out}");
+}
+
+fn write(s: &Solid, d: &Path, name: &str) -> String {
+    s.write_stl(&d.join(name)).unwrap();
+    p(d, name)
+}
+
+#[test]
+fn stl_files_pass_trimesh() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (r, half_t) = (2500.0, 2.0);
+    let mut entries = Vec::new();
+    for convex in [true, false] {
+        let m = sphere_mold(r, CapSize::FootprintRadius(450.0), half_t, convex, 10.0).unwrap();
+        let milled = if convex { r - half_t } else { r + half_t };
+        let name = format!("S-{}.stl", if convex { "convex" } else { "concave" });
+        entries.push(json!({
+            "path": write(&m.solid, d, &name), "sphere_radius": milled, "tol": 0.01,
+        }));
+    }
+    for side in [PanelSide::Outside, PanelSide::Inside] {
+        let m = pseudosphere_mold(1500.0, [0.7, 1.3], 0.3, half_t, side, 10.0).unwrap();
+        entries.push(json!({ "path": write(&m.solid, d, &format!("N-{side:?}.stl")) }));
+    }
+    let hf = height_field_mold(
+        &Footprint::Rect {
+            x: (-200.0, 200.0),
+            y: (-100.0, 150.0),
+        },
+        5.0,
+        |x, y| 20.0 + 0.0004 * (x * x - y * y),
+    )
+    .unwrap();
+    entries.push(json!({ "path": write(&hf, d, "hypar.stl") }));
+    let (ok, out) = check("check_stl.py", &json!({ "stl": entries }), d, "stl.json");
+    assert!(ok, "trimesh rejected our STL files:\n{out}");
+    assert_eq!(oks(&out), 5, "{out}");
+
+    // Negative controls: a hole, inward normals, and a wrong radius.
+    let m = sphere_mold(r, CapSize::FootprintRadius(450.0), half_t, true, 10.0).unwrap();
+    let mut holed = m.solid.clone();
+    holed.triangles.remove(holed.triangles.len() / 2);
+    let mut inverted = m.solid.clone();
+    for t in &mut inverted.triangles {
+        t.swap(1, 2);
+    }
+    let bad = json!({ "stl": [
+        { "path": write(&holed, d, "holed.stl") },
+        { "path": write(&inverted, d, "inverted.stl") },
+        { "path": p(d, "S-convex.stl"), "sphere_radius": r - half_t + 0.05, "tol": 0.01 },
+    ]});
+    let (ok, out) = check("check_stl.py", &bad, d, "bad-stl.json");
+    assert!(!ok, "the STL checker accepted broken files:\n{out}");
+    assert_eq!(out.matches("FAIL").count(), 3, "{out}");
+    assert!(out.contains("not watertight"), "{out}");
+    assert!(
+        out.contains("volume") && out.contains("not positive"),
+        "{out}"
+    );
+    assert!(out.contains("deviate"), "{out}");
+}
