@@ -42,14 +42,18 @@ pub struct FlattenOptions {
     pub fair_iterations: usize,
     /// Cap on LM steps of the second stage (isometry only).
     pub max_iterations: usize,
+    /// Stop when an LM step is below this, relative to the unit-size panel's
+    /// coordinates (1e-12 leaves edge errors near 1e-11 on 32×32 panels).
+    pub step_tolerance: f64,
 }
 
 impl Default for FlattenOptions {
     fn default() -> Self {
         FlattenOptions {
             lambda_fair: 1e-3,
-            fair_iterations: 5,
+            fair_iterations: 2,
             max_iterations: 100,
+            step_tolerance: 1e-12,
         }
     }
 }
@@ -135,8 +139,36 @@ impl Term for EdgeLengthTerm {
 }
 
 /// Flatten a 3-D panel with the least distortion of edge lengths and face
-/// diagonals.
+/// diagonals (a one-off [`Flattener`]).
 pub fn flatten(panel: &Grid, opts: &FlattenOptions) -> Result<Flattening> {
+    Flattener::new().flatten(panel, opts)
+}
+
+/// Flattens panels one after the other, keeping the engine's pattern and
+/// symbolic factorization for panels of the same grid size (keep one per
+/// worker thread).
+#[derive(Default)]
+pub struct Flattener {
+    solver: Option<((usize, usize), Solver)>,
+}
+
+impl Flattener {
+    pub fn new() -> Self {
+        Flattener::default()
+    }
+
+    /// Flatten a 3-D panel with the least distortion of edge lengths and face
+    /// diagonals.
+    pub fn flatten(&mut self, panel: &Grid, opts: &FlattenOptions) -> Result<Flattening> {
+        flatten_with(&mut self.solver, panel, opts)
+    }
+}
+
+fn flatten_with(
+    cache: &mut Option<((usize, usize), Solver)>,
+    panel: &Grid,
+    opts: &FlattenOptions,
+) -> Result<Flattening> {
     if panel.pts.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
         return Err(Error::Numerical(
             "flattening: panel has non-finite vertices".into(),
@@ -150,11 +182,15 @@ pub fn flatten(panel: &Grid, opts: &FlattenOptions) -> Result<Flattening> {
 
     // Gauge: vertex (0,0) fixed in the plane, and vertex (0,cols−1) keeps its
     // y (= that of (0,0) after the start's rotation): no rigid motion left.
-    let far = m.idx(0, m.cols - 1);
-    let mut fixed: Vec<usize> = (0..n).map(|k| 3 * k + 2).collect();
-    fixed.extend([0, 1, 3 * far + 1]);
-    fixed.sort_unstable();
-    let mut solver = Solver::new(3 * n, &fixed);
+    let size = (m.rows, m.cols);
+    if cache.as_ref().map(|(s, _)| *s) != Some(size) {
+        let far = m.idx(0, m.cols - 1);
+        let mut fixed: Vec<usize> = (0..n).map(|k| 3 * k + 2).collect();
+        fixed.extend([0, 1, 3 * far + 1]);
+        fixed.sort_unstable();
+        *cache = Some((size, Solver::new(3 * n, &fixed)));
+    }
+    let solver = &mut cache.as_mut().expect("solver just set").1;
 
     let iso = IsoTerm::to_reference(&m, 0);
     let edge = EdgeLengthTerm::new(&m, 0);
@@ -168,6 +204,7 @@ pub fn flatten(panel: &Grid, opts: &FlattenOptions) -> Result<Flattening> {
         ];
         let o = Options {
             max_iterations: opts.fair_iterations,
+            step_tolerance: opts.step_tolerance,
             ..Options::default()
         };
         report.append(&solver.minimize(&terms, &mut x, &o)?);
@@ -179,11 +216,24 @@ pub fn flatten(panel: &Grid, opts: &FlattenOptions) -> Result<Flattening> {
         Weighted::new(1.0, &edge),
         Weighted::new(0.0, &fair),
     ];
-    let o = Options {
-        max_iterations: opts.max_iterations,
+    // Accepted LM steps until the energy stops decreasing by more than a
+    // relative 1e-10 (a non-developable panel's minimum is not zero, and the
+    // last digits are not worth factorizations).
+    solver.set_options(Options {
+        step_tolerance: opts.step_tolerance,
         ..Options::default()
-    };
-    report.append(&solver.minimize(&terms, &mut x, &o)?);
+    });
+    for _ in 0..opts.max_iterations {
+        let before = report.energy.last().copied().unwrap_or(f64::INFINITY);
+        let r = solver.step(&terms, &mut x)?;
+        let moved = r.iterations > 0;
+        report.append(&r);
+        let after = report.energy.last().copied().unwrap_or(0.0);
+        if !moved || after <= 0.0 || before - after <= 1e-10 * after {
+            report.converged = true;
+            break;
+        }
+    }
 
     let flat_unit = m.with_flat(&x);
     check_unfolded(&flat_unit)?;
