@@ -404,3 +404,81 @@ fn outline_offset_keeps_its_distance() {
         );
     }
 }
+
+// ---------------------------------------------------------------- cut files
+
+use isopanel::fabricate::dxf::{cut_dxf_bytes, layout_dxf_bytes, write_cut_dxf, CutFile};
+
+/// A cut file reads back (dxf crate) with the outline's coordinates to the
+/// 12 decimals the crate writes (1e-12 mm), in mm, R2000; and the same panel
+/// gives the same bytes.
+#[test]
+fn cut_dxf_roundtrips_exactly_and_is_deterministic() {
+    let g = Grid::from_fn(16, 20, (-0.1, 0.1), (-0.1, 0.1), |u, v| {
+        Vec3::new(
+            2000.0 * u.sin(),
+            2000.0 * v.sin(),
+            2000.0 * u.cos() * v.cos(),
+        )
+    });
+    let f = flatten(&g, &FlattenOptions::default()).unwrap();
+    let blank = offset_outline(&f.outline(), 15.0).unwrap();
+    let cut = CutFile {
+        panel_id: "R03C07".into(),
+        mold_id: "S2".into(),
+        outline: blank.clone(),
+        trim_3d: Some(
+            g.boundary_loop()
+                .iter()
+                .map(|&k| [g.pts[k].x, g.pts[k].y, g.pts[k].z])
+                .collect(),
+        ),
+        trim_2d: Some(f.outline()),
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("R03C07.dxf");
+    write_cut_dxf(&path, &cut).unwrap();
+    assert_eq!(std::fs::read(&path).unwrap(), cut_dxf_bytes(&cut).unwrap());
+    let d = dxf::Drawing::load_file(&path).unwrap();
+    assert_eq!(d.header.version, dxf::enums::AcadVersion::R2000);
+    assert_eq!(
+        d.header.default_drawing_units,
+        dxf::enums::Units::Millimeters
+    );
+    let mut cut_lines = 0;
+    let mut trim3d = 0;
+    for e in d.entities() {
+        match &e.specific {
+            dxf::entities::EntityType::LwPolyline(lw) if e.common.layer == "CUT" => {
+                cut_lines += 1;
+                assert!(lw.is_closed());
+                assert_eq!(lw.vertices.len(), blank.len());
+                let worst = lw
+                    .vertices
+                    .iter()
+                    .zip(&blank)
+                    .map(|(v, p)| (v.x - p[0]).abs().max((v.y - p[1]).abs()))
+                    .fold(0.0, f64::max);
+                assert!(
+                    worst < 1e-9,
+                    "outline moved {worst} mm in the text round trip"
+                );
+            }
+            dxf::entities::EntityType::Polyline(pl) if e.common.layer == "TRIM" => {
+                trim3d += 1;
+                assert!(pl.is_closed() && pl.is_3d_polyline());
+                assert_eq!(pl.vertices().count(), g.boundary_loop().len());
+            }
+            _ => {}
+        }
+    }
+    assert_eq!((cut_lines, trim3d), (1, 1));
+    let layout = [
+        ("A".to_string(), blank.clone()),
+        ("B".to_string(), f.outline()),
+    ];
+    assert_eq!(
+        layout_dxf_bytes("S2", &layout).unwrap(),
+        layout_dxf_bytes("S2", &layout).unwrap()
+    );
+}

@@ -434,7 +434,7 @@ pub fn height_field_mold(
             })
         }
     };
-    if let Some(p) = top.points.iter().find(|p| !(p.z > 0.0)) {
+    if let Some(p) = top.points.iter().find(|p| p.z.is_nan() || p.z <= 0.0) {
         return Err(config(format!(
             "height field must stay above the base plane z = 0; h({:.3}, {:.3}) = {}",
             p.x, p.y, p.z
