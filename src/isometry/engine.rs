@@ -46,6 +46,10 @@ pub struct Options {
     pub gradient_tolerance: f64,
     /// Stop when `‖δ‖ ≤ tol·(‖x‖ + tol)` (no more progress possible).
     pub step_tolerance: f64,
+    /// Start from the damping `μ` the previous call ended with (same
+    /// pattern) instead of `μ0`, so that a driver's sequence of calls behaves
+    /// like one LM run: `μ` keeps falling as the iterate converges.
+    pub continue_damping: bool,
 }
 
 impl Default for Options {
@@ -56,6 +60,7 @@ impl Default for Options {
             damping_factor: 1e-6,
             gradient_tolerance: 1e-30,
             step_tolerance: 1e-15,
+            continue_damping: false,
         }
     }
 }
@@ -172,7 +177,12 @@ impl Pattern {
         self.key_ptr == rows.ptr && self.key_cols == rows.cols
     }
 
-    fn build(rows: &Rows, reduced: &[u32], n_free: usize) -> Result<Pattern> {
+    fn build(
+        rows: &Rows,
+        reduced: &[u32],
+        n_free: usize,
+        order: Option<&[usize]>,
+    ) -> Result<Pattern> {
         let n_rows = rows.len();
         let mut ent_local = vec![NONE; rows.cols.len()];
         let mut dist_ptr = Vec::with_capacity(n_rows + 1);
@@ -205,8 +215,7 @@ impl Pattern {
             for p in 0..d.len() {
                 for q in 0..=p {
                     let (a, b) = (d[p] as usize, d[q] as usize);
-                    let (r, c) = if a >= b { (a, b) } else { (b, a) };
-                    col_rows[c].push(r);
+                    col_rows[a.min(b)].push(a.max(b));
                 }
             }
         }
@@ -235,8 +244,7 @@ impl Pattern {
             for p in 0..d.len() {
                 for q in 0..=p {
                     let (a, b) = (d[p] as usize, d[q] as usize);
-                    let (r, c) = if a >= b { (a, b) } else { (b, a) };
-                    slots.push(find(r, c));
+                    slots.push(find(a.max(b), a.min(b)));
                 }
             }
         }
@@ -244,11 +252,40 @@ impl Pattern {
         let diag_slot = (0..n_free).map(|c| find(c, c) as usize).collect();
 
         let sym = SymbolicSparseColMatRef::new_checked(n_free, n_free, &col_ptr, None, &row_idx);
+        // A caller-given elimination order (full variable indices, e.g. a
+        // nested dissection of the grid), restricted to the free variables.
+        let perm = order.map(|o| {
+            let mut fwd: Vec<usize> = o
+                .iter()
+                .filter(|&&v| v < reduced.len() && reduced[v] != NONE)
+                .map(|&v| reduced[v] as usize)
+                .collect();
+            let mut seen = vec![false; n_free];
+            fwd.retain(|&v| !std::mem::replace(&mut seen[v], true));
+            fwd.extend((0..n_free).filter(|&v| !seen[v]));
+            let mut inv = vec![0usize; n_free];
+            for (i, &v) in fwd.iter().enumerate() {
+                inv[v] = i;
+            }
+            (fwd, inv)
+        });
+        let ordering = match &perm {
+            Some((fwd, inv)) => {
+                SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(fwd, inv, n_free))
+            }
+            None => SymmetricOrdering::Amd,
+        };
         let symbolic = factorize_symbolic_cholesky(
             sym,
             Side::Lower,
-            SymmetricOrdering::Amd,
-            CholeskySymbolicParams::default(),
+            ordering,
+            CholeskySymbolicParams {
+                supernodal_flop_ratio_threshold: supernodal_threshold(),
+                supernodal_params: faer::sparse::linalg::SymbolicSupernodalParams {
+                    relax: Some(relax()),
+                },
+                ..Default::default()
+            },
         )
         .map_err(|e| Error::Numerical(format!("symbolic Cholesky failed: {e:?}")))?;
         let req = StackReq::any_of(&[
@@ -323,8 +360,12 @@ pub struct Solver {
     /// Free index → full variable index.
     free: Vec<usize>,
     opts: Options,
+    /// Elimination order hint over full variables (`None`: AMD).
+    order: Option<Vec<usize>>,
     pattern: Option<Pattern>,
     pattern_builds: usize,
+    /// Damping at the end of the last call (for `continue_damping`).
+    last_mu: Option<f64>,
     // Work storage.
     rows: Rows,
     trial: Rows,
@@ -352,8 +393,10 @@ impl Solver {
             reduced: Vec::new(),
             free: Vec::new(),
             opts: Options::default(),
+            order: None,
             pattern: None,
             pattern_builds: 0,
+            last_mu: None,
             rows: Rows::new(),
             trial: Rows::new(),
             row_w: Vec::new(),
@@ -394,6 +437,29 @@ impl Solver {
         self.opts = opts;
     }
 
+    /// Eliminate variables in this order (full variable indices; missing
+    /// ones go last) instead of AMD's. Drops the current pattern.
+    pub fn set_ordering(&mut self, order: Option<Vec<usize>>) {
+        self.order = order;
+        self.pattern = None;
+    }
+
+    /// Use a nested-dissection order of a `rows × cols` vertex grid whose
+    /// copies (e.g. `M` and `M'`) sit at the variable offsets `grids`;
+    /// variables outside the grids (e.g. `κ²`) are eliminated last.
+    /// Separators are `width` grid lines wide (2 when fairness triples couple
+    /// vertices two apart).
+    pub fn set_grid_ordering(&mut self, rows: usize, cols: usize, grids: &[usize], width: usize) {
+        let verts = grid_nested_dissection(rows, cols, width);
+        let mut order = Vec::with_capacity(3 * verts.len() * grids.len());
+        for v in verts {
+            for &g in grids {
+                order.extend([g + 3 * v, g + 3 * v + 1, g + 3 * v + 2]);
+            }
+        }
+        self.set_ordering(Some(order));
+    }
+
     pub fn n_vars(&self) -> usize {
         self.n_vars
     }
@@ -416,13 +482,40 @@ impl Solver {
             .map(|p| (p.row_idx.len(), p.symbolic.len_val()))
     }
 
-    /// One accepted LM step from a fresh damping `μ0` (fewer if `x` is
-    /// already stationary). Outer-loop drivers call this between refreshes
-    /// of foot points, normals or weights.
+    /// Size of the factorization once a pattern exists: supernode count and
+    /// the floating-point operations of one numeric factorization
+    /// (`w³/3 + p·w² + p²·w` per supernode of `w` columns and `p` rows below).
+    pub fn factor_stats(&self) -> Option<(usize, f64)> {
+        use faer::sparse::linalg::cholesky::SymbolicCholeskyRaw;
+        let p = self.pattern.as_ref()?;
+        Some(match p.symbolic.raw() {
+            SymbolicCholeskyRaw::Supernodal(sn) => {
+                let mut flops = 0.0;
+                for s in 0..sn.n_supernodes() {
+                    let w = (sn.supernode_end()[s] - sn.supernode_begin()[s]) as f64;
+                    let r = sn.supernode(s).pattern().len() as f64;
+                    flops += w * w * w / 3.0 + r * w * w + r * r * w;
+                }
+                (sn.n_supernodes(), flops)
+            }
+            SymbolicCholeskyRaw::Simplicial(_) => (0, f64::NAN),
+        })
+    }
+
+    /// One accepted LM step (none if `x` is already stationary). Outer-loop
+    /// drivers call this between refreshes of foot points, normals or
+    /// weights; the damping continues from the previous step (same pattern),
+    /// starting at `μ0` on the first. [`Solver::reset_damping`] restarts it.
     pub fn step(&mut self, terms: &[Weighted], x: &mut [f64]) -> Result<Report> {
         let mut o = self.opts.clone();
         o.max_iterations = 1;
+        o.continue_damping = true;
         self.run(terms, x, &o)
+    }
+
+    /// Forget the damping of previous calls (next call starts at `μ0`).
+    pub fn reset_damping(&mut self) {
+        self.last_mu = None;
     }
 
     /// Iterate LM steps until the energy threshold, a stationary point, or
@@ -483,7 +576,12 @@ impl Solver {
         };
         if rebuild {
             self.pattern = None;
-            let p = Pattern::build(&self.rows, &self.reduced, self.free.len())?;
+            let p = Pattern::build(
+                &self.rows,
+                &self.reduced,
+                self.free.len(),
+                self.order.as_deref(),
+            )?;
             self.pattern_builds += 1;
             self.jtj = vec![0.0; p.row_idx.len()];
             self.damped = vec![0.0; p.row_idx.len()];
@@ -511,6 +609,10 @@ impl Solver {
         let mut mu = o.damping_factor * max_diag;
         if !(mu > 0.0) {
             mu = o.damping_factor.max(f64::MIN_POSITIVE);
+        }
+        if let (true, false, Some(m)) = (o.continue_damping, rebuild, self.last_mu) {
+            // Never below what round-off allows relative to the matrix.
+            mu = m.max(1e-3 * f64::EPSILON * max_diag);
         }
         let mut nu = 2.0f64;
 
@@ -602,6 +704,7 @@ impl Solver {
             rep.converged = true;
         }
         rep.timing = t;
+        self.last_mu = Some(mu);
         Ok(rep)
     }
 
@@ -648,6 +751,75 @@ impl Solver {
         let stack = MemStack::new(&mut p.mem);
         llt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, stack);
     }
+}
+
+fn relax() -> &'static [(usize, f64)] {
+    match std::env::var("ISO_RELAX").ok().as_deref() {
+        Some("0") => &[(1, 0.0)],
+        Some("1") => &[(4, 1.0), (16, 0.8), (48, 0.1), (usize::MAX, 0.05)],
+        Some("2") => &[(8, 1.0), (32, 0.8), (96, 0.2), (usize::MAX, 0.1)],
+        Some("3") => &[(16, 1.0), (64, 0.8), (192, 0.3), (usize::MAX, 0.15)],
+        Some("4") => &[(24, 1.0), (96, 0.8), (256, 0.4), (usize::MAX, 0.2)],
+        _ => &[(4, 1.0), (16, 0.8), (48, 0.1), (usize::MAX, 0.05)],
+    }
+}
+
+fn supernodal_threshold() -> faer::sparse::linalg::SupernodalThreshold {
+    match std::env::var("ISO_SN").ok().as_deref() {
+        Some("simp") => faer::sparse::linalg::SupernodalThreshold::FORCE_SIMPLICIAL,
+        Some("super") => faer::sparse::linalg::SupernodalThreshold::FORCE_SUPERNODAL,
+        _ => faer::sparse::linalg::SupernodalThreshold::AUTO,
+    }
+}
+
+/// Nested-dissection order of the vertices of a `rows × cols` grid: split
+/// the longer side by a separator of `width` grid lines, order both halves
+/// recursively, then the separator (George 1973).
+pub fn grid_nested_dissection(rows: usize, cols: usize, width: usize) -> Vec<usize> {
+    fn rec(
+        i0: usize,
+        i1: usize,
+        j0: usize,
+        j1: usize,
+        w: usize,
+        cols: usize,
+        out: &mut Vec<usize>,
+    ) {
+        let (h, b) = (i1 - i0, j1 - j0);
+        if h == 0 || b == 0 {
+            return;
+        }
+        if h.max(b) <= 2 * w + 1 {
+            for i in i0..i1 {
+                for j in j0..j1 {
+                    out.push(i * cols + j);
+                }
+            }
+            return;
+        }
+        if h >= b {
+            let s = i0 + (h - w) / 2;
+            rec(i0, s, j0, j1, w, cols, out);
+            rec(s + w, i1, j0, j1, w, cols, out);
+            for i in s..s + w {
+                for j in j0..j1 {
+                    out.push(i * cols + j);
+                }
+            }
+        } else {
+            let s = j0 + (b - w) / 2;
+            rec(i0, i1, j0, s, w, cols, out);
+            rec(i0, i1, s + w, j1, w, cols, out);
+            for i in i0..i1 {
+                for j in s..s + w {
+                    out.push(i * cols + j);
+                }
+            }
+        }
+    }
+    let mut out = Vec::with_capacity(rows * cols);
+    rec(0, rows, 0, cols, width.max(1), cols, &mut out);
+    out
 }
 
 /// Largest absolute difference between a term's analytic Jacobian and

@@ -48,6 +48,17 @@ pub struct MappingOptions {
     pub decay: f64,
     /// Floor for the decayed `λ_fair`.
     pub lambda_fair_min: f64,
+    /// With tangential fairness: an additional plain-fairness weight for the
+    /// first rounds (tangential fairness does not see normal zig-zags, so a
+    /// start far from the result needs plain smoothing while the shape forms).
+    pub lambda_smooth: f64,
+    /// Decay factor of `lambda_smooth` per outer iteration.
+    pub smooth_decay: f64,
+    /// Decay the fairness weights only after an outer iteration that moved
+    /// no vertex farther than this (normalized units, i.e. a fraction of the
+    /// reference's bounding-box diagonal): fairness must hold while the
+    /// shape forms and may go once it has settled. 0 = always decay.
+    pub settle_tolerance: f64,
     /// Weight of the position targets.
     pub lambda_close: f64,
     /// Outer iterations (rounds).
@@ -68,6 +79,9 @@ impl Default for MappingOptions {
             lambda_fair: 0.01,
             decay: 0.1,
             lambda_fair_min: 1e-10,
+            lambda_smooth: 0.01,
+            smooth_decay: 0.1,
+            settle_tolerance: 1e-2,
             lambda_close: 1.0,
             iterations: 10,
             steps_per_iteration: 1,
@@ -131,6 +145,7 @@ pub fn isometric_map_with(
         *solver = Solver::new(3 * n, &[]);
     }
     solver.set_fixed(&fixed_vars(fixed));
+    solver.reset_damping();
 
     let norm = if o.normalize {
         reference.normalization()
@@ -155,10 +170,12 @@ pub fn isometric_map_with(
     let step_opts = Options {
         max_iterations: o.steps_per_iteration.max(1),
         energy_threshold: o.energy_threshold,
+        continue_damping: true,
         ..Options::default()
     };
     let mut report = Report::default();
     let mut lambda_fair = o.lambda_fair;
+    let mut lambda_smooth = if tang.is_some() { o.lambda_smooth } else { 0.0 };
     for _ in 0..o.iterations {
         if let Some(t) = tang.as_mut() {
             t.refresh_from(&x);
@@ -174,10 +191,25 @@ pub fn isometric_map_with(
         if !targets.is_empty() {
             terms.push(Weighted::new(o.lambda_close, &close));
         }
+        if tang.is_some() && o.lambda_smooth > 0.0 {
+            terms.push(Weighted::new(lambda_smooth, &plain));
+        }
+        let before = x.clone();
         let r = solver.minimize(&terms, &mut x, &step_opts)?;
         report.append(&r);
+        let moved = before
+            .chunks(3)
+            .zip(x.chunks(3))
+            .map(|(a, b)| {
+                let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+                (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
+            })
+            .fold(0.0, f64::max);
         let done = *r.energy.last().unwrap_or(&f64::INFINITY) <= o.energy_threshold;
-        lambda_fair = (lambda_fair * o.decay).max(o.lambda_fair_min);
+        if moved <= o.settle_tolerance {
+            lambda_fair = (lambda_fair * o.decay).max(o.lambda_fair_min);
+            lambda_smooth = (lambda_smooth * o.smooth_decay).max(o.lambda_fair_min);
+        }
         if done {
             break;
         }
