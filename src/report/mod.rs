@@ -1,5 +1,428 @@
-//! The per-panel tolerance report (JSON, CSV, HTML) for QA sign-off.
+//! The per-panel tolerance report for QA sign-off (paper §5.1.1, Fig. 17;
+//! `shared/DESIGN.md`, "Fabrication outputs").
+//!
+//! In: one [`PanelMeasure`] per panel (its fit metrics in model units, the
+//! edge-length sums of L-err, its seam metrics), one [`MoldMeasure`] per mold,
+//! the [`Tolerances`] and the [`Units`]. Out: a [`Report`] — plain numbers and
+//! strings, serialized as `report.json` / `report.csv` ([`json`]) and drawn as
+//! `report.html` ([`html`]). Seam metrics (kink angle, gap) come from [`seams`].
+//!
+//! Conventions (the report's, stated once here and in the HTML):
+//! - Lengths `delta_*`, `gap_max_mm`, `radius_mm` are millimetres
+//!   (model value × `units.mm_per_unit`); curvatures `k_mean`, `curvature` are
+//!   Gaussian curvatures in 1/(model unit)².
+//! - `*_rel` are the paper's Fig. 17 normalization: the model scaled so that
+//!   the panels' bounding-box diagonal is 1 on average — every `*_rel` of the
+//!   report (panel rows and summary) is the model-unit value divided by the
+//!   *mean* panel bounding-box diagonal (`summary.normalization_mm`).
+//! - Summary maxima are the maxima of the panel maxima; summary averages are
+//!   vertex-weighted means of the panel averages (each panel average being the
+//!   mean over that panel's vertices), i.e. the mean over all vertices.
+//! - `l_err` of a panel is `‖L'−L‖₂/‖L‖₂` over its edges; the summary `l_err`
+//!   is the same ratio over all edges of all panels, `√(ΣΣ(L'−L)²)/√(ΣΣL²)`.
+//! - A panel passes when it converged and each of δ_panel,max, δ_mold,max,
+//!   L-err, kink and gap is within its tolerance; a NaN never passes.
 
 pub mod html;
 pub mod json;
 pub mod seams;
+
+use crate::mesh::Grid;
+use crate::molds::MoldKind;
+use serde::{Deserialize, Serialize};
+
+/// The configured acceptance limits a panel is judged against.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tolerances {
+    /// Largest allowed distance of the design-side panel M to the design surface.
+    pub delta_panel_max_mm: f64,
+    /// Largest allowed distance of the on-mold panel M' to its mold.
+    pub delta_mold_max_mm: f64,
+    /// Largest allowed relative edge-length error ‖L'−L‖/‖L‖ between M and M'.
+    pub l_err_max: f64,
+    /// Largest allowed angle between face normals across a seam.
+    pub kink_max_deg: f64,
+    /// Largest allowed distance between the boundaries of neighbouring panels.
+    pub gap_max_mm: f64,
+}
+
+impl Default for Tolerances {
+    /// Façade-workshop defaults: 5 mm to the design, 0.5 mm to the mold,
+    /// L-err 1e-3 (the paper's worst model is 1.6e-3), 2° kinks, 1 mm gaps.
+    fn default() -> Self {
+        Tolerances {
+            delta_panel_max_mm: 5.0,
+            delta_mold_max_mm: 0.5,
+            l_err_max: 1e-3,
+            kink_max_deg: 2.0,
+            gap_max_mm: 1.0,
+        }
+    }
+}
+
+/// The tolerance names used in [`PanelRow::failures`], in check order.
+pub const CHECKS: [&str; 6] = [
+    "converged",
+    "delta_panel_max",
+    "delta_mold_max",
+    "l_err",
+    "kink_max_deg",
+    "gap_max_mm",
+];
+
+/// Model units of the job.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Units {
+    /// Name of the model unit as the config gives it (e.g. "m").
+    pub model: String,
+    /// Millimetres per model unit (1000 for metres).
+    pub mm_per_unit: f64,
+}
+
+/// Σ(L'−L)² and ΣL² over a set of edges — what L-err is made of, kept as
+/// sums so panels aggregate exactly.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct EdgeSums {
+    pub diff_sq: f64,
+    pub len_sq: f64,
+}
+
+impl EdgeSums {
+    /// The sums over all edges of two grids of the same size (`m` the
+    /// reference lengths L, `mp` the bent panel's L').
+    pub fn from_grids(m: &Grid, mp: &Grid) -> EdgeSums {
+        assert_eq!(
+            (m.rows, m.cols),
+            (mp.rows, mp.cols),
+            "L-err needs grids of equal size"
+        );
+        let mut s = EdgeSums::default();
+        for (a, b) in m.edges() {
+            let l = (m.pts[a] - m.pts[b]).norm();
+            let lp = (mp.pts[a] - mp.pts[b]).norm();
+            s.diff_sq += (lp - l) * (lp - l);
+            s.len_sq += l * l;
+        }
+        s
+    }
+
+    /// `‖L'−L‖₂ / ‖L‖₂` (0 for an empty set).
+    pub fn l_err(&self) -> f64 {
+        if self.len_sq > 0.0 {
+            (self.diff_sq / self.len_sq).sqrt()
+        } else {
+            0.0
+        }
+    }
+
+    pub fn add(&self, o: &EdgeSums) -> EdgeSums {
+        EdgeSums {
+            diff_sq: self.diff_sq + o.diff_sq,
+            len_sq: self.len_sq + o.len_sq,
+        }
+    }
+}
+
+/// What the pipeline measured for one panel (lengths in model units).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PanelMeasure {
+    pub id: String,
+    /// Id of the mold the panel is assigned to.
+    pub mold: String,
+    pub kind: MoldKind,
+    /// Mean Gaussian curvature of the design panel, 1/(model unit)².
+    pub k_mean: f64,
+    pub delta_panel_max: f64,
+    /// Mean over the panel's vertices.
+    pub delta_panel_avg: f64,
+    pub delta_mold_max: f64,
+    /// Mean over the panel's vertices.
+    pub delta_mold_avg: f64,
+    /// Bounding-box diagonal of the design panel (the `_rel` normalization).
+    pub bbox_diagonal: f64,
+    /// Vertex count (the weight of the panel's averages in the summary).
+    pub vertices: usize,
+    pub edges: EdgeSums,
+    /// Largest relative face-diagonal error (reported beside L-err).
+    pub diag_err: f64,
+    pub kink_max_deg: f64,
+    /// Largest seam gap, model units.
+    pub gap_max: f64,
+    pub iterations: usize,
+    pub converged: bool,
+    /// Cut file, relative to the output directory.
+    pub dxf: String,
+}
+
+/// One mold (radius in model units).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MoldMeasure {
+    pub id: String,
+    pub kind: MoldKind,
+    /// Gaussian curvature, 1/(model unit)².
+    pub curvature: f64,
+    /// Sphere radius or pseudosphere scale `a`; `None` for the plane.
+    pub radius: Option<f64>,
+    /// Mold solid, relative to the output directory; `None` for the plane.
+    pub stl: Option<String>,
+}
+
+/// JSON writes a non-finite float as `null`; read it back as NaN.
+fn nullable<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// The whole report; field order is the key order of `report.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    pub summary: Summary,
+    pub tolerances: Tolerances,
+    pub units: Units,
+    pub molds: Vec<MoldRow>,
+    pub panels: Vec<PanelRow>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    pub panels: usize,
+    pub molds: usize,
+    /// Panels on the plane mold.
+    pub flat: usize,
+    /// Panels on sphere molds (K > 0).
+    pub positive: usize,
+    /// Panels on pseudosphere molds (K < 0).
+    pub negative: usize,
+    #[serde(deserialize_with = "nullable")]
+    pub delta_panel_max: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub delta_panel_avg: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub delta_mold_max: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub delta_mold_avg: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub delta_panel_max_rel: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub delta_panel_avg_rel: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub delta_mold_max_rel: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub delta_mold_avg_rel: f64,
+    /// Over all edges of all panels.
+    #[serde(deserialize_with = "nullable")]
+    pub l_err: f64,
+    /// Largest panel face-diagonal error.
+    #[serde(deserialize_with = "nullable")]
+    pub diag_err: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub kink_max_deg: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub gap_max_mm: f64,
+    /// Number of failing panels.
+    pub failed: usize,
+    pub pass: bool,
+    /// Mean panel bounding-box diagonal in mm: the unit of every `*_rel`.
+    #[serde(deserialize_with = "nullable")]
+    pub normalization_mm: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MoldRow {
+    pub id: String,
+    pub kind: MoldKind,
+    #[serde(deserialize_with = "nullable")]
+    pub curvature: f64,
+    pub radius_mm: Option<f64>,
+    /// Ids of the panels on this mold, in panel order.
+    pub panels: Vec<String>,
+    pub stl: Option<String>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PanelRow {
+    pub id: String,
+    pub mold: String,
+    pub kind: MoldKind,
+    #[serde(deserialize_with = "nullable")]
+    pub k_mean: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub delta_panel_max: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub delta_panel_avg: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub delta_mold_max: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub delta_mold_avg: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub delta_panel_max_rel: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub delta_panel_avg_rel: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub delta_mold_max_rel: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub delta_mold_avg_rel: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub l_err: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub diag_err: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub kink_max_deg: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub gap_max_mm: f64,
+    pub iterations: usize,
+    pub converged: bool,
+    pub pass: bool,
+    /// Names from [`CHECKS`] of the tolerances this panel misses.
+    pub failures: Vec<String>,
+    pub dxf: String,
+}
+
+impl Tolerances {
+    /// Names of the checks a panel with these values (mm) fails, in
+    /// [`CHECKS`] order. `x <= limit` is false for NaN, so NaN fails.
+    pub fn failures(&self, p: &PanelRow) -> Vec<String> {
+        let within = |x: f64, limit: f64| x <= limit;
+        let ok = [
+            p.converged,
+            within(p.delta_panel_max, self.delta_panel_max_mm),
+            within(p.delta_mold_max, self.delta_mold_max_mm),
+            within(p.l_err, self.l_err_max),
+            within(p.kink_max_deg, self.kink_max_deg),
+            within(p.gap_max_mm, self.gap_max_mm),
+        ];
+        CHECKS
+            .iter()
+            .zip(ok)
+            .filter(|(_, ok)| !ok)
+            .map(|(n, _)| n.to_string())
+            .collect()
+    }
+}
+
+/// Maximum that propagates NaN (a NaN anywhere must show in the summary).
+fn nan_max(values: impl Iterator<Item = f64>) -> f64 {
+    values.fold(0.0, |m, v| {
+        if v.is_nan() || m.is_nan() {
+            f64::NAN
+        } else {
+            m.max(v)
+        }
+    })
+}
+
+/// Build the report: convert to mm, normalize, judge every panel, aggregate.
+/// Panels keep their input order; molds keep theirs and list their panels.
+pub fn build(
+    panels: &[PanelMeasure],
+    molds: &[MoldMeasure],
+    tolerances: &Tolerances,
+    units: &Units,
+) -> Report {
+    let mm = units.mm_per_unit;
+    let n = panels.len();
+    let mean_diag = if n > 0 {
+        panels.iter().map(|p| p.bbox_diagonal).sum::<f64>() / n as f64
+    } else {
+        1.0
+    };
+    let rel = |x: f64| x / mean_diag;
+
+    let rows: Vec<PanelRow> = panels
+        .iter()
+        .map(|p| {
+            let mut row = PanelRow {
+                id: p.id.clone(),
+                mold: p.mold.clone(),
+                kind: p.kind,
+                k_mean: p.k_mean,
+                delta_panel_max: p.delta_panel_max * mm,
+                delta_panel_avg: p.delta_panel_avg * mm,
+                delta_mold_max: p.delta_mold_max * mm,
+                delta_mold_avg: p.delta_mold_avg * mm,
+                delta_panel_max_rel: rel(p.delta_panel_max),
+                delta_panel_avg_rel: rel(p.delta_panel_avg),
+                delta_mold_max_rel: rel(p.delta_mold_max),
+                delta_mold_avg_rel: rel(p.delta_mold_avg),
+                l_err: p.edges.l_err(),
+                diag_err: p.diag_err,
+                kink_max_deg: p.kink_max_deg,
+                gap_max_mm: p.gap_max * mm,
+                iterations: p.iterations,
+                converged: p.converged,
+                pass: false,
+                failures: Vec::new(),
+                dxf: p.dxf.clone(),
+            };
+            row.failures = tolerances.failures(&row);
+            row.pass = row.failures.is_empty();
+            row
+        })
+        .collect();
+
+    // Vertex-weighted mean of per-panel averages = mean over all vertices.
+    let weight: f64 = panels.iter().map(|p| p.vertices as f64).sum();
+    let wmean = |f: &dyn Fn(&PanelMeasure) -> f64| {
+        if weight > 0.0 {
+            panels.iter().map(|p| f(p) * p.vertices as f64).sum::<f64>() / weight
+        } else {
+            0.0
+        }
+    };
+    let dp_avg = wmean(&|p| p.delta_panel_avg);
+    let dm_avg = wmean(&|p| p.delta_mold_avg);
+    let dp_max = nan_max(panels.iter().map(|p| p.delta_panel_max));
+    let dm_max = nan_max(panels.iter().map(|p| p.delta_mold_max));
+    let edges = panels
+        .iter()
+        .fold(EdgeSums::default(), |s, p| s.add(&p.edges));
+    let failed = rows.iter().filter(|r| !r.pass).count();
+    let count = |k: MoldKind| panels.iter().filter(|p| p.kind == k).count();
+
+    let summary = Summary {
+        panels: n,
+        molds: molds.len(),
+        flat: count(MoldKind::Plane),
+        positive: count(MoldKind::Sphere),
+        negative: count(MoldKind::Pseudosphere),
+        delta_panel_max: dp_max * mm,
+        delta_panel_avg: dp_avg * mm,
+        delta_mold_max: dm_max * mm,
+        delta_mold_avg: dm_avg * mm,
+        delta_panel_max_rel: rel(dp_max),
+        delta_panel_avg_rel: rel(dp_avg),
+        delta_mold_max_rel: rel(dm_max),
+        delta_mold_avg_rel: rel(dm_avg),
+        l_err: edges.l_err(),
+        diag_err: nan_max(panels.iter().map(|p| p.diag_err)),
+        kink_max_deg: nan_max(panels.iter().map(|p| p.kink_max_deg)),
+        gap_max_mm: nan_max(panels.iter().map(|p| p.gap_max)) * mm,
+        failed,
+        pass: failed == 0,
+        normalization_mm: mean_diag * mm,
+    };
+
+    let mold_rows = molds
+        .iter()
+        .map(|m| MoldRow {
+            id: m.id.clone(),
+            kind: m.kind,
+            curvature: m.curvature,
+            radius_mm: m.radius.map(|r| r * mm),
+            panels: panels
+                .iter()
+                .filter(|p| p.mold == m.id)
+                .map(|p| p.id.clone())
+                .collect(),
+            stl: m.stl.clone(),
+        })
+        .collect();
+
+    Report {
+        summary,
+        tolerances: tolerances.clone(),
+        units: units.clone(),
+        molds: mold_rows,
+        panels: rows,
+    }
+}

@@ -1,0 +1,230 @@
+//! report.html rendered by an independent client: headless Chromium (Debian
+//! package `chromium`), offline, screenshot decoded and checked not blank —
+//! many colours, real contrast, and the map's sphere red and pseudosphere
+//! blue on screen.
+
+use isopanel::mesh::Grid;
+use isopanel::molds::MoldKind;
+use isopanel::report::{build, html, EdgeSums, MoldMeasure, PanelMeasure, Tolerances, Units};
+use isopanel::Vec3;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const CHROMIUM: &str = "/usr/bin/chromium";
+
+fn is_root() -> bool {
+    Command::new("id")
+        .arg("-u")
+        .output()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim() == "0")
+        .unwrap_or(false)
+}
+
+/// The Chromium binary; installed with apt when missing and we are root.
+fn chromium() -> PathBuf {
+    let bin = std::env::var_os("CHROMIUM")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(CHROMIUM));
+    if bin.exists() {
+        return bin;
+    }
+    if is_root() {
+        let ok = Command::new("sh")
+            .args([
+                "-c",
+                "apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y chromium",
+            ])
+            .status()
+            .map(|s| s.success())
+            .unwrap_or(false);
+        if ok && bin.exists() {
+            return bin;
+        }
+    }
+    panic!(
+        "headless Chromium not found at {}: install the Debian package `chromium` \
+         (as root: apt-get update && apt-get install -y chromium), or set CHROMIUM=/path/to/chromium",
+        bin.display()
+    );
+}
+
+/// A 6 × 8 layout of panels on a wave roof, kinds by the sign of the
+/// curvature of `z = 0.4 sin x sin y`, a few panels failing.
+fn synthetic() -> (isopanel::report::Report, Vec<Vec<Vec3>>) {
+    let (rows, cols) = (6usize, 8usize);
+    let f = |x: f64, y: f64| Vec3::new(x, y, 0.4 * (x * 0.5).sin() * (y * 0.5).sin());
+    let mut panels = Vec::new();
+    let mut outlines = Vec::new();
+    for r in 0..rows {
+        for c in 0..cols {
+            let (x0, y0) = (c as f64 * 1.5, r as f64 * 1.5);
+            let g = Grid::from_fn(9, 9, (x0, x0 + 1.5), (y0, y0 + 1.5), f);
+            outlines.push(g.boundary_loop().iter().map(|&k| g.pts[k]).collect());
+            let (xm, ym) = ((x0 + 0.75) * 0.5, (y0 + 0.75) * 0.5);
+            let k = -(xm.sin() * ym.sin()).powi(2) + (xm.cos() * ym.cos()).powi(2);
+            let (kind, mold) = if k.abs() < 0.1 {
+                (MoldKind::Plane, "F")
+            } else if k > 0.0 {
+                (MoldKind::Sphere, "S1")
+            } else {
+                (MoldKind::Pseudosphere, "N1")
+            };
+            let i = r * cols + c;
+            panels.push(PanelMeasure {
+                id: format!("R{:02}C{:02}", r + 1, c + 1),
+                mold: mold.into(),
+                kind,
+                k_mean: k * 0.01,
+                delta_panel_max: 0.001 * (1.0 + (i % 7) as f64),
+                delta_panel_avg: 0.0004 * (1.0 + (i % 5) as f64),
+                delta_mold_max: 0.0001 * (1.0 + (i % 9) as f64),
+                delta_mold_avg: 0.00003 * (1.0 + (i % 4) as f64),
+                bbox_diagonal: g.bbox_diagonal(),
+                vertices: g.vertex_count(),
+                edges: EdgeSums {
+                    diff_sq: 1e-9 * (1 + i % 11) as f64,
+                    len_sq: 1.0,
+                },
+                diag_err: 1e-5,
+                kink_max_deg: 0.2 * (i % 6) as f64,
+                gap_max: 0.0002,
+                iterations: 10,
+                converged: i != 17,
+                dxf: format!("cut/R{:02}C{:02}.dxf", r + 1, c + 1),
+            });
+        }
+    }
+    let molds = vec![
+        MoldMeasure {
+            id: "F".into(),
+            kind: MoldKind::Plane,
+            curvature: 0.0,
+            radius: None,
+            stl: None,
+        },
+        MoldMeasure {
+            id: "S1".into(),
+            kind: MoldKind::Sphere,
+            curvature: 0.004,
+            radius: Some(15.8),
+            stl: Some("molds/S1.stl".into()),
+        },
+        MoldMeasure {
+            id: "N1".into(),
+            kind: MoldKind::Pseudosphere,
+            curvature: -0.004,
+            radius: Some(15.8),
+            stl: Some("molds/N1.stl".into()),
+        },
+    ];
+    let units = Units {
+        model: "m".into(),
+        mm_per_unit: 1000.0,
+    };
+    let report = build(&panels, &molds, &Tolerances::default(), &units);
+    (report, outlines)
+}
+
+fn decode_rgb(path: &Path) -> (usize, usize, Vec<[u8; 3]>) {
+    let file = std::fs::File::open(path).expect("screenshot written");
+    let mut dec = png::Decoder::new(std::io::BufReader::new(file));
+    dec.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
+    let mut reader = dec.read_info().expect("a PNG");
+    let mut buf = vec![0; reader.output_buffer_size().expect("size")];
+    let info = reader.next_frame(&mut buf).expect("a frame");
+    let ch = info.color_type.samples();
+    assert!(
+        ch >= 3,
+        "colour screenshot expected, got {:?}",
+        info.color_type
+    );
+    let px = buf[..info.buffer_size()]
+        .chunks(ch)
+        .map(|p| [p[0], p[1], p[2]])
+        .collect();
+    (info.width as usize, info.height as usize, px)
+}
+
+#[test]
+fn report_renders_in_headless_chromium() {
+    let bin = chromium();
+    let (report, outlines) = synthetic();
+    assert!(
+        report.summary.failed > 0 && report.summary.positive > 0 && report.summary.negative > 0
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let page = dir.path().join("report.html");
+    html::write_html(&page, &report, &outlines).unwrap();
+    let shot = dir.path().join("out.png");
+    let profile = tempfile::tempdir().unwrap();
+    let out = Command::new("timeout")
+        .arg("120")
+        .arg(&bin)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--hide-scrollbars",
+            "--window-size=1280,2000",
+        ])
+        .arg(format!("--user-data-dir={}", profile.path().display()))
+        .arg(format!("--screenshot={}", shot.display()))
+        .arg(format!("file://{}", page.display()))
+        .output()
+        .expect("run chromium");
+    assert!(
+        shot.exists(),
+        "chromium wrote no screenshot (status {:?}): {}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    if let Some(keep) = std::env::var_os("ISOPANEL_KEEP_SCREENSHOT") {
+        std::fs::copy(&shot, keep).unwrap();
+    }
+    let (w, h, px) = decode_rgb(&shot);
+    assert_eq!((w, h), (1280, 2000));
+
+    // Not blank: many colours and real contrast.
+    let mut colours: Vec<[u8; 3]> = px.clone();
+    colours.sort_unstable();
+    colours.dedup();
+    let lum: Vec<f64> = px
+        .iter()
+        .map(|p| 0.299 * p[0] as f64 + 0.587 * p[1] as f64 + 0.114 * p[2] as f64)
+        .collect();
+    let mean = lum.iter().sum::<f64>() / lum.len() as f64;
+    let var = lum.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / lum.len() as f64;
+    // Pixels of the map fills (within ±10 per channel of the page's colours).
+    let near = |hex: &str| {
+        let c: Vec<i32> = (0..3)
+            .map(|i| i32::from_str_radix(&hex[1 + 2 * i..3 + 2 * i], 16).unwrap())
+            .collect();
+        px.iter()
+            .filter(|p| (0..3).all(|i| (p[i] as i32 - c[i]).abs() <= 10))
+            .count()
+    };
+    let red = near(html::COLOR_SPHERE);
+    let blue = near(html::COLOR_PSEUDOSPHERE);
+    let green = near(html::COLOR_PASS);
+    let orange = near(html::COLOR_FAIL);
+    eprintln!(
+        "screenshot {w}×{h}: {} colours, luminance mean {mean:.1} variance {var:.1}, sphere red {red} px, pseudosphere blue {blue} px, pass green {green} px, fail orange {orange} px",
+        colours.len()
+    );
+    assert!(
+        colours.len() > 50,
+        "only {} distinct colours",
+        colours.len()
+    );
+    assert!(var > 100.0, "luminance variance {var}");
+    // The map's sphere red and pseudosphere blue, and the pass green.
+    assert!(red > 2000, "sphere red on screen: {red} px");
+    assert!(blue > 2000, "pseudosphere blue on screen: {blue} px");
+    assert!(green > 2000, "pass green on screen: {green} px");
+    assert!(orange > 200, "fail orange on screen: {orange} px");
+}

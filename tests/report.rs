@@ -1,0 +1,520 @@
+//! The tolerance report: aggregation and pass/fail on synthetic panels,
+//! report.json keys as issue 5 lists them, report.csv, seam kink and gap,
+//! and the HTML page's content.
+
+use isopanel::mesh::Grid;
+use isopanel::molds::MoldKind;
+use isopanel::report::json::{from_json, to_csv, to_json, CSV_HEADER};
+use isopanel::report::seams::{seams, SeamOptions};
+use isopanel::report::{
+    build, html, EdgeSums, MoldMeasure, PanelMeasure, Report, Tolerances, Units, CHECKS,
+};
+use isopanel::Vec3;
+use std::path::Path;
+
+fn metres() -> Units {
+    Units {
+        model: "m".into(),
+        mm_per_unit: 1000.0,
+    }
+}
+
+fn tol() -> Tolerances {
+    Tolerances {
+        delta_panel_max_mm: 5.0,
+        delta_mold_max_mm: 0.5,
+        l_err_max: 1e-3,
+        kink_max_deg: 2.0,
+        gap_max_mm: 1.0,
+    }
+}
+
+/// A panel within every tolerance (values in metres).
+fn good(id: &str, mold: &str, kind: MoldKind, vertices: usize, diag: f64) -> PanelMeasure {
+    PanelMeasure {
+        id: id.into(),
+        mold: mold.into(),
+        kind,
+        k_mean: 0.01,
+        delta_panel_max: 0.002,
+        delta_panel_avg: 0.001,
+        delta_mold_max: 0.0002,
+        delta_mold_avg: 0.0001,
+        bbox_diagonal: diag,
+        vertices,
+        edges: EdgeSums {
+            diff_sq: 1e-8,
+            len_sq: 1.0,
+        },
+        diag_err: 1e-5,
+        kink_max_deg: 0.5,
+        gap_max: 0.0001,
+        iterations: 10,
+        converged: true,
+        dxf: format!("cut/{id}.dxf"),
+    }
+}
+
+fn molds() -> Vec<MoldMeasure> {
+    vec![
+        MoldMeasure {
+            id: "F".into(),
+            kind: MoldKind::Plane,
+            curvature: 0.0,
+            radius: None,
+            stl: None,
+        },
+        MoldMeasure {
+            id: "S1".into(),
+            kind: MoldKind::Sphere,
+            curvature: 0.01,
+            radius: Some(10.0),
+            stl: Some("molds/S1.stl".into()),
+        },
+        MoldMeasure {
+            id: "N1".into(),
+            kind: MoldKind::Pseudosphere,
+            curvature: -0.04,
+            radius: Some(5.0),
+            stl: Some("molds/N1.stl".into()),
+        },
+    ]
+}
+
+/// Five panels: two pass, three fail for different reasons.
+fn sample() -> (Vec<PanelMeasure>, Report) {
+    let mut p = vec![
+        good("R01C01", "F", MoldKind::Plane, 100, 2.0),
+        good("R01C02", "S1", MoldKind::Sphere, 300, 4.0),
+        good("R01C03", "S1", MoldKind::Sphere, 100, 2.0),
+        good("R02C01", "N1", MoldKind::Pseudosphere, 100, 2.0),
+        good("R02C02", "N1", MoldKind::Pseudosphere, 400, 2.0),
+    ];
+    // R01C03: too far from its mold (0.6 mm > 0.5 mm) and a 3° kink.
+    p[2].delta_mold_max = 0.0006;
+    p[2].kink_max_deg = 3.0;
+    // R02C01: did not converge, and L-err 2e-3.
+    p[3].converged = false;
+    p[3].edges = EdgeSums {
+        diff_sq: 4e-6,
+        len_sq: 1.0,
+    };
+    // R02C02: a NaN distance and a 1.5 mm gap.
+    p[4].delta_panel_max = f64::NAN;
+    p[4].gap_max = 0.0015;
+    p[4].delta_panel_avg = 0.003;
+    let r = build(&p, &molds(), &tol(), &metres());
+    (p, r)
+}
+
+#[test]
+fn pass_fail_and_failures() {
+    let (_, r) = sample();
+    let f: Vec<(&str, bool, Vec<&str>)> = r
+        .panels
+        .iter()
+        .map(|p| {
+            (
+                p.id.as_str(),
+                p.pass,
+                p.failures.iter().map(|s| s.as_str()).collect(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        f,
+        vec![
+            ("R01C01", true, vec![]),
+            ("R01C02", true, vec![]),
+            ("R01C03", false, vec!["delta_mold_max", "kink_max_deg"]),
+            ("R02C01", false, vec!["converged", "l_err"]),
+            ("R02C02", false, vec!["delta_panel_max", "gap_max_mm"]),
+        ]
+    );
+    // Every failure name is one of the documented checks.
+    for p in &r.panels {
+        for n in &p.failures {
+            assert!(CHECKS.contains(&n.as_str()), "{n}");
+        }
+    }
+    // Exactly at the limit passes; just above fails.
+    let mut edge = good("X", "F", MoldKind::Plane, 10, 1.0);
+    edge.delta_panel_max = 0.005;
+    edge.gap_max = 0.001;
+    let r1 = build(&[edge.clone()], &molds(), &tol(), &metres());
+    assert!(r1.panels[0].pass, "{:?}", r1.panels[0].failures);
+    edge.gap_max = 0.001 * (1.0 + 1e-9);
+    let r2 = build(&[edge], &molds(), &tol(), &metres());
+    assert_eq!(r2.panels[0].failures, vec!["gap_max_mm".to_string()]);
+}
+
+#[test]
+fn summary_aggregation() {
+    let (p, r) = sample();
+    let s = &r.summary;
+    assert_eq!((s.panels, s.molds), (5, 3));
+    assert_eq!((s.flat, s.positive, s.negative), (1, 2, 2));
+    assert_eq!((s.failed, s.pass), (3, false));
+    // Maxima in mm; the NaN distance propagates to the summary maximum.
+    assert!(s.delta_panel_max.is_nan());
+    assert!((s.delta_mold_max - 0.6).abs() < 1e-12);
+    assert!((s.kink_max_deg - 3.0).abs() < 1e-12);
+    assert!((s.gap_max_mm - 1.5).abs() < 1e-12);
+    // Vertex-weighted averages: weights 100, 300, 100, 100, 400 of 1000.
+    let dp_avg = (0.001 * 600.0 + 0.003 * 400.0) / 1000.0 * 1000.0;
+    assert!(
+        (s.delta_panel_avg - dp_avg).abs() < 1e-12,
+        "{}",
+        s.delta_panel_avg
+    );
+    assert!((s.delta_mold_avg - 0.1).abs() < 1e-12);
+    // _rel: divided by the mean panel diagonal (2+4+2+2+2)/5 = 2.4 m.
+    assert!((s.normalization_mm - 2400.0).abs() < 1e-9);
+    assert!((s.delta_mold_max_rel - 0.0006 / 2.4).abs() < 1e-15);
+    assert!((s.delta_panel_avg_rel - dp_avg / 1000.0 / 2.4).abs() < 1e-15);
+    assert!((s.delta_mold_avg_rel - 0.0001 / 2.4).abs() < 1e-15);
+    assert!((r.panels[1].delta_mold_avg_rel - 0.0001 / 2.4).abs() < 1e-15);
+    // L-err over all edges: sqrt((4·1e-8 + 4e-6) / 5), not the mean of ratios.
+    let l = ((4.0 * 1e-8 + 4e-6) / 5.0f64).sqrt();
+    assert!((s.l_err - l).abs() < 1e-15, "{} vs {l}", s.l_err);
+    assert!((r.panels[0].l_err - 1e-4).abs() < 1e-15);
+    assert!((r.panels[3].l_err - 2e-3).abs() < 1e-15);
+    // Panel values converted to mm.
+    assert!((r.panels[0].delta_panel_max - 2.0).abs() < 1e-12);
+    assert!((r.panels[4].gap_max_mm - 1.5).abs() < 1e-12);
+    // Molds: radius in mm, panels listed in panel order.
+    assert_eq!(r.molds[1].radius_mm, Some(10000.0));
+    assert_eq!(r.molds[0].radius_mm, None);
+    assert_eq!(r.molds[1].panels, vec!["R01C02", "R01C03"]);
+    assert_eq!(r.molds[2].panels, vec!["R02C01", "R02C02"]);
+    // All passing: summary passes.
+    let ok: Vec<PanelMeasure> = p[..2].to_vec();
+    let r = build(&ok, &molds(), &tol(), &metres());
+    assert!(r.summary.pass && r.summary.failed == 0);
+}
+
+#[test]
+fn edge_sums_from_grids() {
+    let m = Grid::from_fn(8, 6, (0.0, 1.0), (0.0, 2.0), |u, v| {
+        Vec3::new(u, v, 0.3 * u * v)
+    });
+    let mp = m.map(|p| p * 1.001);
+    let e = EdgeSums::from_grids(&m, &mp);
+    assert!((e.l_err() - 1e-3).abs() < 1e-12, "{}", e.l_err());
+    // Two panels with different errors aggregate as one edge set.
+    let mq = m.map(|p| p * 1.003);
+    let e2 = EdgeSums::from_grids(&m, &mq);
+    let both = e.add(&e2);
+    let expect = ((1e-6 + 9e-6) / 2.0f64).sqrt();
+    assert!((both.l_err() - expect).abs() < 1e-12);
+    assert_eq!(EdgeSums::from_grids(&m, &m).l_err(), 0.0);
+}
+
+const SUMMARY_KEYS: [&str; 19] = [
+    "panels",
+    "molds",
+    "flat",
+    "positive",
+    "negative",
+    "delta_panel_max",
+    "delta_panel_avg",
+    "delta_mold_max",
+    "delta_mold_avg",
+    "delta_panel_max_rel",
+    "delta_panel_avg_rel",
+    "delta_mold_max_rel",
+    "delta_mold_avg_rel",
+    "l_err",
+    "kink_max_deg",
+    "gap_max_mm",
+    "failed",
+    "pass",
+    "normalization_mm",
+];
+const MOLD_KEYS: [&str; 6] = ["id", "kind", "curvature", "radius_mm", "panels", "stl"];
+const PANEL_KEYS: [&str; 20] = [
+    "id",
+    "mold",
+    "kind",
+    "k_mean",
+    "delta_panel_max",
+    "delta_panel_avg",
+    "delta_mold_max",
+    "delta_mold_avg",
+    "delta_panel_max_rel",
+    "delta_panel_avg_rel",
+    "delta_mold_max_rel",
+    "delta_mold_avg_rel",
+    "l_err",
+    "kink_max_deg",
+    "gap_max_mm",
+    "iterations",
+    "converged",
+    "pass",
+    "failures",
+    "dxf",
+];
+
+fn keys(v: &serde_json::Value) -> Vec<String> {
+    v.as_object().expect("object").keys().cloned().collect()
+}
+
+#[test]
+fn json_keys_as_issue_lists() {
+    let (mut p, with_nan) = sample();
+    p[4].delta_panel_max = 0.007;
+    let r = build(&p, &molds(), &tol(), &metres());
+    let text = to_json(&r);
+    assert_eq!(text, to_json(&r), "deterministic text");
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    for k in ["summary", "tolerances", "units", "molds", "panels"] {
+        assert!(v.get(k).is_some(), "top-level key {k}");
+    }
+    let s = keys(&v["summary"]);
+    for k in SUMMARY_KEYS {
+        assert!(s.contains(&k.to_string()), "summary.{k} missing");
+    }
+    assert_eq!(v["molds"].as_array().unwrap().len(), 3);
+    for m in v["molds"].as_array().unwrap() {
+        let mk = keys(m);
+        for k in MOLD_KEYS {
+            assert!(mk.contains(&k.to_string()), "molds[].{k} missing");
+        }
+    }
+    assert_eq!(v["panels"].as_array().unwrap().len(), 5);
+    for p in v["panels"].as_array().unwrap() {
+        let pk = keys(p);
+        for k in PANEL_KEYS {
+            assert!(pk.contains(&k.to_string()), "panels[].{k} missing");
+        }
+    }
+    // Types and values that consumers rely on.
+    assert_eq!(v["summary"]["pass"], serde_json::json!(false));
+    assert_eq!(v["summary"]["failed"], serde_json::json!(3));
+    assert_eq!(v["molds"][1]["kind"], serde_json::json!("sphere"));
+    assert_eq!(v["molds"][0]["kind"], serde_json::json!("plane"));
+    assert_eq!(v["molds"][0]["stl"], serde_json::Value::Null);
+    assert_eq!(v["molds"][1]["stl"], serde_json::json!("molds/S1.stl"));
+    assert_eq!(
+        v["molds"][2]["panels"],
+        serde_json::json!(["R02C01", "R02C02"])
+    );
+    assert_eq!(v["panels"][3]["converged"], serde_json::json!(false));
+    assert_eq!(v["panels"][0]["dxf"], serde_json::json!("cut/R01C01.dxf"));
+    assert_eq!(
+        v["panels"][2]["delta_mold_max"].as_f64(),
+        Some(r.panels[2].delta_mold_max)
+    );
+    assert_eq!(v["tolerances"]["gap_max_mm"].as_f64(), Some(1.0));
+    // Key order in the text is the struct order (the issue's order).
+    let summary_text =
+        &text[text.find("\"summary\"").unwrap()..text.find("\"tolerances\"").unwrap()];
+    let pos: Vec<usize> = SUMMARY_KEYS
+        .iter()
+        .map(|k| summary_text.find(&format!("\"{k}\":")).unwrap())
+        .collect();
+    assert!(
+        pos.windows(2).all(|w| w[0] < w[1]),
+        "summary keys out of order"
+    );
+    // Round trip: equal values; with a NaN (written as null) equal bytes.
+    let back = from_json(&text, Path::new("report.json")).unwrap();
+    assert_eq!(back, r);
+    let nan_text = to_json(&with_nan);
+    assert!(nan_text.contains("\"delta_panel_max\": null"));
+    let back = from_json(&nan_text, Path::new("report.json")).unwrap();
+    assert!(back.summary.delta_panel_max.is_nan());
+    assert_eq!(to_json(&back), nan_text);
+}
+
+#[test]
+fn csv_header_and_rows() {
+    let (_, r) = sample();
+    let text = to_csv(&r);
+    let mut rd = csv::Reader::from_reader(text.as_bytes());
+    let header: Vec<String> = rd.headers().unwrap().iter().map(String::from).collect();
+    assert_eq!(header, CSV_HEADER.to_vec());
+    for k in PANEL_KEYS {
+        assert!(header.contains(&k.to_string()), "csv column {k} missing");
+    }
+    let rows: Vec<csv::StringRecord> = rd.records().map(|r| r.unwrap()).collect();
+    assert_eq!(rows.len(), r.panels.len());
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    for (row, p) in rows.iter().zip(&r.panels) {
+        assert_eq!(&row[col("id")], p.id);
+        assert_eq!(row[col("pass")].parse::<bool>().unwrap(), p.pass);
+        assert_eq!(row[col("l_err")].parse::<f64>().unwrap(), p.l_err);
+        assert_eq!(row[col("gap_max_mm")].parse::<f64>().unwrap(), p.gap_max_mm);
+        assert_eq!(row[col("failures")], p.failures.join(";"));
+    }
+    // The NaN distance is an empty field, not a made-up number.
+    assert_eq!(&rows[4][col("delta_panel_max")], "");
+    assert_eq!(&rows[2][col("kind")], "sphere");
+}
+
+/// A planar `n × n` panel spanning `[0, s]²` in the frame (origin, e1, e2).
+fn planar(n: usize, m: usize, o: Vec3, e1: Vec3, e2: Vec3, s: f64) -> Grid {
+    Grid::from_fn(n, m, (0.0, s), (0.0, s), |u, v| o + e1 * u + e2 * v)
+}
+
+#[test]
+fn seam_kink_ten_degrees() {
+    let a10 = 10f64.to_radians();
+    // A in z = 0 on x ∈ [-1, 0]; B folded 10° about the y axis at x = 0.
+    let a = planar(11, 11, Vec3::new(-1.0, 0.0, 0.0), Vec3::x(), Vec3::y(), 1.0);
+    let b = planar(
+        11,
+        11,
+        Vec3::zeros(),
+        Vec3::new(a10.cos(), 0.0, a10.sin()),
+        Vec3::y(),
+        1.0,
+    );
+    let s = seams(&[a.clone(), b.clone()], &SeamOptions::default());
+    assert_eq!(s.seams.len(), 1);
+    assert_eq!((s.seams[0].a, s.seams[0].b), (0, 1));
+    assert_eq!(s.seams[0].edges, 20, "10 seam edges on each side");
+    for k in &s.kink_max_deg {
+        assert!((k - 10.0).abs() < 0.01, "kink {k}");
+    }
+    assert!(s.gap_max.iter().all(|&g| g < 1e-12));
+
+    // Opposite winding (B transposed) and a finer resampling of B along the
+    // seam: still one seam, still 10°.
+    let bt = Grid::from_fn(17, 9, (0.0, 1.0), (0.0, 1.0), |u, v| {
+        Vec3::new(v * a10.cos(), u, v * a10.sin())
+    });
+    let s = seams(&[a.clone(), bt], &SeamOptions::default());
+    assert_eq!(s.seams.len(), 1);
+    assert!(
+        (s.kink_max_deg[0] - 10.0).abs() < 0.01,
+        "{}",
+        s.kink_max_deg[0]
+    );
+    assert!(s.gap_max[0] < 1e-12, "{}", s.gap_max[0]);
+}
+
+#[test]
+fn seam_known_gap() {
+    // B coplanar with A but lifted by 2 mm (panels in metres): gap 0.002.
+    let a = planar(11, 11, Vec3::new(-1.0, 0.0, 0.0), Vec3::x(), Vec3::y(), 1.0);
+    let b = planar(
+        11,
+        11,
+        Vec3::new(0.0, 0.0, 0.002),
+        Vec3::x(),
+        Vec3::y(),
+        1.0,
+    );
+    let s = seams(&[a, b], &SeamOptions::default());
+    assert_eq!(s.seams.len(), 1);
+    assert!((s.gap_max[0] - 0.002).abs() < 1e-12, "{}", s.gap_max[0]);
+    assert!((s.gap_max[1] - 0.002).abs() < 1e-12);
+    assert!(s.kink_max_deg[0] < 1e-9);
+
+    // B pulled apart in the plane by 3 mm: gap 0.003 (between the boundaries).
+    let a = planar(11, 11, Vec3::new(-1.0, 0.0, 0.0), Vec3::x(), Vec3::y(), 1.0);
+    let b = planar(
+        11,
+        11,
+        Vec3::new(0.003, 0.0, 0.0),
+        Vec3::x(),
+        Vec3::y(),
+        1.0,
+    );
+    let s = seams(&[a, b], &SeamOptions::default());
+    assert!((s.gap_max[0] - 0.003).abs() < 1e-12, "{}", s.gap_max[0]);
+
+    // Far apart (10 cm, more than a quarter edge): not neighbours.
+    let a = planar(11, 11, Vec3::new(-1.0, 0.0, 0.0), Vec3::x(), Vec3::y(), 1.0);
+    let b = planar(11, 11, Vec3::new(0.1, 0.0, 0.0), Vec3::x(), Vec3::y(), 1.0);
+    let s = seams(&[a, b], &SeamOptions::default());
+    assert!(s.seams.is_empty());
+}
+
+#[test]
+fn seam_corner_contact_is_not_a_seam() {
+    // A 2 × 2 layout of a cylinder split at the same parameter lines: four
+    // seams (the two diagonal pairs meet at one point only). The kink at a
+    // seam is the angle between neighbouring boundary faces, here the angle
+    // subtended by one face across the seam on the radius-5 cylinder.
+    let r = 5.0;
+    let n = 9;
+    let piece = |i: usize, j: usize| {
+        let (t0, y0) = (i as f64 * 0.2, j as f64 * 1.0);
+        Grid::from_fn(n, n, (t0, t0 + 0.2), (y0, y0 + 1.0), |t, y| {
+            Vec3::new(r * t.sin(), y, r * t.cos())
+        })
+    };
+    let panels = vec![piece(0, 0), piece(0, 1), piece(1, 0), piece(1, 1)];
+    let s = seams(&panels, &SeamOptions::default());
+    let pairs: Vec<(usize, usize)> = s.seams.iter().map(|s| (s.a, s.b)).collect();
+    assert_eq!(pairs, vec![(0, 1), (0, 2), (1, 3), (2, 3)]);
+    // Across the t-seam the boundary faces' normals differ by one face step
+    // in t (0.2/8 rad); across the y-seam the faces are parallel in t.
+    let step = (0.2f64 / 8.0).to_degrees();
+    let across_t = &s.seams[1];
+    assert!(
+        (across_t.kink_max_deg - step).abs() < 1e-9,
+        "{}",
+        across_t.kink_max_deg
+    );
+    assert!(
+        s.seams[0].kink_max_deg < 1e-9,
+        "{}",
+        s.seams[0].kink_max_deg
+    );
+    assert!(s.gap_max.iter().all(|&g| g < 1e-12));
+}
+
+#[test]
+fn html_page_content() {
+    let (_, mut r) = sample();
+    r.panels[0].id = "<script>alert('x')</script>&".into();
+    let outlines: Vec<Vec<Vec3>> = (0..r.panels.len())
+        .map(|i| {
+            let g = planar(
+                5,
+                5,
+                Vec3::new(i as f64 * 1.0, 0.0, 0.0),
+                Vec3::x(),
+                Vec3::y(),
+                1.0,
+            );
+            g.boundary_loop().iter().map(|&k| g.pts[k]).collect()
+        })
+        .collect();
+    let page = html::render(&r, &outlines);
+    assert_eq!(page, html::render(&r, &outlines), "deterministic");
+    assert!(page.starts_with("<!DOCTYPE html>"));
+    assert!(page.contains("FAIL — 3 of 5 panels outside tolerance"));
+    // Escaped, never raw.
+    assert!(!page.contains("<script>alert"));
+    assert!(page.contains("&lt;script&gt;alert(&#39;x&#39;)&lt;/script&gt;&amp;"));
+    // Self-contained: no external resources.
+    for bad in ["src=", "href=", "@import", "url("] {
+        assert!(
+            !page.contains(bad),
+            "page refers to an external resource: {bad}"
+        );
+    }
+    // Two maps with a polygon per panel, three tolerance histograms.
+    assert_eq!(page.matches("<polygon").count(), 2 * r.panels.len());
+    assert_eq!(page.matches("class=\"hist\"").count(), 5);
+    assert!(page.contains(html::COLOR_SPHERE) && page.contains(html::COLOR_PSEUDOSPHERE));
+    // Failing panels first in the table, then by id.
+    let table = &page[page.find("<h2>Panels</h2>").unwrap()..];
+    let at = |id: &str| table.find(&format!(">{id}<")).unwrap();
+    assert!(at("R01C03") < at("R02C01"));
+    assert!(at("R02C01") < at("R02C02"));
+    assert!(at("R02C02") < at("R01C02"));
+    // A passing report says so.
+    let ok = build(
+        &[good("A", "F", MoldKind::Plane, 4, 1.0)],
+        &molds(),
+        &tol(),
+        &metres(),
+    );
+    let page = html::render(&ok, &[]);
+    assert!(page.contains("PASS — all 1 panels within tolerance"));
+}
