@@ -518,3 +518,58 @@ fn html_page_content() {
     let page = html::render(&ok, &[]);
     assert!(page.contains("PASS — all 1 panels within tolerance"));
 }
+
+#[test]
+fn seams_of_a_full_layout() {
+    // 20 × 20 panels of 32 × 32 vertices split at the same parameter lines
+    // of a wave roof: exactly the 2·20·19 edge-sharing pairs, no gap, and
+    // kinks no larger than the largest angle between neighbouring faces of
+    // the underlying fine grid.
+    let (n, res) = (20usize, 32usize);
+    let f = |x: f64, y: f64| Vec3::new(x, y, 2.0 * (x * 0.3).sin() * (y * 0.2).cos());
+    let mut panels = Vec::new();
+    for r in 0..n {
+        for c in 0..n {
+            let (x0, y0) = (c as f64 * 2.0, r as f64 * 2.0);
+            panels.push(Grid::from_fn(res, res, (x0, x0 + 2.0), (y0, y0 + 2.0), f));
+        }
+    }
+    let t = std::time::Instant::now();
+    let s = seams(&panels, &SeamOptions::default());
+    eprintln!(
+        "seams of {} panels of {res}×{res}: {:?}",
+        panels.len(),
+        t.elapsed()
+    );
+    assert_eq!(s.seams.len(), 2 * n * (n - 1));
+    for seam in &s.seams {
+        let (ra, ca, rb, cb) = (seam.a / n, seam.a % n, seam.b / n, seam.b % n);
+        assert_eq!(ra.abs_diff(rb) + ca.abs_diff(cb), 1, "{seam:?}");
+        assert_eq!(seam.edges, 2 * (res - 1));
+    }
+    assert!(s.gap_max.iter().all(|&g| g < 1e-12));
+    // Oracle: largest angle between faces adjacent across any grid line of
+    // the whole surface sampled at the panels' spacing.
+    let h = 2.0 / (res - 1) as f64;
+    let normal = |x: f64, y: f64| {
+        let g = Grid::from_fn(2, 2, (x, x + h), (y, y + h), f);
+        g.face_normal(g.face(0, 0))
+    };
+    let mut oracle: f64 = 0.0;
+    for k in 1..n {
+        let seam_x = k as f64 * 2.0;
+        for j in 0..(n * (res - 1)) {
+            let y = j as f64 * h;
+            let (a, b) = (normal(seam_x - h, y), normal(seam_x, y));
+            oracle = oracle.max(a.angle(&b).to_degrees());
+            let (a, b) = (normal(y, seam_x - h), normal(y, seam_x));
+            oracle = oracle.max(a.angle(&b).to_degrees());
+        }
+    }
+    let kmax = s.kink_max_deg.iter().copied().fold(0.0, f64::max);
+    eprintln!("kink max {kmax:.6}° (oracle {oracle:.6}°)");
+    assert!(
+        (kmax - oracle).abs() < 1e-6 * oracle.max(1.0),
+        "{kmax} vs {oracle}"
+    );
+}
