@@ -48,15 +48,16 @@ pub struct Tolerances {
 }
 
 impl Default for Tolerances {
-    /// Façade-workshop defaults: 5 mm to the design, 0.5 mm to the mold,
-    /// L-err 1e-3 (the paper's worst model is 1.6e-3), 2° kinks, 1 mm gaps.
+    /// The defaults of the config's `[tolerance]`: 10 mm to the design,
+    /// 0.5 mm to the mold, L-err 1e-3 (the paper's worst model is 1.6e-3),
+    /// 2° kinks, 5 mm gaps.
     fn default() -> Self {
         Tolerances {
-            delta_panel_max_mm: 5.0,
+            delta_panel_max_mm: 10.0,
             delta_mold_max_mm: 0.5,
             l_err_max: 1e-3,
             kink_max_deg: 2.0,
-            gap_max_mm: 1.0,
+            gap_max_mm: 5.0,
         }
     }
 }
