@@ -625,7 +625,7 @@ pub fn render(report: &Report, outlines: &[Vec<Vec3>]) -> String {
         h.push_str("</tr>");
     }
     h.push_str("</tbody></table>");
-    let _ = write!(h, "<script>{SCRIPT}</script></body></html>\n");
+    let _ = writeln!(h, "<script>{SCRIPT}</script></body></html>");
     h
 }
 

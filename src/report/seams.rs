@@ -242,9 +242,9 @@ pub fn seams(panels: &[Grid], opts: &SeamOptions) -> Seams {
             let dist_to =
                 |t: usize, b: usize| matched[t].iter().find(|(bb, _)| *bb == b).map(|&(_, d)| d);
             let mut out: BTreeMap<usize, Side> = BTreeMap::new();
-            for t in 0..m {
+            for (t, here) in matched.iter().enumerate() {
                 let t1 = (t + 1) % m;
-                for &(b, d0) in &matched[t] {
+                for &(b, d0) in here {
                     let Some(d1) = dist_to(t1, b) else { continue };
                     // A seam edge: its face normal against B's boundary face
                     // at the point of B closest to the edge midpoint.
