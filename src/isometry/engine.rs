@@ -149,73 +149,109 @@ impl Report {
 
 const NONE: u32 = u32::MAX;
 
-/// `JᵀJ`'s pattern for one list of term patterns, with the scatter maps and
-/// the symbolic Cholesky factorization.
-struct Pattern {
-    /// The term patterns this was built for (row pointers and columns of all terms).
-    key_ptr: Vec<usize>,
-    key_cols: Vec<usize>,
-    /// Per Jacobian entry: its index in the row's list of distinct free columns.
+/// Rows are grouped for assembly: a run of consecutive rows whose free
+/// columns are all columns of one of its rows (e.g. the three residuals of
+/// one face, or the three coordinates of one tangential-fairness triple).
+/// A group accumulates its dense block `Σ w g gᵀ` locally and scatters it
+/// once, so the pattern is unchanged and the scatter traffic drops.
+const GROUP_LOOKAHEAD: usize = 8;
+const GROUP_MAX_COLS: usize = 32;
+
+/// How many patterns a solver keeps.
+const MAX_PATTERNS: usize = 4;
+
+/// Supernode amalgamation thresholds (faer's defaults).
+const RELAX: &[(usize, f64)] = &[(4, 1.0), (16, 0.8), (48, 0.1), (usize::MAX, 0.05)];
+
+/// Row groups and their column unions over some numbering of the free
+/// variables, and the lower-triangular CSC pattern of `JᵀJ` they induce.
+struct Structure {
+    /// Per Jacobian entry: position in its group's union, or `NONE` if fixed.
     ent_local: Vec<u32>,
-    /// Row `k`'s distinct free columns are `dist_col[dist_ptr[k]..dist_ptr[k+1]]`.
-    dist_ptr: Vec<usize>,
-    dist_col: Vec<u32>,
-    /// Row `k`'s pair slots start at `slot_ptr[k]`: pairs `(p, q ≤ p)` in order.
-    slot_ptr: Vec<usize>,
+    /// Group `g` owns rows `grp_row[g]..grp_row[g+1]`, union columns
+    /// `union_col[grp_col[g]..grp_col[g+1]]`, slots from `grp_slot[g]`.
+    grp_row: Vec<usize>,
+    grp_col: Vec<usize>,
+    grp_slot: Vec<usize>,
+    union_col: Vec<u32>,
+    /// Per group, the lower-triangle pairs `(p, q ≤ p)` of its union.
     slots: Vec<u32>,
-    /// Lower-triangular CSC pattern of `JᵀJ` over free variables.
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
     diag_slot: Vec<usize>,
-    symbolic: SymbolicCholesky<usize>,
-    l_values: Vec<f64>,
-    mem: MemBuffer,
 }
 
-impl Pattern {
-    fn matches(&self, rows: &Rows) -> bool {
-        self.key_ptr == rows.ptr && self.key_cols == rows.cols
-    }
-
-    fn build(
-        rows: &Rows,
-        reduced: &[u32],
-        n_free: usize,
-        order: Option<&[usize]>,
-    ) -> Result<Pattern> {
+impl Structure {
+    fn build(rows: &Rows, reduced: &[u32], n_free: usize) -> Result<Structure> {
         let n_rows = rows.len();
-        let mut ent_local = vec![NONE; rows.cols.len()];
-        let mut dist_ptr = Vec::with_capacity(n_rows + 1);
-        let mut dist_col: Vec<u32> = Vec::with_capacity(rows.cols.len());
-        dist_ptr.push(0);
+        // Distinct free columns per row.
+        let mut rcols: Vec<Vec<u32>> = Vec::with_capacity(n_rows);
         for k in 0..n_rows {
-            let start = dist_col.len();
-            for e in rows.ptr[k]..rows.ptr[k + 1] {
-                let c = reduced[rows.cols[e]];
-                if c == NONE {
-                    continue;
-                }
-                let local = match dist_col[start..].iter().position(|&d| d == c) {
-                    Some(p) => p,
-                    None => {
-                        dist_col.push(c);
-                        dist_col.len() - 1 - start
-                    }
-                };
-                ent_local[e] = local as u32;
-            }
-            dist_ptr.push(dist_col.len());
+            let mut d: Vec<u32> = rows.cols[rows.ptr[k]..rows.ptr[k + 1]]
+                .iter()
+                .map(|&c| reduced[c])
+                .filter(|&c| c != NONE)
+                .collect();
+            d.sort_unstable();
+            d.dedup();
+            rcols.push(d);
         }
+        // Greedy grouping with a short lookahead.
+        let mut grp_row = vec![0];
+        let mut grp_col = vec![0];
+        let mut union_col: Vec<u32> = Vec::new();
+        let mut ent_local = vec![NONE; rows.cols.len()];
+        let mut k = 0;
+        let mut uni: Vec<u32> = Vec::new();
+        while k < n_rows {
+            let mut best = k;
+            uni.clear();
+            uni.extend_from_slice(&rcols[k]);
+            let mut widest = rcols[k].len();
+            for e in k + 1..(k + GROUP_LOOKAHEAD).min(n_rows) {
+                uni.extend_from_slice(&rcols[e]);
+                uni.sort_unstable();
+                uni.dedup();
+                if uni.len() > GROUP_MAX_COLS {
+                    break;
+                }
+                widest = widest.max(rcols[e].len());
+                if widest == uni.len() {
+                    best = e;
+                }
+            }
+            let start = union_col.len();
+            for r in &rcols[k..=best] {
+                union_col.extend_from_slice(r);
+            }
+            union_col[start..].sort_unstable();
+            let mut u: Vec<u32> = union_col[start..].to_vec();
+            u.dedup();
+            union_col.truncate(start);
+            union_col.extend_from_slice(&u);
+            for row in k..=best {
+                for e in rows.ptr[row]..rows.ptr[row + 1] {
+                    let c = reduced[rows.cols[e]];
+                    if c != NONE {
+                        ent_local[e] = u.binary_search(&c).expect("column in union") as u32;
+                    }
+                }
+            }
+            grp_row.push(best + 1);
+            grp_col.push(union_col.len());
+            k = best + 1;
+        }
+        drop(rcols);
+        let n_groups = grp_row.len() - 1;
 
-        // Column sets of the lower triangle (row ≥ col), plus the full diagonal
-        // so that damping always has a slot.
+        // Lower-triangle pattern, plus the whole diagonal (damping).
         let mut col_rows: Vec<Vec<usize>> = (0..n_free).map(|c| vec![c]).collect();
-        for k in 0..n_rows {
-            let d = &dist_col[dist_ptr[k]..dist_ptr[k + 1]];
-            for p in 0..d.len() {
-                for q in 0..=p {
-                    let (a, b) = (d[p] as usize, d[q] as usize);
-                    col_rows[a.min(b)].push(a.max(b));
+        for g in 0..n_groups {
+            let u = &union_col[grp_col[g]..grp_col[g + 1]];
+            for p in 0..u.len() {
+                for &q in &u[..=p] {
+                    // u is sorted: u[p] ≥ q.
+                    col_rows[q as usize].push(u[p] as usize);
                 }
             }
         }
@@ -236,53 +272,191 @@ impl Pattern {
             let s = &row_idx[col_ptr[c]..col_ptr[c + 1]];
             (col_ptr[c] + s.binary_search(&r).expect("slot in pattern")) as u32
         };
-        let mut slot_ptr = Vec::with_capacity(n_rows + 1);
+        let mut grp_slot = Vec::with_capacity(n_groups + 1);
         let mut slots = Vec::new();
-        for k in 0..n_rows {
-            slot_ptr.push(slots.len());
-            let d = &dist_col[dist_ptr[k]..dist_ptr[k + 1]];
-            for p in 0..d.len() {
-                for q in 0..=p {
-                    let (a, b) = (d[p] as usize, d[q] as usize);
-                    slots.push(find(a.max(b), a.min(b)));
+        for g in 0..n_groups {
+            grp_slot.push(slots.len());
+            let u = &union_col[grp_col[g]..grp_col[g + 1]];
+            for p in 0..u.len() {
+                for &q in &u[..=p] {
+                    slots.push(find(u[p] as usize, q as usize));
                 }
             }
         }
-        slot_ptr.push(slots.len());
+        grp_slot.push(slots.len());
         let diag_slot = (0..n_free).map(|c| find(c, c) as usize).collect();
+        Ok(Structure {
+            ent_local,
+            grp_row,
+            grp_col,
+            grp_slot,
+            union_col,
+            slots,
+            col_ptr,
+            row_idx,
+            diag_slot,
+        })
+    }
 
-        let sym = SymbolicSparseColMatRef::new_checked(n_free, n_free, &col_ptr, None, &row_idx);
-        // A caller-given elimination order (full variable indices, e.g. a
-        // nested dissection of the grid), restricted to the free variables.
-        let perm = order.map(|o| {
-            let mut fwd: Vec<usize> = o
-                .iter()
-                .filter(|&&v| v < reduced.len() && reduced[v] != NONE)
-                .map(|&v| reduced[v] as usize)
-                .collect();
-            let mut seen = vec![false; n_free];
-            fwd.retain(|&v| !std::mem::replace(&mut seen[v], true));
-            fwd.extend((0..n_free).filter(|&v| !seen[v]));
-            let mut inv = vec![0usize; n_free];
-            for (i, &v) in fwd.iter().enumerate() {
-                inv[v] = i;
+    fn symbolic(&self, n: usize) -> SymbolicSparseColMatRef<'_, usize> {
+        debug_assert_eq!(self.col_ptr.len(), n + 1);
+        // SAFETY: built by `Structure::build`: `col_ptr` is non-decreasing
+        // from 0 to `row_idx.len()`, every column's row indices are sorted,
+        // unique and below `n` (checked once in `Pattern::build`).
+        unsafe { SymbolicSparseColMatRef::new_unchecked(n, n, &self.col_ptr, None, &self.row_idx) }
+    }
+
+    /// Scatter-add `JᵀWJ` into `a` and `JᵀWr` into `g` (both zeroed first).
+    fn assemble(&self, rows: &Rows, weights: &[f64], a: &mut [f64], g: &mut [f64]) {
+        a.iter_mut().for_each(|v| *v = 0.0);
+        g.iter_mut().for_each(|v| *v = 0.0);
+        let mut gl = [0.0f64; GROUP_MAX_COLS];
+        let mut h = [0.0f64; GROUP_MAX_COLS * (GROUP_MAX_COLS + 1) / 2];
+        for grp in 0..self.grp_row.len() - 1 {
+            let cols = &self.union_col[self.grp_col[grp]..self.grp_col[grp + 1]];
+            let u = cols.len();
+            if u == 0 {
+                continue;
             }
-            (fwd, inv)
-        });
-        let ordering = match &perm {
-            Some((fwd, inv)) => {
-                SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(fwd, inv, n_free))
+            let nh = u * (u + 1) / 2;
+            h[..nh].iter_mut().for_each(|v| *v = 0.0);
+            let mut any = false;
+            for row in self.grp_row[grp]..self.grp_row[grp + 1] {
+                let w = weights[row];
+                if w == 0.0 {
+                    continue;
+                }
+                any = true;
+                gl[..u].iter_mut().for_each(|v| *v = 0.0);
+                for e in rows.ptr[row]..rows.ptr[row + 1] {
+                    let l = self.ent_local[e];
+                    if l != NONE {
+                        gl[l as usize] += rows.vals[e];
+                    }
+                }
+                let wr = w * rows.res[row];
+                let mut s = 0;
+                for p in 0..u {
+                    let gp = gl[p];
+                    if gp == 0.0 {
+                        s += p + 1;
+                        continue;
+                    }
+                    g[cols[p] as usize] += wr * gp;
+                    let wp = w * gp;
+                    for (hq, &gq) in h[s..s + p + 1].iter_mut().zip(&gl[..=p]) {
+                        *hq += wp * gq;
+                    }
+                    s += p + 1;
+                }
             }
-            None => SymmetricOrdering::Amd,
+            if any {
+                let slots = &self.slots[self.grp_slot[grp]..self.grp_slot[grp] + nh];
+                for (&slot, &v) in slots.iter().zip(&h[..nh]) {
+                    a[slot as usize] += v;
+                }
+            }
+        }
+    }
+}
+
+/// Everything that depends on one list of term patterns: the elimination
+/// order (folded into the numbering of the free variables, so no
+/// permutation happens per factorization), the structure, the symbolic
+/// Cholesky factorization and its storage.
+struct Pattern {
+    /// The term patterns this was built for (row pointers and columns).
+    key_ptr: Vec<usize>,
+    key_cols: Vec<usize>,
+    /// Position in elimination order → full variable.
+    free: Vec<usize>,
+    st: Structure,
+    symbolic: SymbolicCholesky<usize>,
+    l_values: Vec<f64>,
+    mem: MemBuffer,
+}
+
+impl Pattern {
+    fn matches(&self, rows: &Rows) -> bool {
+        self.key_ptr == rows.ptr && self.key_cols == rows.cols
+    }
+
+    /// `fixed[v]`: variable `v` is fixed. `order`: optional elimination
+    /// order over full variables (missing free ones go last); AMD otherwise.
+    fn build(rows: &Rows, fixed: &[bool], order: Option<&[usize]>) -> Result<Pattern> {
+        let n_vars = fixed.len();
+        let mut natural = vec![NONE; n_vars];
+        let mut n_free = 0usize;
+        for (v, &f) in fixed.iter().enumerate() {
+            if !f {
+                natural[v] = n_free as u32;
+                n_free += 1;
+            }
+        }
+        // Elimination order over natural free indices.
+        let fwd: Vec<usize> = match order {
+            Some(o) => {
+                let mut seen = vec![false; n_free];
+                let mut fwd: Vec<usize> = Vec::with_capacity(n_free);
+                for &v in o {
+                    if v < n_vars && natural[v] != NONE {
+                        let f = natural[v] as usize;
+                        if !std::mem::replace(&mut seen[f], true) {
+                            fwd.push(f);
+                        }
+                    }
+                }
+                fwd.extend((0..n_free).filter(|&f| !seen[f]));
+                fwd
+            }
+            None => {
+                let st = Structure::build(rows, &natural, n_free)?;
+                let mut fwd = vec![0usize; n_free];
+                let mut inv = vec![0usize; n_free];
+                let nnz = st.row_idx.len();
+                let mut mem = MemBuffer::new(faer::sparse::linalg::amd::order_scratch::<usize>(
+                    n_free, nnz,
+                ));
+                faer::sparse::linalg::amd::order(
+                    &mut fwd,
+                    &mut inv,
+                    st.symbolic(n_free),
+                    faer::sparse::linalg::amd::Control::default(),
+                    MemStack::new(&mut mem),
+                )
+                .map_err(|e| Error::Numerical(format!("AMD ordering failed: {e:?}")))?;
+                fwd
+            }
         };
+        let mut inv = vec![0u32; n_free];
+        for (i, &f) in fwd.iter().enumerate() {
+            inv[f] = i as u32;
+        }
+        let reduced: Vec<u32> = natural
+            .iter()
+            .map(|&f| if f == NONE { NONE } else { inv[f as usize] })
+            .collect();
+        let mut free = vec![0usize; n_free];
+        for (v, &r) in reduced.iter().enumerate() {
+            if r != NONE {
+                free[r as usize] = v;
+            }
+        }
+        let st = Structure::build(rows, &reduced, n_free)?;
+        // Validate the pattern once; per-iteration views skip the checks.
+        let _ =
+            SymbolicSparseColMatRef::new_checked(n_free, n_free, &st.col_ptr, None, &st.row_idx);
+        // faer's symbolic analysis reads the upper triangle whenever no
+        // ordering is requested, whatever `side` says: hand it the
+        // transposed pattern (the numeric factorization takes the lower one).
+        let (up_ptr, up_idx) = transpose_pattern(n_free, &st.col_ptr, &st.row_idx);
         let symbolic = factorize_symbolic_cholesky(
-            sym,
-            Side::Lower,
-            ordering,
+            SymbolicSparseColMatRef::new_checked(n_free, n_free, &up_ptr, None, &up_idx),
+            Side::Upper,
+            SymmetricOrdering::Identity,
             CholeskySymbolicParams {
-                supernodal_flop_ratio_threshold: supernodal_threshold(),
                 supernodal_params: faer::sparse::linalg::SymbolicSupernodalParams {
-                    relax: Some(relax()),
+                    relax: Some(RELAX),
                 },
                 ..Default::default()
             },
@@ -292,77 +466,49 @@ impl Pattern {
             symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
             symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
         ]);
-        let mem = MemBuffer::new(req);
-        let l_values = vec![0.0; symbolic.len_val()];
         Ok(Pattern {
             key_ptr: rows.ptr.clone(),
             key_cols: rows.cols.clone(),
-            ent_local,
-            dist_ptr,
-            dist_col,
-            slot_ptr,
-            slots,
-            col_ptr,
-            row_idx,
-            diag_slot,
+            free,
+            l_values: vec![0.0; symbolic.len_val()],
+            mem: MemBuffer::new(req),
+            st,
             symbolic,
-            l_values,
-            mem,
         })
     }
+}
 
-    /// Scatter-add `JᵀWJ` into `a` and `JᵀWr` into `g` (both zeroed first).
-    fn assemble(&self, rows: &Rows, weights: &[f64], a: &mut [f64], g: &mut [f64]) {
-        a.iter_mut().for_each(|v| *v = 0.0);
-        g.iter_mut().for_each(|v| *v = 0.0);
-        let mut loc = [0.0f64; 64];
-        let mut big: Vec<f64> = Vec::new();
-        for (k, &w) in weights.iter().enumerate() {
-            let (d0, d1) = (self.dist_ptr[k], self.dist_ptr[k + 1]);
-            let d = d1 - d0;
-            if d == 0 || w == 0.0 {
-                continue;
-            }
-            let buf: &mut [f64] = if d <= loc.len() {
-                &mut loc[..d]
-            } else {
-                big.resize(d, 0.0);
-                &mut big[..]
-            };
-            buf.iter_mut().for_each(|v| *v = 0.0);
-            for e in rows.ptr[k]..rows.ptr[k + 1] {
-                let l = self.ent_local[e];
-                if l != NONE {
-                    buf[l as usize] += rows.vals[e];
-                }
-            }
-            let wr = w * rows.res[k];
-            let cols = &self.dist_col[d0..d1];
-            let mut s = self.slot_ptr[k];
-            for p in 0..d {
-                let wp = w * buf[p];
-                g[cols[p] as usize] += wr * buf[p];
-                for &bq in &buf[..=p] {
-                    a[self.slots[s] as usize] += wp * bq;
-                    s += 1;
-                }
-            }
+/// The CSC pattern of the transpose of an `n × n` CSC pattern.
+fn transpose_pattern(n: usize, col_ptr: &[usize], row_idx: &[usize]) -> (Vec<usize>, Vec<usize>) {
+    let mut count = vec![0usize; n + 1];
+    for &r in row_idx {
+        count[r + 1] += 1;
+    }
+    for i in 0..n {
+        count[i + 1] += count[i];
+    }
+    let mut next = count.clone();
+    let mut idx = vec![0usize; row_idx.len()];
+    for c in 0..n {
+        for &r in &row_idx[col_ptr[c]..col_ptr[c + 1]] {
+            idx[next[r]] = c;
+            next[r] += 1;
         }
     }
+    (count, idx)
 }
 
 /// Gauss–Newton / Levenberg–Marquardt over terms; keeps the pattern, the
 /// symbolic factorization and all work storage between calls.
 pub struct Solver {
     n_vars: usize,
-    /// Full variable index → free index, or `NONE` when fixed.
-    reduced: Vec<u32>,
-    /// Free index → full variable index.
-    free: Vec<usize>,
+    fixed: Vec<bool>,
     opts: Options,
     /// Elimination order hint over full variables (`None`: AMD).
     order: Option<Vec<usize>>,
-    pattern: Option<Pattern>,
+    /// Recently used patterns, most recent first (a driver may alternate
+    /// between term lists, e.g. with and without fairness).
+    patterns: Vec<Pattern>,
     pattern_builds: usize,
     /// Damping at the end of the last call (for `continue_damping`).
     last_mu: Option<f64>,
@@ -370,7 +516,6 @@ pub struct Solver {
     rows: Rows,
     trial: Rows,
     row_w: Vec<f64>,
-    term_start: Vec<usize>,
     jtj: Vec<f64>,
     damped: Vec<f64>,
     grad: Vec<f64>,
@@ -390,17 +535,15 @@ impl Solver {
     pub fn new(n_vars: usize, fixed: &[usize]) -> Solver {
         let mut s = Solver {
             n_vars,
-            reduced: Vec::new(),
-            free: Vec::new(),
+            fixed: vec![false; n_vars],
             opts: Options::default(),
             order: None,
-            pattern: None,
+            patterns: Vec::new(),
             pattern_builds: 0,
             last_mu: None,
             rows: Rows::new(),
             trial: Rows::new(),
             row_w: Vec::new(),
-            term_start: Vec::new(),
             jtj: Vec::new(),
             damped: Vec::new(),
             grad: Vec::new(),
@@ -411,25 +554,17 @@ impl Solver {
         s
     }
 
-    /// Change the set of fixed variables (rebuilds the pattern if it changed).
+    /// Change the set of fixed variables (drops the pattern if it changed).
     pub fn set_fixed(&mut self, fixed: &[usize]) {
-        let mut reduced = vec![0u32; self.n_vars];
+        let mut mask = vec![false; self.n_vars];
         for &f in fixed {
             assert!(f < self.n_vars, "fixed variable {f} out of range");
-            reduced[f] = NONE;
+            mask[f] = true;
         }
-        let mut free = Vec::with_capacity(self.n_vars);
-        for (i, r) in reduced.iter_mut().enumerate() {
-            if *r != NONE {
-                *r = free.len() as u32;
-                free.push(i);
-            }
+        if mask != self.fixed {
+            self.patterns.clear();
+            self.fixed = mask;
         }
-        if reduced != self.reduced {
-            self.pattern = None;
-        }
-        self.reduced = reduced;
-        self.free = free;
     }
 
     /// The options used by [`Solver::step`] (damping factor, tolerances).
@@ -441,7 +576,7 @@ impl Solver {
     /// ones go last) instead of AMD's. Drops the current pattern.
     pub fn set_ordering(&mut self, order: Option<Vec<usize>>) {
         self.order = order;
-        self.pattern = None;
+        self.patterns.clear();
     }
 
     /// Use a nested-dissection order of a `rows × cols` vertex grid whose
@@ -466,7 +601,7 @@ impl Solver {
 
     /// Number of free (unfixed) variables.
     pub fn n_free(&self) -> usize {
-        self.free.len()
+        self.fixed.iter().filter(|&&f| !f).count()
     }
 
     /// How many times a pattern and symbolic factorization were built.
@@ -477,17 +612,18 @@ impl Solver {
     /// Nonzeros of the lower triangle of `JᵀJ` and of the Cholesky factor,
     /// once a pattern exists.
     pub fn nnz(&self) -> Option<(usize, usize)> {
-        self.pattern
-            .as_ref()
-            .map(|p| (p.row_idx.len(), p.symbolic.len_val()))
+        self.patterns
+            .first()
+            .map(|p| (p.st.row_idx.len(), p.symbolic.len_val()))
     }
 
-    /// Size of the factorization once a pattern exists: supernode count and
-    /// the floating-point operations of one numeric factorization
-    /// (`w³/3 + p·w² + p²·w` per supernode of `w` columns and `p` rows below).
+    /// Size of the factorization once a pattern exists: supernode count (0
+    /// for a simplicial factorization) and the floating-point operations of
+    /// one numeric factorization (`w³/3 + p·w² + p²·w` per supernode of `w`
+    /// columns and `p` rows below it; NaN when simplicial).
     pub fn factor_stats(&self) -> Option<(usize, f64)> {
         use faer::sparse::linalg::cholesky::SymbolicCholeskyRaw;
-        let p = self.pattern.as_ref()?;
+        let p = self.patterns.first()?;
         Some(match p.symbolic.raw() {
             SymbolicCholeskyRaw::Supernodal(sn) => {
                 let mut flops = 0.0;
@@ -529,8 +665,8 @@ impl Solver {
         self.run(terms, x, opts)
     }
 
-    /// Evaluate all terms at `x` into `out`; returns the weighted energy and
-    /// per-term energies. Fills `term_start` and `row_w` as a side effect.
+    /// Evaluate all terms at `x` into the current (or trial) buffer; returns
+    /// the weighted energy and per-term energies, and sets the row weights.
     fn evaluate(&mut self, terms: &[Weighted], x: &[f64], into_trial: bool) -> Eval {
         let out = if into_trial {
             &mut self.trial
@@ -538,13 +674,11 @@ impl Solver {
             &mut self.rows
         };
         out.clear();
-        self.term_start.clear();
         self.row_w.clear();
         let mut energy = 0.0;
         let mut per = Vec::with_capacity(terms.len());
         for t in terms {
             let start = out.len();
-            self.term_start.push(start);
             t.term.eval(x, out);
             let e = out.energy_from(start);
             self.row_w.resize(out.len(), t.weight);
@@ -570,27 +704,31 @@ impl Solver {
         }
 
         let ts = Instant::now();
-        let rebuild = match &self.pattern {
-            Some(p) => !p.matches(&self.rows),
-            None => true,
-        };
-        if rebuild {
-            self.pattern = None;
-            let p = Pattern::build(
-                &self.rows,
-                &self.reduced,
-                self.free.len(),
-                self.order.as_deref(),
-            )?;
-            self.pattern_builds += 1;
-            self.jtj = vec![0.0; p.row_idx.len()];
-            self.damped = vec![0.0; p.row_idx.len()];
-            self.pattern = Some(p);
+        let hit = self.patterns.iter().position(|p| p.matches(&self.rows));
+        // Same pattern as the previous call: the damping may continue.
+        let rebuild = hit != Some(0);
+        match hit {
+            Some(0) => {}
+            Some(i) => {
+                let p = self.patterns.remove(i);
+                self.patterns.insert(0, p);
+            }
+            None => {
+                let p = Pattern::build(&self.rows, &self.fixed, self.order.as_deref())?;
+                self.pattern_builds += 1;
+                self.patterns.insert(0, p);
+                self.patterns.truncate(MAX_PATTERNS);
+            }
+        }
+        {
+            let p = &self.patterns[0];
+            self.jtj.resize(p.st.row_idx.len(), 0.0);
+            self.damped.resize(p.st.row_idx.len(), 0.0);
+            self.grad.resize(p.free.len(), 0.0);
+            self.delta.resize(p.free.len(), 0.0);
         }
         t.symbolic += ts.elapsed();
-        let nf = self.free.len();
-        self.grad.resize(nf, 0.0);
-        self.delta.resize(nf, 0.0);
+        let nf = self.grad.len();
 
         let ta = Instant::now();
         self.assemble_current();
@@ -600,8 +738,8 @@ impl Solver {
         rep.terms.push(cur.terms.clone());
 
         let max_diag = {
-            let p = self.pattern.as_ref().unwrap();
-            p.diag_slot
+            let p = &self.patterns[0];
+            p.st.diag_slot
                 .iter()
                 .map(|&s| self.jtj[s])
                 .fold(0.0f64, f64::max)
@@ -645,8 +783,9 @@ impl Solver {
                 self.solve();
                 t.solve += tsv.elapsed();
 
+                let free = &self.patterns[0].free;
                 let hnorm = self.delta.iter().map(|v| v * v).sum::<f64>().sqrt();
-                let xnorm = self.free.iter().map(|&i| x[i] * x[i]).sum::<f64>().sqrt();
+                let xnorm = free.iter().map(|&i| x[i] * x[i]).sum::<f64>().sqrt();
                 if hnorm <= o.step_tolerance * (xnorm + o.step_tolerance) {
                     rep.converged = true;
                     break 'outer;
@@ -661,7 +800,7 @@ impl Solver {
                 let ta = Instant::now();
                 self.x_trial.clear();
                 self.x_trial.extend_from_slice(x);
-                for (k, &i) in self.free.iter().enumerate() {
+                for (k, &i) in free.iter().enumerate() {
                     self.x_trial[i] += self.delta[k];
                 }
                 let xt = std::mem::take(&mut self.x_trial);
@@ -709,21 +848,20 @@ impl Solver {
     }
 
     fn assemble_current(&mut self) {
-        let p = self.pattern.as_ref().expect("pattern");
-        p.assemble(&self.rows, &self.row_w, &mut self.jtj, &mut self.grad);
+        let p = &self.patterns[0];
+        p.st.assemble(&self.rows, &self.row_w, &mut self.jtj, &mut self.grad);
     }
 
     /// Numeric Cholesky of `JᵀWJ + μI` into the pattern's storage; `false`
     /// on a non-positive pivot.
     fn factor(&mut self, mu: f64) -> bool {
-        let p = self.pattern.as_mut().expect("pattern");
+        let p = &mut self.patterns[0];
         self.damped.copy_from_slice(&self.jtj);
-        for &s in &p.diag_slot {
+        for &s in &p.st.diag_slot {
             self.damped[s] += mu;
         }
-        let n = self.free.len();
-        let sym = SymbolicSparseColMatRef::new_checked(n, n, &p.col_ptr, None, &p.row_idx);
-        let a = SparseColMatRef::new(sym, &self.damped);
+        let n = p.free.len();
+        let a = SparseColMatRef::new(p.st.symbolic(n), &self.damped);
         let stack = MemStack::new(&mut p.mem);
         p.symbolic
             .factorize_numeric_llt(
@@ -740,35 +878,16 @@ impl Solver {
 
     /// `δ = −(JᵀWJ + μI)⁻¹ JᵀWr` with the current factor.
     fn solve(&mut self) {
-        let p = self.pattern.as_mut().expect("pattern");
+        let p = &mut self.patterns[0];
         for (d, g) in self.delta.iter_mut().zip(&self.grad) {
             *d = -g;
         }
-        let n = self.free.len();
+        let n = p.free.len();
         let llt =
             faer::sparse::linalg::cholesky::LltRef::<'_, usize, f64>::new(&p.symbolic, &p.l_values);
         let rhs = MatMut::from_column_major_slice_mut(&mut self.delta, n, 1);
         let stack = MemStack::new(&mut p.mem);
         llt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, stack);
-    }
-}
-
-fn relax() -> &'static [(usize, f64)] {
-    match std::env::var("ISO_RELAX").ok().as_deref() {
-        Some("0") => &[(1, 0.0)],
-        Some("1") => &[(4, 1.0), (16, 0.8), (48, 0.1), (usize::MAX, 0.05)],
-        Some("2") => &[(8, 1.0), (32, 0.8), (96, 0.2), (usize::MAX, 0.1)],
-        Some("3") => &[(16, 1.0), (64, 0.8), (192, 0.3), (usize::MAX, 0.15)],
-        Some("4") => &[(24, 1.0), (96, 0.8), (256, 0.4), (usize::MAX, 0.2)],
-        _ => &[(4, 1.0), (16, 0.8), (48, 0.1), (usize::MAX, 0.05)],
-    }
-}
-
-fn supernodal_threshold() -> faer::sparse::linalg::SupernodalThreshold {
-    match std::env::var("ISO_SN").ok().as_deref() {
-        Some("simp") => faer::sparse::linalg::SupernodalThreshold::FORCE_SIMPLICIAL,
-        Some("super") => faer::sparse::linalg::SupernodalThreshold::FORCE_SUPERNODAL,
-        _ => faer::sparse::linalg::SupernodalThreshold::AUTO,
     }
 }
 

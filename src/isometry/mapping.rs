@@ -46,7 +46,10 @@ pub struct MappingOptions {
     pub lambda_fair: f64,
     /// Factor applied to `λ_fair` after each outer iteration (1 = constant).
     pub decay: f64,
-    /// Floor for the decayed `λ_fair`.
+    /// Once a decayed fairness weight falls below this, its term is dropped
+    /// from the energy (it no longer changes the result, and without its
+    /// couplings of vertices two apart the factorization is several times
+    /// cheaper). 0 keeps the terms forever.
     pub lambda_fair_min: f64,
     /// With tangential fairness: an additional plain-fairness weight for the
     /// first rounds (tangential fairness does not see normal zig-zags, so a
@@ -78,7 +81,7 @@ impl Default for MappingOptions {
             lambda_iso: 1.0,
             lambda_fair: 0.01,
             decay: 0.1,
-            lambda_fair_min: 1e-10,
+            lambda_fair_min: 1e-9,
             lambda_smooth: 0.01,
             smooth_decay: 0.1,
             settle_tolerance: 1e-2,
@@ -184,14 +187,14 @@ pub fn isometric_map_with(
             Some(t) => t,
             None => &plain,
         };
-        let mut terms = vec![
-            Weighted::new(o.lambda_iso, &iso),
-            Weighted::new(lambda_fair, fair),
-        ];
+        let mut terms = vec![Weighted::new(o.lambda_iso, &iso)];
+        if lambda_fair > 0.0 {
+            terms.push(Weighted::new(lambda_fair, fair));
+        }
         if !targets.is_empty() {
             terms.push(Weighted::new(o.lambda_close, &close));
         }
-        if tang.is_some() && o.lambda_smooth > 0.0 {
+        if tang.is_some() && lambda_smooth > 0.0 {
             terms.push(Weighted::new(lambda_smooth, &plain));
         }
         let before = x.clone();
@@ -207,13 +210,24 @@ pub fn isometric_map_with(
             .fold(0.0, f64::max);
         let done = *r.energy.last().unwrap_or(&f64::INFINITY) <= o.energy_threshold;
         if moved <= o.settle_tolerance {
-            lambda_fair = (lambda_fair * o.decay).max(o.lambda_fair_min);
-            lambda_smooth = (lambda_smooth * o.smooth_decay).max(o.lambda_fair_min);
+            let decayed = |l: f64, d: f64| {
+                if l * d < o.lambda_fair_min {
+                    0.0
+                } else {
+                    l * d
+                }
+            };
+            lambda_fair = decayed(lambda_fair, o.decay);
+            lambda_smooth = decayed(lambda_smooth, o.smooth_decay);
         }
         if done {
             break;
         }
     }
-    let out = m.with_flat(&x).map(|p| norm.inverse(p));
+    let mut out = m.with_flat(&x).map(|p| norm.inverse(p));
+    // Fixed vertices come back bit-exact (no normalization round-off).
+    for &k in fixed {
+        out.pts[k] = start.pts[k];
+    }
     Ok((out, report))
 }

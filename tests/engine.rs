@@ -1,0 +1,163 @@
+//! The least-squares engine itself: pattern and symbolic reuse, fixed
+//! variables, damping on non-positive pivots, determinism.
+
+use isopanel::isometry::engine::{Options, Solver};
+use isopanel::isometry::mapping::{isometric_map_with, MappingOptions};
+use isopanel::isometry::terms::close::PointTerm;
+use isopanel::isometry::terms::fair::FairTerm;
+use isopanel::isometry::terms::iso::IsoTerm;
+use isopanel::isometry::{Rows, Term, Weighted};
+use isopanel::mesh::Grid;
+use isopanel::Vec3;
+
+fn panel(n: usize, bend: f64) -> Grid {
+    Grid::from_fn(n, n, (0.0, 1.0), (0.0, 1.0), |u, v| {
+        Vec3::new(
+            u,
+            v,
+            bend * (u - 0.5) * (v - 0.5) + 0.02 * (3.0 * u).sin() * v,
+        )
+    })
+}
+
+#[test]
+fn one_symbolic_factorization_serves_outer_iterations_and_panels_of_one_size() {
+    let mut solver = Solver::new(3 * 16 * 16, &[]);
+    let o = MappingOptions {
+        iterations: 6,
+        ..Default::default()
+    };
+    let mut builds = Vec::new();
+    for bend in [0.3, -0.2, 0.5] {
+        let m = panel(16, bend);
+        let start = m.map(|p| p + Vec3::new(0.0, 0.0, 0.01 * p.x * p.x));
+        let targets = vec![(0, m.pts[0] + Vec3::new(0.02, 0.0, 0.0))];
+        let (_, rep) = isometric_map_with(&mut solver, &m, &start, &targets, &[], &o).unwrap();
+        assert!(rep.iterations >= 6);
+        assert!(rep.timing.factorizations >= rep.iterations);
+        assert!(rep.timing.factorization.as_nanos() > 0 && rep.timing.assembly.as_nanos() > 0);
+        builds.push(solver.pattern_builds());
+    }
+    // One pattern per term list (with / without the decayed fairness terms),
+    // built for the first panel and reused for the others.
+    assert!(builds[0] >= 1 && builds[0] <= 3, "{builds:?}");
+    assert_eq!(
+        builds[2], builds[0],
+        "patterns rebuilt for panels of the same size: {builds:?}"
+    );
+    // Different terms (no position targets): new patterns.
+    let m = panel(16, 0.3);
+    let (_, _) =
+        isometric_map_with(&mut solver, &m, &m, &[], &[], &MappingOptions::default()).unwrap();
+    assert!(solver.pattern_builds() > builds[2]);
+}
+
+#[test]
+fn fixed_vertices_do_not_move_and_the_rest_converges() {
+    let n = 12;
+    let m = panel(n, 0.4);
+    // Start: M perturbed off isometry; fix the first row, pull nothing: the
+    // free part must return to an isometric shape while row 0 stays put.
+    let start = m.map(|p| p + Vec3::new(0.0, 0.0, 0.03 * (4.0 * p.x).sin() * p.y));
+    let fixed: Vec<usize> = (0..n).collect();
+    let mut solver = Solver::new(3 * n * n, &[]);
+    let o = MappingOptions {
+        iterations: 30,
+        ..Default::default()
+    };
+    let (mp, rep) = isometric_map_with(&mut solver, &m, &start, &[], &fixed, &o).unwrap();
+    for &k in &fixed {
+        assert_eq!(mp.pts[k], start.pts[k]);
+    }
+    let e_iso = rep.final_term("iso").unwrap();
+    assert!(e_iso < 1e-20, "E_iso {e_iso}");
+    let le = isopanel::isometry::metrics::l_err(&m, &mp);
+    assert!(le < 1e-5, "L-err {le}");
+    assert_eq!(solver.n_free(), 3 * n * (n - 1));
+}
+
+/// `r = x0 + x1 − 1`: JᵀJ is singular, so without damping the Cholesky
+/// meets a zero pivot.
+struct Sum;
+impl Term for Sum {
+    fn name(&self) -> &str {
+        "sum"
+    }
+    fn eval(&self, x: &[f64], out: &mut Rows) {
+        out.push(x[0] + x[1] - 1.0, &[(0, 1.0), (1, 1.0)]);
+    }
+}
+
+#[test]
+fn non_positive_pivots_raise_the_damping() {
+    let mut s = Solver::new(2, &[]);
+    let mut x = vec![3.0, 5.0];
+    let o = Options {
+        damping_factor: 0.0,
+        ..Default::default()
+    };
+    let r = s.minimize(&[Weighted::new(1.0, &Sum)], &mut x, &o).unwrap();
+    assert!(r.rejected > 0, "expected a rejected factorization");
+    assert!((x[0] + x[1] - 1.0).abs() < 1e-12, "{x:?}");
+    // The minimum-norm-like damped step moves both equally.
+    assert!((x[0] - x[1] + 2.0).abs() < 1e-9, "{x:?}");
+}
+
+#[test]
+fn same_input_same_bytes() {
+    let m = panel(10, 0.3);
+    let fair = FairTerm::new(10, 10, 0);
+    let iso = IsoTerm::to_reference(&m, 0);
+    let pts = PointTerm::new(vec![(0, Vec3::new(0.05, 0.0, 0.0))], 0);
+    let run = || {
+        let mut x = m.map(|p| p * 1.01).to_flat();
+        let mut s = Solver::new(x.len(), &[]);
+        let terms = [
+            Weighted::new(1.0, &iso),
+            Weighted::new(1e-3, &fair),
+            Weighted::new(1.0, &pts),
+        ];
+        let r = s
+            .minimize(
+                &terms,
+                &mut x,
+                &Options {
+                    max_iterations: 8,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+        (x, r.energy)
+    };
+    let (a, ea) = run();
+    let (b, eb) = run();
+    assert_eq!(
+        a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        b.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    );
+    assert_eq!(ea, eb);
+    // Monotone decrease of the accepted energies.
+    assert!(ea.windows(2).all(|w| w[1] <= w[0]), "{ea:?}");
+}
+
+#[test]
+fn nested_dissection_order_gives_the_same_minimizer() {
+    let m = panel(14, 0.3);
+    let start = m.map(|p| Vec3::new(p.x * 1.02, p.y, p.z * 0.8));
+    let o = MappingOptions {
+        iterations: 12,
+        ..Default::default()
+    };
+    let mut amd = Solver::new(3 * 14 * 14, &[]);
+    let mut nd = Solver::new(3 * 14 * 14, &[]);
+    nd.set_grid_ordering(14, 14, &[0], 2);
+    let (a, _) = isometric_map_with(&mut amd, &m, &start, &[], &[0, 1, 14], &o).unwrap();
+    let (b, _) = isometric_map_with(&mut nd, &m, &start, &[], &[0, 1, 14], &o).unwrap();
+    let d = a
+        .pts
+        .iter()
+        .zip(&b.pts)
+        .map(|(p, q)| (p - q).norm())
+        .fold(0.0, f64::max);
+    assert!(d < 1e-9, "orderings disagree by {d}");
+}
