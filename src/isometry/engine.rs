@@ -11,14 +11,20 @@
 //! Cholesky.
 //!
 //! Speed: the sparsity pattern of `JᵀJ` is built once per term pattern; every
-//! Jacobian row's entry pairs are mapped to slots of the CSC value array, so
-//! assembly is a scatter-add with no sorting. The symbolic factorization
-//! (fill-reducing ordering, elimination tree, supernodes) is computed once
-//! per pattern; each iteration only refactors numerically into reused
-//! storage. A [`Solver`] keeps all of that between calls, so outer-loop
-//! drivers (Algorithm 1) and panels of the same size pay for it once.
+//! Jacobian row group's entry pairs are mapped to slots of the CSC value
+//! array, so assembly is a scatter-add with no sorting. The fill-reducing
+//! order (AMD, or a caller's nested dissection) is folded into the numbering
+//! of the free variables, so no permutation happens per factorization. The
+//! symbolic factorization (elimination tree, supernodes) is computed once per
+//! pattern; each iteration only refactors numerically into reused storage. A
+//! [`Solver`] keeps a few patterns between calls, so outer-loop drivers
+//! (Algorithm 1) and panels of the same size pay for them once.
 //! Factorization and solve run with `Par::Seq`: parallelism belongs across
 //! panels, and the result is then independent of the thread count.
+//!
+//! Fixed variables are removed from the system (their Jacobian entries are
+//! dropped). A non-positive pivot (a numerically singular system) is treated
+//! like a rejected step: `μ` is raised and the factorization repeated.
 
 use std::time::{Duration, Instant};
 
@@ -759,6 +765,13 @@ impl Solver {
                 rep.converged = true;
                 break;
             }
+            if rep.iterations > 0 {
+                // Linearize at the accepted point (lazily: a driver's single
+                // step never needs it).
+                let ta = Instant::now();
+                self.assemble_current();
+                t.assembly += ta.elapsed();
+            }
             let gmax = self.grad.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             if gmax <= o.gradient_tolerance || nf == 0 {
                 rep.converged = true;
@@ -818,9 +831,6 @@ impl Solver {
                     x.copy_from_slice(&self.x_trial);
                     std::mem::swap(&mut self.rows, &mut self.trial);
                     cur = trial;
-                    let ta = Instant::now();
-                    self.assemble_current();
-                    t.assembly += ta.elapsed();
                     mu *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
                     nu = 2.0;
                     rep.iterations += 1;
