@@ -12,7 +12,7 @@ use std::hint::black_box;
 
 /// The bending problem of the isometry tests: a flat 32×32 grid with a
 /// small bump, two opposite corners pulled 0.1 towards each other.
-pub fn problem() -> (Grid, Grid, Vec<(usize, Vec3)>) {
+fn problem() -> (Grid, Grid, Vec<(usize, Vec3)>) {
     let n = 32;
     let m = Grid::from_fn(n, n, (0.0, 1.0), (0.0, 1.0), |u, v| Vec3::new(u, v, 0.0));
     let start = Grid::from_fn(n, n, (0.0, 1.0), (0.0, 1.0), |u, v| {
@@ -41,6 +41,17 @@ fn mapping(c: &mut Criterion) {
         b.iter(|| {
             black_box(isometric_map_with(&mut solver, &m, &start, &targets, &[], &o).unwrap())
         })
+    });
+    // A start close to the result: a cylinder piece with its corners pulled.
+    let cyl = Grid::from_fn(32, 32, (0.0, 1.0), (0.0, 1.0), |u, v| {
+        Vec3::new(u.sin(), v, 1.0 - u.cos())
+    });
+    let (a, b) = (0, cyl.vertex_count() - 1);
+    let d = (cyl.pts[b] - cyl.pts[a]).normalize();
+    let near = vec![(a, cyl.pts[a] + 0.05 * d), (b, cyl.pts[b] - 0.05 * d)];
+    let mut solver = Solver::new(3 * cyl.vertex_count(), &[]);
+    g.bench_function("cylinder_reused", |bch| {
+        bch.iter(|| black_box(isometric_map_with(&mut solver, &cyl, &cyl, &near, &[], &o).unwrap()))
     });
     g.finish();
 }

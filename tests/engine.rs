@@ -161,3 +161,12 @@ fn nested_dissection_order_gives_the_same_minimizer() {
         .fold(0.0, f64::max);
     assert!(d < 1e-9, "orderings disagree by {d}");
 }
+
+#[test]
+fn solver_can_move_to_a_worker_thread() {
+    fn send<T: Send>(_: &T) {}
+    let s = Solver::new(3, &[]);
+    send(&s);
+    let h = std::thread::spawn(move || s.n_free());
+    assert_eq!(h.join().unwrap(), 3);
+}

@@ -182,8 +182,8 @@ struct Structure {
     union_col: Vec<u32>,
     /// Per group, the lower-triangle pairs `(p, q ≤ p)` of its union.
     slots: Vec<u32>,
-    col_ptr: Vec<usize>,
-    row_idx: Vec<usize>,
+    col_ptr: Vec<u32>,
+    row_idx: Vec<u32>,
     diag_slot: Vec<usize>,
 }
 
@@ -214,14 +214,18 @@ impl Structure {
             uni.clear();
             uni.extend_from_slice(&rcols[k]);
             let mut widest = rcols[k].len();
-            for e in k + 1..(k + GROUP_LOOKAHEAD).min(n_rows) {
-                uni.extend_from_slice(&rcols[e]);
+            for (i, r) in rcols[k + 1..(k + GROUP_LOOKAHEAD).min(n_rows)]
+                .iter()
+                .enumerate()
+            {
+                let e = k + 1 + i;
+                uni.extend_from_slice(r);
                 uni.sort_unstable();
                 uni.dedup();
                 if uni.len() > GROUP_MAX_COLS {
                     break;
                 }
-                widest = widest.max(rcols[e].len());
+                widest = widest.max(r.len());
                 if widest == uni.len() {
                     best = e;
                 }
@@ -261,22 +265,25 @@ impl Structure {
                 }
             }
         }
-        let mut col_ptr = Vec::with_capacity(n_free + 1);
-        let mut row_idx = Vec::new();
+        let total: usize = col_rows.iter().map(|l| l.len()).sum();
+        if total >= (i32::MAX as usize) / 2 {
+            return Err(Error::Numerical("normal-equation pattern too large".into()));
+        }
+        let mut col_ptr: Vec<u32> = Vec::with_capacity(n_free + 1);
+        let mut row_idx: Vec<u32> = Vec::new();
         col_ptr.push(0);
         for list in &mut col_rows {
             list.sort_unstable();
             list.dedup();
-            row_idx.extend_from_slice(list);
-            col_ptr.push(row_idx.len());
+            row_idx.extend(list.iter().map(|&r| r as u32));
+            col_ptr.push(row_idx.len() as u32);
         }
         drop(col_rows);
-        if row_idx.len() >= NONE as usize {
-            return Err(Error::Numerical("normal-equation pattern too large".into()));
-        }
         let find = |r: usize, c: usize| -> u32 {
-            let s = &row_idx[col_ptr[c]..col_ptr[c + 1]];
-            (col_ptr[c] + s.binary_search(&r).expect("slot in pattern")) as u32
+            let (a, b) = (col_ptr[c] as usize, col_ptr[c + 1] as usize);
+            (a + row_idx[a..b]
+                .binary_search(&(r as u32))
+                .expect("slot in pattern")) as u32
         };
         let mut grp_slot = Vec::with_capacity(n_groups + 1);
         let mut slots = Vec::new();
@@ -304,7 +311,7 @@ impl Structure {
         })
     }
 
-    fn symbolic(&self, n: usize) -> SymbolicSparseColMatRef<'_, usize> {
+    fn symbolic(&self, n: usize) -> SymbolicSparseColMatRef<'_, u32> {
         debug_assert_eq!(self.col_ptr.len(), n + 1);
         // SAFETY: built by `Structure::build`: `col_ptr` is non-decreasing
         // from 0 to `row_idx.len()`, every column's row indices are sorted,
@@ -327,8 +334,8 @@ impl Structure {
             let nh = u * (u + 1) / 2;
             h[..nh].iter_mut().for_each(|v| *v = 0.0);
             let mut any = false;
-            for row in self.grp_row[grp]..self.grp_row[grp + 1] {
-                let w = weights[row];
+            let (r0, r1) = (self.grp_row[grp], self.grp_row[grp + 1]);
+            for (row, &w) in weights.iter().enumerate().take(r1).skip(r0) {
                 if w == 0.0 {
                     continue;
                 }
@@ -377,7 +384,7 @@ struct Pattern {
     /// Position in elimination order → full variable.
     free: Vec<usize>,
     st: Structure,
-    symbolic: SymbolicCholesky<usize>,
+    symbolic: SymbolicCholesky<u32>,
     l_values: Vec<f64>,
     mem: MemBuffer,
 }
@@ -417,12 +424,11 @@ impl Pattern {
             }
             None => {
                 let st = Structure::build(rows, &natural, n_free)?;
-                let mut fwd = vec![0usize; n_free];
-                let mut inv = vec![0usize; n_free];
+                let mut fwd = vec![0u32; n_free];
+                let mut inv = vec![0u32; n_free];
                 let nnz = st.row_idx.len();
-                let mut mem = MemBuffer::new(faer::sparse::linalg::amd::order_scratch::<usize>(
-                    n_free, nnz,
-                ));
+                let mut mem =
+                    MemBuffer::new(faer::sparse::linalg::amd::order_scratch::<u32>(n_free, nnz));
                 faer::sparse::linalg::amd::order(
                     &mut fwd,
                     &mut inv,
@@ -431,7 +437,7 @@ impl Pattern {
                     MemStack::new(&mut mem),
                 )
                 .map_err(|e| Error::Numerical(format!("AMD ordering failed: {e:?}")))?;
-                fwd
+                fwd.into_iter().map(|f| f as usize).collect()
             }
         };
         let mut inv = vec![0u32; n_free];
@@ -485,20 +491,20 @@ impl Pattern {
 }
 
 /// The CSC pattern of the transpose of an `n × n` CSC pattern.
-fn transpose_pattern(n: usize, col_ptr: &[usize], row_idx: &[usize]) -> (Vec<usize>, Vec<usize>) {
-    let mut count = vec![0usize; n + 1];
+fn transpose_pattern(n: usize, col_ptr: &[u32], row_idx: &[u32]) -> (Vec<u32>, Vec<u32>) {
+    let mut count = vec![0u32; n + 1];
     for &r in row_idx {
-        count[r + 1] += 1;
+        count[r as usize + 1] += 1;
     }
     for i in 0..n {
         count[i + 1] += count[i];
     }
     let mut next = count.clone();
-    let mut idx = vec![0usize; row_idx.len()];
+    let mut idx = vec![0u32; row_idx.len()];
     for c in 0..n {
-        for &r in &row_idx[col_ptr[c]..col_ptr[c + 1]] {
-            idx[next[r]] = c;
-            next[r] += 1;
+        for &r in &row_idx[col_ptr[c] as usize..col_ptr[c + 1] as usize] {
+            idx[next[r as usize] as usize] = c as u32;
+            next[r as usize] += 1;
         }
     }
     (count, idx)
@@ -751,7 +757,7 @@ impl Solver {
                 .fold(0.0f64, f64::max)
         };
         let mut mu = o.damping_factor * max_diag;
-        if !(mu > 0.0) {
+        if mu.is_nan() || mu <= 0.0 {
             mu = o.damping_factor.max(f64::MIN_POSITIVE);
         }
         if let (true, false, Some(m)) = (o.continue_damping, rebuild, self.last_mu) {
@@ -894,7 +900,7 @@ impl Solver {
         }
         let n = p.free.len();
         let llt =
-            faer::sparse::linalg::cholesky::LltRef::<'_, usize, f64>::new(&p.symbolic, &p.l_values);
+            faer::sparse::linalg::cholesky::LltRef::<'_, u32, f64>::new(&p.symbolic, &p.l_values);
         let rhs = MatMut::from_column_major_slice_mut(&mut self.delta, n, 1);
         let stack = MemStack::new(&mut p.mem);
         llt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, stack);
