@@ -6,12 +6,24 @@
 //! with its [`Report`] (one entry per outer iteration).
 //!
 //! Outer loop (the paper's rounds): refresh the tangential-fairness normals
-//! and `dψ_j` from the current `M'`, take LM steps, then "update weights"
-//! as Algorithm 1 allows: `λ_fair ← max(decay·λ_fair, floor)`. Fairness is
+//! and `dψ_j` from the current `M'`, take LM steps (the damping continues
+//! across rounds), then "update weights" as Algorithm 1 allows. Fairness is
 //! needed early (it keeps the net smooth while the shape forms) but biases
-//! the isometry (on unit-sized panels E_iso ∝ L⁴, E_fair ∝ L²), so decaying
-//! it lets the final iterate become isometric to working precision
-//! (`shared/DESIGN.md`, "What the paper's constant weights cannot do").
+//! the isometry (on unit-sized panels E_iso ∝ L⁴, E_fair ∝ L²), so once a
+//! round moved no vertex more than `settle_tolerance` the weights decay
+//! (×0.1 by default) and a term is dropped when its weight falls below
+//! `lambda_fair_min`; the final iterate is then isometric to working
+//! precision (`shared/DESIGN.md`, "What the paper's constant weights cannot
+//! do").
+//!
+//! Measured on bending a flat 32×32 grid by pulling two opposite corners
+//! 0.1 together (tests/isometry.rs): tangential fairness alone lets the net
+//! zig-zag in the normal direction (it only sees tangential second
+//! differences) and ends at L-err ~1e-2; decaying without waiting for the
+//! shape to settle crumples it (L-err ~1e-3, |K| ~ H²); dropping fairness
+//! before E_iso has converged (at λ ≥ 1e-6) leaves L-err ≥ 2e-4. The default
+//! schedule (tangential + plain smoothing 0.01, settle 1e-2, decay 0.1, drop
+//! below 1e-9) reaches L-err 6.3e-5, diagonal error 3e-10 in 25 rounds.
 //!
 //! Grids are normalized by the reference's normalization (centre at the
 //! origin, bounding-box diagonal 1) before optimizing and scaled back after,
