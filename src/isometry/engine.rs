@@ -595,7 +595,9 @@ impl Solver {
     /// copies (e.g. `M` and `M'`) sit at the variable offsets `grids`;
     /// variables outside the grids (e.g. `κ²`) are eliminated last.
     /// Separators are `width` grid lines wide (2 when fairness triples couple
-    /// vertices two apart).
+    /// vertices two apart). Measured on the 32×32 mapping pattern (iso +
+    /// fairness): AMD 49 Mflop per factorization, this order (width 2)
+    /// 68 Mflop at similar speed, so AMD stays the default.
     pub fn set_grid_ordering(&mut self, rows: usize, cols: usize, grids: &[usize], width: usize) {
         let verts = grid_nested_dissection(rows, cols, width);
         let mut order = Vec::with_capacity(3 * verts.len() * grids.len());
