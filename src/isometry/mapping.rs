@@ -6,12 +6,24 @@
 //! with its [`Report`] (one entry per outer iteration).
 //!
 //! Outer loop (the paper's rounds): refresh the tangential-fairness normals
-//! and `dψ_j` from the current `M'`, take LM steps, then "update weights"
-//! as Algorithm 1 allows: `λ_fair ← max(decay·λ_fair, floor)`. Fairness is
+//! and `dψ_j` from the current `M'`, take LM steps (the damping continues
+//! across rounds), then "update weights" as Algorithm 1 allows. Fairness is
 //! needed early (it keeps the net smooth while the shape forms) but biases
-//! the isometry (on unit-sized panels E_iso ∝ L⁴, E_fair ∝ L²), so decaying
-//! it lets the final iterate become isometric to working precision
-//! (`shared/DESIGN.md`, "What the paper's constant weights cannot do").
+//! the isometry (on unit-sized panels E_iso ∝ L⁴, E_fair ∝ L²), so once a
+//! round moved no vertex more than `settle_tolerance` the weights decay
+//! (×0.1 by default) and a term is dropped when its weight falls below
+//! `lambda_fair_min`; the final iterate is then isometric to working
+//! precision (`shared/DESIGN.md`, "What the paper's constant weights cannot
+//! do").
+//!
+//! Measured on bending a flat 32×32 grid by pulling two opposite corners
+//! 0.1 together (tests/isometry.rs): tangential fairness alone lets the net
+//! zig-zag in the normal direction (it only sees tangential second
+//! differences) and ends at L-err ~1e-2; decaying without waiting for the
+//! shape to settle crumples it (L-err ~1e-3, |K| ~ H²); dropping fairness
+//! before E_iso has converged (at λ ≥ 1e-6) leaves L-err ≥ 2e-4. The default
+//! schedule (tangential + plain smoothing 0.01, settle 1e-2, decay 0.1, drop
+//! below 1e-9) reaches L-err 6.3e-5, diagonal error 3e-10 in 25 rounds.
 //!
 //! Grids are normalized by the reference's normalization (centre at the
 //! origin, bounding-box diagonal 1) before optimizing and scaled back after,
@@ -46,7 +58,10 @@ pub struct MappingOptions {
     pub lambda_fair: f64,
     /// Factor applied to `λ_fair` after each outer iteration (1 = constant).
     pub decay: f64,
-    /// Floor for the decayed `λ_fair`.
+    /// Once a decayed fairness weight falls below this, its term is dropped
+    /// from the energy (it no longer changes the result, and without its
+    /// couplings of vertices two apart the factorization is several times
+    /// cheaper). 0 keeps the terms forever.
     pub lambda_fair_min: f64,
     /// With tangential fairness: an additional plain-fairness weight for the
     /// first rounds (tangential fairness does not see normal zig-zags, so a
@@ -78,7 +93,7 @@ impl Default for MappingOptions {
             lambda_iso: 1.0,
             lambda_fair: 0.01,
             decay: 0.1,
-            lambda_fair_min: 1e-10,
+            lambda_fair_min: 1e-9,
             lambda_smooth: 0.01,
             smooth_decay: 0.1,
             settle_tolerance: 1e-2,
@@ -184,14 +199,14 @@ pub fn isometric_map_with(
             Some(t) => t,
             None => &plain,
         };
-        let mut terms = vec![
-            Weighted::new(o.lambda_iso, &iso),
-            Weighted::new(lambda_fair, fair),
-        ];
+        let mut terms = vec![Weighted::new(o.lambda_iso, &iso)];
+        if lambda_fair > 0.0 {
+            terms.push(Weighted::new(lambda_fair, fair));
+        }
         if !targets.is_empty() {
             terms.push(Weighted::new(o.lambda_close, &close));
         }
-        if tang.is_some() && o.lambda_smooth > 0.0 {
+        if tang.is_some() && lambda_smooth > 0.0 {
             terms.push(Weighted::new(lambda_smooth, &plain));
         }
         let before = x.clone();
@@ -207,13 +222,24 @@ pub fn isometric_map_with(
             .fold(0.0, f64::max);
         let done = *r.energy.last().unwrap_or(&f64::INFINITY) <= o.energy_threshold;
         if moved <= o.settle_tolerance {
-            lambda_fair = (lambda_fair * o.decay).max(o.lambda_fair_min);
-            lambda_smooth = (lambda_smooth * o.smooth_decay).max(o.lambda_fair_min);
+            let decayed = |l: f64, d: f64| {
+                if l * d < o.lambda_fair_min {
+                    0.0
+                } else {
+                    l * d
+                }
+            };
+            lambda_fair = decayed(lambda_fair, o.decay);
+            lambda_smooth = decayed(lambda_smooth, o.smooth_decay);
         }
         if done {
             break;
         }
     }
-    let out = m.with_flat(&x).map(|p| norm.inverse(p));
+    let mut out = m.with_flat(&x).map(|p| norm.inverse(p));
+    // Fixed vertices come back bit-exact (no normalization round-off).
+    for &k in fixed {
+        out.pts[k] = start.pts[k];
+    }
     Ok((out, report))
 }
