@@ -1,1 +1,790 @@
 //! The project config (TOML), one per job.
+//!
+//! In: a `.toml` file. Out: a validated [`Config`] with every default filled
+//! in and every path made absolute (paths in the file are relative to the
+//! file itself). Every mistake — unknown or mistyped key, wrong type, bad
+//! value, missing file — becomes one [`Error::Config`] naming the file, the
+//! key, its line and column, and what to change.
+//!
+//! Sections: `[project]`, `[surface]`, `[layout]`, `[clustering]` (paper
+//! §5.1.1), `[registration]` (§4, Algorithm 1), `[tolerance]` (the report's
+//! pass/fail limits) and `[fabrication]` (mold and blank sizes, in mm).
+//! `isopanel check CONFIG` prints [`Config::to_toml`].
+
+use std::path::{Component, Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::{Error, Result};
+
+/// A whole project config.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    pub project: Project,
+    pub surface: Surface,
+    #[serde(default)]
+    pub layout: Layout,
+    #[serde(default)]
+    pub clustering: Clustering,
+    #[serde(default)]
+    pub registration: Registration,
+    #[serde(default)]
+    pub tolerance: Tolerance,
+    #[serde(default)]
+    pub fabrication: Fabrication,
+    /// The config file this was read from (absolute); not part of the TOML.
+    #[serde(skip)]
+    pub source: PathBuf,
+}
+
+/// `[project]`: what the job is called, the units of the input, where the
+/// outputs go.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Project {
+    /// Defaults to the config file's name without `.toml`.
+    #[serde(default)]
+    pub name: String,
+    /// Required: a wrong guess would make every mold the wrong size.
+    pub units: Units,
+    /// Output directory; defaults to `out/<name>` next to the config file.
+    #[serde(default)]
+    pub output: PathBuf,
+}
+
+/// Length unit of the design surface (model units).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Units {
+    M,
+    Cm,
+    Mm,
+    In,
+    Ft,
+}
+
+impl Units {
+    /// Millimetres per model unit (fabrication files are in mm).
+    pub fn to_mm(self) -> f64 {
+        match self {
+            Units::M => 1000.0,
+            Units::Cm => 10.0,
+            Units::Mm => 1.0,
+            Units::In => 25.4,
+            Units::Ft => 304.8,
+        }
+    }
+}
+
+/// `[surface]`: the design surface, either an OBJ file or a built-in sample,
+/// and optionally a finer reference mesh for distance-to-design queries.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Surface {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub path: Option<PathBuf>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sample: Option<String>,
+    /// OBJ or STL of the same surface, finer than `path`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<PathBuf>,
+}
+
+/// The design surface a config names, once validated.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SurfaceSource<'a> {
+    Obj(&'a Path),
+    Sample(&'a str),
+}
+
+impl Surface {
+    /// Which design surface to read (validation guarantees exactly one).
+    pub fn source(&self) -> SurfaceSource<'_> {
+        match (&self.path, &self.sample) {
+            (Some(p), _) => SurfaceSource::Obj(p),
+            (None, Some(s)) => SurfaceSource::Sample(s),
+            (None, None) => unreachable!("validated: surface.path or surface.sample is set"),
+        }
+    }
+}
+
+/// How the surface is cut into panels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LayoutMode {
+    /// The surface is one structured quad grid, split into rows × cols panels.
+    Grid,
+    /// Each OBJ group/object is one panel, itself a quad grid.
+    Groups,
+}
+
+/// `[layout]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Layout {
+    pub mode: LayoutMode,
+    /// Panel rows and columns (grid mode only; required there).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rows: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cols: Option<usize>,
+    /// Vertices per panel side after resampling (the paper uses 32).
+    pub resolution: usize,
+}
+
+impl Default for Layout {
+    fn default() -> Self {
+        Layout {
+            mode: LayoutMode::Grid,
+            rows: None,
+            cols: None,
+            resolution: 32,
+        }
+    }
+}
+
+/// `[clustering]` (paper §5.1.1); see [`crate::cluster::ClusterParams`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Clustering {
+    /// A panel is intrinsically flat when `|K_mean|·area` is below this.
+    pub flat_threshold: f64,
+    /// At most this many sphere molds.
+    pub positive_molds: usize,
+    /// At most this many pseudosphere molds.
+    pub negative_molds: usize,
+    /// Clusters whose curvatures agree within this (relative) are one mold.
+    pub merge_tolerance: f64,
+}
+
+impl Default for Clustering {
+    fn default() -> Self {
+        Clustering {
+            flat_threshold: 1e-3,
+            positive_molds: 5,
+            negative_molds: 5,
+            merge_tolerance: 0.01,
+        }
+    }
+}
+
+/// `[registration]` (paper §4, Algorithm 1). Weights apply to panels
+/// normalized to bounding-box diagonal 1.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Registration {
+    pub lambda_iso: f64,
+    pub lambda_fair: f64,
+    pub lambda_close_panel: f64,
+    pub lambda_close_mold: f64,
+    pub lambda_orth: f64,
+    /// ε of the closeness term (9): keeps panels from sliding along the mold.
+    pub epsilon: f64,
+    /// Outer iterations of Algorithm 1.
+    pub iterations: usize,
+    /// Stop early once the energy is below this.
+    pub energy_threshold: f64,
+    /// Let the design-side panel M move off the design surface (its
+    /// boundary stays fixed).
+    pub move_panel: bool,
+    /// Factor applied to λ_fair after each outer iteration (1 = constant).
+    pub fair_decay: f64,
+    /// Factor applied to λ_close^panel after each outer iteration.
+    pub close_panel_decay: f64,
+}
+
+impl Default for Registration {
+    fn default() -> Self {
+        Registration {
+            lambda_iso: 1.0,
+            lambda_fair: 0.01,
+            lambda_close_panel: 0.01,
+            lambda_close_mold: 0.1,
+            lambda_orth: 0.1,
+            epsilon: 0.0,
+            iterations: 10,
+            energy_threshold: 1e-14,
+            move_panel: true,
+            fair_decay: 0.1,
+            close_panel_decay: 0.1,
+        }
+    }
+}
+
+/// `[tolerance]`: a panel passes when every figure is within these.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Tolerance {
+    /// Largest distance of the design-side panel from the design surface.
+    pub delta_panel_max_mm: f64,
+    /// Largest distance of the bent panel from its mold.
+    pub delta_mold_max_mm: f64,
+    /// Relative edge-length error between flat/mold and design panel.
+    pub l_err_max: f64,
+    /// Largest kink angle across a seam.
+    pub kink_max_deg: f64,
+    /// Largest gap between neighbouring panel boundaries.
+    pub gap_max_mm: f64,
+}
+
+impl Default for Tolerance {
+    fn default() -> Self {
+        Tolerance {
+            delta_panel_max_mm: 10.0,
+            delta_mold_max_mm: 0.5,
+            l_err_max: 1e-3,
+            kink_max_deg: 2.0,
+            gap_max_mm: 5.0,
+        }
+    }
+}
+
+/// `[fabrication]`: sizes of molds and blanks, in mm.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Fabrication {
+    /// Panel sheet thickness; the mold surface is offset by half of it.
+    pub panel_thickness_mm: f64,
+    /// Extra mold surface around every panel it carries.
+    pub mold_margin_mm: f64,
+    /// Extra material around the flattened blank of a curved panel.
+    pub blank_margin_mm: f64,
+    /// Thickness of the mold below its lowest surface point.
+    pub base_thickness_mm: f64,
+}
+
+impl Default for Fabrication {
+    fn default() -> Self {
+        Fabrication {
+            panel_thickness_mm: 4.0,
+            mold_margin_mm: 50.0,
+            blank_margin_mm: 20.0,
+            base_thickness_mm: 30.0,
+        }
+    }
+}
+
+impl Config {
+    /// Read, parse, validate and resolve a config file.
+    pub fn load(path: &Path) -> Result<Config> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::Config {
+            file: path.to_path_buf(),
+            key: None,
+            location: None,
+            msg: format!("cannot read the config file ({e}); check the path"),
+        })?;
+        let source = absolute(path);
+        Config::parse(&text, &source)
+    }
+
+    /// Parse and validate config text as if read from `file` (absolute or
+    /// relative to the working directory); relative paths inside resolve
+    /// against `file`'s directory.
+    pub fn parse(text: &str, file: &Path) -> Result<Config> {
+        let source = absolute(file);
+        let mut cfg: Config = toml::from_str(text).map_err(|e| toml_error(text, &source, &e))?;
+        cfg.source = source;
+        cfg.resolve();
+        cfg.validate(text)?;
+        Ok(cfg)
+    }
+
+    /// Directory of the config file; relative paths are relative to it.
+    pub fn dir(&self) -> &Path {
+        self.source.parent().unwrap_or(Path::new("/"))
+    }
+
+    /// Millimetres per model unit.
+    pub fn mm_per_unit(&self) -> f64 {
+        self.project.units.to_mm()
+    }
+
+    /// The resolved config as TOML: every default filled, absolute paths.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("config serializes to TOML")
+    }
+
+    /// Fill derived defaults and make paths absolute.
+    fn resolve(&mut self) {
+        let dir = self.dir().to_path_buf();
+        if self.project.name.is_empty() {
+            self.project.name = self
+                .source
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "project".into());
+        }
+        if self.project.output.as_os_str().is_empty() {
+            self.project.output = Path::new("out").join(&self.project.name);
+        }
+        self.project.output = normalize(&dir.join(&self.project.output));
+        if let Some(p) = &mut self.surface.path {
+            *p = normalize(&dir.join(&*p));
+        }
+        if let Some(p) = &mut self.surface.reference {
+            *p = normalize(&dir.join(&*p));
+        }
+    }
+
+    /// Check values (types are checked by serde). The first problem found
+    /// becomes the error, located at its key in `text`.
+    fn validate(&self, text: &str) -> Result<()> {
+        let fail = |key: &str, msg: String| -> Result<()> {
+            Err(config_error(text, &self.source, key, msg))
+        };
+        let p = &self.project;
+        if p.name.trim().is_empty() || p.name.contains(['/', '\\']) {
+            return fail(
+                "project.name",
+                format!(
+                    "`{}` is not a usable name; give a short name without slashes",
+                    p.name
+                ),
+            );
+        }
+        if p.output == self.dir() || self.source.starts_with(&p.output) {
+            return fail(
+                "project.output",
+                "the output directory would contain the config file and be replaced on every run; \
+                 choose a subdirectory such as \"out/NAME\""
+                    .into(),
+            );
+        }
+
+        let s = &self.surface;
+        match (&s.path, &s.sample) {
+            (Some(_), Some(_)) => {
+                return fail(
+                    "surface.sample",
+                    "both `surface.path` and `surface.sample` are set; keep exactly one".into(),
+                )
+            }
+            (None, None) => {
+                return fail(
+                    "surface",
+                    "no design surface: set `surface.path = \"FILE.obj\"` or `surface.sample = \"NAME\"` \
+                     (see `isopanel sample --list`)"
+                        .into(),
+                )
+            }
+            (Some(path), None) => {
+                if !path.is_file() {
+                    return fail(
+                        "surface.path",
+                        format!(
+                            "{} does not exist or is not a file; the path is relative to the config file",
+                            path.display()
+                        ),
+                    );
+                }
+                if !has_extension(path, &["obj"]) {
+                    return fail(
+                        "surface.path",
+                        format!("{} is not an .obj file; export the design surface as OBJ", path.display()),
+                    );
+                }
+            }
+            (None, Some(name)) => {
+                let names = sample_names();
+                if !names.contains(&name.as_str()) {
+                    return fail(
+                        "surface.sample",
+                        format!("unknown sample `{name}`; choose one of {}", names.join(", ")),
+                    );
+                }
+            }
+        }
+        if let Some(r) = &s.reference {
+            if !r.is_file() {
+                return fail(
+                    "surface.reference",
+                    format!(
+                        "{} does not exist or is not a file; the path is relative to the config file",
+                        r.display()
+                    ),
+                );
+            }
+            if !has_extension(r, &["obj", "stl"]) {
+                return fail(
+                    "surface.reference",
+                    format!("{} is neither .obj nor .stl", r.display()),
+                );
+            }
+        }
+
+        let l = &self.layout;
+        match l.mode {
+            LayoutMode::Grid => {
+                for (key, v) in [("layout.rows", l.rows), ("layout.cols", l.cols)] {
+                    match v {
+                        None => {
+                            return fail(
+                                key,
+                                "missing: grid mode needs `rows` and `cols` (panels per direction)"
+                                    .into(),
+                            )
+                        }
+                        Some(0) => return fail(key, "must be at least 1".into()),
+                        Some(n) if n > 1000 => {
+                            return fail(
+                                key,
+                                format!("{n} is more panels than is sensible; use at most 1000"),
+                            )
+                        }
+                        _ => {}
+                    }
+                }
+            }
+            LayoutMode::Groups => {
+                for (key, v) in [("layout.rows", l.rows), ("layout.cols", l.cols)] {
+                    if v.is_some() {
+                        return fail(
+                            key,
+                            "only used with mode = \"grid\"; remove it (in groups mode every OBJ group is one panel)"
+                                .into(),
+                        );
+                    }
+                }
+                if s.sample.is_some() {
+                    return fail(
+                        "layout.mode",
+                        "samples are single grids; use mode = \"grid\" with a sample".into(),
+                    );
+                }
+            }
+        }
+        if !(4..=256).contains(&l.resolution) {
+            return fail(
+                "layout.resolution",
+                format!(
+                    "{} is out of range; use 4 to 256 vertices per panel side (32 is typical)",
+                    l.resolution
+                ),
+            );
+        }
+
+        let c = &self.clustering;
+        if !(c.flat_threshold.is_finite() && c.flat_threshold >= 0.0) {
+            return fail(
+                "clustering.flat_threshold",
+                "must be a finite number ≥ 0".into(),
+            );
+        }
+        if c.positive_molds == 0 {
+            return fail("clustering.positive_molds", "must be at least 1".into());
+        }
+        if c.negative_molds == 0 {
+            return fail("clustering.negative_molds", "must be at least 1".into());
+        }
+        if !(c.merge_tolerance.is_finite() && (0.0..1.0).contains(&c.merge_tolerance)) {
+            return fail(
+                "clustering.merge_tolerance",
+                "must be a relative tolerance in [0, 1), e.g. 0.01 for 1%".into(),
+            );
+        }
+
+        let r = &self.registration;
+        for (key, v) in [
+            ("registration.lambda_iso", r.lambda_iso),
+            ("registration.lambda_fair", r.lambda_fair),
+            ("registration.lambda_close_panel", r.lambda_close_panel),
+            ("registration.lambda_close_mold", r.lambda_close_mold),
+            ("registration.lambda_orth", r.lambda_orth),
+            ("registration.epsilon", r.epsilon),
+            ("registration.energy_threshold", r.energy_threshold),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return fail(key, "must be a finite number ≥ 0".into());
+            }
+        }
+        if r.lambda_iso <= 0.0 {
+            return fail(
+                "registration.lambda_iso",
+                "must be > 0 (it is the isometry itself)".into(),
+            );
+        }
+        if r.iterations == 0 || r.iterations > 1000 {
+            return fail(
+                "registration.iterations",
+                "use 1 to 1000 outer iterations (10 is typical)".into(),
+            );
+        }
+        for (key, v) in [
+            ("registration.fair_decay", r.fair_decay),
+            ("registration.close_panel_decay", r.close_panel_decay),
+        ] {
+            if !(v.is_finite() && v > 0.0 && v <= 1.0) {
+                return fail(
+                    key,
+                    "must be a factor in (0, 1]; 1 keeps the weight constant".into(),
+                );
+            }
+        }
+
+        let t = &self.tolerance;
+        for (key, v) in [
+            ("tolerance.delta_panel_max_mm", t.delta_panel_max_mm),
+            ("tolerance.delta_mold_max_mm", t.delta_mold_max_mm),
+            ("tolerance.l_err_max", t.l_err_max),
+            ("tolerance.kink_max_deg", t.kink_max_deg),
+            ("tolerance.gap_max_mm", t.gap_max_mm),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return fail(key, "must be a finite number > 0".into());
+            }
+        }
+
+        let f = &self.fabrication;
+        if !(f.panel_thickness_mm.is_finite() && f.panel_thickness_mm > 0.0) {
+            return fail(
+                "fabrication.panel_thickness_mm",
+                "must be a finite number > 0".into(),
+            );
+        }
+        if !(f.base_thickness_mm.is_finite() && f.base_thickness_mm > 0.0) {
+            return fail(
+                "fabrication.base_thickness_mm",
+                "must be a finite number > 0".into(),
+            );
+        }
+        for (key, v) in [
+            ("fabrication.mold_margin_mm", f.mold_margin_mm),
+            ("fabrication.blank_margin_mm", f.blank_margin_mm),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return fail(key, "must be a finite number ≥ 0".into());
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Names of the built-in samples.
+fn sample_names() -> Vec<&'static str> {
+    vec![
+        "dome",
+        "hypar",
+        "vault",
+        "sphere-piece",
+        "pseudosphere-piece",
+        "wave-roof",
+    ]
+}
+
+fn has_extension(p: &Path, exts: &[&str]) -> bool {
+    p.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| exts.iter().any(|x| e.eq_ignore_ascii_case(x)))
+}
+
+/// An absolute path without `.`/`..` components (the file need not exist).
+fn absolute(p: &Path) -> PathBuf {
+    let abs = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    normalize(&abs)
+}
+
+/// Remove `.` and `..` lexically, so printed paths are clean.
+fn normalize(p: &Path) -> PathBuf {
+    let mut out = PathBuf::new();
+    for c in p.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir => {
+                if !out.pop() {
+                    out.push("..");
+                }
+            }
+            other => out.push(other.as_os_str()),
+        }
+    }
+    out
+}
+
+/// "line L, column C" (1-based) of a byte offset.
+fn line_col(text: &str, offset: usize) -> String {
+    let offset = offset.min(text.len());
+    let before = &text[..offset];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    format!("line {line}, column {col}")
+}
+
+/// Dotted path of the innermost key whose key or value contains `offset`.
+fn key_at(text: &str, offset: usize) -> Option<String> {
+    // Table values' spans cover only their headers, so descend into every
+    // table and look at its entries.
+    fn walk(t: &toml::de::DeTable<'_>, offset: usize, path: &mut Vec<String>) -> bool {
+        for (k, v) in t.iter() {
+            path.push(k.get_ref().to_string());
+            if let Some(sub) = v.get_ref().as_table() {
+                if walk(sub, offset, path) {
+                    return true;
+                }
+            }
+            if k.span().contains(&offset) || v.span().contains(&offset) {
+                return true;
+            }
+            path.pop();
+        }
+        false
+    }
+    let doc = toml::de::DeTable::parse(text).ok()?;
+    let mut path = Vec::new();
+    walk(doc.get_ref(), offset, &mut path);
+    (!path.is_empty()).then(|| path.join("."))
+}
+
+/// Byte span of a dotted key (the key itself) if the text has it.
+fn key_span(text: &str, key: &str) -> Option<std::ops::Range<usize>> {
+    let doc = toml::de::DeTable::parse(text).ok()?;
+    let mut table = doc.get_ref();
+    let parts: Vec<&str> = key.split('.').collect();
+    for (n, part) in parts.iter().enumerate() {
+        let (k, v) = table.iter().find(|(k, _)| k.get_ref() == part)?;
+        if n + 1 == parts.len() {
+            return Some(k.span());
+        }
+        table = v.get_ref().as_table()?;
+    }
+    None
+}
+
+/// A value problem at `key`, located in `text` when the key is written there.
+fn config_error(text: &str, file: &Path, key: &str, msg: String) -> Error {
+    Error::Config {
+        file: file.to_path_buf(),
+        key: Some(key.to_string()),
+        location: key_span(text, key).map(|s| line_col(text, s.start)),
+        msg,
+    }
+}
+
+/// A parse/type error from toml, with key, line and column from its span and
+/// a hint for the common cases.
+fn toml_error(text: &str, file: &Path, e: &toml::de::Error) -> Error {
+    let span = e.span();
+    let mut key = span.as_ref().and_then(|s| key_at(text, s.start));
+    let message = e.message().trim().to_string();
+    let mut msg = message.clone();
+    if let Some((unknown, expected)) = parse_unknown_field(&message) {
+        // The span sits on the unknown key; name it fully.
+        if let Some(k) = &key {
+            if !k.ends_with(&unknown) {
+                key = Some(format!("{k}.{unknown}"));
+            }
+        }
+        match closest(&unknown, &expected) {
+            Some(best) => msg = format!("{message}; did you mean `{best}`?"),
+            None => msg = format!("{message}; remove it or fix its spelling"),
+        }
+    } else if let Some(field) = message
+        .strip_prefix("missing field `")
+        .and_then(|r| r.split('`').next())
+    {
+        let hint = match field {
+            "units" => {
+                " (the length unit of the design surface: \"m\", \"cm\", \"mm\", \"in\" or \"ft\")"
+            }
+            "project" => " (add a [project] section with at least `units`)",
+            "surface" => " (add a [surface] section with `path` or `sample`)",
+            _ => "",
+        };
+        msg = format!("{message}{hint}");
+        if let Some(k) = &key {
+            key = Some(format!("{k}.{field}"));
+        } else {
+            key = Some(field.to_string());
+        }
+    } else if message.starts_with("invalid type") {
+        msg = format!("{message}; check the value's type (quotes make a string, 4 is an integer, 4.0 a float)");
+    }
+    Error::Config {
+        file: file.to_path_buf(),
+        key,
+        location: span.map(|s| line_col(text, s.start)),
+        msg,
+    }
+}
+
+/// `unknown field `x`, expected one of `a`, `b`` → ("x", ["a", "b"]).
+fn parse_unknown_field(message: &str) -> Option<(String, Vec<String>)> {
+    let rest = message.strip_prefix("unknown field `")?;
+    let (unknown, tail) = rest.split_once('`')?;
+    let expected = tail
+        .split('`')
+        .skip(1)
+        .step_by(2)
+        .map(str::to_string)
+        .collect();
+    Some((unknown.to_string(), expected))
+}
+
+/// The expected name closest to a mistyped one, if it is close (edit
+/// distance ≤ 2, or one is a prefix of the other).
+fn closest(word: &str, candidates: &[String]) -> Option<String> {
+    candidates
+        .iter()
+        .map(|c| (edit_distance(word, c), c))
+        .filter(|(d, c)| *d <= 2 || c.starts_with(word) || word.starts_with(c.as_str()))
+        .min_by_key(|(d, _)| *d)
+        .map(|(_, c)| c.clone())
+}
+
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1; b.len() + 1];
+        for (j, cb) in b.iter().enumerate() {
+            let sub = prev[j] + usize::from(ca != *cb);
+            cur[j + 1] = sub.min(prev[j + 1] + 1).min(cur[j] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_col_counts_from_one() {
+        let t = "a = 1\nbc = 2\n";
+        assert_eq!(line_col(t, 0), "line 1, column 1");
+        assert_eq!(line_col(t, 6), "line 2, column 1");
+        assert_eq!(line_col(t, 11), "line 2, column 6");
+    }
+
+    #[test]
+    fn edit_distance_small_cases() {
+        assert_eq!(edit_distance("rows", "rows"), 0);
+        assert_eq!(edit_distance("rowz", "rows"), 1);
+        assert_eq!(edit_distance("row", "rows"), 1);
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
+    }
+
+    #[test]
+    fn normalize_removes_dots() {
+        assert_eq!(
+            normalize(Path::new("/a/b/../c/./d")),
+            PathBuf::from("/a/c/d")
+        );
+    }
+
+    #[test]
+    fn key_lookup_in_sections() {
+        let t = "[project]\nunits = \"m\"\n[layout]\nrows = 0\n";
+        assert_eq!(
+            key_span(t, "layout.rows")
+                .map(|s| line_col(t, s.start))
+                .as_deref(),
+            Some("line 4, column 1")
+        );
+        assert_eq!(
+            key_at(t, t.find("0").unwrap()).as_deref(),
+            Some("layout.rows")
+        );
+    }
+}
