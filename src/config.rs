@@ -290,6 +290,13 @@ impl Config {
         Ok(cfg)
     }
 
+    /// An [`Error::Config`] for a bad value found after loading (e.g. more
+    /// panel rows than the surface has quads), located at `key` in the file.
+    pub fn value_error(&self, key: &str, msg: String) -> Error {
+        let text = std::fs::read_to_string(&self.source).unwrap_or_default();
+        config_error(&text, &self.source, key, msg)
+    }
+
     /// Directory of the config file; relative paths are relative to it.
     pub fn dir(&self) -> &Path {
         self.source.parent().unwrap_or(Path::new("/"))

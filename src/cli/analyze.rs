@@ -1,10 +1,44 @@
-//! `isopanel analyze`.
+//! `isopanel analyze CONFIG`: curvature analysis and mold clustering only
+//! (analysis.json, analysis-curvature.ply, analysis-molds.ply).
 
-use crate::{Error, Result};
+use std::path::PathBuf;
+
+use crate::config::Config;
+use crate::pipeline::analyze::{analyze_to_dir, kind_name};
+use crate::Result;
 
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// Project config (TOML).
+    pub config: PathBuf,
+    /// Write into DIR instead of the config's `project.output`.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Print nothing on success.
+    #[arg(long)]
+    pub quiet: bool,
+}
 
-pub fn run(_args: Args) -> Result<i32> {
-    Err(Error::Usage("`isopanel analyze` is not built yet".into()))
+pub fn run(args: Args) -> Result<i32> {
+    let cfg = Config::load(&args.config)?;
+    let (a, dir) = analyze_to_dir(&cfg, args.out.as_deref())?;
+    if !args.quiet {
+        println!(
+            "{}: {} panels, {} molds",
+            cfg.project.name,
+            a.panels.len(),
+            a.clustering.molds.len()
+        );
+        for m in &a.clustering.molds {
+            println!(
+                "  {:<4} {:<12} K = {:+.6e}  {} panels",
+                m.id,
+                kind_name(m.kind),
+                m.curvature,
+                m.panels.len()
+            );
+        }
+        println!("written to {}", dir.display());
+    }
+    Ok(0)
 }

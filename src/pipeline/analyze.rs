@@ -1,1 +1,426 @@
-//! isopanel analyze.
+//! `isopanel analyze`: design surface → panels → curvature → molds.
+//!
+//! In: a validated [`Config`]. Out: an [`Analysis`] — the resampled panels,
+//! their Gaussian curvature by osculating jets (Cazals & Pouget 2003) and
+//! the mold clustering of paper §5.1.1 — which `run` continues from, and the
+//! files `analysis.json`, `analysis-curvature.ply` (coloured by K) and
+//! `analysis-molds.ply` (red sphere, blue pseudosphere, white flat, as the
+//! paper's Fig. 1).
+//!
+//! Steps: read the surface (OBJ or built-in sample) and the optional finer
+//! reference mesh → layout (grid: detect the quad grid and split it into
+//! `rows × cols` panels on its bicubic interpolation; groups: one panel per
+//! OBJ group) → jets per panel (rayon, results in panel order) → area-weighted
+//! panel curvature → clustering. Everything is computed before any file is
+//! written, and files go through [`OutputDir`], so bad input leaves nothing.
+
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::cluster::{self, Clustering};
+use crate::config::{Config, LayoutMode, SurfaceSource};
+use crate::curvature::jets::{jets_on_grid, JetOptions, PointCurvature};
+use crate::curvature::panel::{panel_curvature, PanelCurvature};
+use crate::mesh::io::{read_mesh, read_obj, PolyMesh};
+use crate::mesh::layout::{detect_grid, split_grid, split_groups, GridSurface, Panel};
+use crate::mesh::ply::{colormap_diverging, write_ply_colored};
+use crate::mesh::trimesh::TriMesh;
+use crate::mesh::{samples, Grid};
+use crate::molds::MoldKind;
+use crate::pipeline::output::OutputDir;
+use crate::{Error, Result, Vec3};
+
+/// File names inside the output directory.
+pub const ANALYSIS_JSON: &str = "analysis.json";
+pub const CURVATURE_PLY: &str = "analysis-curvature.ply";
+pub const MOLDS_PLY: &str = "analysis-molds.ply";
+
+/// The design surface as read from the config.
+pub enum Design {
+    /// An OBJ file: its polygons (and, in grid mode, the detected grid).
+    Obj {
+        path: PathBuf,
+        mesh: PolyMesh,
+        grid: Option<Grid>,
+    },
+    /// A built-in sample: its analytic parametrization and committed grid.
+    Sample {
+        name: String,
+        surface: Box<dyn samples::ParamSurface>,
+        grid: Grid,
+    },
+}
+
+impl Design {
+    /// The design surface as triangles (for distance queries when no finer
+    /// reference mesh is given).
+    pub fn trimesh(&self) -> TriMesh {
+        match self {
+            Design::Obj {
+                grid: Some(g), ..
+            }
+            | Design::Sample { grid: g, .. } => TriMesh::from_grid(g),
+            Design::Obj { mesh, .. } => triangulate(mesh),
+        }
+    }
+}
+
+/// One panel's curvature summary plus its per-vertex Gaussian curvature.
+pub struct PanelAnalysis {
+    pub curvature: PanelCurvature,
+    /// K at every vertex of the panel grid (row-major).
+    pub vertex_k: Vec<f64>,
+}
+
+/// Everything `analyze` found; `run` continues from here.
+pub struct Analysis {
+    pub design: Design,
+    /// The finer reference mesh (`surface.reference`), if any.
+    pub reference: Option<TriMesh>,
+    pub panels: Vec<Panel>,
+    pub per_panel: Vec<PanelAnalysis>,
+    pub clustering: Clustering,
+}
+
+impl Analysis {
+    /// The mesh every distance-to-design query should use: the reference
+    /// if given, else the design surface itself.
+    pub fn design_mesh(&self) -> TriMesh {
+        match &self.reference {
+            Some(r) => r.clone(),
+            None => self.design.trimesh(),
+        }
+    }
+
+    /// Panel curvatures in panel order.
+    pub fn curvatures(&self) -> Vec<&PanelCurvature> {
+        self.per_panel.iter().map(|p| &p.curvature).collect()
+    }
+}
+
+/// Read, split and analyse the surface a config names. No files written.
+pub fn analyze(cfg: &Config) -> Result<Analysis> {
+    let design = read_design(cfg)?;
+    let reference = read_reference(cfg, &design)?;
+    let panels = layout(cfg, &design)?;
+    let per_panel = analyze_panels(&panels);
+    let k_mean: Vec<f64> = per_panel.iter().map(|p| p.curvature.k_mean).collect();
+    let area: Vec<f64> = per_panel.iter().map(|p| p.curvature.area).collect();
+    let clustering = cluster::assign(&k_mean, &area, &cfg.clustering.params());
+    Ok(Analysis {
+        design,
+        reference,
+        panels,
+        per_panel,
+        clustering,
+    })
+}
+
+/// `isopanel analyze`: analyse and write the outputs into `out` (default
+/// `project.output`), replacing that directory only once all are written.
+pub fn analyze_to_dir(cfg: &Config, out: Option<&Path>) -> Result<(Analysis, PathBuf)> {
+    let analysis = analyze(cfg)?;
+    let target = out.unwrap_or(&cfg.project.output);
+    let dir = OutputDir::create(target)?;
+    write_outputs(&analysis, &dir)?;
+    let path = dir.commit()?;
+    Ok((analysis, path))
+}
+
+/// Write `analysis.json` and the two PLYs into a staged output directory.
+pub fn write_outputs(a: &Analysis, dir: &OutputDir) -> Result<()> {
+    let json = dir.file(ANALYSIS_JSON)?;
+    let text = analysis_json(a);
+    std::fs::write(&json, text).map_err(|e| Error::Output {
+        path: json.clone(),
+        source: e,
+    })?;
+    write_curvature_ply(a, &dir.file(CURVATURE_PLY)?)?;
+    write_molds_ply(a, &dir.file(MOLDS_PLY)?)?;
+    Ok(())
+}
+
+fn read_design(cfg: &Config) -> Result<Design> {
+    match cfg.surface.source() {
+        SurfaceSource::Obj(path) => {
+            let mesh = read_obj(path)?;
+            let grid = match cfg.layout.mode {
+                LayoutMode::Grid => Some(detect_grid(&mesh, path)?),
+                LayoutMode::Groups => None,
+            };
+            Ok(Design::Obj {
+                path: path.to_path_buf(),
+                mesh,
+                grid,
+            })
+        }
+        SurfaceSource::Sample(name) => {
+            let unknown = || {
+                cfg.value_error(
+                    "surface.sample",
+                    format!("unknown sample `{name}`; see `isopanel sample --list`"),
+                )
+            };
+            let surface = samples::surface(name).ok_or_else(unknown)?;
+            let grid = samples::sample_grid(name).ok_or_else(unknown)?;
+            Ok(Design::Sample {
+                name: name.to_string(),
+                surface,
+                grid,
+            })
+        }
+    }
+}
+
+/// Read `surface.reference` and check it is the same surface as the design
+/// (same units and placement): its bounding box must match within 10% of
+/// the design's diagonal.
+fn read_reference(cfg: &Config, design: &Design) -> Result<Option<TriMesh>> {
+    let Some(path) = &cfg.surface.reference else {
+        return Ok(None);
+    };
+    let reference = read_mesh(path)?;
+    let (dlo, dhi) = bbox(&design.trimesh().vertices);
+    let (rlo, rhi) = bbox(&reference.vertices);
+    let diag = (dhi - dlo).norm();
+    let off = (rlo - dlo).norm().max((rhi - dhi).norm());
+    if !(off <= 0.1 * diag) {
+        return Err(Error::input(
+            path,
+            format!(
+                "the reference mesh does not cover the design surface: its bounding box \
+                 [{:.4}, {:.4}, {:.4}]–[{:.4}, {:.4}, {:.4}] differs from the design's \
+                 [{:.4}, {:.4}, {:.4}]–[{:.4}, {:.4}, {:.4}] by {off:.4} (model units); \
+                 export it in the same units and position as the design surface",
+                rlo.x, rlo.y, rlo.z, rhi.x, rhi.y, rhi.z, dlo.x, dlo.y, dlo.z, dhi.x, dhi.y, dhi.z
+            ),
+        ));
+    }
+    Ok(Some(reference))
+}
+
+fn bbox(pts: &[Vec3]) -> (Vec3, Vec3) {
+    let mut lo = Vec3::repeat(f64::INFINITY);
+    let mut hi = Vec3::repeat(f64::NEG_INFINITY);
+    for p in pts {
+        lo = lo.inf(p);
+        hi = hi.sup(p);
+    }
+    (lo, hi)
+}
+
+/// Panels of the design surface, each resampled to resolution².
+pub fn layout(cfg: &Config, design: &Design) -> Result<Vec<Panel>> {
+    let res = cfg.layout.resolution;
+    match (cfg.layout.mode, design) {
+        (LayoutMode::Grid, _) => {
+            // Validation guarantees rows and cols in grid mode.
+            let rows = cfg.layout.rows.unwrap_or(1);
+            let cols = cfg.layout.cols.unwrap_or(1);
+            match design {
+                Design::Obj {
+                    path,
+                    grid: Some(g),
+                    ..
+                } => {
+                    check_split(cfg, path, g, rows, cols)?;
+                    let surface = GridSurface::new(g.clone());
+                    Ok(split_grid(&surface, rows, cols, res))
+                }
+                Design::Sample { surface, .. } => Ok(split_grid(surface.as_ref(), rows, cols, res)),
+                Design::Obj { path, grid: None, .. } => Err(Error::input(
+                    path,
+                    "no quad grid was detected; use layout.mode = \"grid\" with a structured quad grid",
+                )),
+            }
+        }
+        (LayoutMode::Groups, Design::Obj { path, mesh, .. }) => split_groups(mesh, path, res),
+        (LayoutMode::Groups, Design::Sample { .. }) => Err(cfg.value_error(
+            "layout.mode",
+            "samples are single grids; use mode = \"grid\" with a sample".into(),
+        )),
+    }
+}
+
+/// A split needs at least one grid quad per panel in each direction.
+fn check_split(cfg: &Config, path: &Path, g: &Grid, rows: usize, cols: usize) -> Result<()> {
+    let (qr, qc) = (g.rows - 1, g.cols - 1);
+    if rows > qr {
+        return Err(cfg.value_error(
+            "layout.rows",
+            format!(
+                "{rows} panel rows, but {} has only {qr} quads along its rows (a {}×{} vertex grid); \
+                 use at most {qr}",
+                path.display(),
+                g.rows,
+                g.cols
+            ),
+        ));
+    }
+    if cols > qc {
+        return Err(cfg.value_error(
+            "layout.cols",
+            format!(
+                "{cols} panel columns, but {} has only {qc} quads along its columns (a {}×{} vertex grid); \
+                 use at most {qc}",
+                path.display(),
+                g.rows,
+                g.cols
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Jets and panel curvature of every panel, in parallel, in panel order.
+pub fn analyze_panels(panels: &[Panel]) -> Vec<PanelAnalysis> {
+    let opts = JetOptions::default();
+    panels
+        .par_iter()
+        .map(|p| {
+            let pc: Vec<PointCurvature> = jets_on_grid(&p.grid, &opts);
+            PanelAnalysis {
+                curvature: panel_curvature(&p.grid, &pc),
+                vertex_k: pc.iter().map(|c| c.gauss).collect(),
+            }
+        })
+        .collect()
+}
+
+/// `plane`, `sphere`, `pseudosphere`.
+pub fn kind_name(kind: MoldKind) -> &'static str {
+    match kind {
+        MoldKind::Plane => "plane",
+        MoldKind::Sphere => "sphere",
+        MoldKind::Pseudosphere => "pseudosphere",
+    }
+}
+
+#[derive(Serialize)]
+struct MoldJson<'a> {
+    id: &'a str,
+    kind: &'static str,
+    curvature: f64,
+    panels: Vec<&'a str>,
+}
+
+#[derive(Serialize)]
+struct PanelJson<'a> {
+    id: &'a str,
+    mold: &'a str,
+    kind: &'static str,
+    k_mean: f64,
+    k1: f64,
+    k2: f64,
+    area: f64,
+}
+
+#[derive(Serialize)]
+struct AnalysisJson<'a> {
+    molds: Vec<MoldJson<'a>>,
+    panels: Vec<PanelJson<'a>>,
+}
+
+/// `analysis.json`: curvatures in 1/model-unit², areas in model-unit².
+pub fn analysis_json(a: &Analysis) -> String {
+    let c = &a.clustering;
+    let molds = c
+        .molds
+        .iter()
+        .map(|m| MoldJson {
+            id: &m.id,
+            kind: kind_name(m.kind),
+            curvature: m.curvature,
+            panels: m.panels.iter().map(|&p| a.panels[p].id.as_str()).collect(),
+        })
+        .collect();
+    let panels = a
+        .panels
+        .iter()
+        .zip(&a.per_panel)
+        .zip(&c.panel_mold)
+        .map(|((p, pa), &m)| PanelJson {
+            id: &p.id,
+            mold: &c.molds[m].id,
+            kind: kind_name(c.molds[m].kind),
+            k_mean: pa.curvature.k_mean,
+            k1: pa.curvature.k1,
+            k2: pa.curvature.k2,
+            area: pa.curvature.area,
+        })
+        .collect();
+    let mut s = serde_json::to_string_pretty(&AnalysisJson { molds, panels })
+        .expect("analysis serializes");
+    s.push('\n');
+    s
+}
+
+/// All panel grids as one polygon soup (vertices, quads).
+fn panel_soup(panels: &[Panel]) -> (Vec<Vec3>, Vec<Vec<usize>>) {
+    let mut vertices = Vec::new();
+    let mut faces = Vec::new();
+    for p in panels {
+        let base = vertices.len();
+        vertices.extend_from_slice(&p.grid.pts);
+        faces.extend(
+            p.grid
+                .faces()
+                .iter()
+                .map(|f| f.iter().map(|&v| base + v).collect::<Vec<_>>()),
+        );
+    }
+    (vertices, faces)
+}
+
+/// Vertex colours by Gaussian curvature: blue K<0, white 0, red K>0, the
+/// scale saturating at the 98th percentile of |K| (outliers at panel
+/// corners must not wash out the picture).
+fn write_curvature_ply(a: &Analysis, path: &Path) -> Result<()> {
+    let (vertices, faces) = panel_soup(&a.panels);
+    let ks: Vec<f64> = a.per_panel.iter().flat_map(|p| p.vertex_k.iter().copied()).collect();
+    let mut mags: Vec<f64> = ks.iter().map(|k| k.abs()).filter(|k| k.is_finite()).collect();
+    mags.sort_by(f64::total_cmp);
+    let max_abs = mags
+        .get(((mags.len() as f64 * 0.98) as usize).min(mags.len().saturating_sub(1)))
+        .copied()
+        .filter(|m| *m > 0.0)
+        .unwrap_or(1.0);
+    let colors: Vec<[u8; 3]> = ks.iter().map(|&k| colormap_diverging(k, max_abs)).collect();
+    write_ply_colored(path, &vertices, &faces, &colors)
+}
+
+/// Colour of a mold kind as in the paper's Fig. 1.
+pub fn kind_color(kind: MoldKind) -> [u8; 3] {
+    match kind {
+        MoldKind::Sphere => [220, 40, 40],
+        MoldKind::Pseudosphere => [40, 90, 220],
+        MoldKind::Plane => [255, 255, 255],
+    }
+}
+
+fn write_molds_ply(a: &Analysis, path: &Path) -> Result<()> {
+    let (vertices, faces) = panel_soup(&a.panels);
+    let c = &a.clustering;
+    let colors: Vec<[u8; 3]> = a
+        .panels
+        .iter()
+        .zip(&c.panel_mold)
+        .flat_map(|(p, &m)| std::iter::repeat_n(kind_color(c.molds[m].kind), p.grid.pts.len()))
+        .collect();
+    write_ply_colored(path, &vertices, &faces, &colors)
+}
+
+/// Polygons fanned into triangles (the design surface in groups mode).
+fn triangulate(mesh: &PolyMesh) -> TriMesh {
+    let triangles = mesh
+        .faces
+        .iter()
+        .flat_map(|f| (1..f.len().saturating_sub(1)).map(move |k| [f[0], f[k], f[k + 1]]))
+        .collect();
+    TriMesh {
+        vertices: mesh.vertices.clone(),
+        triangles,
+    }
+}
