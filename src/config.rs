@@ -160,11 +160,24 @@ pub struct Clustering {
 
 impl Default for Clustering {
     fn default() -> Self {
+        let p = crate::cluster::ClusterParams::default();
         Clustering {
-            flat_threshold: 1e-3,
-            positive_molds: 5,
-            negative_molds: 5,
-            merge_tolerance: 0.01,
+            flat_threshold: p.flat_threshold,
+            positive_molds: p.positive_molds,
+            negative_molds: p.negative_molds,
+            merge_tolerance: p.merge_tolerance,
+        }
+    }
+}
+
+impl Clustering {
+    /// The clustering step's parameters.
+    pub fn params(&self) -> crate::cluster::ClusterParams {
+        crate::cluster::ClusterParams {
+            flat_threshold: self.flat_threshold,
+            positive_molds: self.positive_molds,
+            negative_molds: self.negative_molds,
+            merge_tolerance: self.merge_tolerance,
         }
     }
 }
@@ -393,7 +406,7 @@ impl Config {
                 }
             }
             (None, Some(name)) => {
-                let names = sample_names();
+                let names = crate::mesh::samples::names();
                 if !names.contains(&name.as_str()) {
                     return fail(
                         "surface.sample",

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use crate::config::Config;
-use crate::pipeline::analyze::{analyze_to_dir, kind_name};
+use crate::pipeline::analyze::analyze_to_dir;
 use crate::Result;
 
 #[derive(clap::Args, Debug)]
@@ -33,7 +33,7 @@ pub fn run(args: Args) -> Result<i32> {
             println!(
                 "  {:<4} {:<12} K = {:+.6e}  {} panels",
                 m.id,
-                kind_name(m.kind),
+                m.kind.as_str(),
                 m.curvature,
                 m.panels.len()
             );

@@ -25,7 +25,7 @@ use crate::curvature::jets::{jets_on_grid, JetOptions, PointCurvature};
 use crate::curvature::panel::{panel_curvature, PanelCurvature};
 use crate::mesh::io::{read_mesh, read_obj, PolyMesh};
 use crate::mesh::layout::{detect_grid, split_grid, split_groups, GridSurface, Panel};
-use crate::mesh::ply::{colormap_diverging, write_ply_colored};
+use crate::mesh::ply::{colormap_diverging, grids_to_polygons, write_ply_colored};
 use crate::mesh::trimesh::TriMesh;
 use crate::mesh::{samples, Grid};
 use crate::molds::MoldKind;
@@ -62,7 +62,7 @@ impl Design {
                 grid: Some(g), ..
             }
             | Design::Sample { grid: g, .. } => TriMesh::from_grid(g),
-            Design::Obj { mesh, .. } => triangulate(mesh),
+            Design::Obj { mesh, .. } => mesh.triangulated(),
         }
     }
 }
@@ -289,15 +289,6 @@ pub fn analyze_panels(panels: &[Panel]) -> Vec<PanelAnalysis> {
         .collect()
 }
 
-/// `plane`, `sphere`, `pseudosphere`.
-pub fn kind_name(kind: MoldKind) -> &'static str {
-    match kind {
-        MoldKind::Plane => "plane",
-        MoldKind::Sphere => "sphere",
-        MoldKind::Pseudosphere => "pseudosphere",
-    }
-}
-
 #[derive(Serialize)]
 struct MoldJson<'a> {
     id: &'a str,
@@ -331,7 +322,7 @@ pub fn analysis_json(a: &Analysis) -> String {
         .iter()
         .map(|m| MoldJson {
             id: &m.id,
-            kind: kind_name(m.kind),
+            kind: m.kind.as_str(),
             curvature: m.curvature,
             panels: m.panels.iter().map(|&p| a.panels[p].id.as_str()).collect(),
         })
@@ -344,7 +335,7 @@ pub fn analysis_json(a: &Analysis) -> String {
         .map(|((p, pa), &m)| PanelJson {
             id: &p.id,
             mold: &c.molds[m].id,
-            kind: kind_name(c.molds[m].kind),
+            kind: c.molds[m].kind.as_str(),
             k_mean: pa.curvature.k_mean,
             k1: pa.curvature.k1,
             k2: pa.curvature.k2,
@@ -357,28 +348,11 @@ pub fn analysis_json(a: &Analysis) -> String {
     s
 }
 
-/// All panel grids as one polygon soup (vertices, quads).
-fn panel_soup(panels: &[Panel]) -> (Vec<Vec3>, Vec<Vec<usize>>) {
-    let mut vertices = Vec::new();
-    let mut faces = Vec::new();
-    for p in panels {
-        let base = vertices.len();
-        vertices.extend_from_slice(&p.grid.pts);
-        faces.extend(
-            p.grid
-                .faces()
-                .iter()
-                .map(|f| f.iter().map(|&v| base + v).collect::<Vec<_>>()),
-        );
-    }
-    (vertices, faces)
-}
-
 /// Vertex colours by Gaussian curvature: blue K<0, white 0, red K>0, the
 /// scale saturating at the 98th percentile of |K| (outliers at panel
 /// corners must not wash out the picture).
 fn write_curvature_ply(a: &Analysis, path: &Path) -> Result<()> {
-    let (vertices, faces) = panel_soup(&a.panels);
+    let (vertices, faces) = grids_to_polygons(a.panels.iter().map(|p| &p.grid));
     let ks: Vec<f64> = a.per_panel.iter().flat_map(|p| p.vertex_k.iter().copied()).collect();
     let mut mags: Vec<f64> = ks.iter().map(|k| k.abs()).filter(|k| k.is_finite()).collect();
     mags.sort_by(f64::total_cmp);
@@ -401,7 +375,7 @@ pub fn kind_color(kind: MoldKind) -> [u8; 3] {
 }
 
 fn write_molds_ply(a: &Analysis, path: &Path) -> Result<()> {
-    let (vertices, faces) = panel_soup(&a.panels);
+    let (vertices, faces) = grids_to_polygons(a.panels.iter().map(|p| &p.grid));
     let c = &a.clustering;
     let colors: Vec<[u8; 3]> = a
         .panels
@@ -410,17 +384,4 @@ fn write_molds_ply(a: &Analysis, path: &Path) -> Result<()> {
         .flat_map(|(p, &m)| std::iter::repeat_n(kind_color(c.molds[m].kind), p.grid.pts.len()))
         .collect();
     write_ply_colored(path, &vertices, &faces, &colors)
-}
-
-/// Polygons fanned into triangles (the design surface in groups mode).
-fn triangulate(mesh: &PolyMesh) -> TriMesh {
-    let triangles = mesh
-        .faces
-        .iter()
-        .flat_map(|f| (1..f.len().saturating_sub(1)).map(move |k| [f[0], f[k], f[k + 1]]))
-        .collect();
-    TriMesh {
-        vertices: mesh.vertices.clone(),
-        triangles,
-    }
 }
