@@ -201,10 +201,16 @@ pub struct Registration {
     /// Let the design-side panel M move off the design surface (its
     /// boundary stays fixed).
     pub move_panel: bool,
-    /// Factor applied to λ_fair after each outer iteration (1 = constant).
+    /// After each outer iteration `λ_fair ← max(λ_fair·fair_decay, fair_floor)`
+    /// (1 keeps the paper's constant weight).
     pub fair_decay: f64,
-    /// Factor applied to λ_close^panel after each outer iteration.
+    pub fair_floor: f64,
+    /// The same schedule for `λ_close^panel`.
     pub close_panel_decay: f64,
+    pub close_panel_floor: f64,
+    /// Converged once the weights have settled and no vertex moves more
+    /// than this in an iteration (units of the panel diagonal).
+    pub step_tolerance: f64,
 }
 
 impl Default for Registration {
@@ -217,10 +223,13 @@ impl Default for Registration {
             lambda_orth: 0.1,
             epsilon: 0.0,
             iterations: 10,
-            energy_threshold: 1e-14,
+            energy_threshold: 0.0,
             move_panel: true,
             fair_decay: 0.1,
+            fair_floor: 3e-7,
             close_panel_decay: 0.1,
+            close_panel_floor: 1e-8,
+            step_tolerance: 1e-7,
         }
     }
 }
@@ -513,6 +522,9 @@ impl Config {
             ("registration.lambda_orth", r.lambda_orth),
             ("registration.epsilon", r.epsilon),
             ("registration.energy_threshold", r.energy_threshold),
+            ("registration.fair_floor", r.fair_floor),
+            ("registration.close_panel_floor", r.close_panel_floor),
+            ("registration.step_tolerance", r.step_tolerance),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return fail(key, "must be a finite number ≥ 0".into());
