@@ -143,6 +143,14 @@ fn sphere_grid_gauss_within_half_percent() {
         let e = max_rel_err_interior(&g, &pc, 1.0 / (R * R));
         eprintln!("sphere grid {n}x{n} jitter {jitter}: max rel K err {e:.3e}");
         assert!(e < 0.005, "sphere {n}x{n} jitter {jitter}: {e}");
+        // Boundary vertices get a one-sided (shifted) window: reported, and
+        // held to 2% (they weigh a quarter or half in panel means).
+        let eb = (0..g.vertex_count())
+            .filter(|&k| g.is_boundary(k))
+            .map(|k| (pc[k].gauss * R * R - 1.0).abs())
+            .fold(0.0, f64::max);
+        eprintln!("sphere grid {n}x{n} jitter {jitter}: boundary max rel K err {eb:.3e}");
+        assert!(eb < 0.02, "{eb}");
         // Outward normals (the grid's orientation): k1 = k2 = -1/R.
         for k in (0..g.vertex_count()).filter(|&k| !g.is_boundary(k)) {
             assert!((pc[k].mean * R + 1.0).abs() < 0.005, "mean {}", pc[k].mean);
@@ -293,6 +301,20 @@ fn saddle_origin_gauss_minus_one() {
         pc[0].gauss
     );
     assert!(e < 0.01, "{e}");
+    // The same sample rotated in space, with a hint tilted by 0.3 rad: the
+    // PCA frame is no longer the graph's, the height function not a polynomial.
+    let rot = nalgebra::Rotation3::from_euler_angles(0.7, -0.4, 1.1);
+    let tilt = nalgebra::Rotation3::from_euler_angles(0.3, 0.0, 0.0);
+    let rp: Vec<Vec3> = pts.iter().map(|p| rot * p).collect();
+    let rh = vec![rot * (tilt * Vec3::z()); pts.len()];
+    let pc = jets_on_points(&rp, &rh, &opts);
+    let e = (pc[0].gauss + 1.0).abs();
+    eprintln!(
+        "z=xy rotated random points: K(0) = {:.6}, rel err {e:.3e}",
+        pc[0].gauss
+    );
+    assert!(e < 0.01, "{e}");
+    assert!((pc[0].normal - rot * Vec3::z()).norm() < 1e-6);
 }
 
 #[test]
@@ -406,4 +428,27 @@ fn degree_three_is_less_accurate_than_four() {
     let e4 = max_rel_err_interior(&g, &jets_on_grid(&g, &JetOptions::default()), 1.0 / (R * R));
     eprintln!("sphere 16x16: degree 3 max rel K err {e3:.3e}, degree 4 {e4:.3e}");
     assert!(e4 < 0.1 * e3, "{e3} {e4}");
+}
+
+#[test]
+fn small_grids_lower_the_degree_and_degenerate_input_gives_nan() {
+    // A 3×3 grid can only determine a quadratic jet.
+    let g = Grid::from_fn(3, 3, (1.0, 1.1), (0.0, 0.1), sphere);
+    let pc = jets_on_grid(&g, &JetOptions::default());
+    let e = (pc[4].gauss * R * R - 1.0).abs();
+    eprintln!("sphere 3x3 (degree 2): centre rel K err {e:.3e}");
+    assert!(e < 0.01, "{e}");
+    // Collinear points: no surface, NaN curvature, the hint as normal.
+    let line: Vec<Vec3> = (0..30).map(|i| Vec3::new(i as f64, 0.0, 0.0)).collect();
+    let pc = jets_on_points(&line, &vec![Vec3::z(); 30], &JetOptions::default());
+    assert!(pc.iter().all(|c| c.gauss.is_nan() && c.normal == Vec3::z()));
+    // Panel means skip such vertices.
+    let (g, _) = jittered_grid(8, 8, SU, SV, sphere, 0.0, 17);
+    let mut pc = jets_on_grid(&g, &JetOptions::default());
+    let before = panel_curvature(&g, &pc).k_mean;
+    pc[20].gauss = f64::NAN;
+    pc[20].k1 = f64::NAN;
+    pc[20].k2 = f64::NAN;
+    let after = panel_curvature(&g, &pc).k_mean;
+    assert!(after.is_finite() && (after - before).abs() < 1e-3 * before);
 }

@@ -31,8 +31,11 @@
 //! A neighbourhood too degenerate for even a quadratic fit yields NaN
 //! curvatures (and the hint as normal).
 //!
-//! Measured accuracy (tests/curvature.rs): degree 4 with 24 neighbours
-//! (a 2-ring on grids) is the default; see the test file for the figures.
+//! Default: degree 4, 24 neighbours (the 5×5 window on grids). Measured
+//! (tests/curvature.rs), max relative K error at interior vertices: sphere
+//! 32×32 1.4e-5 (jittered 1.7e-5), 16×16 2.5e-4; pseudosphere 32×32 4.7e-4,
+//! 16×16 3.1e-3; degree 3 errs ~50× more (16×16 sphere 1.4e-2). Cost ≈ 1.5 µs
+//! per vertex on one core.
 
 use crate::mesh::Grid;
 use crate::Vec3;
@@ -42,7 +45,8 @@ use rayon::prelude::*;
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct JetOptions {
-    /// Degree `d` of the fitted height function, 2..=4.
+    /// Degree `d` of the fitted height function, 2..=4 (clamped into that
+    /// range; lowered where a neighbourhood cannot determine it).
     pub degree: usize,
     /// Neighbourhood size. Points: the `k` nearest other points. Grids: the
     /// smallest square ring window `(2r+1)²` with at least `neighbours + 1`
@@ -429,19 +433,10 @@ fn solve_jet<const N: usize>(local: &[[f64; 3]]) -> Option<[f64; 5]> {
                 hi[0][k] = lo[e - 1][k] * y1[k];
             }
         }
-        let dot = |a: &[f64; CHUNK], b: &[f64; CHUNK]| {
-            let mut acc = [0.0f64; LANES];
-            for k in (0..n).step_by(LANES) {
-                for t in 0..LANES {
-                    acc[t] += a[k + t] * b[k + t];
-                }
-            }
-            (acc[0] + acc[1]) + (acc[2] + acc[3])
-        };
         for p in 0..=2 * d {
             for q in 0..=2 * d - p {
                 if p + q >= 2 {
-                    mom[p][q] += dot(&xp[p], &yp[q]);
+                    mom[p][q] += dot(&xp[p], &yp[q], n);
                 }
             }
         }
@@ -453,7 +448,7 @@ fn solve_jet<const N: usize>(local: &[[f64; 3]]) -> Option<[f64; 5]> {
             }
         }
         for (a, &(i, j)) in EXPONENTS[..N].iter().enumerate() {
-            zmom[a] += dot(&zx[i], &yp[j]);
+            zmom[a] += dot(&zx[i], &yp[j], n);
         }
     }
     let mut ata = [[0.0f64; N]; N];
@@ -467,9 +462,25 @@ fn solve_jet<const N: usize>(local: &[[f64; 3]]) -> Option<[f64; 5]> {
     first.iter().all(|v| v.is_finite()).then_some(first)
 }
 
+/// `Σ_{k<n} a_k b_k` with `LANES` independent partial sums (`n` a multiple of
+/// `LANES`): breaks the add latency chain and lets the compiler use SIMD.
+#[inline(always)]
+fn dot<const C: usize>(a: &[f64; C], b: &[f64; C], n: usize) -> f64 {
+    const LANES: usize = 4;
+    let mut acc = [0.0f64; LANES];
+    for (ca, cb) in a[..n].chunks_exact(LANES).zip(b[..n].chunks_exact(LANES)) {
+        for t in 0..LANES {
+            acc[t] += ca[t] * cb[t];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
 /// Solves the symmetric positive definite `a x = b` in place by Cholesky
 /// (`a = L Lᵀ`, lower triangle used); `None` if a pivot is not positive or
 /// the pivots' ratio shows rank deficiency (`min/max < 1e-7`).
+// Index loops mirror the textbook recurrence; `!(x > 0)` also rejects NaN.
+#[allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 fn cholesky_solve<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> Option<[f64; N]> {
     let mut hi = 0.0f64;
     let mut lo = f64::INFINITY;
