@@ -15,6 +15,7 @@ use std::path::{Component, Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::cluster::ClusterParams;
 use crate::{Error, Result};
 
 /// A whole project config.
@@ -25,8 +26,9 @@ pub struct Config {
     pub surface: Surface,
     #[serde(default)]
     pub layout: Layout,
+    /// `[clustering]` (paper §5.1.1): the clustering step's own parameters.
     #[serde(default)]
-    pub clustering: Clustering,
+    pub clustering: ClusterParams,
     #[serde(default)]
     pub registration: Registration,
     #[serde(default)]
@@ -140,44 +142,6 @@ impl Default for Layout {
             rows: None,
             cols: None,
             resolution: 32,
-        }
-    }
-}
-
-/// `[clustering]` (paper §5.1.1); see [`crate::cluster::ClusterParams`].
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct Clustering {
-    /// A panel is intrinsically flat when `|K_mean|·area` is below this.
-    pub flat_threshold: f64,
-    /// At most this many sphere molds.
-    pub positive_molds: usize,
-    /// At most this many pseudosphere molds.
-    pub negative_molds: usize,
-    /// Clusters whose curvatures agree within this (relative) are one mold.
-    pub merge_tolerance: f64,
-}
-
-impl Default for Clustering {
-    fn default() -> Self {
-        let p = crate::cluster::ClusterParams::default();
-        Clustering {
-            flat_threshold: p.flat_threshold,
-            positive_molds: p.positive_molds,
-            negative_molds: p.negative_molds,
-            merge_tolerance: p.merge_tolerance,
-        }
-    }
-}
-
-impl Clustering {
-    /// The clustering step's parameters.
-    pub fn params(&self) -> crate::cluster::ClusterParams {
-        crate::cluster::ClusterParams {
-            flat_threshold: self.flat_threshold,
-            positive_molds: self.positive_molds,
-            negative_molds: self.negative_molds,
-            merge_tolerance: self.merge_tolerance,
         }
     }
 }
@@ -500,11 +464,13 @@ impl Config {
                 "must be a finite number ≥ 0".into(),
             );
         }
-        if c.positive_molds == 0 {
-            return fail("clustering.positive_molds", "must be at least 1".into());
-        }
-        if c.negative_molds == 0 {
-            return fail("clustering.negative_molds", "must be at least 1".into());
+        for (key, n) in [
+            ("clustering.positive_molds", c.positive_molds),
+            ("clustering.negative_molds", c.negative_molds),
+        ] {
+            if n > 100 {
+                return fail(key, format!("{n} molds is more than a workshop can use; use at most 100 (0 sends those panels to the flat mold)"));
+            }
         }
         if !(c.merge_tolerance.is_finite() && (0.0..1.0).contains(&c.merge_tolerance)) {
             return fail(
@@ -590,18 +556,6 @@ impl Config {
         }
         Ok(())
     }
-}
-
-/// Names of the built-in samples.
-fn sample_names() -> Vec<&'static str> {
-    vec![
-        "dome",
-        "hypar",
-        "vault",
-        "sphere-piece",
-        "pseudosphere-piece",
-        "wave-roof",
-    ]
 }
 
 fn has_extension(p: &Path, exts: &[&str]) -> bool {

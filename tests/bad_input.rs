@@ -68,7 +68,11 @@ impl Job {
             .unwrap();
         let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
         assert_eq!(out.status.code(), Some(2), "stderr: {stderr}");
-        assert!(out.stdout.is_empty(), "stdout: {}", String::from_utf8_lossy(&out.stdout));
+        assert!(
+            out.stdout.is_empty(),
+            "stdout: {}",
+            String::from_utf8_lossy(&out.stdout)
+        );
         let lines: Vec<&str> = stderr.trim_end().lines().collect();
         assert_eq!(lines.len(), 1, "one message, got:\n{stderr}");
         assert!(lines[0].starts_with("isopanel: "), "{stderr}");
@@ -93,7 +97,13 @@ fn grid_obj(n: usize, m: usize) -> String {
     for i in 0..n - 1 {
         for j in 0..m - 1 {
             let v = |a: usize, b: usize| a * m + b + 1;
-            s += &format!("f {} {} {} {}\n", v(i, j), v(i + 1, j), v(i + 1, j + 1), v(i, j + 1));
+            s += &format!(
+                "f {} {} {} {}\n",
+                v(i, j),
+                v(i + 1, j),
+                v(i + 1, j + 1),
+                v(i, j + 1)
+            );
         }
     }
     s
@@ -111,7 +121,12 @@ fn good_input_passes_this_harness() {
         .arg(job.path("job.toml"))
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(job.path("out/job/analysis.json").is_file());
 }
 
@@ -119,7 +134,12 @@ fn good_input_passes_this_harness() {
 fn missing_surface_file() {
     let job = Job::new();
     job.config("nowhere.obj", 2, 2, "");
-    job.refuses(&["job.toml", "surface.path", "line 6, column 1", "nowhere.obj"]);
+    job.refuses(&[
+        "job.toml",
+        "surface.path",
+        "line 6, column 1",
+        "nowhere.obj",
+    ]);
 }
 
 #[test]
@@ -149,7 +169,10 @@ fn empty_obj() {
 #[test]
 fn garbage_obj() {
     let job = Job::new();
-    job.write("roof.obj", "this is not an OBJ file\n\u{1}\u{2}\u{3} v v v\nf a b c\n");
+    job.write(
+        "roof.obj",
+        "this is not an OBJ file\n\u{1}\u{2}\u{3} v v v\nf a b c\n",
+    );
     job.config("roof.obj", 2, 2, "");
     job.refuses(&["roof.obj"]);
 }
@@ -158,7 +181,10 @@ fn garbage_obj() {
 fn garbage_stl_reference() {
     let job = Job::new();
     job.write("roof.obj", grid_obj(9, 9));
-    job.write("fine.stl", b"\x00\x01garbage that is neither ASCII nor binary STL\xff\xfe");
+    job.write(
+        "fine.stl",
+        b"\x00\x01garbage that is neither ASCII nor binary STL\xff\xfe",
+    );
     job.config("roof.obj", 2, 2, "reference = \"fine.stl\"");
     job.refuses(&["fine.stl"]);
 }
@@ -166,7 +192,10 @@ fn garbage_stl_reference() {
 #[test]
 fn nan_coordinates() {
     let job = Job::new();
-    job.write("roof.obj", grid_obj(5, 5).replacen("v 0 0 0", "v 0 nan 0", 1));
+    job.write(
+        "roof.obj",
+        grid_obj(5, 5).replacen("v 0 0 0", "v 0 nan 0", 1),
+    );
     job.config("roof.obj", 2, 2, "");
     job.refuses(&["roof.obj"]);
 }
@@ -174,7 +203,10 @@ fn nan_coordinates() {
 #[test]
 fn infinite_coordinates() {
     let job = Job::new();
-    job.write("roof.obj", grid_obj(5, 5).replacen("v 0 0 0", "v inf 0 0", 1));
+    job.write(
+        "roof.obj",
+        grid_obj(5, 5).replacen("v 0 0 0", "v inf 0 0", 1),
+    );
     job.config("roof.obj", 2, 2, "");
     job.refuses(&["roof.obj"]);
 }
@@ -212,7 +244,13 @@ fn more_rows_than_quads() {
     let job = Job::new();
     job.write("roof.obj", grid_obj(4, 6)); // 3 × 5 quads
     job.config("roof.obj", 4, 2, "");
-    job.refuses(&["job.toml", "layout.rows", "line 9, column 1", "roof.obj", "at most 3"]);
+    job.refuses(&[
+        "job.toml",
+        "layout.rows",
+        "line 9, column 1",
+        "roof.obj",
+        "at most 3",
+    ]);
 }
 
 #[test]
@@ -220,7 +258,13 @@ fn more_cols_than_quads() {
     let job = Job::new();
     job.write("roof.obj", grid_obj(4, 6)); // 3 × 5 quads
     job.config("roof.obj", 2, 6, "");
-    job.refuses(&["job.toml", "layout.cols", "line 10, column 1", "roof.obj", "at most 5"]);
+    job.refuses(&[
+        "job.toml",
+        "layout.cols",
+        "line 10, column 1",
+        "roof.obj",
+        "at most 5",
+    ]);
 }
 
 #[test]
@@ -228,7 +272,12 @@ fn unknown_key() {
     let job = Job::new();
     job.write("roof.obj", grid_obj(5, 5));
     job.config("roof.obj", 2, 2, "colour = \"red\"");
-    job.refuses(&["job.toml", "surface.colour", "line 7, column 1", "unknown field"]);
+    job.refuses(&[
+        "job.toml",
+        "surface.colour",
+        "line 7, column 1",
+        "unknown field",
+    ]);
 }
 
 #[test]
@@ -250,8 +299,16 @@ fn wrong_type() {
     job.write("roof.obj", grid_obj(5, 5));
     job.config("roof.obj", 2, 2, "");
     let text = fs::read_to_string(job.path("job.toml")).unwrap();
-    job.write("job.toml", text.replace("resolution = 8", "resolution = \"fine\""));
-    job.refuses(&["job.toml", "layout.resolution", "line 11, column 14", "invalid type"]);
+    job.write(
+        "job.toml",
+        text.replace("resolution = 8", "resolution = \"fine\""),
+    );
+    job.refuses(&[
+        "job.toml",
+        "layout.resolution",
+        "line 11, column 14",
+        "invalid type",
+    ]);
 }
 
 #[test]
@@ -275,7 +332,10 @@ fn previous_outputs_survive_a_failed_run() {
     assert_eq!(ok.status.code(), Some(0));
     let before = fs::read(job.path("out/job/analysis.json")).unwrap();
     // Now the surface turns bad: the old outputs must stay as they were.
-    job.write("roof.obj", grid_obj(9, 9).replacen("v 0 0 0", "v nan 0 0", 1));
+    job.write(
+        "roof.obj",
+        grid_obj(9, 9).replacen("v 0 0 0", "v nan 0 0", 1),
+    );
     let files = job.files();
     let bad = Command::new(BIN)
         .arg("analyze")

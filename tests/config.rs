@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 use isopanel::config::{Config, LayoutMode, SurfaceSource, Units};
 use isopanel::Error;
 
-const MINIMAL: &str = "[project]\nunits = \"m\"\n[surface]\nsample = \"dome\"\n[layout]\nrows = 4\ncols = 3\n";
+const MINIMAL: &str =
+    "[project]\nunits = \"m\"\n[surface]\nsample = \"dome\"\n[layout]\nrows = 4\ncols = 3\n";
 
 fn dir() -> tempfile::TempDir {
     tempfile::tempdir().unwrap()
@@ -162,8 +163,18 @@ fn syntax_error_is_located() {
 fn bad_values_are_refused_with_their_key() {
     let d = dir();
     let cases: Vec<(String, &str, Option<&str>, &str)> = vec![
-        (MINIMAL.replace("rows = 4", "rows = 0"), "layout.rows", Some("line 6, column 1"), "at least 1"),
-        (MINIMAL.replace("\"m\"", "\"km\""), "project.units", Some("line 2, column 9"), "`mm`"),
+        (
+            MINIMAL.replace("rows = 4", "rows = 0"),
+            "layout.rows",
+            Some("line 6, column 1"),
+            "at least 1",
+        ),
+        (
+            MINIMAL.replace("\"m\"", "\"km\""),
+            "project.units",
+            Some("line 2, column 9"),
+            "`mm`",
+        ),
         (
             MINIMAL.replace("sample = \"dome\"", "sample = \"dome\"\npath = \"x.obj\""),
             "surface.sample",
@@ -182,8 +193,18 @@ fn bad_values_are_refused_with_their_key() {
             Some("line 4, column 1"),
             "wave-roof",
         ),
-        (MINIMAL.replace("rows = 4\n", ""), "layout.rows", None, "grid mode needs"),
-        (format!("{MINIMAL}resolution = 2\n"), "layout.resolution", Some("line 8, column 1"), "4 to 256"),
+        (
+            MINIMAL.replace("rows = 4\n", ""),
+            "layout.rows",
+            None,
+            "grid mode needs",
+        ),
+        (
+            format!("{MINIMAL}resolution = 2\n"),
+            "layout.resolution",
+            Some("line 8, column 1"),
+            "4 to 256",
+        ),
         (
             format!("{MINIMAL}[clustering]\nflat_threshold = -1.0\n"),
             "clustering.flat_threshold",
@@ -197,10 +218,10 @@ fn bad_values_are_refused_with_their_key() {
             "[0, 1)",
         ),
         (
-            format!("{MINIMAL}[clustering]\npositive_molds = 0\n"),
+            format!("{MINIMAL}[clustering]\npositive_molds = 1000\n"),
             "clustering.positive_molds",
             Some("line 9, column 1"),
-            "at least 1",
+            "at most 100",
         ),
         (
             format!("{MINIMAL}[registration]\niterations = 0\n"),
@@ -251,7 +272,10 @@ fn bad_values_are_refused_with_their_key() {
         if want_loc.is_some() {
             assert_eq!(loc.as_deref(), want_loc, "{text}\n→ {msg}");
         }
-        assert!(msg.contains(want_msg), "{text}\n→ {msg} (wanted `{want_msg}`)");
+        assert!(
+            msg.contains(want_msg),
+            "{text}\n→ {msg} (wanted `{want_msg}`)"
+        );
     }
 }
 
@@ -262,7 +286,10 @@ fn missing_surface_file_names_the_file() {
     let (key, loc, msg) = config_err(d.path(), &text);
     assert_eq!(key.as_deref(), Some("surface.path"));
     assert_eq!(loc.as_deref(), Some("line 4, column 1"));
-    assert!(msg.contains(&d.path().join("nowhere/roof.obj").display().to_string()), "{msg}");
+    assert!(
+        msg.contains(&d.path().join("nowhere/roof.obj").display().to_string()),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -283,7 +310,10 @@ fn every_shipped_config_is_valid() {
         if path.extension().is_some_and(|e| e == "toml") {
             let c = Config::load(&path).unwrap_or_else(|e| panic!("{e}"));
             assert_eq!(c.project.name, path.file_stem().unwrap().to_string_lossy());
-            assert!(c.project.output.ends_with(Path::new("out").join(&c.project.name)));
+            assert!(c
+                .project
+                .output
+                .ends_with(Path::new("out").join(&c.project.name)));
             n += 1;
         }
     }

@@ -58,10 +58,9 @@ impl Design {
     /// reference mesh is given).
     pub fn trimesh(&self) -> TriMesh {
         match self {
-            Design::Obj {
-                grid: Some(g), ..
+            Design::Obj { grid: Some(g), .. } | Design::Sample { grid: g, .. } => {
+                TriMesh::from_grid(g)
             }
-            | Design::Sample { grid: g, .. } => TriMesh::from_grid(g),
             Design::Obj { mesh, .. } => mesh.triangulated(),
         }
     }
@@ -108,7 +107,7 @@ pub fn analyze(cfg: &Config) -> Result<Analysis> {
     let per_panel = analyze_panels(&panels);
     let k_mean: Vec<f64> = per_panel.iter().map(|p| p.curvature.k_mean).collect();
     let area: Vec<f64> = per_panel.iter().map(|p| p.curvature.area).collect();
-    let clustering = cluster::assign(&k_mean, &area, &cfg.clustering.params());
+    let clustering = cluster::assign(&k_mean, &area, &cfg.clustering);
     Ok(Analysis {
         design,
         reference,
@@ -342,8 +341,8 @@ pub fn analysis_json(a: &Analysis) -> String {
             area: pa.curvature.area,
         })
         .collect();
-    let mut s = serde_json::to_string_pretty(&AnalysisJson { molds, panels })
-        .expect("analysis serializes");
+    let mut s =
+        serde_json::to_string_pretty(&AnalysisJson { molds, panels }).expect("analysis serializes");
     s.push('\n');
     s
 }
@@ -353,8 +352,16 @@ pub fn analysis_json(a: &Analysis) -> String {
 /// corners must not wash out the picture).
 fn write_curvature_ply(a: &Analysis, path: &Path) -> Result<()> {
     let (vertices, faces) = grids_to_polygons(a.panels.iter().map(|p| &p.grid));
-    let ks: Vec<f64> = a.per_panel.iter().flat_map(|p| p.vertex_k.iter().copied()).collect();
-    let mut mags: Vec<f64> = ks.iter().map(|k| k.abs()).filter(|k| k.is_finite()).collect();
+    let ks: Vec<f64> = a
+        .per_panel
+        .iter()
+        .flat_map(|p| p.vertex_k.iter().copied())
+        .collect();
+    let mut mags: Vec<f64> = ks
+        .iter()
+        .map(|k| k.abs())
+        .filter(|k| k.is_finite())
+        .collect();
     mags.sort_by(f64::total_cmp);
     let max_abs = mags
         .get(((mags.len() as f64 * 0.98) as usize).min(mags.len().saturating_sub(1)))
