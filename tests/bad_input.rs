@@ -346,3 +346,54 @@ fn previous_outputs_survive_a_failed_run() {
     assert_eq!(fs::read(job.path("out/job/analysis.json")).unwrap(), before);
     assert_eq!(job.files(), files);
 }
+
+/// The saddle grid of [`grid_obj`] as ASCII STL, coordinates times `scale`.
+fn grid_stl(n: usize, m: usize, scale: f64) -> String {
+    let p = |i: usize, j: usize| {
+        let (x, y) = (i as f64, j as f64);
+        format!("vertex {} {} {}", scale * x, scale * y, scale * 0.1 * x * y)
+    };
+    let mut s = String::from("solid design\n");
+    for i in 0..n - 1 {
+        for j in 0..m - 1 {
+            for t in [
+                [(i, j), (i + 1, j), (i + 1, j + 1)],
+                [(i, j), (i + 1, j + 1), (i, j + 1)],
+            ] {
+                s += "facet normal 0 0 1\nouter loop\n";
+                for (a, b) in t {
+                    s += &format!("{}\n", p(a, b));
+                }
+                s += "endloop\nendfacet\n";
+            }
+        }
+    }
+    s + "endsolid design\n"
+}
+
+#[test]
+fn reference_in_other_units() {
+    // A good reference passes ...
+    let job = Job::new();
+    job.write("roof.obj", grid_obj(9, 9));
+    job.write("fine.stl", grid_stl(9, 9, 1.0));
+    job.config("roof.obj", 2, 2, "reference = \"fine.stl\"");
+    let out = Command::new(BIN)
+        .arg("analyze")
+        .arg(job.path("job.toml"))
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    // ... the same one exported in millimetres is refused.
+    let job = Job::new();
+    job.write("roof.obj", grid_obj(9, 9));
+    job.write("fine.stl", grid_stl(9, 9, 1000.0));
+    job.config("roof.obj", 2, 2, "reference = \"fine.stl\"");
+    job.refuses(&["fine.stl", "same units"]);
+}

@@ -66,6 +66,16 @@ impl Design {
     }
 }
 
+impl Design {
+    /// The design surface's vertices.
+    pub fn vertices(&self) -> &[Vec3] {
+        match self {
+            Design::Obj { mesh, .. } => &mesh.vertices,
+            Design::Sample { grid, .. } => &grid.pts,
+        }
+    }
+}
+
 /// One panel's curvature summary plus its per-vertex Gaussian curvature.
 pub struct PanelAnalysis {
     pub curvature: PanelCurvature,
@@ -141,7 +151,7 @@ pub fn write_outputs(a: &Analysis, dir: &OutputDir) -> Result<()> {
     Ok(())
 }
 
-fn read_design(cfg: &Config) -> Result<Design> {
+pub fn read_design(cfg: &Config) -> Result<Design> {
     match cfg.surface.source() {
         SurfaceSource::Obj(path) => {
             let mesh = read_obj(path)?;
@@ -176,12 +186,12 @@ fn read_design(cfg: &Config) -> Result<Design> {
 /// Read `surface.reference` and check it is the same surface as the design
 /// (same units and placement): its bounding box must match within 10% of
 /// the design's diagonal.
-fn read_reference(cfg: &Config, design: &Design) -> Result<Option<TriMesh>> {
+pub fn read_reference(cfg: &Config, design: &Design) -> Result<Option<TriMesh>> {
     let Some(path) = &cfg.surface.reference else {
         return Ok(None);
     };
     let reference = read_mesh(path)?;
-    let (dlo, dhi) = bbox(&design.trimesh().vertices);
+    let (dlo, dhi) = bbox(design.vertices());
     let (rlo, rhi) = bbox(&reference.vertices);
     let diag = (dhi - dlo).norm();
     let off = (rlo - dlo).norm().max((rhi - dhi).norm());
