@@ -24,10 +24,15 @@ pub fn run(args: Args) -> Result<i32> {
     let (a, dir) = analyze_to_dir(&cfg, args.out.as_deref())?;
     if !args.quiet {
         println!(
-            "{}: {} panels, {} molds",
+            "{}: {} panels, {} mold{}",
             cfg.project.name,
             a.panels.len(),
-            a.clustering.molds.len()
+            a.clustering.molds.len(),
+            if a.clustering.molds.len() == 1 {
+                ""
+            } else {
+                "s"
+            }
         );
         for m in &a.clustering.molds {
             println!(
