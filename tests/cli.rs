@@ -382,3 +382,62 @@ fn check_prints_the_resolved_config() {
     );
     assert_eq!(String::from_utf8(o2.stdout).unwrap(), text);
 }
+
+#[test]
+fn groups_mode_uses_one_panel_per_obj_group() {
+    use isopanel::mesh::io::{write_obj_groups, ObjWriteOptions};
+    use isopanel::mesh::samples::ParamSurface;
+    use isopanel::mesh::Grid;
+    // The sphere piece cut into 2 × 3 groups named like a workshop would.
+    let s = SpherePiece::default();
+    let mut groups = Vec::new();
+    for i in 0..2 {
+        for j in 0..3 {
+            let u = (i as f64 / 2.0, (i + 1) as f64 / 2.0);
+            let v = (j as f64 / 3.0, (j + 1) as f64 / 3.0);
+            groups.push((
+                format!("west-{i}-{j}"),
+                Grid::from_fn(17, 13, u, v, |u, v| s.eval(u, v)),
+            ));
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    write_obj_groups(
+        &dir.path().join("roof.obj"),
+        &groups,
+        &ObjWriteOptions::default(),
+    )
+    .unwrap();
+    let cfg = dir.path().join("roof.toml");
+    fs::write(
+        &cfg,
+        "[project]\nunits = \"m\"\n[surface]\npath = \"roof.obj\"\n[layout]\nmode = \"groups\"\nresolution = 24\n",
+    )
+    .unwrap();
+    let o = isopanel(&["analyze", cfg.to_str().unwrap(), "--quiet"], None);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(o.stdout.is_empty());
+    let json: Value =
+        serde_json::from_slice(&fs::read(dir.path().join("out/roof/analysis.json")).unwrap())
+            .unwrap();
+    let ids: Vec<&str> = json["panels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["id"].as_str().unwrap())
+        .collect();
+    let want: Vec<&str> = groups.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(ids, want);
+    let molds = json["molds"].as_array().unwrap();
+    assert_eq!(molds.len(), 1);
+    let k = molds[0]["curvature"].as_f64().unwrap();
+    let want_k = 1.0 / (s.radius * s.radius);
+    assert!((k - want_k).abs() / want_k < 0.005, "K = {k}");
+    let (nv, _, _) = ply_colors(&dir.path().join("out/roof/analysis-molds.ply"));
+    assert_eq!(nv, 6 * 24 * 24);
+}
