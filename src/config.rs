@@ -16,6 +16,7 @@ use std::path::{Component, Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::cluster::ClusterParams;
+use crate::registration::RegistrationParams;
 use crate::{Error, Result};
 
 /// A whole project config.
@@ -175,25 +176,30 @@ pub struct Registration {
     /// Converged once the weights have settled and no vertex moves more
     /// than this in an iteration (units of the panel diagonal).
     pub step_tolerance: f64,
+    /// With `move_panel`, the design side stays fixed until the bent panel
+    /// first lies within this of the mold (units of the panel diagonal).
+    pub panel_release: f64,
 }
 
 impl Default for Registration {
     fn default() -> Self {
+        let p = RegistrationParams::default();
         Registration {
-            lambda_iso: 1.0,
-            lambda_fair: 0.01,
-            lambda_close_panel: 0.01,
-            lambda_close_mold: 0.1,
-            lambda_orth: 0.1,
-            epsilon: 0.0,
-            iterations: 10,
-            energy_threshold: 0.0,
-            move_panel: true,
-            fair_decay: 0.1,
-            fair_floor: 3e-7,
-            close_panel_decay: 0.1,
-            close_panel_floor: 1e-8,
-            step_tolerance: 1e-7,
+            lambda_iso: p.lambda_iso,
+            lambda_fair: p.lambda_fair,
+            lambda_close_panel: p.lambda_close_panel,
+            lambda_close_mold: p.lambda_close_mold,
+            lambda_orth: p.lambda_orth,
+            epsilon: p.epsilon,
+            iterations: p.iterations,
+            energy_threshold: p.energy_threshold,
+            move_panel: p.move_panel,
+            fair_decay: p.fair_decay,
+            fair_floor: p.fair_floor,
+            close_panel_decay: p.close_panel_decay,
+            close_panel_floor: p.close_panel_floor,
+            step_tolerance: p.step_tolerance,
+            panel_release: p.panel_release,
         }
     }
 }
@@ -288,6 +294,31 @@ impl Config {
         self.source.parent().unwrap_or(Path::new("/"))
     }
 
+    /// The registration step's parameters: `[registration]`, with the
+    /// design-side deviation bound taken from `tolerance.delta_panel_max_mm`
+    /// (in model units).
+    pub fn registration_params(&self) -> RegistrationParams {
+        let r = &self.registration;
+        RegistrationParams {
+            lambda_iso: r.lambda_iso,
+            lambda_fair: r.lambda_fair,
+            lambda_close_panel: r.lambda_close_panel,
+            lambda_close_mold: r.lambda_close_mold,
+            lambda_orth: r.lambda_orth,
+            epsilon: r.epsilon,
+            iterations: r.iterations,
+            energy_threshold: r.energy_threshold,
+            move_panel: r.move_panel,
+            fair_decay: r.fair_decay,
+            fair_floor: r.fair_floor,
+            close_panel_decay: r.close_panel_decay,
+            close_panel_floor: r.close_panel_floor,
+            step_tolerance: r.step_tolerance,
+            panel_release: r.panel_release,
+            delta_panel_max: Some(self.tolerance.delta_panel_max_mm / self.mm_per_unit()),
+        }
+    }
+
     /// Millimetres per model unit.
     pub fn mm_per_unit(&self) -> f64 {
         self.project.units.to_mm()
@@ -295,7 +326,18 @@ impl Config {
 
     /// The resolved config as TOML: every default filled, absolute paths.
     pub fn to_toml(&self) -> String {
-        toml::to_string(self).expect("config serializes to TOML")
+        let text = toml::to_string(self).expect("config serializes to TOML");
+        // Small floats read better as 1e-14 than as 0.00000000000001.
+        let mut out = String::with_capacity(text.len());
+        for line in text.lines() {
+            let small = line.split_once(" = ").and_then(|(key, value)| {
+                let v: f64 = value.parse().ok().filter(|_| value.contains('.'))?;
+                (v != 0.0 && v.abs() < 1e-3).then(|| format!("{key} = {v:e}"))
+            });
+            out.push_str(small.as_deref().unwrap_or(line));
+            out.push('\n');
+        }
+        out
     }
 
     /// Fill derived defaults and make paths absolute.
@@ -479,47 +521,6 @@ impl Config {
             );
         }
 
-        let r = &self.registration;
-        for (key, v) in [
-            ("registration.lambda_iso", r.lambda_iso),
-            ("registration.lambda_fair", r.lambda_fair),
-            ("registration.lambda_close_panel", r.lambda_close_panel),
-            ("registration.lambda_close_mold", r.lambda_close_mold),
-            ("registration.lambda_orth", r.lambda_orth),
-            ("registration.epsilon", r.epsilon),
-            ("registration.energy_threshold", r.energy_threshold),
-            ("registration.fair_floor", r.fair_floor),
-            ("registration.close_panel_floor", r.close_panel_floor),
-            ("registration.step_tolerance", r.step_tolerance),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return fail(key, "must be a finite number ≥ 0".into());
-            }
-        }
-        if r.lambda_iso <= 0.0 {
-            return fail(
-                "registration.lambda_iso",
-                "must be > 0 (it is the isometry itself)".into(),
-            );
-        }
-        if r.iterations == 0 || r.iterations > 1000 {
-            return fail(
-                "registration.iterations",
-                "use 1 to 1000 outer iterations (10 is typical)".into(),
-            );
-        }
-        for (key, v) in [
-            ("registration.fair_decay", r.fair_decay),
-            ("registration.close_panel_decay", r.close_panel_decay),
-        ] {
-            if !(v.is_finite() && v > 0.0 && v <= 1.0) {
-                return fail(
-                    key,
-                    "must be a factor in (0, 1]; 1 keeps the weight constant".into(),
-                );
-            }
-        }
-
         let t = &self.tolerance;
         for (key, v) in [
             ("tolerance.delta_panel_max_mm", t.delta_panel_max_mm),
@@ -531,6 +532,17 @@ impl Config {
             if !(v.is_finite() && v > 0.0) {
                 return fail(key, "must be a finite number > 0".into());
             }
+        }
+
+        let r = &self.registration;
+        if let Err((key, msg)) = self.registration_params().validate() {
+            return fail(&format!("registration.{key}"), msg);
+        }
+        if r.iterations > 1000 {
+            return fail(
+                "registration.iterations",
+                "use 1 to 1000 outer iterations (10 is typical)".into(),
+            );
         }
 
         let f = &self.fabrication;

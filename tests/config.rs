@@ -227,6 +227,12 @@ fn bad_values_are_refused_with_their_key() {
             format!("{MINIMAL}[registration]\niterations = 0\n"),
             "registration.iterations",
             Some("line 9, column 1"),
+            "at least 1",
+        ),
+        (
+            format!("{MINIMAL}[registration]\niterations = 5000\n"),
+            "registration.iterations",
+            Some("line 9, column 1"),
             "1 to 1000",
         ),
         (
@@ -318,4 +324,38 @@ fn every_shipped_config_is_valid() {
         }
     }
     assert!(n >= 6, "only {n} configs shipped");
+}
+
+#[test]
+fn registration_section_maps_to_the_registration_step() {
+    use isopanel::registration::RegistrationParams;
+    let d = dir();
+    let file = d.path().join("job.toml");
+    // Defaults are the registration step's own.
+    let c = Config::parse(MINIMAL, &file).unwrap();
+    let p = c.registration_params();
+    assert_eq!(
+        RegistrationParams {
+            delta_panel_max: None,
+            ..p.clone()
+        },
+        RegistrationParams::default()
+    );
+    // The design-side bound is the tolerance, converted to model units.
+    assert_eq!(
+        p.delta_panel_max,
+        Some(c.tolerance.delta_panel_max_mm / 1000.0)
+    );
+    // Every key written reaches the parameters.
+    let text = format!(
+        "{}[registration]\nlambda_fair = 0.002\niterations = 14\nmove_panel = false\nfair_decay = 0.3\n\
+         [tolerance]\ndelta_panel_max_mm = 6.0\n",
+        MINIMAL.replace("\"m\"", "\"cm\"")
+    );
+    let p = Config::parse(&text, &file).unwrap().registration_params();
+    assert_eq!(p.lambda_fair, 0.002);
+    assert_eq!(p.iterations, 14);
+    assert!(!p.move_panel);
+    assert_eq!(p.fair_decay, 0.3);
+    assert_eq!(p.delta_panel_max, Some(0.6));
 }
