@@ -195,7 +195,7 @@ pub fn read_reference(cfg: &Config, design: &Design) -> Result<Option<TriMesh>> 
     let (rlo, rhi) = bbox(&reference.vertices);
     let diag = (dhi - dlo).norm();
     let off = (rlo - dlo).norm().max((rhi - dhi).norm());
-    if !(off <= 0.1 * diag) {
+    if off.is_nan() || off > 0.1 * diag {
         return Err(Error::input(
             path,
             format!(
