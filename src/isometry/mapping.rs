@@ -6,12 +6,24 @@
 //! with its [`Report`] (one entry per outer iteration).
 //!
 //! Outer loop (the paper's rounds): refresh the tangential-fairness normals
-//! and `dψ_j` from the current `M'`, take LM steps, then "update weights"
-//! as Algorithm 1 allows: `λ_fair ← max(decay·λ_fair, floor)`. Fairness is
+//! and `dψ_j` from the current `M'`, take LM steps (the damping continues
+//! across rounds), then "update weights" as Algorithm 1 allows. Fairness is
 //! needed early (it keeps the net smooth while the shape forms) but biases
-//! the isometry (on unit-sized panels E_iso ∝ L⁴, E_fair ∝ L²), so decaying
-//! it lets the final iterate become isometric to working precision
-//! (`shared/DESIGN.md`, "What the paper's constant weights cannot do").
+//! the isometry (on unit-sized panels E_iso ∝ L⁴, E_fair ∝ L²), so once a
+//! round moved no vertex more than `settle_tolerance` the weights decay
+//! (×0.1 by default) and a term is dropped when its weight falls below
+//! `lambda_fair_min`; the final iterate is then isometric to working
+//! precision (`shared/DESIGN.md`, "What the paper's constant weights cannot
+//! do").
+//!
+//! Measured on bending a flat 32×32 grid by pulling two opposite corners
+//! 0.1 together (tests/isometry.rs): tangential fairness alone lets the net
+//! zig-zag in the normal direction (it only sees tangential second
+//! differences) and ends at L-err ~1e-2; decaying without waiting for the
+//! shape to settle crumples it (L-err ~1e-3, |K| ~ H²); dropping fairness
+//! before E_iso has converged (at λ ≥ 1e-6) leaves L-err ≥ 2e-4. The default
+//! schedule (tangential + plain smoothing 0.01, settle 1e-2, decay 0.1, drop
+//! below 1e-9) reaches L-err 6.3e-5, diagonal error 3e-10 in 25 rounds.
 //!
 //! Grids are normalized by the reference's normalization (centre at the
 //! origin, bounding-box diagonal 1) before optimizing and scaled back after,
@@ -46,8 +58,22 @@ pub struct MappingOptions {
     pub lambda_fair: f64,
     /// Factor applied to `λ_fair` after each outer iteration (1 = constant).
     pub decay: f64,
-    /// Floor for the decayed `λ_fair`.
+    /// Once a decayed fairness weight falls below this, its term is dropped
+    /// from the energy (it no longer changes the result, and without its
+    /// couplings of vertices two apart the factorization is several times
+    /// cheaper). 0 keeps the terms forever.
     pub lambda_fair_min: f64,
+    /// With tangential fairness: an additional plain-fairness weight for the
+    /// first rounds (tangential fairness does not see normal zig-zags, so a
+    /// start far from the result needs plain smoothing while the shape forms).
+    pub lambda_smooth: f64,
+    /// Decay factor of `lambda_smooth` per outer iteration.
+    pub smooth_decay: f64,
+    /// Decay the fairness weights only after an outer iteration that moved
+    /// no vertex farther than this (normalized units, i.e. a fraction of the
+    /// reference's bounding-box diagonal): fairness must hold while the
+    /// shape forms and may go once it has settled. 0 = always decay.
+    pub settle_tolerance: f64,
     /// Weight of the position targets.
     pub lambda_close: f64,
     /// Outer iterations (rounds).
@@ -67,7 +93,10 @@ impl Default for MappingOptions {
             lambda_iso: 1.0,
             lambda_fair: 0.01,
             decay: 0.1,
-            lambda_fair_min: 1e-10,
+            lambda_fair_min: 1e-9,
+            lambda_smooth: 0.01,
+            smooth_decay: 0.1,
+            settle_tolerance: 1e-2,
             lambda_close: 1.0,
             iterations: 10,
             steps_per_iteration: 1,
@@ -131,6 +160,7 @@ pub fn isometric_map_with(
         *solver = Solver::new(3 * n, &[]);
     }
     solver.set_fixed(&fixed_vars(fixed));
+    solver.reset_damping();
 
     let norm = if o.normalize {
         reference.normalization()
@@ -155,10 +185,12 @@ pub fn isometric_map_with(
     let step_opts = Options {
         max_iterations: o.steps_per_iteration.max(1),
         energy_threshold: o.energy_threshold,
+        continue_damping: true,
         ..Options::default()
     };
     let mut report = Report::default();
     let mut lambda_fair = o.lambda_fair;
+    let mut lambda_smooth = if tang.is_some() { o.lambda_smooth } else { 0.0 };
     for _ in 0..o.iterations {
         if let Some(t) = tang.as_mut() {
             t.refresh_from(&x);
@@ -167,21 +199,47 @@ pub fn isometric_map_with(
             Some(t) => t,
             None => &plain,
         };
-        let mut terms = vec![
-            Weighted::new(o.lambda_iso, &iso),
-            Weighted::new(lambda_fair, fair),
-        ];
+        let mut terms = vec![Weighted::new(o.lambda_iso, &iso)];
+        if lambda_fair > 0.0 {
+            terms.push(Weighted::new(lambda_fair, fair));
+        }
         if !targets.is_empty() {
             terms.push(Weighted::new(o.lambda_close, &close));
         }
+        if tang.is_some() && lambda_smooth > 0.0 {
+            terms.push(Weighted::new(lambda_smooth, &plain));
+        }
+        let before = x.clone();
         let r = solver.minimize(&terms, &mut x, &step_opts)?;
         report.append(&r);
+        let moved = before
+            .chunks(3)
+            .zip(x.chunks(3))
+            .map(|(a, b)| {
+                let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+                (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
+            })
+            .fold(0.0, f64::max);
         let done = *r.energy.last().unwrap_or(&f64::INFINITY) <= o.energy_threshold;
-        lambda_fair = (lambda_fair * o.decay).max(o.lambda_fair_min);
+        if moved <= o.settle_tolerance {
+            let decayed = |l: f64, d: f64| {
+                if l * d < o.lambda_fair_min {
+                    0.0
+                } else {
+                    l * d
+                }
+            };
+            lambda_fair = decayed(lambda_fair, o.decay);
+            lambda_smooth = decayed(lambda_smooth, o.smooth_decay);
+        }
         if done {
             break;
         }
     }
-    let out = m.with_flat(&x).map(|p| norm.inverse(p));
+    let mut out = m.with_flat(&x).map(|p| norm.inverse(p));
+    // Fixed vertices come back bit-exact (no normalization round-off).
+    for &k in fixed {
+        out.pts[k] = start.pts[k];
+    }
     Ok((out, report))
 }
