@@ -27,9 +27,9 @@
 //! Panels are normalized (centre at the origin, bounding-box diagonal 1)
 //! before optimizing and scaled back after, so the weights mean the same
 //! for every panel. A [`Registrar`] keeps one engine [`Solver`] per problem
-//! shape; the solver keeps only the sparsity pattern and its symbolic
-//! factorization between calls (every step starts from fresh damping), so
-//! a result does not depend on which panels the solver saw before.
+//! shape; between panels it keeps only sparsity patterns and their symbolic
+//! factorizations (the damping is reset at the start of every panel), so a
+//! result does not depend on which panels the solver saw before.
 
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
@@ -309,6 +309,11 @@ impl Registrar {
                     .map(|(a, f)| (format!("{r}x{c} {l:?} {fair}"), s.n_free(), a, f))
             })
             .collect()
+    }
+
+    /// Restart every solver's damping at `μ0`.
+    fn reset_damping(&mut self) {
+        self.solvers.values_mut().for_each(Solver::reset_damping);
     }
 
     fn solver(&mut self, rows: usize, cols: usize, layout: Layout, faired: bool) -> &mut Solver {
@@ -624,6 +629,10 @@ fn algorithm1(
 ) -> Result<Alg1> {
     let (rows, cols) = (m0.rows, m0.cols);
     let n = m0.vertex_count();
+    // Within one registration the damping carries over from step to step
+    // (like one LM run); across panels it must not, or a result would
+    // depend on the panel the solver saw before.
+    registrar.reset_damping();
     // x = [M'], [M' | h] or [M' | κ²]: M' at 0, the second block at 3n.
     // The M-terms see the full vector [M' | M] through `AlongNormals`.
     let off_m = 3 * n;
@@ -776,9 +785,14 @@ fn algorithm1(
             }
         }
         before.copy_from_slice(&x);
-        let rep = registrar
-            .solver(rows, cols, phase, faired)
-            .step(&list, &mut x)?;
+        let solver = registrar.solver(rows, cols, phase, faired);
+        if layout == Layout::Scale {
+            // Isometry up to scale has the trivial minimizer κ² → 0 (M'
+            // shrunk to a point of the mold); a damping that keeps falling
+            // lets the iterate slide towards it. Each step starts at μ0.
+            solver.reset_damping();
+        }
+        let rep = solver.step(&list, &mut x)?;
         timing.engine.add(&rep.timing);
         if energy.is_empty() {
             energy.push(rep.energy[0]);
