@@ -276,7 +276,10 @@ fn pseudosphere_piece_onto_its_pseudosphere_from_the_curvature_placement() {
 
 /// Panels of the built-in freeform samples registered to the mold of a
 /// curvature near their own (as a cluster centre would be).
-fn freeform_cases() -> Vec<(&'static str, (f64, f64), (f64, f64))> {
+/// A sample name and a parameter rectangle `(u, v)` on it.
+type SamplePatch = (&'static str, (f64, f64), (f64, f64));
+
+fn freeform_cases() -> Vec<SamplePatch> {
     vec![
         ("dome", (0.45, 0.52), (0.45, 0.53)),
         ("hypar", (0.6, 0.68), (0.3, 0.38)),

@@ -213,7 +213,7 @@ pub fn place_pseudosphere_by_curvature(
     let candidates = [(n, pc.d1, pc.k1, pc.k2), (-n, pc.d2, -pc.k2, -pc.k1)];
     let mut best: Option<(f64, PlacedMold)> = None;
     for (nw, dm, k_mer, k_par) in candidates {
-        if !(k_mer > 0.0) {
+        if k_mer.is_nan() || k_mer <= 0.0 {
             continue;
         }
         let sinh = (k_par.abs() / k_mer).sqrt().clamp(0.05, 50.0);

@@ -7,22 +7,32 @@
 //! Out: a [`PanelFit`] — the design-side panel `M`, the on-mold panel `M'`
 //! isometric to it, the mold, [`FitMetrics`] and the energy history.
 //!
-//! The energy (10) is one list of engine terms over the variables
-//! `x = [v' + w' | v]` (`M'` first, then the interior of `M` when it moves):
-//! `λ_iso E_iso(M, M') + λ_close^panel E_close^panel(M) + λ_close^mold
-//! E_close^mold(M') (9) + λ_orth E_orth(w') (6) + λ_fair E_fair` (3) on each
-//! variable mesh. Every outer iteration refreshes the foot points on the
-//! mold and on the design surface, takes one Levenberg–Marquardt step and
-//! updates the weights.
+//! The energy (10) is one list of engine terms: `λ_iso E_iso(M, M') +
+//! λ_close^panel E_close^panel(M) + λ_close^mold E_close^mold(M') (9) +
+//! λ_orth E_orth(w') (6) + λ_fair E_fair (3)` on each variable mesh. Every
+//! outer iteration refreshes the foot points on the mold, builds `E_orth` at
+//! the current `M'` (so `w' = x − v'`), takes one Levenberg–Marquardt step
+//! of the engine and updates the weights. Our deviations from the paper's
+//! recipe, each measured against the issue's targets (tests/registration.rs):
 //!
-//! "Update weights" (Alg. 1): the paper keeps them constant, but on
-//! unit-sized panels `λ_fair = 0.01` outweighs isometry (E_iso scales like
-//! L⁴, E_fair like L²) and keeping `M` on the design surface outweighs it
-//! too, so the minimizer is not isometric (`shared/DESIGN.md`, "What the
-//! paper's constant weights cannot do"). Once fairness has steered the first
-//! steps, `λ_fair` and `λ_close^panel` decay geometrically to small floors,
-//! and the final iterate is isometric to working precision; the price is
-//! paid on the design side, where δ_panel is reported.
+//! - "Update weights": the paper keeps them constant, but on unit-sized
+//!   panels `λ_fair = 0.01` outweighs isometry (E_iso scales like L⁴,
+//!   E_fair like L²), so the minimizer is not isometric (`shared/DESIGN.md`,
+//!   "What the paper's constant weights cannot do"). `λ_fair` and
+//!   `λ_close^panel` decay ×0.1 per iteration to floors; fairness at its
+//!   floor is dropped from the list (its second differences couple vertices
+//!   two apart and double the Cholesky factor).
+//! - Two phases when the panel may move: first `M` is held fixed
+//!   (`x = [v' + w']`) until that registration has settled; then `M` is
+//!   released and only absorbs what the mold cannot fit. Released from the
+//!   start it would soak up the large first steps and fairness's bias
+//!   through the isometry term, and keep them.
+//! - `M` moves along its design normals, `M = M₀ + h·n` (`x = [v' + w' | h]`,
+//!   boundary `h = 0`): tangential moves would only reparametrize the same
+//!   piece of design surface, and the coupled system has 4|V| unknowns
+//!   instead of 6|V|. Its foot points on the design surface stay those of
+//!   `M₀`. Fairness of `M` is fairness of its displacement `h·n`, which,
+//!   unlike fairness of `M`, does not pull `M` off a curved design.
 //!
 //! Panels are normalized (centre at the origin, bounding-box diagonal 1)
 //! before optimizing and scaled back after, so the weights mean the same
@@ -103,7 +113,7 @@ impl Default for RegistrationParams {
             energy_threshold: 1e-14,
             move_panel: true,
             fair_decay: 0.1,
-            fair_floor: 1e-6,
+            fair_floor: 1e-5,
             close_panel_decay: 0.1,
             close_panel_floor: 1e-6,
             step_tolerance: 1e-7,
@@ -151,10 +161,10 @@ impl RegistrationParams {
                 return Err((k.into(), format!("must be in (0, 1], got {v}")));
             }
         }
-        if !(self.lambda_iso > 0.0) {
+        if self.lambda_iso.is_nan() || self.lambda_iso <= 0.0 {
             return Err(("lambda_iso".into(), "must be > 0".into()));
         }
-        if !(self.lambda_close_mold > 0.0) {
+        if self.lambda_close_mold.is_nan() || self.lambda_close_mold <= 0.0 {
             return Err(("lambda_close_mold".into(), "must be > 0".into()));
         }
         if let Some(t) = self.delta_panel_max {
@@ -283,7 +293,7 @@ fn check_panel(panel: &Grid) -> Result<()> {
     if panel.pts.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
         return Err(Error::Numerical("panel has non-finite coordinates".into()));
     }
-    if !(panel.bbox_diagonal() > 0.0) {
+    if panel.bbox_diagonal().is_nan() || panel.bbox_diagonal() <= 0.0 {
         return Err(Error::Numerical("panel is a single point".into()));
     }
     Ok(())
@@ -465,7 +475,7 @@ impl Registrar {
         let mold_n = place(&m0, &pc, &Mold::with_curvature(kind, k0));
         let none = |q: &Vec3| (*q, Vec3::z());
         let out = algorithm1(self, &m0, &mold_n, Layout::Scale, &none, None, p)?;
-        if !(out.sigma > 0.0) {
+        if out.sigma.is_nan() || out.sigma <= 0.0 {
             return Err(Error::Numerical(format!(
                 "registration up to scale found no positive scale (κ²/K0 = {})",
                 out.sigma
