@@ -272,19 +272,34 @@ pub fn squared_distance(panel: &Grid, mold: &PlacedMold) -> f64 {
 }
 
 /// Rigid point-to-plane ICP: moves the mold (not the panel) to minimize
-/// `Σ ⟨p − p*, n*⟩²` over the panel's vertices, feet refreshed each step,
-/// a step halved while it does not lower `Σ d²`.
+/// `Σ ⟨p − p*, n*⟩²` over the panel's vertices (every other grid line, for
+/// speed), feet refreshed each step, a step halved while it does not lower
+/// `Σ d²`; stops once a step gains less than a millionth of the energy.
 pub fn icp(panel: &Grid, start: &PlacedMold, iterations: usize) -> PlacedMold {
-    let c = centroid(&panel.pts);
+    let pts: Vec<Vec3> = (0..panel.rows)
+        .filter(|i| i % 2 == 0 || *i == panel.rows - 1)
+        .flat_map(|i| {
+            (0..panel.cols)
+                .filter(|j| j % 2 == 0 || *j == panel.cols - 1)
+                .map(move |j| (i, j))
+        })
+        .map(|(i, j)| panel.at(i, j))
+        .collect();
+    let c = centroid(&pts);
     let size = panel.bbox_diagonal().max(f64::MIN_POSITIVE);
+    let sq = |m: &PlacedMold| -> f64 {
+        pts.iter()
+            .map(|p| m.closest(p).signed_distance.powi(2))
+            .sum()
+    };
     let mut mold = *start;
-    let mut energy = squared_distance(panel, &mold);
+    let mut energy = sq(&mold);
     for _ in 0..iterations {
         // Normal equations of the linearized point motion p ↦ p + ω×(p−c) + τ
         // (lever arms in units of the panel size for conditioning).
         let mut a = Matrix6::zeros();
         let mut b = Vector6::zeros();
-        for p in &panel.pts {
+        for p in &pts {
             let f = mold.closest(p);
             let arm = (p - c) / size;
             let j =
@@ -302,7 +317,7 @@ pub fn icp(panel: &Grid, start: &PlacedMold, iterations: usize) -> PlacedMold {
         };
         let omega = Vec3::new(x[0], x[1], x[2]) / size;
         let tau = Vec3::new(x[3], x[4], x[5]);
-        let mut accepted = false;
+        let mut gained = 0.0;
         let mut frac = 1.0;
         for _ in 0..8 {
             // Points move by M; the mold moves by M⁻¹.
@@ -310,17 +325,16 @@ pub fn icp(panel: &Grid, start: &PlacedMold, iterations: usize) -> PlacedMold {
             let motion = Isometry3::from_parts(Translation3::from(c + tau * frac), rot)
                 * Isometry3::from_parts(Translation3::from(-c), UnitQuaternion::identity());
             let trial = PlacedMold::new(mold.mold, motion.inverse() * mold.placement);
-            let e = squared_distance(panel, &trial);
+            let e = sq(&trial);
             if e < energy {
+                gained = energy - e;
                 mold = trial;
                 energy = e;
-                accepted = true;
                 break;
             }
             frac *= 0.5;
         }
-        let moved = (omega.norm() * size + tau.norm()) * frac;
-        if !accepted || moved <= 1e-13 * size {
+        if gained <= 1e-6 * (energy + gained) {
             break;
         }
     }

@@ -89,7 +89,8 @@ pub struct RegistrationParams {
     pub close_panel_decay: f64,
     pub close_panel_floor: f64,
     /// Converged when the weights have settled and the largest vertex
-    /// update of an iteration is at most this (units of the panel diagonal).
+    /// update of an iteration is at most this (units of the panel diagonal),
+    /// or the energy changed by less than 1e-4 relative.
     pub step_tolerance: f64,
     /// With `move_panel`, the design side stays fixed until the on-mold
     /// panel first lies within this of the mold (units of the panel diagonal).
@@ -116,7 +117,7 @@ impl Default for RegistrationParams {
             fair_floor: 1e-5,
             close_panel_decay: 0.1,
             close_panel_floor: 1e-6,
-            step_tolerance: 1e-7,
+            step_tolerance: 1e-6,
             panel_release: 1e-4,
             delta_panel_max: None,
         }
@@ -606,14 +607,20 @@ fn vertex(x: &[f64], offset: usize, k: usize) -> Vec3 {
     Vec3::new(x[b], x[b + 1], x[b + 2])
 }
 
+/// Once the weights have settled, an iteration that changes the energy (10)
+/// by less than this fraction ends the run as converged: what still moves
+/// then is a slow drift along a nearly flat valley (the design side easing
+/// towards a slightly better fit), not a better answer.
+const ENERGY_PLATEAU: f64 = 1e-4;
+
 /// `a ≤ b` up to the rounding of repeated decay factors.
 fn at_or_below(a: f64, b: f64) -> bool {
     a <= b * (1.0 + 1e-9)
 }
 
 /// The design side is released once the last update of the fixed-design
-/// phase is below this multiple of the step tolerance.
-const RELEASE_STEP_FACTOR: f64 = 100.0;
+/// phase is below this (units of the panel diagonal).
+const RELEASE_STEP: f64 = 1e-5;
 
 /// Algorithm 1 on a normalized panel `m0` (also the start of `M'`, "v' ← v").
 ///
@@ -698,6 +705,7 @@ fn algorithm1(
     let mut before = x.clone();
     let mut panel_feet_found = false;
     let mut last_moved = f64::INFINITY;
+    let mut last_energy = f64::INFINITY;
     while iterations < p.iterations {
         // Closest points v* on the mold for M'.
         let tc = Instant::now();
@@ -715,7 +723,7 @@ fn algorithm1(
         // Release M once the fixed-design registration has settled (fairness
         // gone, the last update small, M' on the mold): it then moves only
         // to absorb what the mold cannot fit.
-        let settled_fixed = fair_at_floor && last_moved <= RELEASE_STEP_FACTOR * p.step_tolerance;
+        let settled_fixed = fair_at_floor && last_moved <= RELEASE_STEP;
         if phase == Layout::Fixed
             && layout == Layout::MovePanel
             && ((mold_worst <= p.panel_release && settled_fixed) || iterations >= p.iterations / 2)
@@ -833,7 +841,11 @@ fn algorithm1(
                 && (p.close_panel_decay >= 1.0
                     || at_or_below(lp, p.close_panel_floor)
                     || (panel_tolerance.is_some() && panel_within)));
-        if e <= p.energy_threshold || (fair_settled && panel_settled && moved <= p.step_tolerance) {
+        let plateau = (last_energy - e).abs() <= ENERGY_PLATEAU * e;
+        last_energy = e;
+        if e <= p.energy_threshold
+            || (fair_settled && panel_settled && (moved <= p.step_tolerance || plateau))
+        {
             converged = true;
             break;
         }
