@@ -79,6 +79,16 @@ fn bench(c: &mut Criterion) {
     group.bench_function("32x32_10_iterations_panel_free", |b| {
         b.iter(|| reg.register(&g, &mold, Some(&design), &p).unwrap())
     });
+    // The pipeline's setting: stop once converged.
+    let default = RegistrationParams::default();
+    let f = reg.register(&g, &mold, Some(&design), &default).unwrap();
+    eprintln!(
+        "  default settings: converged {} after {} iterations, L-err {:.2e}",
+        f.metrics.converged, f.metrics.iterations, f.metrics.l_err
+    );
+    group.bench_function("32x32_default_until_converged", |b| {
+        b.iter(|| reg.register(&g, &mold, Some(&design), &default).unwrap())
+    });
     let fixed = RegistrationParams {
         move_panel: false,
         ..p.clone()

@@ -90,7 +90,8 @@ pub struct RegistrationParams {
     pub close_panel_floor: f64,
     /// Converged when the weights have settled and the largest vertex
     /// update of an iteration is at most this (units of the panel diagonal),
-    /// or the energy changed by less than 1e-4 relative.
+    /// or the energy changed by less than 1e-4 relative; 0 disables both
+    /// (all `iterations` run unless the energy threshold is met).
     pub step_tolerance: f64,
     /// With `move_panel`, the design side stays fixed until the on-mold
     /// panel first lies within this of the mold (units of the panel diagonal).
@@ -841,7 +842,7 @@ fn algorithm1(
                 && (p.close_panel_decay >= 1.0
                     || at_or_below(lp, p.close_panel_floor)
                     || (panel_tolerance.is_some() && panel_within)));
-        let plateau = (last_energy - e).abs() <= ENERGY_PLATEAU * e;
+        let plateau = p.step_tolerance > 0.0 && (last_energy - e).abs() <= ENERGY_PLATEAU * e;
         last_energy = e;
         if e <= p.energy_threshold
             || (fair_settled && panel_settled && (moved <= p.step_tolerance || plateau))
