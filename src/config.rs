@@ -31,7 +31,9 @@ pub struct Config {
     #[serde(default)]
     pub clustering: ClusterParams,
     #[serde(default)]
-    pub registration: Registration,
+    /// `[registration]` (paper §4, Algorithm 1): the registration parameters
+    /// themselves, weights for panels normalized to bounding-box diagonal 1.
+    pub registration: RegistrationParams,
     #[serde(default)]
     pub tolerance: Tolerance,
     #[serde(default)]
@@ -147,63 +149,6 @@ impl Default for Layout {
     }
 }
 
-/// `[registration]` (paper §4, Algorithm 1). Weights apply to panels
-/// normalized to bounding-box diagonal 1.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct Registration {
-    pub lambda_iso: f64,
-    pub lambda_fair: f64,
-    pub lambda_close_panel: f64,
-    pub lambda_close_mold: f64,
-    pub lambda_orth: f64,
-    /// ε of the closeness term (9): keeps panels from sliding along the mold.
-    pub epsilon: f64,
-    /// Outer iterations of Algorithm 1.
-    pub iterations: usize,
-    /// Stop early once the energy is below this.
-    pub energy_threshold: f64,
-    /// Let the design-side panel M move off the design surface (its
-    /// boundary stays fixed).
-    pub move_panel: bool,
-    /// After each outer iteration `λ_fair ← max(λ_fair·fair_decay, fair_floor)`
-    /// (1 keeps the paper's constant weight).
-    pub fair_decay: f64,
-    pub fair_floor: f64,
-    /// The same schedule for `λ_close^panel`.
-    pub close_panel_decay: f64,
-    pub close_panel_floor: f64,
-    /// Converged once the weights have settled and no vertex moves more
-    /// than this in an iteration (units of the panel diagonal).
-    pub step_tolerance: f64,
-    /// With `move_panel`, the design side stays fixed until the bent panel
-    /// first lies within this of the mold (units of the panel diagonal).
-    pub panel_release: f64,
-}
-
-impl Default for Registration {
-    fn default() -> Self {
-        let p = RegistrationParams::default();
-        Registration {
-            lambda_iso: p.lambda_iso,
-            lambda_fair: p.lambda_fair,
-            lambda_close_panel: p.lambda_close_panel,
-            lambda_close_mold: p.lambda_close_mold,
-            lambda_orth: p.lambda_orth,
-            epsilon: p.epsilon,
-            iterations: p.iterations,
-            energy_threshold: p.energy_threshold,
-            move_panel: p.move_panel,
-            fair_decay: p.fair_decay,
-            fair_floor: p.fair_floor,
-            close_panel_decay: p.close_panel_decay,
-            close_panel_floor: p.close_panel_floor,
-            step_tolerance: p.step_tolerance,
-            panel_release: p.panel_release,
-        }
-    }
-}
-
 /// `[tolerance]`: a panel passes when every figure is within these.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -298,24 +243,9 @@ impl Config {
     /// design-side deviation bound taken from `tolerance.delta_panel_max_mm`
     /// (in model units).
     pub fn registration_params(&self) -> RegistrationParams {
-        let r = &self.registration;
         RegistrationParams {
-            lambda_iso: r.lambda_iso,
-            lambda_fair: r.lambda_fair,
-            lambda_close_panel: r.lambda_close_panel,
-            lambda_close_mold: r.lambda_close_mold,
-            lambda_orth: r.lambda_orth,
-            epsilon: r.epsilon,
-            iterations: r.iterations,
-            energy_threshold: r.energy_threshold,
-            move_panel: r.move_panel,
-            fair_decay: r.fair_decay,
-            fair_floor: r.fair_floor,
-            close_panel_decay: r.close_panel_decay,
-            close_panel_floor: r.close_panel_floor,
-            step_tolerance: r.step_tolerance,
-            panel_release: r.panel_release,
             delta_panel_max: Some(self.tolerance.delta_panel_max_mm / self.mm_per_unit()),
+            ..self.registration.clone()
         }
     }
 

@@ -98,7 +98,9 @@ pub struct RegistrationParams {
     pub panel_release: f64,
     /// Bound on the design-side panel's distance from the design surface
     /// (model units) when `move_panel`: while exceeded, `λ_close^panel`
-    /// rises tenfold per iteration instead of decaying.
+    /// rises tenfold per iteration instead of decaying. Not a config key:
+    /// the project config sets it from `[tolerance] delta_panel_max_mm`.
+    #[serde(skip)]
     pub delta_panel_max: Option<f64>,
 }
 
