@@ -29,9 +29,19 @@
 //! weights and eigenvalues do not depend on model units.
 //!
 //! Dimension rule ([`estimate_dimension`]): with `ω_1..ω_m` ascending,
-//! `dim 𝒦 = k ∈ {1,2,3}` maximizing the gap `ω_{k+1}/ω_k`, provided that
-//! gap is at least `gap_ratio` (default 100 — "far below"); otherwise 0. A
+//! `dim 𝒦` is the smallest `k ∈ {1,2,3}` whose gap `ω_{k+1}/ω_k` is at least
+//! `gap_ratio` (default 100 — "far below"); 0 when there is no such gap.
+//! The *first* large gap is taken because true Killing fields sit at the
+//! discretization-error level, while a surface close to constant curvature
+//! also shows a second, milder step after three near-Killing fields. A
 //! simply connected surface has `dim 𝒦 ∈ {0, 1, 3}`.
+//!
+//! Default weights (unit-sized grid): `λ_orth = 100`, `λ_fair = 1e-6`.
+//! Tangent non-Killing fields then cost `≳ 1e-7` on 32×32 grids (their
+//! strain, weighted by `λ_orth`), checkerboard modes — invisible to the face
+//! tangency and to (4) — cost `≈ 15 λ_fair`, and the Killing fields of
+//! spheres, pseudospheres and surfaces of revolution `~1e-12` (mostly their
+//! discrete fairness `λ_fair wᵀMw`), a gap of 10⁴–10⁷.
 
 use crate::isometry::ifield::{diagonal, dot, normal_matrix, sp_mul, SpdFactor};
 use crate::isometry::terms::fair::FairTerm;
@@ -135,7 +145,7 @@ impl Default for KillingOptions {
         KillingOptions {
             tangency: Tangency::Face,
             lambda_orth: 100.0,
-            lambda_fair: 1e-4,
+            lambda_fair: 1e-6,
             count: 6,
             gap_ratio: 100.0,
         }
@@ -327,21 +337,14 @@ pub fn gap_ratios(values: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-/// `dim 𝒦` from ascending eigenvalues: the `k ≤ 3` with the largest gap
-/// `ω_{k+1}/ω_k` if that gap reaches `gap_ratio`, else 0 (module docs).
+/// `dim 𝒦` from ascending eigenvalues: the smallest `k ≤ 3` whose gap
+/// `ω_{k+1}/ω_k` reaches `gap_ratio`, else 0 (module docs).
 pub fn estimate_dimension(values: &[f64], gap_ratio: f64) -> usize {
-    let r = gap_ratios(values);
-    let mut best = (0usize, 0.0f64);
-    for (k, &g) in r.iter().enumerate().take(3) {
-        if g > best.1 {
-            best = (k + 1, g);
-        }
-    }
-    if best.1 >= gap_ratio {
-        best.0
-    } else {
-        0
-    }
+    gap_ratios(values)
+        .iter()
+        .take(3)
+        .position(|&g| g >= gap_ratio)
+        .map_or(0, |k| k + 1)
 }
 
 /// The result of [`killing_fields`].
