@@ -157,3 +157,127 @@ fn two_point_handles_on_a_cylinder_piece() {
     report("point handles", &frames, t.elapsed().as_secs_f64());
     check(&g, &traj, &frames, 16, 1e-4);
 }
+
+// ---- CLI: `isopanel bend SPEC.toml` ----
+
+fn isopanel(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_isopanel"))
+        .args(args)
+        .output()
+        .expect("run isopanel")
+}
+
+/// A flat 9×9 sheet (2 m) written as OBJ, and a spec curling it: the
+/// j = 0 edge held (by `ij`), the j = 8 edge moved (by OBJ vertex number).
+fn write_job(dir: &std::path::Path, extra: &str) -> std::path::PathBuf {
+    let n = 9;
+    let g = Grid::from_fn(n, n, (0.0, 2.0), (0.0, 2.0), |x, y| Vec3::new(x, y, 0.0));
+    std::fs::create_dir_all(dir.join("meshes")).unwrap();
+    isopanel::mesh::io::write_obj_grid(&dir.join("meshes/sheet.obj"), &g).unwrap();
+    let mut s = String::from("mesh = \"meshes/sheet.obj\"\noutput = \"frames\"\nsteps = 4\n");
+    s.push_str(extra);
+    for i in 0..n {
+        let x = 2.0 * i as f64 / (n - 1) as f64;
+        s.push_str(&format!(
+            "[[handles]]\nij = [{i}, 0]\ntrajectory = [[{x}, 0.0, 0.0]]\n"
+        ));
+        s.push_str(&format!(
+            "[[handles]]\nvertex = {}\ntrajectory = [[{x}, 1.94, 0.4], [{x}, 1.8, 0.7], [{x}, 1.4, 1.0]]\n",
+            i * n + n
+        ));
+    }
+    let spec = dir.join("bend.toml");
+    std::fs::write(&spec, s).unwrap();
+    spec
+}
+
+#[test]
+fn cli_bend_writes_frames_and_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write_job(dir.path(), "");
+    let r = isopanel(&["bend", spec.to_str().unwrap()]);
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    println!("{stdout}{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(r.status.code(), Some(0));
+    let out = dir.path().join("frames");
+    for k in 0..=4 {
+        let f = isopanel::mesh::io::read_obj_grid(&out.join(format!("frame_{k:03}.obj"))).unwrap();
+        assert_eq!((f.rows, f.cols), (9, 9));
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("frames.json")).unwrap()).unwrap();
+    let frames = json["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), 5);
+    for f in frames {
+        let (l, d) = (
+            f["l_err"].as_f64().unwrap(),
+            f["diag_err"].as_f64().unwrap(),
+        );
+        assert!(
+            l < 1e-4 && d < 1e-4,
+            "frame {}: L-err {l}, diag-err {d}",
+            f["frame"]
+        );
+    }
+    assert!(json["max_l_err"].as_f64().unwrap() < 1e-4);
+    // the moved edge ends on its trajectory ends (model units: 2 m sheet)
+    let ends = json["end_distance"].as_array().unwrap();
+    assert_eq!(ends.len(), 18);
+    assert!(ends.iter().all(|d| d.as_f64().unwrap() < 1e-6));
+    // the last frame's moved-edge vertex (OBJ vertex 9 = grid (0, 8)) sits at [0, 1.4, 1.0]
+    let last = isopanel::mesh::io::read_obj_grid(&out.join("frame_004.obj")).unwrap();
+    assert!((last.at(0, 8) - Vec3::new(0.0, 1.4, 1.0)).norm() < 1e-6);
+}
+
+#[test]
+fn cli_bend_refuses_bad_specs() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write_job(dir.path(), "stpes = 3\n");
+    let r = isopanel(&["bend", spec.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    println!("{err}");
+    assert_eq!(r.status.code(), Some(2));
+    assert!(err.contains("bend.toml") && err.contains("stpes"));
+
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(
+        &bad,
+        "mesh = \"meshes/sheet.obj\"\n[[handles]]\nij = [3, 9]\ntrajectory = [[0, 0, 0]]\n",
+    )
+    .unwrap();
+    let r = isopanel(&["bend", bad.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    println!("{err}");
+    assert_eq!(r.status.code(), Some(2));
+    assert!(err.contains("handles[0].ij") && err.contains("9×9"));
+
+    std::fs::write(
+        &bad,
+        "mesh = \"meshes/sheet.obj\"\n[[handles]]\nvertex = 100\ntrajectory = []\n",
+    )
+    .unwrap();
+    let r = isopanel(&["bend", bad.to_str().unwrap()]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("handles[0].trajectory"));
+
+    std::fs::write(
+        &bad,
+        "mesh = \"missing.obj\"\n[[handles]]\nvertex = 1\ntrajectory = [[0, 0, 1]]\n",
+    )
+    .unwrap();
+    let r = isopanel(&["bend", bad.to_str().unwrap()]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("missing.obj"));
+
+    let tri = dir.path().join("tri.obj");
+    std::fs::write(&tri, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    std::fs::write(
+        &bad,
+        "mesh = \"tri.obj\"\n[[handles]]\nvertex = 1\ntrajectory = [[0, 0, 1]]\n",
+    )
+    .unwrap();
+    let r = isopanel(&["bend", bad.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(err.contains("tri.obj") && err.contains("quads"), "{err}");
+}

@@ -237,3 +237,116 @@ fn sparse_eigenpairs_match_dense_oracle() {
         assert!(worst_vec < 1e-5);
     }
 }
+
+// ---- CLI: `isopanel killing MESH.obj [--count N] [-o DIR]` ----
+
+fn isopanel(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_isopanel"))
+        .args(args)
+        .output()
+        .expect("run isopanel")
+}
+
+#[test]
+fn cli_killing_writes_json_and_vtk() {
+    let dir = tempfile::tempdir().unwrap();
+    // a sphere piece in model units (radius 5 m), as a quad-grid OBJ
+    let g = sphere_piece(20).map(|p| p * 5.0 + Vec3::new(10.0, 0.0, 3.0));
+    let obj = dir.path().join("sphere.obj");
+    isopanel::mesh::io::write_obj_grid(&obj, &g).unwrap();
+    let out = dir.path().join("out");
+    let r = isopanel(&[
+        "killing",
+        obj.to_str().unwrap(),
+        "--count",
+        "5",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    println!("{stdout}{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(r.status.code(), Some(0));
+    assert!(stdout.contains("estimated dim 𝒦 = 3"));
+
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("killing.json")).unwrap()).unwrap();
+    assert_eq!(json["dimension"], 3);
+    assert_eq!(json["rows"], 20);
+    let ev: Vec<f64> = json["eigenvalues"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(ev.len(), 5);
+    assert!(ev[3] / ev[2] > 100.0);
+    // the same numbers as the library (OBJ written with 9 digits)
+    let lib = killing_fields(
+        &g,
+        &KillingOptions {
+            count: 5,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    for (a, b) in ev.iter().zip(&lib.eigenvalues) {
+        assert!((a - b).abs() < 1e-3 * lib.eigenvalues[4], "{a} vs {b}");
+    }
+    let fields = json["fields"].as_array().unwrap();
+    assert_eq!(fields.len(), 5);
+    for f in fields {
+        let f = f.as_array().unwrap();
+        assert_eq!(f.len(), 400);
+        let norm2: f64 = f
+            .iter()
+            .flat_map(|w| {
+                w.as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|c| c.as_f64().unwrap().powi(2))
+            })
+            .sum();
+        assert!(
+            (norm2 - 1.0).abs() < 1e-9,
+            "fields are unit vectors in R^3|V|"
+        );
+    }
+    let vtk = std::fs::read_to_string(out.join("killing.vtk")).unwrap();
+    assert!(vtk.starts_with("# vtk DataFile Version 3.0\n"));
+    assert!(vtk.contains("DATASET POLYDATA\nPOINTS 400 double\n"));
+    assert!(vtk.contains("POLYGONS 361 1805\n"));
+    assert!(vtk.contains("POINT_DATA 400\n"));
+    for k in 1..=5 {
+        assert!(vtk.contains(&format!("VECTORS killing_{k} double\n")));
+    }
+    assert_eq!(vtk.lines().count(), 5 + 400 + 1 + 361 + 1 + 5 * 401);
+}
+
+#[test]
+fn cli_killing_refuses_meshes_that_are_not_quad_grids() {
+    let dir = tempfile::tempdir().unwrap();
+    let tri = dir.path().join("tri.obj");
+    std::fs::write(
+        &tri,
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 4\nf 1 4 3\n",
+    )
+    .unwrap();
+    let r = isopanel(&[
+        "killing",
+        tri.to_str().unwrap(),
+        "-o",
+        dir.path().to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    println!("{err}");
+    assert_eq!(r.status.code(), Some(2));
+    assert!(err.contains("tri.obj") && err.contains("quads"));
+    assert!(!dir.path().join("killing.json").exists());
+    let r = isopanel(&["killing", tri.to_str().unwrap(), "--count", "1"]);
+    assert_eq!(r.status.code(), Some(2));
+    let stl = dir.path().join("x.stl");
+    std::fs::write(&stl, "solid x\nendsolid x\n").unwrap();
+    let r = isopanel(&["killing", stl.to_str().unwrap()]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("quad-grid OBJ"));
+}

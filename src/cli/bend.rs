@@ -1,10 +1,45 @@
-//! `isopanel bend`.
+//! `isopanel bend SPEC.toml`: isometric bending of a quad-grid OBJ guided by
+//! handle trajectories (paper §5.2.2); writes one OBJ per frame and
+//! `frames.json` with per-frame L-err and face-diagonal error.
 
-use crate::{Error, Result};
+use crate::isometry::bending::spec::{run as run_spec, BendSpec};
+use crate::Result;
+use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// The bend job (TOML): `mesh`, `output`, `steps`, `[[handles]]` with
+    /// `vertex` (OBJ vertex number) or `ij` and a `trajectory` polyline.
+    pub spec: PathBuf,
+}
 
-pub fn run(_args: Args) -> Result<i32> {
-    Err(Error::Usage("`isopanel bend` is not built yet".into()))
+pub fn run(args: Args) -> Result<i32> {
+    let spec = BendSpec::load(&args.spec)?;
+    let (json, _) = run_spec(&spec)?;
+    println!(
+        "{}: {}×{} grid, {} handles, {} steps",
+        json.mesh,
+        json.rows,
+        json.cols,
+        json.handles.len(),
+        json.steps
+    );
+    println!("frame      L-err   diag-err  handle-err");
+    for f in &json.frames {
+        println!(
+            "{:5}  {:9.3e}  {:9.3e}  {:9.3e}",
+            f.frame, f.l_err, f.diag_err, f.handle_error
+        );
+    }
+    let end = json.end_distance.iter().fold(0.0f64, |a, &b| a.max(b));
+    println!(
+        "max L-err {:.3e}, max diagonal error {:.3e}; handles end within {:.3e} of their trajectory ends",
+        json.max_l_err, json.max_diag_err, end
+    );
+    println!(
+        "wrote {} frames and frames.json to {}",
+        json.frames.len(),
+        spec.output.display()
+    );
+    Ok(0)
 }

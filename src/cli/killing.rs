@@ -1,10 +1,104 @@
-//! `isopanel killing`.
+//! `isopanel killing MESH.obj [--count N] [-o DIR]`: near-Killing vector
+//! fields of a quad-grid OBJ (paper §3.2); prints the eigenvalues and the
+//! dimension estimate, writes `DIR/killing.json` and `DIR/killing.vtk`.
 
+use crate::isometry::killing::{killing_fields, write_outputs, KillingOptions, Tangency};
+use crate::mesh::io::read_obj_grid;
 use crate::{Error, Result};
+use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// Quad-grid OBJ (one structured grid of quads).
+    pub mesh: PathBuf,
+    /// Number of smallest eigenpairs to compute (at least 2; 4 or more to
+    /// see a three-dimensional Killing space).
+    #[arg(long, default_value_t = 6)]
+    pub count: usize,
+    /// Output folder for killing.json and killing.vtk.
+    #[arg(short = 'o', long = "output", default_value = ".")]
+    pub output: PathBuf,
+    /// Tangency by vertex normals (the paper's nnᵀ) instead of the face form of Remark 4.
+    #[arg(long)]
+    pub vertex_normals: bool,
+    /// Weight of the orthogonality energy CᵀC.
+    #[arg(long)]
+    pub lambda_orth: Option<f64>,
+    /// Weight of the fairness energy M.
+    #[arg(long)]
+    pub lambda_fair: Option<f64>,
+    /// Smallest eigenvalue gap ω_{k+1}/ω_k that counts as "far below".
+    #[arg(long)]
+    pub gap_ratio: Option<f64>,
+}
 
-pub fn run(_args: Args) -> Result<i32> {
-    Err(Error::Usage("`isopanel killing` is not built yet".into()))
+fn positive(v: Option<f64>, flag: &str, into: &mut f64) -> Result<()> {
+    if let Some(x) = v {
+        if !(x.is_finite() && x > 0.0) {
+            return Err(Error::Usage(format!(
+                "--{flag} must be a positive number, got {x}"
+            )));
+        }
+        *into = x;
+    }
+    Ok(())
+}
+
+pub fn run(args: Args) -> Result<i32> {
+    let mut o = KillingOptions {
+        count: args.count,
+        ..Default::default()
+    };
+    if args.count < 2 {
+        return Err(Error::Usage(
+            "--count must be at least 2 (the dimension is read from gaps between eigenvalues)"
+                .into(),
+        ));
+    }
+    if args.vertex_normals {
+        o.tangency = Tangency::Vertex;
+    }
+    positive(args.lambda_orth, "lambda-orth", &mut o.lambda_orth)?;
+    positive(args.lambda_fair, "lambda-fair", &mut o.lambda_fair)?;
+    positive(args.gap_ratio, "gap-ratio", &mut o.gap_ratio)?;
+    let is_obj = args
+        .mesh
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("obj"));
+    if !is_obj {
+        return Err(Error::input(
+            &args.mesh,
+            "`isopanel killing` reads a quad-grid OBJ file (.obj)",
+        ));
+    }
+    let g = read_obj_grid(&args.mesh)?;
+    if args.count > 3 * g.vertex_count() {
+        return Err(Error::Usage(format!(
+            "--count {} exceeds the 3·{} unknowns of the grid",
+            args.count,
+            g.vertex_count()
+        )));
+    }
+    let k = killing_fields(&g, &o)?;
+    let name = args.mesh.display().to_string();
+    println!(
+        "{name}: {}×{} grid, {} unknowns",
+        g.rows,
+        g.cols,
+        3 * g.vertex_count()
+    );
+    println!("smallest eigenvalues of K (unit-sized grid):");
+    for (i, w) in k.eigenvalues.iter().enumerate() {
+        match k.gaps.get(i) {
+            Some(r) => println!("  ω{:<2} = {w:.6e}   ω{}/ω{} = {r:.4}", i + 1, i + 2, i + 1),
+            None => println!("  ω{:<2} = {w:.6e}", i + 1),
+        }
+    }
+    println!(
+        "estimated dim 𝒦 = {} (first gap ≥ {} among ω2/ω1, ω3/ω2, ω4/ω3)",
+        k.dimension, o.gap_ratio
+    );
+    let (json, vtk) = write_outputs(&args.output, &name, &g, &o, &k)?;
+    println!("wrote {} and {}", json.display(), vtk.display());
+    Ok(0)
 }

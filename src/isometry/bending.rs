@@ -470,14 +470,18 @@ pub mod spec {
         /// Parse and check spec text; `file` names it in errors and anchors
         /// relative paths.
         pub fn parse(text: &str, file: &Path) -> Result<BendSpec> {
-            let raw: RawSpec = toml::from_str(text).map_err(|e| Error::Config {
-                file: file.to_path_buf(),
-                key: None,
-                location: e.span().map(|s| line_col(text, s.start)),
-                msg: format!(
-                    "{} (expected keys: mesh, output, steps, [[handles]] with vertex or ij and trajectory, [options])",
-                    e.message()
-                ),
+            let raw: RawSpec = toml::from_str(text).map_err(|e| {
+                let hint = if e.message().contains("expected one of") {
+                    ""
+                } else {
+                    " (a bend spec has `mesh`, `output`, `steps`, [[handles]] tables with `vertex` or `ij` and `trajectory`, and an optional [options] table)"
+                };
+                Error::Config {
+                    file: file.to_path_buf(),
+                    key: None,
+                    location: e.span().map(|s| line_col(text, s.start)),
+                    msg: format!("{}{hint}", e.message()),
+                }
             })?;
             let dir = file.parent().map(Path::to_path_buf).unwrap_or_default();
             if raw.steps == 0 {
