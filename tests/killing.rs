@@ -124,6 +124,22 @@ fn surface_of_revolution_has_exactly_one_killing_field_along_the_parallels() {
     assert!(worst < 2.0, "Killing field off the parallels by {worst}°");
 }
 
+/// A developable piece (K = 0 is constant): three Killing fields, one of them
+/// (the translation along the axis) exactly zero on this axis-aligned grid —
+/// the gap must be read from the rounding floor, not from 0.
+#[test]
+fn cylinder_piece_has_three_killing_fields() {
+    let g = Grid::from_fn(32, 32, (0.0, 1.5), (-0.7, 0.7), |x, th| {
+        Vec3::new(x, th.sin(), 1.0 - th.cos())
+    });
+    let k = killing_fields(&g, &KillingOptions::default()).unwrap();
+    show("cylinder piece", &k);
+    println!("noise floor {:.3e}", k.noise_floor);
+    assert!(k.eigenvalues[0] <= k.noise_floor);
+    assert!(k.eigenvalues[3] / k.eigenvalues[2].max(k.noise_floor) > 100.0);
+    assert_eq!(k.dimension, 3);
+}
+
 #[test]
 fn generic_freeform_has_no_killing_field() {
     let k = killing_fields(&freeform(32), &KillingOptions::default()).unwrap();
@@ -131,6 +147,32 @@ fn generic_freeform_has_no_killing_field() {
     assert_eq!(k.dimension, 0);
     let worst_gap = k.gaps.iter().take(3).fold(0.0f64, |m, &g| m.max(g));
     assert!(worst_gap < 10.0, "unexpected gap {worst_gap}");
+}
+
+fn cylinder_piece(n: usize) -> Grid {
+    Grid::from_fn(n, n, (0.0, 1.0), (-1.2, 1.2), |x, th| {
+        Vec3::new(x, th.sin(), 1.0 - th.cos())
+    })
+}
+
+/// The fairness weight scales with the resolution (module docs), so the
+/// same surfaces get the same dimension on coarse and fine grids.
+#[test]
+fn dimension_does_not_depend_on_resolution() {
+    for n in [12, 48] {
+        let cases: [(&str, Grid, usize); 5] = [
+            ("sphere", sphere_piece(n), 3),
+            ("pseudosphere", pseudosphere_piece(n), 3),
+            ("cylinder", cylinder_piece(n), 3),
+            ("revolution", revolution_piece(n), 1),
+            ("freeform", freeform(n), 0),
+        ];
+        for (name, g, dim) in cases {
+            let k = killing_fields(&g, &KillingOptions::default()).unwrap();
+            show(&format!("{n}×{n} {name}"), &k);
+            assert_eq!(k.dimension, dim, "{n}×{n} {name}");
+        }
+    }
 }
 
 #[test]

@@ -12,8 +12,8 @@ pub struct Args {
     /// Quad-grid OBJ (one structured grid of quads).
     pub mesh: PathBuf,
     /// Number of smallest eigenpairs to compute (at least 2; 4 or more to
-    /// see a three-dimensional Killing space).
-    #[arg(long, default_value_t = 6)]
+    /// see a three-dimensional Killing space; more cost time on large grids).
+    #[arg(long, default_value_t = 4)]
     pub count: usize,
     /// Output folder for killing.json and killing.vtk.
     #[arg(short = 'o', long = "output", default_value = ".")]
@@ -95,8 +95,9 @@ pub fn run(args: Args) -> Result<i32> {
         }
     }
     println!(
-        "estimated dim 𝒦 = {} (first gap ≥ {} among ω2/ω1, ω3/ω2, ω4/ω3)",
-        k.dimension, o.gap_ratio
+        "estimated dim 𝒦 = {} (3 if ω4/ω3 ≥ {r}, else 1 if ω2/ω1 ≥ {r}, else 0)",
+        k.dimension,
+        r = o.gap_ratio
     );
     let (json, vtk) = write_outputs(&args.output, &name, &g, &o, &k)?;
     println!("wrote {} and {}", json.display(), vtk.display());

@@ -63,24 +63,32 @@ pub fn linear_jacobian(term: &dyn Term, n_vars: usize) -> SparseColMat<usize, f6
 /// `Σ_t λ_t J_tᵀ J_t` over linear terms (Jacobians at `x = 0`), stored with
 /// both triangles: the quadratic form of the energy `Σ λ_t ‖J_t x‖²`.
 pub fn normal_matrix(terms: &[Weighted], n_vars: usize) -> SparseColMat<usize, f64> {
+    // J with rows scaled by √λ, then K = JᵀJ by sparse product (cheaper than
+    // expanding every row's outer product into triplets)
     let zero = vec![0.0; n_vars];
     let mut t = Vec::new();
     let mut rows = Rows::new();
+    let mut row0 = 0;
     for w in terms {
         rows.clear();
         w.term.eval(&zero, &mut rows);
+        let s = w.weight.sqrt();
         for r in 0..rows.len() {
-            let range = rows.ptr[r]..rows.ptr[r + 1];
-            for a in range.clone() {
-                for b in range.clone() {
-                    let v = w.weight * rows.vals[a] * rows.vals[b];
-                    t.push(Triplet::new(rows.cols[a], rows.cols[b], v));
-                }
+            for k in rows.ptr[r]..rows.ptr[r + 1] {
+                t.push(Triplet::new(row0 + r, rows.cols[k], s * rows.vals[k]));
             }
         }
+        row0 += rows.len();
     }
-    SparseColMat::try_new_from_triplets(n_vars, n_vars, &t)
-        .expect("term Jacobian entries are in range")
+    let j = SparseColMat::try_new_from_triplets(row0, n_vars, &t)
+        .expect("term Jacobian entries are in range");
+    let jt = j
+        .as_ref()
+        .transpose()
+        .to_col_major()
+        .expect("transpose of a valid matrix");
+    faer::sparse::linalg::matmul::sparse_sparse_matmul(jt.as_ref(), j.as_ref(), 1.0, Par::Seq)
+        .expect("product of valid matrices")
 }
 
 /// `y = A x` for a sparse column-major matrix.
@@ -118,13 +126,42 @@ impl SpdFactor {
     /// Factorize `a`; fails with [`Error::Numerical`] when `a` is not
     /// numerically positive definite.
     pub fn new(a: &SparseColMat<usize, f64>) -> Result<Self> {
-        let symbolic = factorize_symbolic_cholesky(
-            a.symbolic(),
-            Side::Lower,
-            SymmetricOrdering::Amd,
-            Default::default(),
-        )
-        .map_err(|e| Error::Numerical(format!("symbolic Cholesky: {e:?}")))?;
+        SpdFactor::with_order(a, None)
+    }
+
+    /// [`SpdFactor::new`] eliminating the variables in `order` (a
+    /// permutation: `order[k]` is eliminated `k`-th) instead of AMD's —
+    /// e.g. a nested dissection of a grid.
+    pub fn with_order(a: &SparseColMat<usize, f64>, order: Option<&[usize]>) -> Result<Self> {
+        let inverse: Vec<usize> = match order {
+            Some(o) => {
+                let mut inv = vec![usize::MAX; o.len()];
+                for (k, &v) in o.iter().enumerate() {
+                    if v >= o.len() || inv[v] != usize::MAX {
+                        return Err(Error::Numerical(
+                            "elimination order is not a permutation".into(),
+                        ));
+                    }
+                    inv[v] = k;
+                }
+                inv
+            }
+            None => Vec::new(),
+        };
+        let ordering = match order {
+            Some(o) if o.len() == a.nrows() => {
+                SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(o, &inverse, o.len()))
+            }
+            Some(_) => {
+                return Err(Error::Numerical(
+                    "elimination order has the wrong size".into(),
+                ))
+            }
+            None => SymmetricOrdering::Amd,
+        };
+        let symbolic =
+            factorize_symbolic_cholesky(a.symbolic(), Side::Lower, ordering, Default::default())
+                .map_err(|e| Error::Numerical(format!("symbolic Cholesky: {e:?}")))?;
         let mut values = vec![0.0; symbolic.len_val()];
         let mut mem = MemBuffer::new(
             symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),

@@ -28,21 +28,29 @@
 //! The grid is normalized (centred, bounding-box diagonal 1) first, so the
 //! weights and eigenvalues do not depend on model units.
 //!
-//! Dimension rule ([`estimate_dimension`]): with `ω_1..ω_m` ascending,
-//! `dim 𝒦` is the smallest `k ∈ {1,2,3}` whose gap `ω_{k+1}/ω_k` is at least
-//! `gap_ratio` (default 100 — "far below"); 0 when there is no such gap.
-//! The *first* large gap is taken because true Killing fields sit at the
-//! discretization-error level, while a surface close to constant curvature
-//! also shows a second, milder step after three near-Killing fields. A
-//! simply connected surface has `dim 𝒦 ∈ {0, 1, 3}`.
+//! Dimension rule ([`estimate_dimension`]): with `ω_1..ω_m` ascending and
+//! raised to the rounding floor `1e-14 · max diag K` (exact zeros — a
+//! translation along a cylinder — must not fake a gap), `dim 𝒦 = 3` if
+//! `ω_4/ω_3 ≥ gap_ratio` (default 100, "far below"), else 1 if
+//! `ω_2/ω_1 ≥ gap_ratio`, else 2 if `ω_3/ω_2 ≥ gap_ratio`, else 0. The gap
+//! after the third eigenvalue is checked first because a simply connected
+//! surface has `dim 𝒦 ∈ {0, 1, 3}` and the three Killing fields of a
+//! constant-curvature piece are resolved with very different accuracy (an
+//! exact rigid motion can be exactly 0, intrinsic ones carry discretization
+//! error), so large gaps *inside* that cluster are expected.
 //!
-//! Default weights (unit-sized grid): `λ_orth = 100`, `λ_fair = 1e-6`.
-//! Tangent non-Killing fields then cost `≳ 1e-7` on 32×32 grids (their
-//! strain, weighted by `λ_orth`), checkerboard modes — invisible to the face
-//! tangency and to (4) — cost `≈ 15 λ_fair`, and the Killing fields of
-//! spheres, pseudospheres and surfaces of revolution `~1e-12` (mostly their
-//! discrete fairness `λ_fair wᵀMw`), a gap of 10⁴–10⁷.
+//! Default weights (unit-sized grid): `λ_orth = 100`, `λ_fair = 1e-6` at
+//! 32×32 resolution, scaled by `(h/h₃₂)⁴` ([`effective_lambda_fair`]) so
+//! that the gaps do not depend on the resolution. On 32×32 grids tangent
+//! non-Killing fields then cost `≳ 1e-7` (their strain, weighted by
+//! `λ_orth`), checkerboard modes — invisible to the face tangency and to
+//! (4) — cost `≈ 10 λ_fair`, and the Killing fields of spheres,
+//! pseudospheres and surfaces of revolution `~1e-12` (mostly their discrete
+//! fairness `λ_fair wᵀMw`): gaps of 10⁴–10⁷. Surfaces close to constant
+//! curvature at the scale of the piece (e.g. a gently curved roof
+//! normalized to unit size) show near-Killing fields with smaller gaps.
 
+use crate::isometry::engine::grid_nested_dissection;
 use crate::isometry::ifield::{diagonal, dot, normal_matrix, sp_mul, SpdFactor};
 use crate::isometry::terms::fair::FairTerm;
 use crate::isometry::terms::orth::OrthTerm;
@@ -131,10 +139,14 @@ pub struct KillingOptions {
     pub tangency: Tangency,
     /// Weight of the orthogonality form `CᵀC` (tangency has weight 1).
     pub lambda_orth: f64,
-    /// Weight of the fairness form `M` (small; suppresses checkerboard modes
-    /// that the face form of the tangency does not see).
+    /// Weight of the fairness form `M` at the resolution of a 32×32 unit
+    /// grid (small; suppresses the checkerboard modes that the face form of
+    /// the tangency does not see); scaled by [`effective_lambda_fair`].
     pub lambda_fair: f64,
     /// Number of smallest eigenpairs to compute (≥ 4 to see `dim 𝒦 = 3`).
+    /// The default 4 is what the dimension rule reads; beyond it the
+    /// eigenvalues sit in a dense cluster (checkerboard and strain modes)
+    /// that costs many Krylov restarts on large grids.
     pub count: usize,
     /// Smallest gap `ω_{k+1}/ω_k` that counts as "far below".
     pub gap_ratio: f64,
@@ -146,10 +158,28 @@ impl Default for KillingOptions {
             tangency: Tangency::Face,
             lambda_orth: 100.0,
             lambda_fair: 1e-6,
-            count: 6,
+            count: 4,
             gap_ratio: 100.0,
         }
     }
+}
+
+/// Mean edge length of a unit-diagonal square 32×32 grid: the resolution at
+/// which `lambda_fair` is given.
+const H_REF: f64 = std::f64::consts::FRAC_1_SQRT_2 / 31.0;
+
+/// The fairness weight actually used on `g`: `λ_fair (h/h₃₂)⁴` with `h` the
+/// mean edge length. Smooth fields have `E_orth, E_fair ∝ h⁴` (unit norm),
+/// checkerboard modes `E_fair = O(1)`; scaling keeps their ratio, and so the
+/// eigenvalue gaps, independent of the resolution.
+pub fn effective_lambda_fair(g: &Grid, lambda_fair: f64) -> f64 {
+    let e = g.edges();
+    let h = e
+        .iter()
+        .map(|&(a, b)| (g.pts[a] - g.pts[b]).norm())
+        .sum::<f64>()
+        / e.len() as f64;
+    lambda_fair * (h / H_REF).powi(4)
 }
 
 /// The matrix `K` of (7) on grid `g` as given (not normalized here).
@@ -162,7 +192,7 @@ pub fn killing_matrix(g: &Grid, o: &KillingOptions) -> SparseColMat<usize, f64> 
         &[
             Weighted::new(1.0, &tang),
             Weighted::new(o.lambda_orth, &orth),
-            Weighted::new(o.lambda_fair, &fair),
+            Weighted::new(effective_lambda_fair(g, o.lambda_fair), &fair),
         ],
         n,
     )
@@ -217,18 +247,38 @@ impl LinOp<f64> for ShiftInvert {
 /// Krylov–Schur subspace bounds: faer needs `max_dim < n`.
 const KRYLOV_MIN: usize = 32;
 const KRYLOV_MAX: usize = 64;
-/// Residual tolerance of the scaled operator (eigenvalues in `(0, 1]`).
-const KRYLOV_TOL: f64 = 1e-12;
+/// Smallest residual tolerance of the scaled operator (eigenvalues in
+/// `(0, 1]`).
+const KRYLOV_TOL: f64 = 1e-10;
+/// Default shift relative to the mean diagonal of `a`.
+const SHIFT: f64 = 1e-8;
+/// The residual a sequential Cholesky solve can reach on the scaled
+/// operator is about `eps·‖a‖/σ` (backward error `eps·‖a‖`, amplified by
+/// `1/σ` along the wanted eigenvectors); the tolerance stays this factor
+/// above it, or Krylov–Schur restarts forever on rounding noise.
+const ROUNDING_MARGIN: f64 = 100.0;
 
 /// The `count` smallest eigenpairs of a sparse symmetric positive
 /// semidefinite matrix `a` (both triangles stored) by shift-invert
-/// Krylov–Schur. `shift` is `σ > 0` (default `1e-10 ·` mean diagonal; it is
-/// raised ×100 until `a + σI` factorizes). Eigenvalues are the Rayleigh
-/// quotients of the returned vectors, clamped at 0.
+/// Krylov–Schur. `shift` is `σ > 0` (default `1e-8 ·` mean diagonal; it is
+/// raised ×100 until `a + σI` factorizes); the residual tolerance is
+/// `max(1e-10, 100·eps·‖a‖₁/σ)`. Eigenvalues are the Rayleigh quotients of
+/// the returned vectors, clamped at 0.
 pub fn smallest_eigenpairs(
     a: &SparseColMat<usize, f64>,
     count: usize,
     shift: Option<f64>,
+) -> Result<Eigenpairs> {
+    smallest_eigenpairs_ordered(a, count, shift, None)
+}
+
+/// [`smallest_eigenpairs`] with the Cholesky factorization eliminating the
+/// variables in `order` (see [`SpdFactor::with_order`]; `None`: AMD).
+pub fn smallest_eigenpairs_ordered(
+    a: &SparseColMat<usize, f64>,
+    count: usize,
+    shift: Option<f64>,
+    order: Option<&[usize]>,
 ) -> Result<Eigenpairs> {
     let n = a.nrows();
     let count = count.min(n);
@@ -238,16 +288,17 @@ pub fn smallest_eigenpairs(
     }
     let diag = diagonal(a);
     let mean_diag = diag.iter().sum::<f64>() / n as f64;
-    let mut sigma = shift.unwrap_or(1e-10 * mean_diag).max(f64::MIN_POSITIVE);
+    let mut sigma = shift.unwrap_or(SHIFT * mean_diag).max(f64::MIN_POSITIVE);
     let factor = loop {
         let mut shifted = a.clone();
         crate::isometry::ifield::add_to_diagonal(&mut shifted, sigma)?;
-        match SpdFactor::new(&shifted) {
+        match SpdFactor::with_order(&shifted, order) {
             Ok(f) => break f,
             Err(_) if sigma < mean_diag => sigma *= 100.0,
             Err(e) => return Err(e),
         }
     };
+    let tol = KRYLOV_TOL.max(ROUNDING_MARGIN * f64::EPSILON * max_abs_col_sum(a) / sigma);
     let op = ShiftInvert { factor, sigma };
     let params = PartialEigenParams {
         min_dim: KRYLOV_MIN.max(count + 8).min(max_dim - 1),
@@ -270,7 +321,7 @@ pub fn smallest_eigenpairs(
         &mut mus,
         &op,
         v0.as_ref(),
-        KRYLOV_TOL,
+        tol,
         Par::Seq,
         MemStack::new(&mut mem),
         params,
@@ -285,6 +336,15 @@ pub fn smallest_eigenpairs(
         .map(|j| (0..n).map(|i| vecs[(i, j)]).collect())
         .collect();
     Ok(rayleigh_sorted(a, vectors))
+}
+
+/// `‖a‖₁`, the largest absolute column sum (a bound on `‖a‖₂` for symmetric `a`).
+fn max_abs_col_sum(a: &SparseColMat<usize, f64>) -> f64 {
+    let a = a.as_ref();
+    let (cp, v) = (a.symbolic().col_ptr(), a.val());
+    (0..a.ncols())
+        .map(|j| v[cp[j]..cp[j + 1]].iter().map(|x| x.abs()).sum::<f64>())
+        .fold(0.0, f64::max)
 }
 
 /// Dense oracle: the `count` smallest eigenpairs by faer's dense
@@ -323,28 +383,27 @@ fn rayleigh_sorted(a: &SparseColMat<usize, f64>, vectors: Vec<Vec<f64>>) -> Eige
     Eigenpairs { values, vectors }
 }
 
-/// Consecutive ratios `ω_{k+1}/ω_k` (a zero `ω_k` gives `+∞`).
-pub fn gap_ratios(values: &[f64]) -> Vec<f64> {
+/// Eigenvalues below `NOISE · max diag K` are rounding noise of the
+/// Rayleigh quotients (exact Killing fields, e.g. a translation along a
+/// cylinder, give exactly 0); gaps are measured from that floor.
+const NOISE: f64 = 1e-14;
+
+/// Consecutive ratios `max(ω_{k+1}, floor) / max(ω_k, floor)`.
+pub fn gap_ratios(values: &[f64], floor: f64) -> Vec<f64> {
+    let f = floor.max(f64::MIN_POSITIVE);
     values
         .windows(2)
-        .map(|w| {
-            if w[0] > 0.0 {
-                w[1] / w[0]
-            } else {
-                f64::INFINITY
-            }
-        })
+        .map(|w| w[1].max(f) / w[0].max(f))
         .collect()
 }
 
-/// `dim 𝒦` from ascending eigenvalues: the smallest `k ≤ 3` whose gap
-/// `ω_{k+1}/ω_k` reaches `gap_ratio`, else 0 (module docs).
-pub fn estimate_dimension(values: &[f64], gap_ratio: f64) -> usize {
-    gap_ratios(values)
-        .iter()
-        .take(3)
-        .position(|&g| g >= gap_ratio)
-        .map_or(0, |k| k + 1)
+/// `dim 𝒦` from ascending eigenvalues (module docs): 3 if the gap after
+/// `ω_3` reaches `gap_ratio`, else 1 if the gap after `ω_1` does, else 2 if
+/// the gap after `ω_2` does, else 0. Gaps as in [`gap_ratios`].
+pub fn estimate_dimension(values: &[f64], gap_ratio: f64, floor: f64) -> usize {
+    let r = gap_ratios(values, floor);
+    let big = |k: usize| r.get(k - 1).is_some_and(|&g| g >= gap_ratio);
+    [3, 1, 2].into_iter().find(|&k| big(k)).unwrap_or(0)
 }
 
 /// The result of [`killing_fields`].
@@ -352,8 +411,10 @@ pub fn estimate_dimension(values: &[f64], gap_ratio: f64) -> usize {
 pub struct KillingFields {
     /// Smallest eigenvalues of `K` on the normalized grid, ascending.
     pub eigenvalues: Vec<f64>,
-    /// `ω_{k+1}/ω_k`.
+    /// `ω_{k+1}/ω_k`, both raised to `noise_floor`.
     pub gaps: Vec<f64>,
+    /// Rounding level of the eigenvalues, `1e-14 · max diag K`.
+    pub noise_floor: f64,
     /// Estimated `dim 𝒦` ([`estimate_dimension`]).
     pub dimension: usize,
     /// The eigenvectors as one vector per vertex, `Σ_i |w_i|² = 1`
@@ -371,15 +432,23 @@ pub fn killing_fields(g: &Grid, o: &KillingOptions) -> Result<KillingFields> {
     }
     let gn = g.normalized(&g.normalization());
     let k = killing_matrix(&gn, o);
-    let eig = smallest_eigenpairs(&k, o.count, None)?;
+    // nested dissection of the grid (separators 2 lines wide: fairness
+    // couples vertices two apart): far less fill than AMD on large grids
+    let order: Vec<usize> = grid_nested_dissection(g.rows, g.cols, 2)
+        .into_iter()
+        .flat_map(|v| [3 * v, 3 * v + 1, 3 * v + 2])
+        .collect();
+    let eig = smallest_eigenpairs_ordered(&k, o.count, None, Some(&order))?;
+    let noise_floor = NOISE * diagonal(&k).into_iter().fold(0.0, f64::max);
     let fields = eig
         .vectors
         .iter()
         .map(|v| v.chunks(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect())
         .collect();
     Ok(KillingFields {
-        gaps: gap_ratios(&eig.values),
-        dimension: estimate_dimension(&eig.values, o.gap_ratio),
+        gaps: gap_ratios(&eig.values, noise_floor),
+        dimension: estimate_dimension(&eig.values, o.gap_ratio, noise_floor),
+        noise_floor,
         eigenvalues: eig.values,
         fields,
     })
@@ -397,8 +466,9 @@ pub struct KillingJson {
     pub lambda_fair: f64,
     pub gap_ratio: f64,
     pub eigenvalues: Vec<f64>,
-    /// `ω_{k+1}/ω_k` (`null` where `ω_k = 0`).
+    /// `ω_{k+1}/ω_k`, both raised to `noise_floor`.
     pub gaps: Vec<f64>,
+    pub noise_floor: f64,
     pub dimension: usize,
     pub fields: Vec<Vec<[f64; 3]>>,
 }
@@ -418,6 +488,7 @@ impl KillingJson {
             gap_ratio: o.gap_ratio,
             eigenvalues: k.eigenvalues.clone(),
             gaps: k.gaps.clone(),
+            noise_floor: k.noise_floor,
             dimension: k.dimension,
             fields: k
                 .fields
