@@ -15,9 +15,23 @@
 //!    [`FairTerm`] on the field, which keeps out the checkerboard i-fields
 //!    `(−1)^{i+j} t` that (4) cannot see), and sets `v ← v + w`;
 //! 2. restores isometry to the ORIGINAL mesh `M` with the engine (§2):
-//!    [`IsoTerm`] to `M`, fairness (3) of the correction with a decaying
-//!    weight, and [`PointTerm`] closeness of the handles to their
-//!    trajectory points.
+//!    [`IsoTerm`] to `M`, fairness (3) of the correction `x − (v+w)` with a
+//!    decaying weight, tangential fairness (§2.2.2) between `M` and the
+//!    current mesh with a small constant weight, and [`PointTerm`]
+//!    closeness of the handles to their trajectory points.
+//!
+//! Why the two regularizers: E_iso only sees face diagonals, and the
+//! discrete isometries near `v+w` include zig-zags (the two diagonal
+//! sublattices sliding against each other) that keep the diagonals and
+//! change the edges. Unregularized restoration falls into them (measured:
+//! L-err 1e-3–1e-2 at diagonal errors of 1e-7); the correction's fairness
+//! keeps each correction smooth, tangential fairness to `M` stops zig-zags
+//! accumulating over the frames.
+//!
+//! Measured limits: handle *sets* that drive a smooth bending (an edge held,
+//! an edge moved) keep L-err ~1e-7; single point handles concentrate the
+//! bending around the handle vertex, where the edge error is largest —
+//! L-err ≈ 7e-5 with 16 steps on a 17×17 grid, growing with step size.
 //!
 //! The i-field step is the linear predictor, the restoration the corrector;
 //! their composition follows the curve of isometric configurations of `M`.
