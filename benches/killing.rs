@@ -1,5 +1,5 @@
 //! Near-Killing fields of a 32×32 grid (assembly of K, shift-invert sparse
-//! Cholesky, Krylov–Schur for 6 eigenpairs) and one trajectory-bending step
+//! Cholesky, Krylov–Schur for 4 eigenpairs) and one trajectory-bending step
 //! of a 17×17 grid (i-field step + isometry restoration).
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -19,7 +19,7 @@ fn sphere_piece(n: usize) -> Grid {
 fn benches(c: &mut Criterion) {
     let g = sphere_piece(32);
     let o = KillingOptions::default();
-    c.bench_function("killing_fields 32x32 (6 eigenpairs)", |b| {
+    c.bench_function("killing_fields 32x32 (4 eigenpairs)", |b| {
         b.iter(|| killing_fields(&g, &o).unwrap())
     });
 
