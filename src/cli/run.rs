@@ -1,9 +1,13 @@
-//! `isopanel run CONFIG`: the whole job of a project config. For now this is
-//! the analysis (curvature and mold clustering); molds, registration, cut
-//! files and the report join it in `pipeline::run`.
+//! `isopanel run CONFIG`: the whole job of a project config (molds, cut
+//! files, panels, report; see `pipeline::run`). Exit status 0 when every
+//! panel passes, 1 when some fail (all outputs still written), 2 for bad
+//! input or config.
 
 use std::path::PathBuf;
 
+use crate::config::Config;
+use crate::pipeline::progress::Progress;
+use crate::pipeline::run::{run as run_job, RunOptions};
 use crate::Result;
 
 #[derive(clap::Args, Debug)]
@@ -19,9 +23,45 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<i32> {
-    crate::cli::analyze::run(crate::cli::analyze::Args {
-        config: args.config,
-        out: args.out,
-        quiet: args.quiet,
-    })
+    let cfg = Config::load(&args.config)?;
+    let progress = Progress::detect(args.quiet);
+    let outcome = run_job(
+        &cfg,
+        &RunOptions {
+            out: args.out,
+            progress,
+        },
+    )?;
+    let s = &outcome.report.summary;
+    if !args.quiet {
+        println!(
+            "{}: {} panels on {} molds ({} flat, {} sphere, {} pseudosphere); {} pass, {} fail",
+            cfg.project.name,
+            s.panels,
+            s.molds,
+            s.flat,
+            s.positive,
+            s.negative,
+            s.panels - s.failed,
+            s.failed
+        );
+        println!(
+            "  δ_mold avg {:.3e} max {:.3e} (normalized), δ_panel avg {:.3e} max {:.3e}, L-err {:.3e}, kink {:.3}°, gap {:.3} mm",
+            s.delta_mold_avg_rel,
+            s.delta_mold_max_rel,
+            s.delta_panel_avg_rel,
+            s.delta_panel_max_rel,
+            s.l_err,
+            s.kink_max_deg,
+            s.gap_max_mm
+        );
+        for p in outcome.report.panels.iter().filter(|p| !p.pass).take(10) {
+            println!("  FAIL {} ({}): {}", p.id, p.mold, p.failures.join(", "));
+        }
+        if s.failed > 10 {
+            println!("  ... and {} more (see report.html)", s.failed - 10);
+        }
+        println!("written to {}", outcome.dir.display());
+    }
+    Ok(outcome.exit_code())
 }

@@ -2,5 +2,9 @@
 //! steps; `output` stages every job's files so nothing is left half-written.
 
 pub mod analyze;
+pub mod design_surface;
+pub mod manifest;
+pub mod mold_solids;
 pub mod output;
+pub mod progress;
 pub mod run;

@@ -1,1 +1,664 @@
-//! isopanel run.
+//! `isopanel run`: the whole paneling job (`shared/DESIGN.md`, "The
+//! pipeline"; paper §5.1.1 and Fig. 17).
+//!
+//! In: a validated [`Config`]. Out: the output directory — mold solids
+//! (`molds/*.stl`) and their layout sheets, cut files (`cut/*.dxf`), the
+//! design-side and on-mold panels (`panels/*.obj`), the paneled surface by
+//! mold kind and by deviation (`*.ply`), the tolerance report
+//! (`report.{json,csv,html}`), the analysis files and `manifest.json` — and
+//! the [`Report`], whose `summary.pass` gives the exit status (0 / 1).
+//!
+//! Stages: analysis (layout → jets → clustering, [`analyze`]) → molds (one
+//! per cluster, of the cluster's curvature) → registration of every panel:
+//! global placement and Algorithm 1 with the design side free
+//! ([`Registrar`], one per worker thread) → fabrication: mold solids
+//! ([`mold_solids`]), blanks (flat panels: the on-plane panel itself, the
+//! exact unrolling; curved panels: the least-distortion flattening of the
+//! on-mold panel grown by the blank margin) and trim lines → seams (kink,
+//! gap) → report → files. Panels run in parallel (rayon), results are
+//! collected in panel order and no step depends on which thread did what,
+//! so every output but the manifest is the same byte for byte whatever the
+//! thread count. A panel whose registration fails is reported as not
+//! converged (its unbent design panel stands in for `M'`); the run goes on.
+//! Files are written into a temporary directory and moved into place at the
+//! end ([`OutputDir`]).
+
+use std::cell::RefCell;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use rayon::prelude::*;
+
+use crate::config::Config;
+use crate::fabricate::dxf::{cut_dxf_bytes, layout_dxf_bytes, CutFile};
+use crate::fabricate::flatten::{grid_outline_2d, offset_outline, FlattenOptions, Flattener};
+use crate::mesh::io::write_obj_grid;
+use crate::mesh::ply::{colormap_diverging, grids_to_polygons, write_ply_colored};
+use crate::mesh::Grid;
+use crate::molds::{Mold, MoldKind, PlacedMold};
+use crate::pipeline::analyze::{self, kind_color, Analysis};
+use crate::pipeline::design_surface::DesignQuery;
+use crate::pipeline::manifest::{write_manifest, RunRecord};
+use crate::pipeline::mold_solids::{self, BuiltMold, ModelToSolid};
+use crate::pipeline::output::{OutputDir, MARKER};
+use crate::pipeline::progress::Progress;
+use crate::registration::global::fit_plane;
+use crate::registration::metrics::fit_metrics;
+use crate::registration::{place, DesignSurface, PanelFit, Registrar};
+use crate::report::seams::{seams, SeamOptions};
+use crate::report::{self, html, json, EdgeSums, MoldMeasure, PanelMeasure, Report};
+use crate::{Error, Result, Vec3};
+
+/// File names in the output directory.
+pub const REPORT_JSON: &str = "report.json";
+pub const REPORT_CSV: &str = "report.csv";
+pub const REPORT_HTML: &str = "report.html";
+pub const PANELED_PLY: &str = "paneled.ply";
+pub const DEVIATION_PLY: &str = "deviation.ply";
+
+/// How to run.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Output directory instead of `project.output`.
+    pub out: Option<PathBuf>,
+    pub progress: Progress,
+}
+
+/// What a finished run produced.
+pub struct RunOutcome {
+    /// Where the outputs are.
+    pub dir: PathBuf,
+    pub report: Report,
+    /// Wall time per stage.
+    pub timings: Vec<(String, Duration)>,
+    /// Problems that did not stop the run (failed registrations, ...).
+    pub warnings: Vec<String>,
+}
+
+impl RunOutcome {
+    /// 0 when every panel passes its tolerances, 1 otherwise.
+    pub fn exit_code(&self) -> i32 {
+        if self.report.summary.pass {
+            0
+        } else {
+            1
+        }
+    }
+}
+
+thread_local! {
+    /// One registration solver set per worker thread, kept across panels
+    /// (and runs): it keeps only sparsity patterns and symbolic
+    /// factorizations, so results do not depend on what it solved before.
+    static REGISTRAR: RefCell<Registrar> = RefCell::new(Registrar::new());
+    /// Likewise one flattening solver per worker thread.
+    static FLATTENER: RefCell<Flattener> = RefCell::new(Flattener::new());
+}
+
+/// One registered panel.
+struct Registered {
+    fit: PanelFit,
+    /// Signed distance of every vertex of `M` to the design surface (model units).
+    deviation: Vec<f64>,
+    /// Why the registration failed, if it did.
+    error: Option<String>,
+}
+
+/// One panel's fabrication data.
+struct Fabricated {
+    dxf: Vec<u8>,
+    /// Trim outline seen from above on its mold (mm), curved panels only.
+    layout: Option<Vec<[f64; 2]>>,
+    error: Option<String>,
+}
+
+/// Run the whole job of `cfg` and write its outputs.
+pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
+    let progress = opts.progress;
+    let mut timings: Vec<(String, Duration)> = Vec::new();
+    let mut details: Vec<(String, f64)> = Vec::new();
+    let mut warnings: Vec<String> = Vec::new();
+    let mm = cfg.mm_per_unit();
+
+    // Refuse an unusable output directory before any work.
+    let target = opts.out.as_deref().unwrap_or(&cfg.project.output);
+    let dir = OutputDir::create(target)?;
+
+    let t = Instant::now();
+    let a = analyze::analyze(cfg)?;
+    timings.push(("analyze".into(), t.elapsed()));
+    progress.line(&format!(
+        "{}: {} panels, {} molds ({} flat, {} sphere, {} pseudosphere panels)",
+        cfg.project.name,
+        a.panels.len(),
+        a.clustering.molds.len(),
+        count_kind(&a, MoldKind::Plane),
+        count_kind(&a, MoldKind::Sphere),
+        count_kind(&a, MoldKind::Pseudosphere),
+    ));
+
+    // Molds of the clusters' curvatures, in canonical position.
+    let molds: Vec<Mold> = a
+        .clustering
+        .molds
+        .iter()
+        .map(|m| Mold::with_curvature(m.kind, m.curvature))
+        .collect();
+
+    let t = Instant::now();
+    let query = DesignQuery::new(cfg, &a);
+    let registered = register_all(cfg, &a, &molds, &query, progress);
+    timings.push(("registration".into(), t.elapsed()));
+    let reg_cpu: f64 = registered
+        .iter()
+        .map(|r| r.fit.timing.total.as_secs_f64())
+        .sum();
+    details.push(("registration_cpu_sum".into(), reg_cpu));
+    let sum = |f: &dyn Fn(&PanelFit) -> f64| registered.iter().map(|r| f(&r.fit)).sum::<f64>();
+    details.push((
+        "registration_closest_point_sum".into(),
+        sum(&|f| f.timing.closest.as_secs_f64()),
+    ));
+    details.push((
+        "registration_assembly_sum".into(),
+        sum(&|f| f.timing.engine.assembly.as_secs_f64()),
+    ));
+    details.push((
+        "registration_factorization_sum".into(),
+        sum(&|f| f.timing.engine.factorization.as_secs_f64()),
+    ));
+    details.push((
+        "registration_solve_sum".into(),
+        sum(&|f| f.timing.engine.solve.as_secs_f64()),
+    ));
+    details.push((
+        "registration_symbolic_sum".into(),
+        sum(&|f| f.timing.engine.symbolic.as_secs_f64()),
+    ));
+    details.push((
+        "registration_factorizations".into(),
+        sum(&|f| f.timing.engine.factorizations as f64),
+    ));
+    for (p, r) in a.panels.iter().zip(&registered) {
+        if let Some(e) = &r.error {
+            warnings.push(format!("panel {}: registration failed: {e}", p.id));
+        }
+    }
+
+    let t = Instant::now();
+    let solids = build_molds(cfg, &a, &molds, &registered, mm)?;
+    timings.push(("molds".into(), t.elapsed()));
+
+    let t = Instant::now();
+    let fabricated = fabricate_all(cfg, &a, &registered, &solids, mm, progress)?;
+    timings.push(("cut files".into(), t.elapsed()));
+    for (p, f) in a.panels.iter().zip(&fabricated) {
+        if let Some(e) = &f.error {
+            warnings.push(format!("panel {}: {e}", p.id));
+        }
+    }
+
+    let t = Instant::now();
+    let designs: Vec<Grid> = registered.iter().map(|r| r.fit.design.clone()).collect();
+    let seam = seams(&designs, &SeamOptions::default());
+    timings.push(("seams".into(), t.elapsed()));
+
+    let report = build_report(cfg, &a, &molds, &registered, &fabricated, &seam);
+
+    let t = Instant::now();
+    write_all(
+        &dir,
+        &a,
+        &molds,
+        &registered,
+        &fabricated,
+        &solids,
+        &report,
+        &designs,
+    )?;
+    timings.push(("write".into(), t.elapsed()));
+
+    for w in &warnings {
+        progress.line(&format!("warning: {w}"));
+    }
+    write_manifest(
+        dir.path(),
+        &RunRecord {
+            config: cfg,
+            design_distance: query.method(),
+            timings: &timings,
+            details: &details,
+            warnings: &warnings,
+        },
+        &[MARKER],
+    )?;
+    let path = dir.commit()?;
+    Ok(RunOutcome {
+        dir: path,
+        report,
+        timings,
+        warnings,
+    })
+}
+
+fn count_kind(a: &Analysis, kind: MoldKind) -> usize {
+    a.clustering
+        .panel_mold
+        .iter()
+        .filter(|&&m| a.clustering.molds[m].kind == kind)
+        .count()
+}
+
+/// Global placement and Algorithm 1 for every panel, in parallel, results
+/// in panel order.
+fn register_all(
+    cfg: &Config,
+    a: &Analysis,
+    molds: &[Mold],
+    query: &DesignQuery,
+    progress: Progress,
+) -> Vec<Registered> {
+    let params = cfg.registration_params();
+    let stage = progress.stage("registration", a.panels.len());
+    let out = (0..a.panels.len())
+        .into_par_iter()
+        .map(|i| {
+            let panel = &a.panels[i];
+            let mold = &molds[a.clustering.panel_mold[i]];
+            let pc = &a.per_panel[i].curvature;
+            let surface = query.for_panel(panel);
+            let placed = place(&panel.grid, pc, mold);
+            let attempt = catch_unwind(AssertUnwindSafe(|| {
+                REGISTRAR.with_borrow_mut(|registrar| {
+                    registrar.register_to(&panel.grid, &placed, Some(surface.as_ref()), &params)
+                })
+            }));
+            let (fit, error) = match attempt {
+                Ok(Ok(fit)) => (fit, None),
+                Ok(Err(e)) => (
+                    unbent(&panel.grid, &placed, surface.as_ref()),
+                    Some(e.to_string()),
+                ),
+                Err(panic) => {
+                    // A panicked solver may hold a half-updated state.
+                    REGISTRAR.with_borrow_mut(|r| *r = Registrar::new());
+                    let msg = panic
+                        .downcast_ref::<String>()
+                        .cloned()
+                        .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+                        .unwrap_or_else(|| "panic".into());
+                    (
+                        unbent(&panel.grid, &placed, surface.as_ref()),
+                        Some(format!("internal error: {msg}")),
+                    )
+                }
+            };
+            let deviation = fit
+                .design
+                .pts
+                .iter()
+                .map(|p| {
+                    let (f, n) = surface.foot(p);
+                    (p - f).dot(&n)
+                })
+                .collect();
+            stage.inc();
+            Registered {
+                fit,
+                deviation,
+                error,
+            }
+        })
+        .collect();
+    stage.finish();
+    out
+}
+
+/// The stand-in fit of a panel whose registration failed: the design panel
+/// itself as `M'` on the globally placed mold, not converged.
+fn unbent(panel: &Grid, mold: &PlacedMold, design: &dyn DesignSurface) -> PanelFit {
+    let dist = |q: &Vec3| (design.foot(q).0 - q).norm();
+    PanelFit {
+        design: panel.clone(),
+        on_mold: panel.clone(),
+        mold: *mold,
+        metrics: fit_metrics(panel, panel, mold, &dist, 0, false),
+        energy: Vec::new(),
+        terms: Vec::new(),
+        timing: Default::default(),
+    }
+}
+
+/// Per mold cluster: the built solid of a curved mold (`None` for the flat one).
+type Solids = Vec<Option<BuiltMold>>;
+
+/// The solid of every curved mold, in parallel, in mold order.
+fn build_molds(
+    cfg: &Config,
+    a: &Analysis,
+    molds: &[Mold],
+    registered: &[Registered],
+    mm: f64,
+) -> Result<Solids> {
+    a.clustering
+        .molds
+        .par_iter()
+        .zip(molds)
+        .map(|(cluster, mold)| {
+            if cluster.kind == MoldKind::Plane {
+                return Ok(None);
+            }
+            let panels: Vec<(&Grid, &PlacedMold)> = cluster
+                .panels
+                .iter()
+                .map(|&i| (&registered[i].fit.on_mold, &registered[i].fit.mold))
+                .collect();
+            mold_solids::build(mold, &panels, &cfg.fabrication, mm)
+                .map(Some)
+                .map_err(|e| match e {
+                    Error::Input { msg, .. } => Error::Input {
+                        file: cfg.source.clone(),
+                        msg: format!(
+                            "mold {} ({}, {} panels): {msg}",
+                            cluster.id,
+                            cluster.kind.as_str(),
+                            cluster.panels.len()
+                        ),
+                    },
+                    other => other,
+                })
+        })
+        .collect()
+}
+
+/// Where panel `i` sits on its mold's solid.
+fn to_solid<'s>(a: &Analysis, solids: &'s Solids, i: usize) -> Option<&'s ModelToSolid> {
+    let m = a.clustering.panel_mold[i];
+    let built = solids[m].as_ref()?;
+    let pos = a.clustering.molds[m]
+        .panels
+        .iter()
+        .position(|&p| p == i)
+        .expect("a panel is listed by its mold");
+    Some(&built.to_solid[pos])
+}
+
+/// Cut files (and layout outlines) of every panel, in parallel, in panel order.
+fn fabricate_all(
+    cfg: &Config,
+    a: &Analysis,
+    registered: &[Registered],
+    solids: &Solids,
+    mm: f64,
+    progress: Progress,
+) -> Result<Vec<Fabricated>> {
+    let stage = progress.stage("cut files", a.panels.len());
+    let margin = cfg.fabrication.blank_margin_mm;
+    let out = (0..a.panels.len())
+        .into_par_iter()
+        .map(|i| {
+            let panel = &a.panels[i];
+            let cluster = &a.clustering.molds[a.clustering.panel_mold[i]];
+            let fit = &registered[i].fit;
+            let boundary = fit.on_mold.boundary_loop();
+            let mut error = None;
+            let (cut, layout) = match to_solid(a, solids, i) {
+                // Flat: the on-plane panel is the exact unrolling.
+                None => {
+                    let outline = boundary
+                        .iter()
+                        .map(|&k| {
+                            let q = fit.mold.to_canonical(&fit.on_mold.pts[k]);
+                            [q.x * mm, q.y * mm]
+                        })
+                        .collect();
+                    let cut = CutFile {
+                        panel_id: panel.id.clone(),
+                        mold_id: cluster.id.clone(),
+                        outline,
+                        trim_3d: None,
+                        trim_2d: None,
+                    };
+                    (cut, None)
+                }
+                // Curved: the flattened blank grown by the margin, and the
+                // trim line on the mold solid.
+                Some(place) => {
+                    let flat = FLATTENER
+                        .with_borrow_mut(|f| f.flatten(&fit.on_mold, &FlattenOptions::default()));
+                    let flat_mm = match flat {
+                        Ok(f) => f.flat.map(|p| p * mm),
+                        Err(e) => {
+                            error = Some(format!(
+                                "the on-mold panel could not be flattened ({e}); its blank is \
+                                 the projection onto its best-fit plane"
+                            ));
+                            let plane = fit_plane(&fit.on_mold, &a.per_panel[i].curvature.normal);
+                            fit.on_mold.map(|p| {
+                                let q = plane.to_canonical(p);
+                                Vec3::new(q.x * mm, q.y * mm, 0.0)
+                            })
+                        }
+                    };
+                    let trim_2d = grid_outline_2d(&flat_mm);
+                    let blank = offset_outline(&trim_2d, margin)?;
+                    let trim: Vec<[f64; 3]> = boundary
+                        .iter()
+                        .map(|&k| {
+                            let q = place.apply(&fit.on_mold.pts[k]);
+                            [q.x, q.y, q.z]
+                        })
+                        .collect();
+                    let layout = trim.iter().map(|q| [q[0], q[1]]).collect();
+                    let cut = CutFile {
+                        panel_id: panel.id.clone(),
+                        mold_id: cluster.id.clone(),
+                        outline: blank,
+                        trim_3d: Some(trim),
+                        trim_2d: Some(trim_2d),
+                    };
+                    (cut, Some(layout))
+                }
+            };
+            let dxf = cut_dxf_bytes(&cut)?;
+            stage.inc();
+            Ok(Fabricated { dxf, layout, error })
+        })
+        .collect::<Result<Vec<_>>>();
+    stage.finish();
+    out
+}
+
+/// The report of the run (lengths converted to mm inside [`report::build`]).
+fn build_report(
+    cfg: &Config,
+    a: &Analysis,
+    molds: &[Mold],
+    registered: &[Registered],
+    fabricated: &[Fabricated],
+    seam: &crate::report::seams::Seams,
+) -> Report {
+    let panels: Vec<PanelMeasure> = a
+        .panels
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let cluster = &a.clustering.molds[a.clustering.panel_mold[i]];
+            let r = &registered[i];
+            let m = &r.fit.metrics;
+            // A blank that could not be flattened is not a finished panel.
+            let converged = m.converged && fabricated[i].error.is_none();
+            PanelMeasure {
+                id: p.id.clone(),
+                mold: cluster.id.clone(),
+                kind: cluster.kind,
+                k_mean: a.per_panel[i].curvature.k_mean,
+                delta_panel_max: m.delta_panel_max,
+                delta_panel_avg: m.delta_panel_avg,
+                delta_mold_max: m.delta_mold_max,
+                delta_mold_avg: m.delta_mold_avg,
+                bbox_diagonal: p.grid.bbox_diagonal(),
+                vertices: p.grid.vertex_count(),
+                edges: EdgeSums::from_grids(&r.fit.design, &r.fit.on_mold),
+                diag_err: m.diag_err,
+                kink_max_deg: seam.kink_max_deg[i],
+                gap_max: seam.gap_max[i],
+                iterations: m.iterations,
+                converged,
+                dxf: cut_path(&p.id),
+            }
+        })
+        .collect();
+    let mold_rows: Vec<MoldMeasure> = a
+        .clustering
+        .molds
+        .iter()
+        .zip(molds)
+        .map(|(c, m)| MoldMeasure {
+            id: c.id.clone(),
+            kind: c.kind,
+            curvature: c.curvature,
+            radius: (c.kind != MoldKind::Plane).then(|| m.size()),
+            stl: (c.kind != MoldKind::Plane).then(|| stl_path(&c.id)),
+        })
+        .collect();
+    let t = &cfg.tolerance;
+    let tolerances = report::Tolerances {
+        delta_panel_max_mm: t.delta_panel_max_mm,
+        delta_mold_max_mm: t.delta_mold_max_mm,
+        l_err_max: t.l_err_max,
+        kink_max_deg: t.kink_max_deg,
+        gap_max_mm: t.gap_max_mm,
+    };
+    let units = report::Units {
+        model: units_name(cfg),
+        mm_per_unit: cfg.mm_per_unit(),
+    };
+    report::build(&panels, &mold_rows, &tolerances, &units)
+}
+
+fn units_name(cfg: &Config) -> String {
+    serde_json::to_value(cfg.project.units)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default()
+}
+
+/// `cut/<panel>.dxf`.
+pub fn cut_path(panel: &str) -> String {
+    format!("cut/{panel}.dxf")
+}
+
+/// `molds/<mold>.stl`.
+pub fn stl_path(mold: &str) -> String {
+    format!("molds/{mold}.stl")
+}
+
+/// `molds/<mold>-layout.dxf`.
+pub fn layout_path(mold: &str) -> String {
+    format!("molds/{mold}-layout.dxf")
+}
+
+fn write_file(dir: &OutputDir, rel: &str, bytes: &[u8]) -> Result<()> {
+    let path = dir.file(rel)?;
+    std::fs::write(&path, bytes).map_err(|source| Error::Output { path, source })
+}
+
+/// Every output file except the manifest.
+#[allow(clippy::too_many_arguments)]
+fn write_all(
+    dir: &OutputDir,
+    a: &Analysis,
+    molds: &[Mold],
+    registered: &[Registered],
+    fabricated: &[Fabricated],
+    solids: &Solids,
+    report: &Report,
+    designs: &[Grid],
+) -> Result<()> {
+    analyze::write_outputs(a, dir)?;
+    // Mold solids and their layout sheets.
+    a.clustering
+        .molds
+        .par_iter()
+        .zip(solids)
+        .zip(molds)
+        .try_for_each(|((cluster, built), _)| -> Result<()> {
+            let Some(built) = built else { return Ok(()) };
+            write_file(dir, &stl_path(&cluster.id), &built.solid.solid.stl_bytes())?;
+            let outlines: Vec<(String, Vec<[f64; 2]>)> = cluster
+                .panels
+                .iter()
+                .filter_map(|&i| {
+                    fabricated[i]
+                        .layout
+                        .clone()
+                        .map(|o| (a.panels[i].id.clone(), o))
+                })
+                .collect();
+            write_file(
+                dir,
+                &layout_path(&cluster.id),
+                &layout_dxf_bytes(&cluster.id, &outlines)?,
+            )
+        })?;
+    // Per panel: cut file and the two OBJ panels.
+    let panels_dir = dir.path().join("panels");
+    std::fs::create_dir_all(&panels_dir).map_err(|source| Error::Output {
+        path: panels_dir.clone(),
+        source,
+    })?;
+    a.panels
+        .par_iter()
+        .zip(registered)
+        .zip(fabricated)
+        .try_for_each(|((p, r), f)| -> Result<()> {
+            write_file(dir, &cut_path(&p.id), &f.dxf)?;
+            write_obj_grid(
+                &dir.path().join(format!("panels/{}-placed.obj", p.id)),
+                &r.fit.design,
+            )?;
+            write_obj_grid(
+                &dir.path().join(format!("panels/{}-on-mold.obj", p.id)),
+                &r.fit.on_mold,
+            )
+        })?;
+    // The paneled surface by mold kind and by signed deviation.
+    let (vertices, faces) = grids_to_polygons(designs.iter());
+    let kind_colors: Vec<[u8; 3]> = designs
+        .iter()
+        .enumerate()
+        .flat_map(|(i, g)| {
+            let kind = a.clustering.molds[a.clustering.panel_mold[i]].kind;
+            std::iter::repeat_n(kind_color(kind), g.vertex_count())
+        })
+        .collect();
+    write_ply_colored(&dir.file(PANELED_PLY)?, &vertices, &faces, &kind_colors)?;
+    let dev: Vec<f64> = registered
+        .iter()
+        .flat_map(|r| r.deviation.iter().copied())
+        .collect();
+    let max_abs = dev.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+    let dev_colors: Vec<[u8; 3]> = dev
+        .iter()
+        .map(|&d| colormap_diverging(d, max_abs))
+        .collect();
+    write_ply_colored(&dir.file(DEVIATION_PLY)?, &vertices, &faces, &dev_colors)?;
+    // The report.
+    json::write_json(&dir.file(REPORT_JSON)?, report)?;
+    json::write_csv(&dir.file(REPORT_CSV)?, report)?;
+    let outlines: Vec<Vec<Vec3>> = designs
+        .iter()
+        .map(|g| g.boundary_loop().iter().map(|&k| g.pts[k]).collect())
+        .collect();
+    html::write_html(&dir.file(REPORT_HTML)?, report, &outlines)?;
+    Ok(())
+}
+
+/// Read the report of an earlier run's output directory.
+pub fn read_report(dir: &Path) -> Result<Report> {
+    let path = dir.join(REPORT_JSON);
+    let text = std::fs::read_to_string(&path).map_err(|e| Error::input(&path, e.to_string()))?;
+    json::from_json(&text, &path)
+}

@@ -582,6 +582,11 @@ fn algorithm1(
     let mut iterations = 0;
     let mut converged = false;
     let mut before = x.clone();
+    // Damping continues across the steps of this panel only: a reused
+    // solver must not carry the previous panel's damping into this one.
+    for s in registrar.solvers.values_mut() {
+        s.reset_damping();
+    }
     while iterations < p.iterations {
         // Closest points v* on the mold for M'.
         let tc = Instant::now();
