@@ -168,22 +168,25 @@ impl DesignSurface for Patch<'_> {
 }
 
 /// Newton's method on `½|S(u,v) − p|²` over `[0,1]²` (Gauss–Newton where
-/// the Hessian is not positive definite, steps halved while the distance
-/// grows); returns the foot and the unit normal `S_u × S_v`.
+/// the Hessian is not positive definite, steps halved while they neither
+/// lower the distance nor shrink the gradient — near the foot the distance
+/// is flat to round-off, the gradient is not); returns the foot and the unit
+/// normal `S_u × S_v`.
 fn project(s: &dyn Derivatives, p: &Vec3, start: [f64; 2]) -> (Vec3, Vec3) {
     let [mut u, mut v] = start;
     let mut d = s.derivatives(u, v);
+    let grad = |d: &[Vec3; 6]| {
+        let r = d[0] - p;
+        [d[1].dot(&r), d[2].dot(&r)]
+    };
+    let gnorm = |g: [f64; 2]| g[0].abs() + g[1].abs();
     let mut f = (d[0] - p).norm_squared();
     for _ in 0..30 {
         let r = d[0] - p;
         let (su, sv) = (d[1], d[2]);
-        let g = [su.dot(&r), sv.dot(&r)];
+        let g = grad(&d);
         let gn = [su.norm_squared(), su.dot(&sv), sv.norm_squared()];
-        let full = [
-            gn[0] + d[3].dot(&r),
-            gn[1] + d[4].dot(&r),
-            gn[2] + d[5].dot(&r),
-        ];
+        let full = [gn[0] + d[3].dot(&r), gn[1] + d[4].dot(&r), gn[2] + d[5].dot(&r)];
         let det = |h: &[f64; 3]| h[0] * h[2] - h[1] * h[1];
         let h = if full[0] > 0.0 && det(&full) > 0.0 {
             full
@@ -191,29 +194,26 @@ fn project(s: &dyn Derivatives, p: &Vec3, start: [f64; 2]) -> (Vec3, Vec3) {
             gn
         };
         let dt = det(&h);
-        if !(dt > 0.0) {
+        if !(dt > 0.0) || gnorm(g) == 0.0 {
             break;
         }
         let mut du = -(h[2] * g[0] - h[1] * g[1]) / dt;
         let mut dv = -(h[0] * g[1] - h[1] * g[0]) / dt;
-        let mut accepted = false;
+        let mut moved = 0.0;
         for _ in 0..20 {
             let (nu, nv) = ((u + du).clamp(0.0, 1.0), (v + dv).clamp(0.0, 1.0));
             let nd = s.derivatives(nu, nv);
             let nf = (nd[0] - p).norm_squared();
-            if nf <= f {
-                let moved = (nu - u).abs() + (nv - v).abs();
+            let flat = nf <= f * (1.0 + 1e-12) && gnorm(grad(&nd)) < 0.5 * gnorm(g);
+            if nf < f || flat {
+                moved = (nu - u).abs() + (nv - v).abs();
                 (u, v, d, f) = (nu, nv, nd, nf);
-                accepted = moved > 0.0;
-                if moved < 1e-15 {
-                    accepted = false;
-                }
                 break;
             }
             du *= 0.5;
             dv *= 0.5;
         }
-        if !accepted {
+        if moved <= 1e-15 {
             break;
         }
     }
