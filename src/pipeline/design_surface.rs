@@ -186,7 +186,11 @@ fn project(s: &dyn Derivatives, p: &Vec3, start: [f64; 2]) -> (Vec3, Vec3) {
         let (su, sv) = (d[1], d[2]);
         let g = grad(&d);
         let gn = [su.norm_squared(), su.dot(&sv), sv.norm_squared()];
-        let full = [gn[0] + d[3].dot(&r), gn[1] + d[4].dot(&r), gn[2] + d[5].dot(&r)];
+        let full = [
+            gn[0] + d[3].dot(&r),
+            gn[1] + d[4].dot(&r),
+            gn[2] + d[5].dot(&r),
+        ];
         let det = |h: &[f64; 3]| h[0] * h[2] - h[1] * h[1];
         let h = if full[0] > 0.0 && det(&full) > 0.0 {
             full
@@ -194,7 +198,7 @@ fn project(s: &dyn Derivatives, p: &Vec3, start: [f64; 2]) -> (Vec3, Vec3) {
             gn
         };
         let dt = det(&h);
-        if !(dt > 0.0) || gnorm(g) == 0.0 {
+        if dt.is_nan() || dt <= 0.0 || gnorm(g) == 0.0 {
             break;
         }
         let mut du = -(h[2] * g[0] - h[1] * g[1]) / dt;

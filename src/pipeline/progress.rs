@@ -85,7 +85,7 @@ impl Stage {
             b.inc(1);
         } else if self.mode == Progress::Lines && self.len >= 20 {
             let tenth = self.len.div_ceil(10);
-            if k % tenth == 0 && k < self.len {
+            if k.is_multiple_of(tenth) && k < self.len {
                 eprintln!("{}: {k}/{}", self.name, self.len);
             }
         }

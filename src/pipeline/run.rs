@@ -103,6 +103,9 @@ struct Registered {
     deviation: Vec<f64>,
     /// Why the registration failed, if it did.
     error: Option<String>,
+    /// Curved panels: the blank's flat pattern (mm), or why the on-mold
+    /// panel could not be flattened.
+    flat: Option<std::result::Result<Grid, String>>,
 }
 
 /// One panel's fabrication data.
@@ -191,7 +194,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
     timings.push(("molds".into(), t.elapsed()));
 
     let t = Instant::now();
-    let fabricated = fabricate_all(cfg, &a, &registered, &solids, mm, progress)?;
+    let fabricated = fabricate_all(cfg, &a, &registered, &solids, mm)?;
     timings.push(("cut files".into(), t.elapsed()));
     for (p, f) in a.panels.iter().zip(&fabricated) {
         if let Some(e) = &f.error {
@@ -250,8 +253,8 @@ fn count_kind(a: &Analysis, kind: MoldKind) -> usize {
         .count()
 }
 
-/// Global placement and Algorithm 1 for every panel, in parallel, results
-/// in panel order.
+/// Global placement, Algorithm 1 and (curved panels) the blank's
+/// flattening for every panel, in parallel, results in panel order.
 fn register_all(
     cfg: &Config,
     a: &Analysis,
@@ -260,6 +263,7 @@ fn register_all(
     progress: Progress,
 ) -> Vec<Registered> {
     let params = cfg.registration_params();
+    let mm = cfg.mm_per_unit();
     let stage = progress.stage("registration", a.panels.len());
     let out = (0..a.panels.len())
         .into_par_iter()
@@ -303,11 +307,20 @@ fn register_all(
                     (p - f).dot(&n)
                 })
                 .collect();
+            // The blank of a curved panel: the least-distortion flattening
+            // of the on-mold panel (done here, in the same parallel pass).
+            let flat = (mold.kind() != MoldKind::Plane).then(|| {
+                FLATTENER
+                    .with_borrow_mut(|f| f.flatten(&fit.on_mold, &FlattenOptions::default()))
+                    .map(|f| f.flat.map(|p| p * mm))
+                    .map_err(|e| e.to_string())
+            });
             stage.inc();
             Registered {
                 fit,
                 deviation,
                 error,
+                flat,
             }
         })
         .collect();
@@ -391,11 +404,9 @@ fn fabricate_all(
     registered: &[Registered],
     solids: &Solids,
     mm: f64,
-    progress: Progress,
 ) -> Result<Vec<Fabricated>> {
-    let stage = progress.stage("cut files", a.panels.len());
     let margin = cfg.fabrication.blank_margin_mm;
-    let out = (0..a.panels.len())
+    (0..a.panels.len())
         .into_par_iter()
         .map(|i| {
             let panel = &a.panels[i];
@@ -425,11 +436,9 @@ fn fabricate_all(
                 // Curved: the flattened blank grown by the margin, and the
                 // trim line on the mold solid.
                 Some(place) => {
-                    let flat = FLATTENER
-                        .with_borrow_mut(|f| f.flatten(&fit.on_mold, &FlattenOptions::default()));
-                    let flat_mm = match flat {
-                        Ok(f) => f.flat.map(|p| p * mm),
-                        Err(e) => {
+                    let flat_mm = match &registered[i].flat {
+                        Some(Ok(flat)) => flat.clone(),
+                        Some(Err(e)) => {
                             error = Some(format!(
                                 "the on-mold panel could not be flattened ({e}); its blank is \
                                  the projection onto its best-fit plane"
@@ -440,6 +449,7 @@ fn fabricate_all(
                                 Vec3::new(q.x * mm, q.y * mm, 0.0)
                             })
                         }
+                        None => unreachable!("curved panels are flattened when registered"),
                     };
                     let trim_2d = grid_outline_2d(&flat_mm);
                     let blank = offset_outline(&trim_2d, margin)?;
@@ -462,12 +472,9 @@ fn fabricate_all(
                 }
             };
             let dxf = cut_dxf_bytes(&cut)?;
-            stage.inc();
             Ok(Fabricated { dxf, layout, error })
         })
-        .collect::<Result<Vec<_>>>();
-    stage.finish();
-    out
+        .collect()
 }
 
 /// The report of the run (lengths converted to mm inside [`report::build`]).
