@@ -14,10 +14,7 @@
 //! broken files and must reject them, so a checker that accepts anything
 //! cannot pass.
 
-use std::fs::{self, File};
-use std::path::{Path, PathBuf};
-use std::process::Command;
-use std::sync::OnceLock;
+use std::path::Path;
 
 use isopanel::fabricate::dxf::{write_cut_dxf, write_layout_dxf, CutFile};
 use isopanel::fabricate::flatten::{flatten, grid_outline_2d, offset_outline, FlattenOptions};
@@ -28,114 +25,8 @@ use isopanel::mesh::Grid;
 use isopanel::Vec3;
 use serde_json::json;
 
-const MANIFEST_DIR: &str = env!("CARGO_MANIFEST_DIR");
-
-static PYTHON: OnceLock<Result<PathBuf, String>> = OnceLock::new();
-
-/// The venv's interpreter, provisioned once per test binary; a file lock
-/// keeps concurrent test binaries from installing into the same venv at once.
-fn python() -> PathBuf {
-    match PYTHON.get_or_init(provision) {
-        Ok(p) => p.clone(),
-        Err(msg) => panic!("{msg}"),
-    }
-}
-
-fn run(cmd: &mut Command) -> Result<std::process::Output, String> {
-    cmd.output().map_err(|e| format!("cannot run {cmd:?}: {e}"))
-}
-
-fn provision() -> Result<PathBuf, String> {
-    const HELP: &str = "the external checks need Python 3 with the venv module and pip, and \
-         network access to PyPI (Debian: `apt-get install python3 python3-venv python3-pip`; \
-         or set ISOPANEL_PYTHON to a Python 3 interpreter)";
-    let target = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .parent()
-        .expect("target dir")
-        .to_path_buf();
-    fs::create_dir_all(&target).map_err(|e| format!("{}: {e}", target.display()))?;
-    let lock_path = target.join("test-venv.lock");
-    let lock = File::create(&lock_path).map_err(|e| format!("{}: {e}", lock_path.display()))?;
-    lock.lock()
-        .map_err(|e| format!("cannot lock {}: {e}", lock_path.display()))?;
-
-    let req_path = Path::new(MANIFEST_DIR).join("tests/external/requirements.txt");
-    let req = fs::read_to_string(&req_path).map_err(|e| format!("{}: {e}", req_path.display()))?;
-    let venv = target.join("test-venv");
-    let py = venv.join("bin").join("python");
-    let stamp = venv.join(".isopanel-requirements");
-    if py.exists() && fs::read_to_string(&stamp).ok().as_deref() == Some(req.as_str()) {
-        return Ok(py);
-    }
-
-    let base = std::env::var("ISOPANEL_PYTHON").unwrap_or_else(|_| "python3".into());
-    let v = run(Command::new(&base).arg("--version")).map_err(|e| format!("{e}; {HELP}"))?;
-    if !v.status.success() {
-        return Err(format!("`{base} --version` failed; {HELP}"));
-    }
-    if venv.exists() {
-        fs::remove_dir_all(&venv).map_err(|e| format!("{}: {e}", venv.display()))?;
-    }
-    let out = run(Command::new(&base).args(["-m", "venv"]).arg(&venv))?;
-    if !out.status.success() {
-        return Err(format!(
-            "`{base} -m venv {}` failed: {}; {HELP}",
-            venv.display(),
-            String::from_utf8_lossy(&out.stderr)
-        ));
-    }
-    let out = run(Command::new(&py)
-        .args([
-            "-m",
-            "pip",
-            "install",
-            "--quiet",
-            "--disable-pip-version-check",
-            "-r",
-        ])
-        .arg(&req_path))?;
-    if !out.status.success() {
-        return Err(format!(
-            "pip could not install {} into {}: {}; {HELP}",
-            req_path.display(),
-            venv.display(),
-            String::from_utf8_lossy(&out.stderr)
-        ));
-    }
-    let out = run(Command::new(&py).args(["-c", "import ezdxf, trimesh, numpy"]))?;
-    if !out.status.success() {
-        return Err(format!(
-            "the venv cannot import ezdxf/trimesh/numpy: {}; {HELP}",
-            String::from_utf8_lossy(&out.stderr)
-        ));
-    }
-    fs::write(&stamp, &req).map_err(|e| format!("{}: {e}", stamp.display()))?;
-    Ok(py)
-}
-
-/// Run one checker script on a manifest; returns (exit ok, stdout + stderr).
-fn check(script: &str, manifest: &serde_json::Value, dir: &Path, name: &str) -> (bool, String) {
-    let path = dir.join(name);
-    fs::write(&path, serde_json::to_vec_pretty(manifest).unwrap()).unwrap();
-    let script = Path::new(MANIFEST_DIR).join("tests/external").join(script);
-    let out = Command::new(python())
-        .arg(&script)
-        .arg(&path)
-        .output()
-        .expect("run checker");
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    println!("{text}");
-    (out.status.success(), text)
-}
-
-/// Files the checker passed.
-fn oks(out: &str) -> usize {
-    out.lines().filter(|l| l.starts_with("ok ")).count()
-}
+mod common;
+use common::{check, oks};
 
 fn p(dir: &Path, name: &str) -> String {
     dir.join(name).to_string_lossy().into_owned()

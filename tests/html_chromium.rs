@@ -7,46 +7,9 @@ use isopanel::mesh::Grid;
 use isopanel::molds::MoldKind;
 use isopanel::report::{build, html, EdgeSums, MoldMeasure, PanelMeasure, Tolerances, Units};
 use isopanel::Vec3;
-use std::path::{Path, PathBuf};
-use std::process::Command;
 
-const CHROMIUM: &str = "/usr/bin/chromium";
-
-fn is_root() -> bool {
-    Command::new("id")
-        .arg("-u")
-        .output()
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim() == "0")
-        .unwrap_or(false)
-}
-
-/// The Chromium binary; installed with apt when missing and we are root.
-fn chromium() -> PathBuf {
-    let bin = std::env::var_os("CHROMIUM")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(CHROMIUM));
-    if bin.exists() {
-        return bin;
-    }
-    if is_root() {
-        let ok = Command::new("sh")
-            .args([
-                "-c",
-                "apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y chromium",
-            ])
-            .status()
-            .map(|s| s.success())
-            .unwrap_or(false);
-        if ok && bin.exists() {
-            return bin;
-        }
-    }
-    panic!(
-        "headless Chromium not found at {}: install the Debian package `chromium` \
-         (as root: apt-get update && apt-get install -y chromium), or set CHROMIUM=/path/to/chromium",
-        bin.display()
-    );
-}
+mod common;
+use common::{decode_rgb, screenshot};
 
 /// A 6 × 8 layout of panels on a wave roof, kinds by the sign of the
 /// curvature of `z = 0.4 sin x sin y`, a few panels failing.
@@ -125,29 +88,8 @@ fn synthetic() -> (isopanel::report::Report, Vec<Vec<Vec3>>) {
     (report, outlines)
 }
 
-fn decode_rgb(path: &Path) -> (usize, usize, Vec<[u8; 3]>) {
-    let file = std::fs::File::open(path).expect("screenshot written");
-    let mut dec = png::Decoder::new(std::io::BufReader::new(file));
-    dec.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
-    let mut reader = dec.read_info().expect("a PNG");
-    let mut buf = vec![0; reader.output_buffer_size().expect("size")];
-    let info = reader.next_frame(&mut buf).expect("a frame");
-    let ch = info.color_type.samples();
-    assert!(
-        ch >= 3,
-        "colour screenshot expected, got {:?}",
-        info.color_type
-    );
-    let px = buf[..info.buffer_size()]
-        .chunks(ch)
-        .map(|p| [p[0], p[1], p[2]])
-        .collect();
-    (info.width as usize, info.height as usize, px)
-}
-
 #[test]
 fn report_renders_in_headless_chromium() {
-    let bin = chromium();
     let (report, outlines) = synthetic();
     assert!(
         report.summary.failed > 0 && report.summary.positive > 0 && report.summary.negative > 0
@@ -155,34 +97,7 @@ fn report_renders_in_headless_chromium() {
     let dir = tempfile::tempdir().unwrap();
     let page = dir.path().join("report.html");
     html::write_html(&page, &report, &outlines).unwrap();
-    let shot = dir.path().join("out.png");
-    let profile = tempfile::tempdir().unwrap();
-    let out = Command::new("timeout")
-        .arg("120")
-        .arg(&bin)
-        .args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--disable-quic",
-            "--no-first-run",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            "--hide-scrollbars",
-            "--window-size=1280,2000",
-        ])
-        .arg(format!("--user-data-dir={}", profile.path().display()))
-        .arg(format!("--screenshot={}", shot.display()))
-        .arg(format!("file://{}", page.display()))
-        .output()
-        .expect("run chromium");
-    assert!(
-        shot.exists(),
-        "chromium wrote no screenshot (status {:?}): {}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let shot = screenshot(&page, dir.path(), 1280, 2000);
     if let Some(keep) = std::env::var_os("ISOPANEL_KEEP_SCREENSHOT") {
         std::fs::copy(&shot, keep).unwrap();
     }
