@@ -13,9 +13,12 @@
 //!   The foot is found by Newton's method on `½|S(u,v) − p|²` from the nearest
 //!   of an 8 × 8 subsample of the panel's own vertices, whose parameters are
 //!   known. About 1 µs per query.
-//! - **Mesh** (a reference mesh, or the groups layout): the exact closest
-//!   point on the triangles of the mesh near the panel (its bounding box grown
-//!   by half its diagonal), indexed per panel — a small R-tree answers several
+//! - **Own spline** (groups layout without a reference mesh): each panel was
+//!   resampled from the spline through its group's grid; the spline through
+//!   the panel's own grid stands in for it (the same Newton projection).
+//! - **Mesh** (a reference mesh is given): the exact closest point on the
+//!   triangles of the reference near the panel (its bounding box grown by
+//!   half its diagonal), indexed per panel — a small R-tree answers several
 //!   times faster than one over the whole surface.
 
 use crate::config::{Config, LayoutMode};
@@ -66,6 +69,8 @@ enum Query<'a> {
         rows: usize,
         cols: usize,
     },
+    /// Groups layout: every panel is its own group's spline.
+    PerPanel,
     Mesh(TriMesh),
 }
 
@@ -86,6 +91,7 @@ impl<'a> DesignQuery<'a> {
                 rows,
                 cols,
             },
+            (None, _, false) => Query::PerPanel,
             _ => Query::Mesh(a.design_mesh()),
         })
     }
@@ -94,6 +100,7 @@ impl<'a> DesignQuery<'a> {
     pub fn method(&self) -> &'static str {
         match self.0 {
             Query::Smooth { .. } => "smooth surface (Newton on the parametrization)",
+            Query::PerPanel => "smooth surface of each group (Newton on the panel's spline)",
             Query::Mesh(_) => "triangle mesh (exact closest point, per-panel R-tree)",
         }
     }
@@ -113,6 +120,7 @@ impl<'a> DesignQuery<'a> {
             (Query::Smooth { .. }, _, _) => {
                 unreachable!("grid layouts give every panel a row and a column")
             }
+            (Query::PerPanel, _, _) => Box::new(OwnSpline::new(p)),
             (Query::Mesh(mesh), _, _) => Box::new(local_index(mesh, p)),
         }
     }
@@ -148,6 +156,32 @@ impl<'a> Patch<'a> {
             }
         }
         Patch { surface, seeds }
+    }
+}
+
+/// A panel that is a whole group of the design: the spline through its
+/// own grid, the panel at parameters `(i/(n−1), j/(m−1))`.
+struct OwnSpline {
+    surface: GridSurface,
+    seeds: Vec<(Vec3, [f64; 2])>,
+}
+
+impl OwnSpline {
+    fn new(p: &Panel) -> Self {
+        let surface = GridSurface::new(p.grid.clone());
+        let patch = Patch::new(&surface, p, (0, 0), (1, 1));
+        let seeds = patch.seeds;
+        OwnSpline { surface, seeds }
+    }
+}
+
+impl DesignSurface for OwnSpline {
+    fn foot(&self, p: &Vec3) -> (Vec3, Vec3) {
+        Patch {
+            surface: &self.surface,
+            seeds: self.seeds.clone(),
+        }
+        .foot(p)
     }
 }
 

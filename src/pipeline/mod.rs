@@ -8,3 +8,4 @@ pub mod mold_solids;
 pub mod output;
 pub mod progress;
 pub mod run;
+pub mod unroll;

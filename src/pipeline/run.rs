@@ -12,8 +12,8 @@
 //! per cluster, of the cluster's curvature) → registration of every panel:
 //! global placement and Algorithm 1 with the design side free
 //! ([`Registrar`], one per worker thread) → fabrication: mold solids
-//! ([`mold_solids`]), blanks (flat panels: the on-plane panel itself, the
-//! exact unrolling; curved panels: the least-distortion flattening of the
+//! ([`mold_solids`]), blanks (flat panels: the on-plane panel itself, made
+//! the exact unrolling by [`unroll_on_plane`]; curved panels: the least-distortion flattening of the
 //! on-mold panel grown by the blank margin) and trim lines → seams (kink,
 //! gap) → report → files. Panels run in parallel (rayon), results are
 //! collected in panel order and no step depends on which thread did what,
@@ -43,6 +43,7 @@ use crate::pipeline::manifest::{write_manifest, RunRecord};
 use crate::pipeline::mold_solids::{self, BuiltMold, ModelToSolid};
 use crate::pipeline::output::{OutputDir, MARKER};
 use crate::pipeline::progress::Progress;
+use crate::pipeline::unroll::unroll_on_plane;
 use crate::registration::global::fit_plane;
 use crate::registration::metrics::fit_metrics;
 use crate::registration::{place, DesignSurface, PanelFit, Registrar};
@@ -297,6 +298,12 @@ fn register_all(
                         Some(format!("internal error: {msg}")),
                     )
                 }
+            };
+            // A flat panel's M' is its cut pattern: make it the exact unrolling.
+            let fit = match (mold.kind(), &error) {
+                (MoldKind::Plane, None) => FLATTENER
+                    .with_borrow_mut(|f| unroll_on_plane(&fit, &panel.grid, f, surface.as_ref())),
+                _ => fit,
             };
             let deviation = fit
                 .design

@@ -211,4 +211,3 @@ pub fn decode_rgb(path: &Path) -> (usize, usize, Vec<[u8; 3]>) {
         .collect();
     (info.width as usize, info.height as usize, px)
 }
-

@@ -1,0 +1,745 @@
+//! `isopanel run` end to end through the real binary on the shipped
+//! configs (issue 5): every sample runs and writes every output; the dome
+//! gets spheres only; the vault flat molds only, with cut outlines that are
+//! exact unrollings; the wave roof all three kinds and the acceptance
+//! numbers; the bytes do not depend on the thread count; failing panels
+//! give exit 1 with everything written; a failed or interrupted run leaves
+//! the previous outputs alone; and independent clients (ezdxf, trimesh,
+//! headless Chromium) accept the files of real runs.
+//!
+//! Each shipped sample is run once per test binary and shared by the tests.
+
+use std::collections::BTreeSet;
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+use std::time::Duration;
+
+use isopanel::config::Config;
+use isopanel::mesh::io::read_obj_grid;
+use isopanel::mesh::Grid;
+use isopanel::pipeline::analyze::analyze;
+use serde_json::{json, Value};
+
+mod common;
+
+const BIN: &str = env!("CARGO_BIN_EXE_isopanel");
+const SAMPLES: [&str; 6] = [
+    "dome",
+    "hypar",
+    "vault",
+    "sphere-piece",
+    "pseudosphere-piece",
+    "wave-roof",
+];
+
+fn config(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("configs/{name}.toml"))
+}
+
+/// A finished `isopanel run`.
+struct Run {
+    _dir: tempfile::TempDir,
+    out: PathBuf,
+    code: Option<i32>,
+    stdout: String,
+    stderr: String,
+}
+
+impl Run {
+    fn report(&self) -> Value {
+        serde_json::from_slice(&fs::read(self.out.join("report.json")).unwrap()).unwrap()
+    }
+    fn manifest(&self) -> Value {
+        serde_json::from_slice(&fs::read(self.out.join("manifest.json")).unwrap()).unwrap()
+    }
+    fn path(&self, rel: &str) -> PathBuf {
+        self.out.join(rel)
+    }
+}
+
+fn isopanel(cfg: &Path, out: &Path, threads: Option<usize>, quiet: bool) -> std::process::Output {
+    let mut cmd = Command::new(BIN);
+    cmd.arg("run").arg(cfg).arg("--out").arg(out);
+    if quiet {
+        cmd.arg("--quiet");
+    }
+    if let Some(t) = threads {
+        cmd.env("RAYON_NUM_THREADS", t.to_string());
+    }
+    cmd.output().unwrap()
+}
+
+fn run_config(cfg: &Path, threads: Option<usize>, quiet: bool) -> Run {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = isopanel(cfg, &out, threads, quiet);
+    Run {
+        _dir: dir,
+        out,
+        code: o.status.code(),
+        stdout: String::from_utf8_lossy(&o.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&o.stderr).into_owned(),
+    }
+}
+
+/// The run of shipped sample `name` (once per test binary).
+fn sample(name: &str) -> &'static Run {
+    static RUNS: [OnceLock<Run>; 6] = [const { OnceLock::new() }; 6];
+    let k = SAMPLES.iter().position(|s| *s == name).expect("a sample");
+    RUNS[k].get_or_init(|| {
+        let r = run_config(&config(name), None, false);
+        eprintln!("{name}: exit {:?}\n{}{}", r.code, r.stdout, r.stderr);
+        r
+    })
+}
+
+fn num(v: &Value, key: &str) -> f64 {
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("`{key}` missing or not a number in {v}"))
+}
+
+fn arr<'a>(v: &'a Value, key: &str) -> &'a Vec<Value> {
+    v[key].as_array().unwrap()
+}
+
+fn kinds(report: &Value) -> BTreeSet<String> {
+    arr(report, "molds")
+        .iter()
+        .map(|m| m["kind"].as_str().unwrap().to_string())
+        .collect()
+}
+
+/// Every file under `dir`, relative, `/`-separated, sorted.
+fn files(dir: &Path) -> BTreeSet<String> {
+    fn walk(root: &Path, dir: &Path, out: &mut BTreeSet<String>) {
+        for e in fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                let rel: Vec<String> = p
+                    .strip_prefix(root)
+                    .unwrap()
+                    .components()
+                    .map(|c| c.as_os_str().to_string_lossy().into_owned())
+                    .collect();
+                out.insert(rel.join("/"));
+            }
+        }
+    }
+    let mut s = BTreeSet::new();
+    walk(dir, dir, &mut s);
+    s
+}
+
+fn sha256_hex(path: &Path) -> String {
+    use sha2::{Digest, Sha256};
+    Sha256::digest(fs::read(path).unwrap())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// The report's documented fields, a file for every panel and mold, and a
+/// manifest that hashes every other output correctly.
+fn check_outputs(name: &str, r: &Run) {
+    let rep = r.report();
+    let s = &rep["summary"];
+    for key in [
+        "panels",
+        "molds",
+        "flat",
+        "positive",
+        "negative",
+        "delta_panel_max",
+        "delta_panel_avg",
+        "delta_mold_max",
+        "delta_mold_avg",
+        "delta_panel_max_rel",
+        "delta_panel_avg_rel",
+        "delta_mold_max_rel",
+        "delta_mold_avg_rel",
+        "l_err",
+        "kink_max_deg",
+        "gap_max_mm",
+        "failed",
+        "pass",
+    ] {
+        assert!(!s[key].is_null(), "{name}: summary.{key} missing");
+    }
+    let panels = arr(&rep, "panels");
+    let molds = arr(&rep, "molds");
+    assert_eq!(s["panels"].as_u64(), Some(panels.len() as u64), "{name}");
+    assert_eq!(s["molds"].as_u64(), Some(molds.len() as u64), "{name}");
+    let have = files(&r.out);
+    let mut want: BTreeSet<String> = [
+        "report.json",
+        "report.csv",
+        "report.html",
+        "manifest.json",
+        "paneled.ply",
+        "deviation.ply",
+        "analysis.json",
+        "analysis-curvature.ply",
+        "analysis-molds.ply",
+        ".isopanel-output",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for p in panels {
+        for key in [
+            "id",
+            "mold",
+            "kind",
+            "k_mean",
+            "delta_panel_max",
+            "delta_panel_avg",
+            "delta_mold_max",
+            "delta_mold_avg",
+            "delta_panel_max_rel",
+            "delta_panel_avg_rel",
+            "delta_mold_max_rel",
+            "delta_mold_avg_rel",
+            "l_err",
+            "kink_max_deg",
+            "gap_max_mm",
+            "iterations",
+            "converged",
+            "pass",
+            "dxf",
+        ] {
+            assert!(!p[key].is_null(), "{name}: panel.{key} missing in {p}");
+        }
+        let id = p["id"].as_str().unwrap();
+        assert_eq!(p["dxf"].as_str().unwrap(), format!("cut/{id}.dxf"));
+        want.insert(format!("cut/{id}.dxf"));
+        want.insert(format!("panels/{id}-placed.obj"));
+        want.insert(format!("panels/{id}-on-mold.obj"));
+    }
+    for m in molds {
+        let id = m["id"].as_str().unwrap();
+        if m["kind"] == "plane" {
+            assert!(
+                m["stl"].is_null() && m["radius_mm"].is_null(),
+                "{name}: {m}"
+            );
+        } else {
+            assert_eq!(m["stl"].as_str().unwrap(), format!("molds/{id}.stl"));
+            assert!(num(m, "radius_mm") > 0.0, "{name}: {m}");
+            want.insert(format!("molds/{id}.stl"));
+            want.insert(format!("molds/{id}-layout.dxf"));
+        }
+    }
+    assert_eq!(have, want, "{name}: output files");
+    // report.csv: a header and one row per panel.
+    let csv = fs::read_to_string(r.path("report.csv")).unwrap();
+    assert_eq!(csv.lines().count(), panels.len() + 1, "{name}");
+    // The manifest hashes every other output (the marker aside) correctly.
+    let man = r.manifest();
+    assert_eq!(man["tool"], "isopanel");
+    assert!(man["version"].is_string() && man["config"].is_object());
+    assert!(!arr(&man, "timings").is_empty());
+    let inputs = arr(&man, "inputs");
+    assert!(inputs.len() >= 2, "{name}: config and surface hashed");
+    for f in inputs {
+        let p = Path::new(f["path"].as_str().unwrap());
+        assert_eq!(f["sha256"].as_str().unwrap(), sha256_hex(p), "{name}: {f}");
+    }
+    let listed: BTreeSet<String> = arr(&man, "outputs")
+        .iter()
+        .map(|f| {
+            let rel = f["path"].as_str().unwrap();
+            assert_eq!(
+                f["sha256"].as_str().unwrap(),
+                sha256_hex(&r.path(rel)),
+                "{name}: {rel}"
+            );
+            rel.to_string()
+        })
+        .collect();
+    let mut expect = want.clone();
+    expect.remove("manifest.json");
+    expect.remove(".isopanel-output");
+    assert_eq!(listed, expect, "{name}: manifest lists every output");
+    // The OBJ panels are grids of the configured resolution.
+    let cfg = Config::load(&config(name)).unwrap();
+    let id = panels[0]["id"].as_str().unwrap();
+    for which in ["placed", "on-mold"] {
+        let g = read_obj_grid(&r.path(&format!("panels/{id}-{which}.obj"))).unwrap();
+        assert_eq!(
+            (g.rows, g.cols),
+            (cfg.layout.resolution, cfg.layout.resolution)
+        );
+    }
+}
+
+#[test]
+fn every_shipped_sample_runs_end_to_end() {
+    for name in SAMPLES {
+        let r = sample(name);
+        assert_eq!(r.code, Some(0), "{name}: {}{}", r.stdout, r.stderr);
+        check_outputs(name, r);
+        let s = &r.report()["summary"];
+        assert_eq!(s["pass"], true, "{name}");
+        assert_eq!(s["failed"], 0, "{name}");
+        // Progress on stderr as plain lines (not a terminal), no warnings.
+        assert!(r.stderr.contains("registration: "), "{name}: {}", r.stderr);
+        assert!(!r.stderr.contains("warning"), "{name}: {}", r.stderr);
+        assert!(r.stdout.contains("pass, 0 fail"), "{name}: {}", r.stdout);
+        eprintln!(
+            "{name}: {} panels, {} molds ({:?}), δ_mold,avg {:.2e} (rel), δ_panel,max {:.3} mm, L-err {:.2e}, kink {:.3}°",
+            s["panels"],
+            s["molds"],
+            kinds(&r.report()),
+            num(s, "delta_mold_avg_rel"),
+            num(s, "delta_panel_max"),
+            num(s, "l_err"),
+            num(s, "kink_max_deg")
+        );
+    }
+}
+
+#[test]
+fn dome_gets_sphere_molds_only() {
+    let rep = sample("dome").report();
+    assert_eq!(kinds(&rep), BTreeSet::from(["sphere".to_string()]));
+    let s = &rep["summary"];
+    assert_eq!(s["positive"], s["panels"]);
+    assert_eq!(
+        (s["flat"].as_u64(), s["negative"].as_u64()),
+        (Some(0), Some(0))
+    );
+}
+
+/// `(closed, points)` of the LWPOLYLINEs on `layer` of a DXF file.
+fn dxf_outlines(path: &Path, layer: &str) -> Vec<(bool, Vec<[f64; 2]>)> {
+    let d = dxf::Drawing::load_file(path).unwrap();
+    d.entities()
+        .filter(|e| e.common.layer == layer)
+        .filter_map(|e| match &e.specific {
+            dxf::entities::EntityType::LwPolyline(p) => Some((
+                p.is_closed(),
+                p.vertices.iter().map(|v| [v.x, v.y]).collect(),
+            )),
+            _ => None,
+        })
+        .collect()
+}
+
+/// Boundary edge lengths of a 3-D grid in `boundary_loop` order, closing edge last.
+fn boundary_edge_lengths(g: &Grid) -> Vec<f64> {
+    let b = g.boundary_loop();
+    (0..b.len())
+        .map(|k| (g.pts[b[k]] - g.pts[b[(k + 1) % b.len()]]).norm())
+        .collect()
+}
+
+#[test]
+fn vault_is_flat_only_and_its_cut_outlines_are_exact_unrollings() {
+    let r = sample("vault");
+    let rep = r.report();
+    assert_eq!(kinds(&rep), BTreeSet::from(["plane".to_string()]));
+    assert!(!r.path("molds").exists(), "the flat mold is virtual");
+    // The design panels at full precision (their boundary stays fixed).
+    let cfg = Config::load(&config("vault")).unwrap();
+    let a = analyze(&cfg).unwrap();
+    let mm = cfg.mm_per_unit();
+    let mut worst = 0.0f64;
+    for (p, row) in a.panels.iter().zip(arr(&rep, "panels")) {
+        assert_eq!(row["id"].as_str(), Some(p.id.as_str()));
+        let cut = dxf_outlines(&r.path(&format!("cut/{}.dxf", p.id)), "CUT");
+        assert_eq!(cut.len(), 1, "{}: one CUT outline", p.id);
+        let (closed, pts) = &cut[0];
+        assert!(closed, "{}: closed outline", p.id);
+        let want: Vec<f64> = boundary_edge_lengths(&p.grid)
+            .iter()
+            .map(|l| l * mm)
+            .collect();
+        assert_eq!(pts.len(), want.len(), "{}", p.id);
+        let n = pts.len();
+        let got: Vec<f64> = (0..n)
+            .map(|k| {
+                let (a, b) = (pts[k], pts[(k + 1) % n]);
+                ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+            })
+            .collect();
+        let num2: f64 = got.iter().zip(&want).map(|(g, w)| (g - w).powi(2)).sum();
+        let den2: f64 = want.iter().map(|w| w * w).sum();
+        let rel = (num2 / den2).sqrt();
+        let l_err = num(row, "l_err");
+        worst = worst.max(rel);
+        assert!(
+            rel <= l_err + 1e-12,
+            "{}: outline edge lengths off by {rel:.3e} > the panel's L-err {l_err:.3e}",
+            p.id
+        );
+        // And the unrolling is exact to the registration's precision.
+        assert!(l_err < 1e-5, "{}: L-err {l_err:.3e}", p.id);
+    }
+    eprintln!("vault: worst outline edge-length error {worst:.3e}");
+}
+
+#[test]
+fn wave_roof_meets_the_acceptance_numbers() {
+    let r = sample("wave-roof");
+    let rep = r.report();
+    assert_eq!(
+        kinds(&rep),
+        BTreeSet::from(["plane".into(), "sphere".into(), "pseudosphere".into()])
+    );
+    let s = &rep["summary"];
+    let panels = arr(&rep, "panels");
+    assert!(panels.len() >= 380, "~400 panels, got {}", panels.len());
+    let (dm, le) = (num(s, "delta_mold_avg_rel"), num(s, "l_err"));
+    eprintln!(
+        "wave roof: {} panels, δ_mold,avg {dm:.3e}, δ_mold,max {:.3e}, δ_panel,avg {:.3e}, δ_panel,max {:.3e} (normalized), L-err {le:.3e}, kink {:.3}°, gap {:.3} mm; paper: δ_mold,avg 2.4e-4, L-err 7.4e-4",
+        panels.len(),
+        num(s, "delta_mold_max_rel"),
+        num(s, "delta_panel_avg_rel"),
+        num(s, "delta_panel_max_rel"),
+        num(s, "kink_max_deg"),
+        num(s, "gap_max_mm"),
+    );
+    assert!(dm <= 1e-4, "normalized δ_mold,avg {dm:.3e} > 1e-4");
+    assert!(le <= 5e-4, "L-err {le:.3e} > 5e-4");
+    for p in panels {
+        assert_eq!(p["converged"], true, "{} did not converge", p["id"]);
+        assert!(num(p, "l_err") <= 5e-4, "{p}");
+    }
+    assert_eq!(r.code, Some(0));
+}
+
+/// A config on the wave roof with bigger, coarser panels (all three mold
+/// kinds, quick to run).
+fn small_wave_roof(dir: &Path) -> PathBuf {
+    let path = dir.join("small-wave.toml");
+    let surface = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/wave-roof.obj");
+    fs::write(
+        &path,
+        format!(
+            "[project]\nunits = \"m\"\n[surface]\npath = {:?}\n[layout]\nrows = 10\ncols = 10\nresolution = 16\n",
+            surface.to_str().unwrap()
+        ),
+    )
+    .unwrap();
+    path
+}
+
+#[test]
+fn thread_count_does_not_change_a_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = small_wave_roof(dir.path());
+    let one = run_config(&cfg, Some(1), true);
+    let two = run_config(&cfg, Some(2), true);
+    assert_eq!(one.code, two.code, "{}{}", one.stderr, two.stderr);
+    assert!(one.code == Some(0) || one.code == Some(1), "{}", one.stderr);
+    assert_eq!(
+        kinds(&one.report()).len(),
+        3,
+        "the check should cover all three mold kinds"
+    );
+    let names = files(&one.out);
+    assert_eq!(names, files(&two.out));
+    let mut compared = 0;
+    for f in &names {
+        if f == "manifest.json" {
+            continue;
+        }
+        assert!(
+            fs::read(one.path(f)).unwrap() == fs::read(two.path(f)).unwrap(),
+            "{f} differs between RAYON_NUM_THREADS=1 and =2"
+        );
+        compared += 1;
+    }
+    assert!(names.iter().any(|f| f.ends_with(".stl")));
+    assert!(names.iter().filter(|f| f.ends_with(".dxf")).count() > 100);
+    // The manifests differ only in timings and the thread count.
+    let (m1, m2) = (one.manifest(), two.manifest());
+    assert_eq!(m1["threads"], 1);
+    assert_eq!(m2["threads"], 2);
+    assert_eq!(m1["outputs"], m2["outputs"]);
+    eprintln!("{compared} files byte-identical with 1 and 2 threads");
+}
+
+#[test]
+fn failing_tolerances_exit_1_with_every_output_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = fs::read_to_string(config("vault")).unwrap().replace(
+        "../samples/",
+        &format!("{}/samples/", env!("CARGO_MANIFEST_DIR")),
+    );
+    let cfg = dir.path().join("strict.toml");
+    fs::write(&cfg, format!("{text}\n[tolerance]\nl_err_max = 1e-12\n")).unwrap();
+    let r = run_config(&cfg, None, true);
+    assert_eq!(r.code, Some(1), "{}", r.stderr);
+    assert!(
+        r.stdout.is_empty() && r.stderr.is_empty(),
+        "--quiet: {}{}",
+        r.stdout,
+        r.stderr
+    );
+    check_outputs("vault", &r);
+    let rep = r.report();
+    let s = &rep["summary"];
+    assert_eq!(s["pass"], false);
+    assert!(s["failed"].as_u64().unwrap() > 0);
+    let failing: Vec<&Value> = arr(&rep, "panels")
+        .iter()
+        .filter(|p| p["pass"] == false)
+        .collect();
+    assert_eq!(failing.len() as u64, s["failed"].as_u64().unwrap());
+    for p in failing {
+        let why: Vec<&str> = arr(p, "failures")
+            .iter()
+            .map(|f| f.as_str().unwrap())
+            .collect();
+        assert_eq!(why, ["l_err"], "{p}");
+    }
+    // The HTML page names the failing panels first.
+    let html = fs::read_to_string(r.path("report.html")).unwrap();
+    assert!(html.contains("R01C01"));
+}
+
+#[test]
+fn a_failed_or_interrupted_run_leaves_the_previous_outputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = dir.path().join("out");
+    let ok = isopanel(&config("vault"), &out, None, true);
+    assert_eq!(ok.status.code(), Some(0));
+    let before = files(&out);
+    let report = fs::read(out.join("report.json")).unwrap();
+
+    // A bad config: exit 2, one message, nothing touched.
+    let bad = dir.path().join("bad.toml");
+    let text = fs::read_to_string(config("vault"))
+        .unwrap()
+        .replace("../samples/", &format!("{}/samples/", root.display()));
+    fs::write(&bad, format!("{text}\n[tolerance]\nl_err_max = -1\n")).unwrap();
+    let o = isopanel(&bad, &out, None, false);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("tolerance.l_err_max"), "{err}");
+    assert_eq!(files(&out), before);
+    assert_eq!(fs::read(out.join("report.json")).unwrap(), report);
+
+    // An interrupted run (killed mid-way): the previous outputs stay.
+    let mut child = Command::new(BIN)
+        .arg("run")
+        .arg(config("dome"))
+        .arg("--out")
+        .arg(&out)
+        .arg("--quiet")
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    let still_running = child.try_wait().unwrap().is_none();
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(
+        still_running,
+        "the dome finished within 1.5 s; use a longer job"
+    );
+    assert_eq!(files(&out), before);
+    assert_eq!(fs::read(out.join("report.json")).unwrap(), report);
+}
+
+#[test]
+fn groups_layout_runs_with_distances_to_the_mesh() {
+    use isopanel::mesh::io::{write_obj_groups, ObjWriteOptions};
+    use isopanel::mesh::samples::{ParamSurface, SpherePiece};
+    let s = SpherePiece::default();
+    let mut groups = Vec::new();
+    for i in 0..2 {
+        for j in 0..2 {
+            let u = (i as f64 / 2.0, (i + 1) as f64 / 2.0);
+            let v = (j as f64 / 2.0, (j + 1) as f64 / 2.0);
+            groups.push((
+                format!("bay-{i}-{j}"),
+                Grid::from_fn(17, 17, u, v, |u, v| s.eval(u, v)),
+            ));
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    write_obj_groups(
+        &dir.path().join("roof.obj"),
+        &groups,
+        &ObjWriteOptions::default(),
+    )
+    .unwrap();
+    let cfg = dir.path().join("roof.toml");
+    fs::write(
+        &cfg,
+        "[project]\nunits = \"m\"\n[surface]\npath = \"roof.obj\"\n[layout]\nmode = \"groups\"\nresolution = 32\n",
+    )
+    .unwrap();
+    let r = run_config(&cfg, None, true);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    let rep = r.report();
+    let ids: Vec<&str> = arr(&rep, "panels")
+        .iter()
+        .map(|p| p["id"].as_str().unwrap())
+        .collect();
+    assert_eq!(ids, ["bay-0-0", "bay-0-1", "bay-1-0", "bay-1-1"]);
+    assert!(r.path("cut/bay-1-1.dxf").is_file());
+    assert!(r.manifest()["design_distance"]
+        .as_str()
+        .unwrap()
+        .contains("each group"));
+    // One sphere of the piece's radius; panels fit it and the design.
+    let m = &arr(&rep, "molds")[0];
+    assert_eq!(m["kind"], "sphere");
+    let s_radius = s.radius;
+    let r_mm = s.radius * 1000.0;
+    assert!((num(m, "radius_mm") - r_mm).abs() / r_mm < 0.01, "{m}");
+    assert!(num(&rep["summary"], "delta_mold_avg_rel") < 1e-6);
+    assert!(num(&rep["summary"], "l_err") < 1e-4);
+
+    // With a finer reference mesh every design distance is measured to it.
+    let fine = Grid::from_fn(121, 121, (0.0, 1.0), (0.0, 1.0), |u, v| s.eval(u, v));
+    let tris = isopanel::fabricate::mold_stl::Solid {
+        vertices: fine.pts.clone(),
+        triangles: fine.triangles(),
+    };
+    fs::write(dir.path().join("fine.stl"), tris.stl_bytes()).unwrap();
+    let text = fs::read_to_string(&cfg).unwrap();
+    fs::write(
+        &cfg,
+        text.replace(
+            "path = \"roof.obj\"",
+            "path = \"roof.obj\"\nreference = \"fine.stl\"",
+        ),
+    )
+    .unwrap();
+    let r = run_config(&cfg, None, true);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    assert!(r.manifest()["design_distance"]
+        .as_str()
+        .unwrap()
+        .contains("triangle mesh"));
+    let s = &r.report()["summary"];
+    // The design side now lies within the reference's facets' sag
+    // (h²/8R for edges of length h) of them.
+    let h = fine
+        .edges()
+        .iter()
+        .map(|&(a, b)| (fine.pts[a] - fine.pts[b]).norm())
+        .fold(0.0f64, f64::max);
+    let sag_mm = h * h / (8.0 * s_radius) * 1000.0;
+    assert!(
+        num(s, "delta_panel_max") <= 1.5 * sag_mm,
+        "sag {sag_mm} mm: {s}"
+    );
+    assert!(num(s, "l_err") < 1e-4, "{s}");
+}
+
+#[test]
+fn independent_clients_accept_every_dxf_and_stl() {
+    let work = tempfile::tempdir().unwrap();
+    let mut dxf_entries = Vec::new();
+    let mut stl_entries = Vec::new();
+    for name in ["wave-roof", "vault", "dome"] {
+        let r = sample(name);
+        let cfg = Config::load(&config(name)).unwrap();
+        let half = 0.5 * cfg.fabrication.panel_thickness_mm;
+        let rep = r.report();
+        for p in arr(&rep, "panels") {
+            let id = p["id"].as_str().unwrap();
+            let mold = p["mold"].as_str().unwrap();
+            let mut e = json!({
+                "path": r.path(&format!("cut/{id}.dxf")),
+                "cut": 1,
+                "labels": [format!("{id} / {mold}")],
+            });
+            if p["kind"] != "plane" {
+                e["trim"] = json!(1);
+                e["trim_3d"] = json!(true);
+            }
+            dxf_entries.push(e);
+        }
+        for m in arr(&rep, "molds") {
+            if m["kind"] == "plane" {
+                continue;
+            }
+            let id = m["id"].as_str().unwrap();
+            let panels: Vec<&str> = arr(m, "panels")
+                .iter()
+                .map(|p| p.as_str().unwrap())
+                .collect();
+            dxf_entries.push(json!({
+                "path": r.path(&format!("molds/{id}-layout.dxf")),
+                "cut": 0,
+                "trim": panels.len(),
+                "labels": panels,
+            }));
+            let mut e = json!({ "path": r.path(&format!("molds/{id}.stl")) });
+            if m["kind"] == "sphere" {
+                // A convex cap: the milled sphere lies half the panel
+                // thickness inside the panel's mid-surface.
+                e["sphere_radius"] = json!(num(m, "radius_mm") - half);
+                e["tol"] = json!(0.01);
+            }
+            stl_entries.push(e);
+        }
+    }
+    let (ok, out) = common::check(
+        "check_dxf.py",
+        &json!({ "dxf": dxf_entries }),
+        work.path(),
+        "dxf.json",
+    );
+    assert!(ok, "ezdxf rejected DXF files of real runs:\n{out}");
+    assert_eq!(common::oks(&out), dxf_entries.len());
+    let (ok, out) = common::check(
+        "check_stl.py",
+        &json!({ "stl": stl_entries }),
+        work.path(),
+        "stl.json",
+    );
+    assert!(ok, "trimesh rejected STL files of real runs:\n{out}");
+    assert_eq!(common::oks(&out), stl_entries.len());
+}
+
+#[test]
+fn report_html_of_a_real_run_renders_in_headless_chromium() {
+    let r = sample("wave-roof");
+    let work = tempfile::tempdir().unwrap();
+    let shot = common::screenshot(&r.path("report.html"), work.path(), 1280, 2000);
+    let (w, h, px) = common::decode_rgb(&shot);
+    assert_eq!((w, h), (1280, 2000));
+    let mut colours = px.clone();
+    colours.sort_unstable();
+    colours.dedup();
+    let lum: Vec<f64> = px
+        .iter()
+        .map(|p| 0.299 * p[0] as f64 + 0.587 * p[1] as f64 + 0.114 * p[2] as f64)
+        .collect();
+    let mean = lum.iter().sum::<f64>() / lum.len() as f64;
+    let var = lum.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / lum.len() as f64;
+    let near = |hex: &str| {
+        let c: Vec<i32> = (0..3)
+            .map(|i| i32::from_str_radix(&hex[1 + 2 * i..3 + 2 * i], 16).unwrap())
+            .collect();
+        px.iter()
+            .filter(|p| (0..3).all(|i| (p[i] as i32 - c[i]).abs() <= 10))
+            .count()
+    };
+    let (red, blue) = (
+        near(isopanel::report::html::COLOR_SPHERE),
+        near(isopanel::report::html::COLOR_PSEUDOSPHERE),
+    );
+    eprintln!(
+        "wave-roof report.html: {} colours, luminance variance {var:.1}, sphere red {red} px, pseudosphere blue {blue} px",
+        colours.len()
+    );
+    assert!(colours.len() > 50, "only {} colours", colours.len());
+    assert!(var > 100.0, "luminance variance {var}");
+    assert!(
+        red > 1000 && blue > 1000,
+        "map colours: red {red}, blue {blue}"
+    );
+}
