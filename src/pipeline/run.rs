@@ -88,6 +88,17 @@ impl RunOutcome {
     }
 }
 
+/// Flattening of a curved panel's blank: on the wave roof, 2 Levenberg–
+/// Marquardt steps after the fairness stage give the same L-err (to four
+/// digits) as running to convergence; 3 leave a margin. A blank is cut with
+/// a margin anyway; more steps only cost time.
+fn blank_flattening() -> FlattenOptions {
+    FlattenOptions {
+        max_iterations: 3,
+        ..FlattenOptions::default()
+    }
+}
+
 thread_local! {
     /// One registration solver set per worker thread, kept across panels
     /// (and runs): it keeps only sparsity patterns and symbolic
@@ -107,6 +118,9 @@ struct Registered {
     /// Curved panels: the blank's flat pattern (mm), or why the on-mold
     /// panel could not be flattened.
     flat: Option<std::result::Result<Grid, String>>,
+    /// Time of the global placement and of the flattening / unrolling.
+    placing: Duration,
+    flattening: Duration,
 }
 
 /// One panel's fabrication data.
@@ -160,6 +174,14 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
         .sum();
     details.push(("registration_cpu_sum".into(), reg_cpu));
     let sum = |f: &dyn Fn(&PanelFit) -> f64| registered.iter().map(|r| f(&r.fit)).sum::<f64>();
+    details.push((
+        "placement_sum".into(),
+        registered.iter().map(|r| r.placing.as_secs_f64()).sum(),
+    ));
+    details.push((
+        "flattening_sum".into(),
+        registered.iter().map(|r| r.flattening.as_secs_f64()).sum(),
+    ));
     details.push((
         "registration_closest_point_sum".into(),
         sum(&|f| f.timing.closest.as_secs_f64()),
@@ -273,7 +295,9 @@ fn register_all(
             let mold = &molds[a.clustering.panel_mold[i]];
             let pc = &a.per_panel[i].curvature;
             let surface = query.for_panel(panel);
+            let t_place = Instant::now();
             let placed = place(&panel.grid, pc, mold);
+            let placing = t_place.elapsed();
             let attempt = catch_unwind(AssertUnwindSafe(|| {
                 REGISTRAR.with_borrow_mut(|registrar| {
                     registrar.register_to(&panel.grid, &placed, Some(surface.as_ref()), &params)
@@ -299,6 +323,7 @@ fn register_all(
                     )
                 }
             };
+            let t_flat = Instant::now();
             // A flat panel's M' is its cut pattern: make it the exact unrolling.
             let fit = match (mold.kind(), &error) {
                 (MoldKind::Plane, None) => FLATTENER
@@ -318,16 +343,19 @@ fn register_all(
             // of the on-mold panel (done here, in the same parallel pass).
             let flat = (mold.kind() != MoldKind::Plane).then(|| {
                 FLATTENER
-                    .with_borrow_mut(|f| f.flatten(&fit.on_mold, &FlattenOptions::default()))
+                    .with_borrow_mut(|f| f.flatten(&fit.on_mold, &blank_flattening()))
                     .map(|f| f.flat.map(|p| p * mm))
                     .map_err(|e| e.to_string())
             });
+            let flattening = t_flat.elapsed();
             stage.inc();
             Registered {
                 fit,
                 deviation,
                 error,
                 flat,
+                placing,
+                flattening,
             }
         })
         .collect();

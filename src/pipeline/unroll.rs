@@ -3,11 +3,11 @@
 //!
 //! In: the registration of a panel onto the plane mold (design side `M`, its
 //! bent copy `M'` near the plane), the panel as laid out (`M₀`) and a
-//! [`Flattener`]. Out: the fit with `M'` replaced by the least-distortion
-//! flattening of `M₀` (or of `M`) — exact, to working precision, for a
+//! [`Flattener`]. Out: the fit with `(M, M')` replaced by `M₀` and its
+//! least-distortion flattening — exact, to working precision, for a
 //! developable panel — laid into the plane mold where the registration put
 //! `M'` (a rigid motion in the plane, 2-D Kabsch), when that is more
-//! isometric than the registration's `M'`.
+//! isometric than the registration's pair.
 //!
 //! Algorithm 1 stops once its steps are small (L-err ~1e-7..1e-6 on the
 //! vault); the flattening runs the isometry to convergence with `M` fixed, so
@@ -20,11 +20,9 @@ use crate::registration::metrics::fit_metrics;
 use crate::registration::{DesignSurface, PanelFit};
 use crate::Vec3;
 
-/// The most isometric of three candidates (by L-err, ties to the earlier):
-/// the registration's `(M, M')`; the design panel as given with its
-/// unrolling `(M₀, flat M₀)` — exact for a developable panel, and on the
-/// design surface; and `(M, flat M)`. The second is tried first and the third
-/// only if the second does not beat the registration.
+/// The more isometric (by L-err) of the registration's `(M, M')` and the
+/// design panel as laid out with its unrolling `(M₀, flat M₀)` — exact for
+/// a developable panel, and on the design surface.
 pub fn unroll_on_plane(
     fit: &PanelFit,
     original: &Grid,
@@ -44,16 +42,9 @@ pub fn unroll_on_plane(
             ..fit.clone()
         })
     };
-    let better = |c: &PanelFit| c.metrics.l_err < fit.metrics.l_err;
-    if let Some(c) = unrolled(original, flattener).filter(better) {
-        return c;
-    }
-    if fit.design != *original {
-        if let Some(c) = unrolled(&fit.design, flattener).filter(better) {
-            return c;
-        }
-    }
-    fit.clone()
+    unrolled(original, flattener)
+        .filter(|c| c.metrics.l_err < fit.metrics.l_err)
+        .unwrap_or_else(|| fit.clone())
 }
 
 /// A flat pattern moved rigidly in the plane mold onto where the

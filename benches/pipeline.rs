@@ -1,0 +1,49 @@
+//! `isopanel run` of the wave roof, the whole job: 20 × 20 = 400 panels of
+//! 32 × 32 vertices — layout, jets, clustering, global and local
+//! registration of every panel, mold solids, blanks, seams, report and every
+//! output file (written into a temporary directory). Target (issue 5): under
+//! 20 s wall on the 2-core development machine. The paper's figure for 408
+//! panels is 148 s on one core.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use isopanel::config::Config;
+use isopanel::pipeline::progress::Progress;
+use isopanel::pipeline::run::{run, RunOptions};
+use std::path::Path;
+use std::time::Duration;
+
+fn wave_roof(c: &mut Criterion) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/wave-roof.toml");
+    let cfg = Config::load(&path).expect("configs/wave-roof.toml loads");
+    let dir = tempfile::tempdir().unwrap();
+    let opts = RunOptions {
+        out: Some(dir.path().join("out")),
+        progress: Progress::Quiet,
+    };
+    let first = run(&cfg, &opts).expect("the wave roof runs");
+    let s = &first.report.summary;
+    assert_eq!(s.panels, 400);
+    eprintln!(
+        "wave roof: {} panels, {} pass; δ_mold,avg {:.2e}, L-err {:.2e} (normalized); stages {:?}",
+        s.panels,
+        s.panels - s.failed,
+        s.delta_mold_avg_rel,
+        s.l_err,
+        first
+            .timings
+            .iter()
+            .map(|(n, d)| format!("{n} {:.2} s", d.as_secs_f64()))
+            .collect::<Vec<_>>()
+    );
+    let mut g = c.benchmark_group("run");
+    g.sample_size(10);
+    g.warm_up_time(Duration::from_secs(1));
+    g.measurement_time(Duration::from_secs(150));
+    g.bench_function("wave-roof 20x20 panels of 32x32, all outputs", |b| {
+        b.iter(|| run(&cfg, &opts).expect("the wave roof runs"))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, wave_roof);
+criterion_main!(benches);
