@@ -473,7 +473,8 @@ fn failing_tolerances_exit_1_with_every_output_written() {
         &format!("{}/samples/", env!("CARGO_MANIFEST_DIR")),
     );
     let cfg = dir.path().join("strict.toml");
-    fs::write(&cfg, format!("{text}\n[tolerance]\nl_err_max = 1e-12\n")).unwrap();
+    // The vault's seams turn by ~0.5° from face to face.
+    fs::write(&cfg, format!("{text}\n[tolerance]\nkink_max_deg = 0.1\n")).unwrap();
     let r = run_config(&cfg, None, true);
     assert_eq!(r.code, Some(1), "{}", r.stderr);
     assert!(
@@ -486,7 +487,7 @@ fn failing_tolerances_exit_1_with_every_output_written() {
     let rep = r.report();
     let s = &rep["summary"];
     assert_eq!(s["pass"], false);
-    assert!(s["failed"].as_u64().unwrap() > 0);
+    assert_eq!(s["failed"], s["panels"], "every vault panel has a seam");
     let failing: Vec<&Value> = arr(&rep, "panels")
         .iter()
         .filter(|p| p["pass"] == false)
@@ -497,7 +498,7 @@ fn failing_tolerances_exit_1_with_every_output_written() {
             .iter()
             .map(|f| f.as_str().unwrap())
             .collect();
-        assert_eq!(why, ["l_err"], "{p}");
+        assert_eq!(why, ["kink_max_deg"], "{p}");
     }
     // The HTML page names the failing panels first.
     let html = fs::read_to_string(r.path("report.html")).unwrap();
