@@ -500,9 +500,8 @@ fn failing_tolerances_exit_1_with_every_output_written() {
             .collect();
         assert_eq!(why, ["kink_max_deg"], "{p}");
     }
-    // The HTML page names the failing panels first.
     let html = fs::read_to_string(r.path("report.html")).unwrap();
-    assert!(html.contains("R01C01"));
+    assert!(html.contains("R01C01") && html.contains("kink_max_deg"));
 }
 
 #[test]
@@ -531,7 +530,7 @@ fn a_failed_or_interrupted_run_leaves_the_previous_outputs() {
     // An interrupted run (killed mid-way): the previous outputs stay.
     let mut child = Command::new(BIN)
         .arg("run")
-        .arg(config("dome"))
+        .arg(config("wave-roof"))
         .arg("--out")
         .arg(&out)
         .arg("--quiet")
