@@ -642,7 +642,7 @@ fn independent_clients_accept_every_dxf_and_stl() {
     let work = tempfile::tempdir().unwrap();
     let mut dxf_entries = Vec::new();
     let mut stl_entries = Vec::new();
-    for name in ["wave-roof", "vault", "dome"] {
+    for name in SAMPLES {
         let r = sample(name);
         let cfg = Config::load(&config(name)).unwrap();
         let half = 0.5 * cfg.fabrication.panel_thickness_mm;
