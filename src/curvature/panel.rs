@@ -74,22 +74,7 @@ pub fn panel_curvature(g: &Grid, pc: &[PointCurvature]) -> PanelCurvature {
     }
     let mean = |s: f64| if w > 0.0 { s / w } else { f64::NAN };
 
-    // Central vertices (1, 2 or 4 of them).
-    let ci: Vec<usize> = if g.rows % 2 == 1 {
-        vec![g.rows / 2]
-    } else {
-        vec![g.rows / 2 - 1, g.rows / 2]
-    };
-    let cj: Vec<usize> = if g.cols % 2 == 1 {
-        vec![g.cols / 2]
-    } else {
-        vec![g.cols / 2 - 1, g.cols / 2]
-    };
-    let central: Vec<usize> = ci
-        .iter()
-        .flat_map(|&i| cj.iter().map(move |&j| (i, j)))
-        .map(|(i, j)| g.idx(i, j))
-        .collect();
+    let central = g.central_vertices();
     let centre = central.iter().map(|&k| g.pts[k]).sum::<Vec3>() / central.len() as f64;
     let normal = {
         let s: Vec3 = central.iter().map(|&k| pc[k].normal).sum();

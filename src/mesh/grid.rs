@@ -162,6 +162,27 @@ impl Grid {
         l
     }
 
+    /// Indices of the central vertex, or of the central 2 or 4 vertices
+    /// when a side has an even count.
+    pub fn central_vertices(&self) -> Vec<usize> {
+        let mid = |n: usize| {
+            if n % 2 == 1 {
+                n / 2..n / 2 + 1
+            } else {
+                n / 2 - 1..n / 2 + 1
+            }
+        };
+        mid(self.rows)
+            .flat_map(|i| mid(self.cols).map(move |j| self.idx(i, j)))
+            .collect()
+    }
+
+    /// The mean of [`Grid::central_vertices`].
+    pub fn centre(&self) -> Vec3 {
+        let c = self.central_vertices();
+        c.iter().map(|&k| self.pts[k]).sum::<Vec3>() / c.len() as f64
+    }
+
     /// Axis-aligned bounding box `(min, max)`.
     pub fn bbox(&self) -> (Vec3, Vec3) {
         let mut lo = Vec3::repeat(f64::INFINITY);

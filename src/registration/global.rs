@@ -42,27 +42,6 @@ fn centroid(pts: &[Vec3]) -> Vec3 {
     pts.iter().sum::<Vec3>() / pts.len() as f64
 }
 
-/// The central vertex of the grid (the mean of the central 2 or 4 for even sizes).
-fn middle(g: &Grid) -> Vec3 {
-    let is: Vec<usize> = if g.rows % 2 == 1 {
-        vec![g.rows / 2]
-    } else {
-        vec![g.rows / 2 - 1, g.rows / 2]
-    };
-    let js: Vec<usize> = if g.cols % 2 == 1 {
-        vec![g.cols / 2]
-    } else {
-        vec![g.cols / 2 - 1, g.cols / 2]
-    };
-    let mut s = Vec3::zeros();
-    for &i in &is {
-        for &j in &js {
-            s += g.at(i, j);
-        }
-    }
-    s / (is.len() * js.len()) as f64
-}
-
 /// Mean vertex normal, oriented like the grid's face normals.
 fn mean_normal(g: &Grid) -> Vec3 {
     let s: Vec3 = g
@@ -132,7 +111,7 @@ pub fn fit_plane(panel: &Grid, normal_hint: &Vec3) -> PlacedMold {
 pub fn fit_sphere(panel: &Grid, radius: f64) -> PlacedMold {
     let c0 = centroid(&panel.pts);
     let pts: Vec<Vec3> = panel.pts.iter().map(|p| p - c0).collect();
-    let mid = middle(panel) - c0;
+    let mid = panel.centre() - c0;
     let n = mean_normal(panel);
     // The centroid of a curved panel lies on its concave side.
     let concave = if (Vec3::zeros() - mid).dot(&n) >= 0.0 {
@@ -186,7 +165,7 @@ pub fn fit_sphere(panel: &Grid, radius: f64) -> PlacedMold {
         }
     }
     let centre = c + c0;
-    let pole = middle(panel) - centre;
+    let pole = panel.centre() - centre;
     PlacedMold::new(
         Mold::Sphere { radius },
         Isometry3::from_parts(
