@@ -1,23 +1,12 @@
 //! `isopanel analyze CONFIG`: curvature analysis and mold clustering only
 //! (analysis.json, analysis-curvature.ply, analysis-molds.ply).
 
-use std::path::PathBuf;
-
 use crate::config::Config;
 use crate::pipeline::analyze::analyze_to_dir;
 use crate::Result;
 
-#[derive(clap::Args, Debug)]
-pub struct Args {
-    /// Project config (TOML).
-    pub config: PathBuf,
-    /// Write into DIR instead of the config's `project.output`.
-    #[arg(long, value_name = "DIR")]
-    pub out: Option<PathBuf>,
-    /// Print nothing on success.
-    #[arg(long)]
-    pub quiet: bool,
-}
+/// `CONFIG [--out DIR] [--quiet]`, as every project command.
+pub type Args = super::ProjectArgs;
 
 pub fn run(args: Args) -> Result<i32> {
     let cfg = Config::load(&args.config)?;

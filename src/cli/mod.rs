@@ -41,6 +41,19 @@ pub enum Command {
     Register(register::Args),
 }
 
+/// The arguments of the commands that run a project config.
+#[derive(clap::Args, Debug)]
+pub struct ProjectArgs {
+    /// Project config (TOML).
+    pub config: std::path::PathBuf,
+    /// Write into DIR instead of the config's `project.output`.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<std::path::PathBuf>,
+    /// Print nothing but errors: no progress, no summary.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
 /// Parse `std::env::args`, run, and return the exit status. Errors are
 /// printed once, on stderr, as `isopanel: <message>`.
 pub fn main() -> i32 {

@@ -3,24 +3,13 @@
 //! panel passes, 1 when some fail (all outputs still written), 2 for bad
 //! input or config.
 
-use std::path::PathBuf;
-
 use crate::config::Config;
 use crate::pipeline::progress::Progress;
 use crate::pipeline::run::{run as run_job, RunOptions};
 use crate::Result;
 
-#[derive(clap::Args, Debug)]
-pub struct Args {
-    /// Project config (TOML).
-    pub config: PathBuf,
-    /// Write into DIR instead of the config's `project.output`.
-    #[arg(long, value_name = "DIR")]
-    pub out: Option<PathBuf>,
-    /// No progress bars or summary.
-    #[arg(long)]
-    pub quiet: bool,
-}
+/// `CONFIG [--out DIR] [--quiet]`, as every project command.
+pub type Args = super::ProjectArgs;
 
 pub fn run(args: Args) -> Result<i32> {
     let cfg = Config::load(&args.config)?;
