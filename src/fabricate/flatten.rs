@@ -22,7 +22,7 @@
 //! [`offset_outline`] grows a closed polygon outwards by a margin with mitre
 //! joins (the `i_overlay` crate's outline offset, exact integer arithmetic).
 
-use nalgebra::{Matrix3, SymmetricEigen};
+use crate::mesh::pca::principal_axes;
 
 use crate::error::{Error, Result};
 use crate::isometry::engine::{Options, Report, Solver};
@@ -259,17 +259,8 @@ fn flatten_with(
 /// point to, rotated so that row 0's chord lies along +x from vertex (0,0)
 /// at the origin.
 fn pca_projection(m: &Grid) -> Grid {
-    let c = m.pts.iter().sum::<Vec3>() / m.vertex_count() as f64;
-    let mut cov = Matrix3::zeros();
-    for p in &m.pts {
-        let d = p - c;
-        cov += d * d.transpose();
-    }
-    let eig = SymmetricEigen::new(cov);
-    // Smallest-eigenvalue direction = plane normal.
-    let mut order = [0usize, 1, 2];
-    order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
-    let mut nrm: Vec3 = eig.eigenvectors.column(order[0]).into();
+    let pa = principal_axes(&m.pts);
+    let mut nrm = pa.axes[2];
     let face_sum: Vec3 = m
         .faces()
         .iter()
@@ -281,7 +272,7 @@ fn pca_projection(m: &Grid) -> Grid {
     let chord = m.at(0, m.cols - 1) - m.at(0, 0);
     let mut e1 = chord - nrm * nrm.dot(&chord);
     if e1.norm() < 1e-12 {
-        e1 = eig.eigenvectors.column(order[2]).into();
+        e1 = pa.axes[0];
     }
     let e1 = e1.normalize();
     let e2 = nrm.cross(&e1);

@@ -4,6 +4,7 @@
 pub mod grid;
 pub mod io;
 pub mod layout;
+pub mod pca;
 pub mod ply;
 pub mod samples;
 pub mod trimesh;

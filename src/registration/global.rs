@@ -16,6 +16,7 @@
 //!   then rigid point-to-plane ICP against the mold (Pottmann et al. 2006).
 
 use crate::curvature::panel::PanelCurvature;
+use crate::mesh::pca::principal_axes;
 use crate::mesh::Grid;
 use crate::molds::{pseudosphere, Mold, PlacedMold};
 use crate::Vec3;
@@ -82,20 +83,13 @@ fn row_direction(g: &Grid) -> Vec3 {
 /// PCA plane: through the centroid, normal the least-variance direction
 /// oriented along `normal_hint`, canonical `x` along the most-variance one.
 pub fn fit_plane(panel: &Grid, normal_hint: &Vec3) -> PlacedMold {
-    let c = centroid(&panel.pts);
-    let mut cov = Matrix3::zeros();
-    for p in &panel.pts {
-        let d = p - c;
-        cov += d * d.transpose();
-    }
-    let eig = cov.symmetric_eigen();
-    let mut order = [0usize, 1, 2];
-    order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
-    let mut n: Vec3 = eig.eigenvectors.column(order[0]).into();
+    let pa = principal_axes(&panel.pts);
+    let c = pa.centroid;
+    let mut n = pa.axes[2];
     if n.dot(normal_hint) < 0.0 {
         n = -n;
     }
-    let mut x: Vec3 = eig.eigenvectors.column(order[2]).into();
+    let mut x = pa.axes[0];
     // Deterministic sign of the in-plane axis.
     if x.dot(&row_direction(panel)) < 0.0 {
         x = -x;

@@ -17,9 +17,9 @@
 //! All text is HTML-escaped.
 
 use super::{PanelRow, Report};
+use crate::mesh::pca::principal_axes;
 use crate::molds::MoldKind;
 use crate::{Error, Result, Vec3};
-use nalgebra::{Matrix3, SymmetricEigen};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -79,17 +79,9 @@ fn kind_color(k: MoldKind) -> &'static str {
 /// right-handed, e1 along the largest spread, normal with positive z (or y,
 /// x when z vanishes), so the map is a top view and always the same.
 fn best_fit_frame(pts: &[Vec3]) -> (Vec3, Vec3, Vec3) {
-    let c = pts.iter().sum::<Vec3>() / pts.len().max(1) as f64;
-    let mut cov = Matrix3::zeros();
-    for p in pts {
-        let d = p - c;
-        cov += d * d.transpose();
-    }
-    let eig = SymmetricEigen::new(cov);
-    let mut order = [0usize, 1, 2];
-    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
-    let mut e1: Vec3 = eig.eigenvectors.column(order[0]).into();
-    let mut nrm: Vec3 = eig.eigenvectors.column(order[2]).into();
+    let pa = principal_axes(pts);
+    let mut e1 = pa.axes[0];
+    let mut nrm = pa.axes[2];
     let lead = |v: &Vec3| {
         if v.z.abs() > 1e-9 {
             v.z
