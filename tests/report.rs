@@ -2,6 +2,8 @@
 //! report.json keys as issue 5 lists them, report.csv, seam kink and gap,
 //! and the HTML page's content.
 
+mod common;
+use common::{MOLD_KEYS, PANEL_KEYS, SUMMARY_KEYS};
 use isopanel::mesh::Grid;
 use isopanel::molds::MoldKind;
 use isopanel::report::json::{from_json, to_csv, to_json, CSV_HEADER};
@@ -210,50 +212,9 @@ fn edge_sums_from_grids() {
     assert_eq!(EdgeSums::from_grids(&m, &m).l_err(), 0.0);
 }
 
-const SUMMARY_KEYS: [&str; 19] = [
-    "panels",
-    "molds",
-    "flat",
-    "positive",
-    "negative",
-    "delta_panel_max",
-    "delta_panel_avg",
-    "delta_mold_max",
-    "delta_mold_avg",
-    "delta_panel_max_rel",
-    "delta_panel_avg_rel",
-    "delta_mold_max_rel",
-    "delta_mold_avg_rel",
-    "l_err",
-    "kink_max_deg",
-    "gap_max_mm",
-    "failed",
-    "pass",
-    "normalization_mm",
-];
-const MOLD_KEYS: [&str; 6] = ["id", "kind", "curvature", "radius_mm", "panels", "stl"];
-const PANEL_KEYS: [&str; 20] = [
-    "id",
-    "mold",
-    "kind",
-    "k_mean",
-    "delta_panel_max",
-    "delta_panel_avg",
-    "delta_mold_max",
-    "delta_mold_avg",
-    "delta_panel_max_rel",
-    "delta_panel_avg_rel",
-    "delta_mold_max_rel",
-    "delta_mold_avg_rel",
-    "l_err",
-    "kink_max_deg",
-    "gap_max_mm",
-    "iterations",
-    "converged",
-    "pass",
-    "failures",
-    "dxf",
-];
+/// Beyond the issue's keys, this report also carries these.
+const EXTRA_SUMMARY_KEYS: [&str; 1] = ["normalization_mm"];
+const EXTRA_PANEL_KEYS: [&str; 1] = ["failures"];
 
 fn keys(v: &serde_json::Value) -> Vec<String> {
     v.as_object().expect("object").keys().cloned().collect()
@@ -271,7 +232,7 @@ fn json_keys_as_issue_lists() {
         assert!(v.get(k).is_some(), "top-level key {k}");
     }
     let s = keys(&v["summary"]);
-    for k in SUMMARY_KEYS {
+    for k in SUMMARY_KEYS.iter().chain(&EXTRA_SUMMARY_KEYS) {
         assert!(s.contains(&k.to_string()), "summary.{k} missing");
     }
     assert_eq!(v["molds"].as_array().unwrap().len(), 3);
@@ -284,7 +245,7 @@ fn json_keys_as_issue_lists() {
     assert_eq!(v["panels"].as_array().unwrap().len(), 5);
     for p in v["panels"].as_array().unwrap() {
         let pk = keys(p);
-        for k in PANEL_KEYS {
+        for k in PANEL_KEYS.iter().chain(&EXTRA_PANEL_KEYS) {
             assert!(pk.contains(&k.to_string()), "panels[].{k} missing");
         }
     }
@@ -311,6 +272,7 @@ fn json_keys_as_issue_lists() {
         &text[text.find("\"summary\"").unwrap()..text.find("\"tolerances\"").unwrap()];
     let pos: Vec<usize> = SUMMARY_KEYS
         .iter()
+        .chain(&EXTRA_SUMMARY_KEYS)
         .map(|k| summary_text.find(&format!("\"{k}\":")).unwrap())
         .collect();
     assert!(

@@ -23,6 +23,7 @@ use isopanel::pipeline::analyze::analyze;
 use serde_json::{json, Value};
 
 mod common;
+use common::{PANEL_KEYS, SUMMARY_KEYS};
 
 const BIN: &str = env!("CARGO_BIN_EXE_isopanel");
 const SAMPLES: [&str; 6] = [
@@ -148,26 +149,7 @@ fn sha256_hex(path: &Path) -> String {
 fn check_outputs(name: &str, r: &Run) {
     let rep = r.report();
     let s = &rep["summary"];
-    for key in [
-        "panels",
-        "molds",
-        "flat",
-        "positive",
-        "negative",
-        "delta_panel_max",
-        "delta_panel_avg",
-        "delta_mold_max",
-        "delta_mold_avg",
-        "delta_panel_max_rel",
-        "delta_panel_avg_rel",
-        "delta_mold_max_rel",
-        "delta_mold_avg_rel",
-        "l_err",
-        "kink_max_deg",
-        "gap_max_mm",
-        "failed",
-        "pass",
-    ] {
+    for key in SUMMARY_KEYS {
         assert!(!s[key].is_null(), "{name}: summary.{key} missing");
     }
     let panels = arr(&rep, "panels");
@@ -191,27 +173,7 @@ fn check_outputs(name: &str, r: &Run) {
     .map(|s| s.to_string())
     .collect();
     for p in panels {
-        for key in [
-            "id",
-            "mold",
-            "kind",
-            "k_mean",
-            "delta_panel_max",
-            "delta_panel_avg",
-            "delta_mold_max",
-            "delta_mold_avg",
-            "delta_panel_max_rel",
-            "delta_panel_avg_rel",
-            "delta_mold_max_rel",
-            "delta_mold_avg_rel",
-            "l_err",
-            "kink_max_deg",
-            "gap_max_mm",
-            "iterations",
-            "converged",
-            "pass",
-            "dxf",
-        ] {
+        for key in PANEL_KEYS {
             assert!(!p[key].is_null(), "{name}: panel.{key} missing in {p}");
         }
         let id = p["id"].as_str().unwrap();

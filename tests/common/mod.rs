@@ -9,6 +9,50 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 
+/// The report.json keys issue 5 names, in its order (the struct order).
+pub const SUMMARY_KEYS: [&str; 18] = [
+    "panels",
+    "molds",
+    "flat",
+    "positive",
+    "negative",
+    "delta_panel_max",
+    "delta_panel_avg",
+    "delta_mold_max",
+    "delta_mold_avg",
+    "delta_panel_max_rel",
+    "delta_panel_avg_rel",
+    "delta_mold_max_rel",
+    "delta_mold_avg_rel",
+    "l_err",
+    "kink_max_deg",
+    "gap_max_mm",
+    "failed",
+    "pass",
+];
+pub const MOLD_KEYS: [&str; 6] = ["id", "kind", "curvature", "radius_mm", "panels", "stl"];
+pub const PANEL_KEYS: [&str; 19] = [
+    "id",
+    "mold",
+    "kind",
+    "k_mean",
+    "delta_panel_max",
+    "delta_panel_avg",
+    "delta_mold_max",
+    "delta_mold_avg",
+    "delta_panel_max_rel",
+    "delta_panel_avg_rel",
+    "delta_mold_max_rel",
+    "delta_mold_avg_rel",
+    "l_err",
+    "kink_max_deg",
+    "gap_max_mm",
+    "iterations",
+    "converged",
+    "pass",
+    "dxf",
+];
+
 const MANIFEST_DIR: &str = env!("CARGO_MANIFEST_DIR");
 
 static PYTHON: OnceLock<Result<PathBuf, String>> = OnceLock::new();
