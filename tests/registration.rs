@@ -568,3 +568,40 @@ fn cli_register_writes_panels_and_metrics() {
     assert_eq!(run.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&run.stderr).contains("panel.obj"));
 }
+
+#[test]
+fn up_to_scale_recovers_the_curvature_from_a_poor_start() {
+    // The mold's size is the unknown: started 20–25% off, K must still come
+    // out within the tolerances (0.5% sphere, 1% pseudosphere).
+    let p = RegistrationParams::default();
+    let g = sphere_piece(32, 3.0);
+    for f in [0.8, 1.25] {
+        let (fit, k) = Registrar::new()
+            .register_up_to_scale_from(&g, MoldKind::Sphere, f / 9.0, &p)
+            .unwrap();
+        eprintln!(
+            "sphere R=3 from K = {f}/9: K·9 = {:.6} after {} iterations, L-err {:.2e}",
+            k * 9.0,
+            fit.metrics.iterations,
+            fit.metrics.l_err
+        );
+        assert!((k * 9.0 - 1.0).abs() < 5e-3, "K·9 = {}", k * 9.0);
+        assert!(fit.metrics.l_err < 1e-4);
+        assert!(fit.metrics.delta_mold_max_rel < 1e-5);
+        assert!(matches!(fit.mold.mold, Mold::Sphere { radius } if (radius - 3.0).abs() < 0.015));
+    }
+    let g = pseudosphere_piece(32, 2.0);
+    for f in [0.8, 1.25] {
+        let (fit, k) = Registrar::new()
+            .register_up_to_scale_from(&g, MoldKind::Pseudosphere, -f / 4.0, &p)
+            .unwrap();
+        eprintln!(
+            "pseudosphere a=2 from K = −{f}/4: −4K = {:.6} after {} iterations, L-err {:.2e}",
+            -4.0 * k,
+            fit.metrics.iterations,
+            fit.metrics.l_err
+        );
+        assert!((k / -0.25 - 1.0).abs() < 1e-2, "K = {k}");
+        assert!(fit.metrics.l_err < 1e-4);
+    }
+}

@@ -155,6 +155,99 @@ impl Report {
 
 const NONE: u32 = u32::MAX;
 
+/// Where the vertices of a `rows × cols` grid live in the variable vector:
+/// block `(offset, stride)` gives vertex `k` the variables
+/// `offset + stride·k .. offset + stride·(k+1)` (e.g. the coordinates of
+/// `M'`, or one normal offset per vertex of `M`). AMD then orders the vertex
+/// graph (all blocks' variables of vertex `k` form one node), which sees the
+/// vertex structure that per-coordinate terms (plain fairness) hide from a
+/// scalar ordering: on registration's patterns the factor shrinks 4–12%.
+/// With [`Coupling::Faces`] the engine also knows which vertices share a face.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GridVars {
+    pub rows: usize,
+    pub cols: usize,
+    pub blocks: Vec<(usize, usize)>,
+}
+
+impl GridVars {
+    /// The three coordinates of each vertex, from variable `offset` on.
+    pub fn coords(rows: usize, cols: usize, offset: usize) -> GridVars {
+        GridVars {
+            rows,
+            cols,
+            blocks: vec![(offset, 3)],
+        }
+    }
+
+    /// The grid vertex variable `v` belongs to, if any.
+    fn vertex(&self, v: usize) -> Option<usize> {
+        let n = self.rows * self.cols;
+        self.blocks
+            .iter()
+            .find(|&&(o, s)| v >= o && v < o + s * n)
+            .map(|&(o, s)| (v - o) / s)
+    }
+
+    /// Ordering node of variable `v` (`n_vars + v` outside the grid).
+    fn node(&self, v: usize, n_vars: usize) -> usize {
+        self.vertex(v).unwrap_or(n_vars + v)
+    }
+
+    fn share_face(&self, a: usize, b: usize) -> bool {
+        match (self.vertex(a), self.vertex(b)) {
+            (Some(p), Some(q)) => {
+                let c = self.cols;
+                (p / c).abs_diff(q / c) <= 1 && (p % c).abs_diff(q % c) <= 1
+            }
+            _ => true,
+        }
+    }
+}
+
+/// Which pairs of variables keep their entry in the damped normal matrix.
+///
+/// A pair that is dropped is *majorized*: its entry `h_pq` is removed and
+/// `|h_pq|` added to both diagonal entries, which adds the positive
+/// semidefinite `[[|h|, −h], [−h, |h|]]`. The model Hessian then bounds
+/// `JᵀWJ` from above, so every step minimizes a majorizing quadratic, the
+/// gain ratio still governs the damping, and the gradient `JᵀWr` is exact
+/// (minimizers are unchanged). Fairness triples (3) couple vertices two
+/// apart, which widens every separator of the grid: on a 32×32 grid they
+/// double the Cholesky factor and triple its flops.
+///
+/// The price is slower progress in smooth modes that only fairness
+/// stiffens (the majorizer grows like ω², fairness like ω⁴): on the
+/// isometric mapping, whose bending shape fairness selects, L-err after 10
+/// rounds rises from 4.7e-4 to 5e-2, so the mapping keeps `All`.
+/// Registration, where the mold fixes the shape and fairness only steadies
+/// the first rounds, uses `Faces`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Coupling {
+    /// Every pair the Jacobian couples keeps its entry (exact Gauss–Newton).
+    #[default]
+    All,
+    /// Only variables of vertices sharing a face of the [`GridVars`] grid
+    /// keep their entry; variables outside the grid keep all of theirs.
+    Faces,
+}
+
+/// The solver's grid and coupling rule, as pattern construction sees them.
+struct Layout<'a> {
+    grid: Option<&'a GridVars>,
+    coupling: Coupling,
+}
+
+impl Layout<'_> {
+    #[inline]
+    fn keeps(&self, a: usize, b: usize) -> bool {
+        match (self.coupling, self.grid) {
+            (Coupling::Faces, Some(g)) => g.share_face(a, b),
+            _ => true,
+        }
+    }
+}
+
 /// Rows are grouped for assembly: a run of consecutive rows whose free
 /// columns are all columns of one of its rows (e.g. the three residuals of
 /// one face, or the three coordinates of one tangential-fairness triple).
@@ -174,6 +267,11 @@ const RELAX: &[(usize, f64)] = &[(4, 1.0), (16, 0.8), (48, 0.1), (usize::MAX, 0.
 struct Structure {
     /// Per Jacobian entry: position in its group's union, or `NONE` if fixed.
     ent_local: Vec<u32>,
+    /// Row `k`'s distinct free columns as sorted positions in its group's
+    /// union: `row_loc[row_loc_ptr[k]..row_loc_ptr[k + 1]]` (the outer
+    /// product of a row touches only these).
+    row_loc: Vec<u8>,
+    row_loc_ptr: Vec<usize>,
     /// Group `g` owns rows `grp_row[g]..grp_row[g+1]`, union columns
     /// `union_col[grp_col[g]..grp_col[g+1]]`, slots from `grp_slot[g]`.
     grp_row: Vec<usize>,
@@ -185,10 +283,24 @@ struct Structure {
     col_ptr: Vec<u32>,
     row_idx: Vec<u32>,
     diag_slot: Vec<usize>,
+    /// Slots with the `DECOUPLED` bit index this table: the diagonal slots
+    /// of the pair's two variables, which receive `|h_pq|` each.
+    decoupled: Vec<(u32, u32)>,
 }
 
+/// Marks a slot of a decoupled pair (see [`Coupling`]).
+const DECOUPLED: u32 = 1 << 31;
+
 impl Structure {
-    fn build(rows: &Rows, reduced: &[u32], n_free: usize) -> Result<Structure> {
+    /// `full[c]`: the full variable of numbered free variable `c`, for the
+    /// coupling rule.
+    fn build(
+        rows: &Rows,
+        reduced: &[u32],
+        n_free: usize,
+        coupling: &Layout,
+        full: &[usize],
+    ) -> Result<Structure> {
         let n_rows = rows.len();
         // Distinct free columns per row.
         let mut rcols: Vec<Vec<u32>> = Vec::with_capacity(n_rows);
@@ -207,6 +319,8 @@ impl Structure {
         let mut grp_col = vec![0];
         let mut union_col: Vec<u32> = Vec::new();
         let mut ent_local = vec![NONE; rows.cols.len()];
+        let mut row_loc: Vec<u8> = Vec::new();
+        let mut row_loc_ptr = vec![0usize];
         let mut k = 0;
         let mut uni: Vec<u32> = Vec::new();
         while k < n_rows {
@@ -246,6 +360,14 @@ impl Structure {
                         ent_local[e] = u.binary_search(&c).expect("column in union") as u32;
                     }
                 }
+                let start = row_loc.len();
+                row_loc.extend(
+                    rcols[row]
+                        .iter()
+                        .map(|c| u.binary_search(c).expect("column in union") as u8),
+                );
+                row_loc_ptr.push(row_loc.len());
+                debug_assert!(row_loc[start..].windows(2).all(|w| w[0] < w[1]));
             }
             grp_row.push(best + 1);
             grp_col.push(union_col.len());
@@ -261,7 +383,9 @@ impl Structure {
             for p in 0..u.len() {
                 for &q in &u[..=p] {
                     // u is sorted: u[p] ≥ q.
-                    col_rows[q as usize].push(u[p] as usize);
+                    if coupling.keeps(full[u[p] as usize], full[q as usize]) {
+                        col_rows[q as usize].push(u[p] as usize);
+                    }
                 }
             }
         }
@@ -287,12 +411,19 @@ impl Structure {
         };
         let mut grp_slot = Vec::with_capacity(n_groups + 1);
         let mut slots = Vec::new();
+        let mut decoupled = Vec::new();
         for g in 0..n_groups {
             grp_slot.push(slots.len());
             let u = &union_col[grp_col[g]..grp_col[g + 1]];
             for p in 0..u.len() {
                 for &q in &u[..=p] {
-                    slots.push(find(u[p] as usize, q as usize));
+                    let (a, b) = (u[p] as usize, q as usize);
+                    if coupling.keeps(full[a], full[b]) {
+                        slots.push(find(a, b));
+                    } else {
+                        slots.push(DECOUPLED | decoupled.len() as u32);
+                        decoupled.push((find(a, a), find(b, b)));
+                    }
                 }
             }
         }
@@ -300,6 +431,8 @@ impl Structure {
         let diag_slot = (0..n_free).map(|c| find(c, c) as usize).collect();
         Ok(Structure {
             ent_local,
+            row_loc,
+            row_loc_ptr,
             grp_row,
             grp_col,
             grp_slot,
@@ -308,6 +441,7 @@ impl Structure {
             col_ptr,
             row_idx,
             diag_slot,
+            decoupled,
         })
     }
 
@@ -333,6 +467,7 @@ impl Structure {
             }
             let nh = u * (u + 1) / 2;
             h[..nh].iter_mut().for_each(|v| *v = 0.0);
+            // `gl` is all zeros between rows (each row clears what it set).
             let mut any = false;
             let (r0, r1) = (self.grp_row[grp], self.grp_row[grp + 1]);
             for (row, &w) in weights.iter().enumerate().take(r1).skip(r0) {
@@ -340,7 +475,7 @@ impl Structure {
                     continue;
                 }
                 any = true;
-                gl[..u].iter_mut().for_each(|v| *v = 0.0);
+                let loc = &self.row_loc[self.row_loc_ptr[row]..self.row_loc_ptr[row + 1]];
                 for e in rows.ptr[row]..rows.ptr[row + 1] {
                     let l = self.ent_local[e];
                     if l != NONE {
@@ -348,25 +483,29 @@ impl Structure {
                     }
                 }
                 let wr = w * rows.res[row];
-                let mut s = 0;
-                for p in 0..u {
-                    let gp = gl[p];
-                    if gp == 0.0 {
-                        s += p + 1;
-                        continue;
+                for (i, &p) in loc.iter().enumerate() {
+                    let p = p as usize;
+                    let wp = w * gl[p];
+                    g[cols[p] as usize] += wr * gl[p];
+                    let tri = p * (p + 1) / 2;
+                    for &q in &loc[..=i] {
+                        h[tri + q as usize] += wp * gl[q as usize];
                     }
-                    g[cols[p] as usize] += wr * gp;
-                    let wp = w * gp;
-                    for (hq, &gq) in h[s..s + p + 1].iter_mut().zip(&gl[..=p]) {
-                        *hq += wp * gq;
-                    }
-                    s += p + 1;
+                }
+                for &p in loc {
+                    gl[p as usize] = 0.0;
                 }
             }
             if any {
                 let slots = &self.slots[self.grp_slot[grp]..self.grp_slot[grp] + nh];
                 for (&slot, &v) in slots.iter().zip(&h[..nh]) {
-                    a[slot as usize] += v;
+                    if slot & DECOUPLED == 0 {
+                        a[slot as usize] += v;
+                    } else {
+                        let (sp, sq) = self.decoupled[(slot & !DECOUPLED) as usize];
+                        a[sp as usize] += v.abs();
+                        a[sq as usize] += v.abs();
+                    }
                 }
             }
         }
@@ -381,6 +520,7 @@ struct Pattern {
     /// The term patterns this was built for (row pointers and columns).
     key_ptr: Vec<usize>,
     key_cols: Vec<usize>,
+    coupling: Coupling,
     /// Position in elimination order → full variable.
     free: Vec<usize>,
     st: Structure,
@@ -390,19 +530,26 @@ struct Pattern {
 }
 
 impl Pattern {
-    fn matches(&self, rows: &Rows) -> bool {
-        self.key_ptr == rows.ptr && self.key_cols == rows.cols
+    fn matches(&self, rows: &Rows, coupling: Coupling) -> bool {
+        self.coupling == coupling && self.key_ptr == rows.ptr && self.key_cols == rows.cols
     }
 
     /// `fixed[v]`: variable `v` is fixed. `order`: optional elimination
     /// order over full variables (missing free ones go last); AMD otherwise.
-    fn build(rows: &Rows, fixed: &[bool], order: Option<&[usize]>) -> Result<Pattern> {
+    fn build(
+        rows: &Rows,
+        fixed: &[bool],
+        order: Option<&[usize]>,
+        coupling: &Layout,
+    ) -> Result<Pattern> {
         let n_vars = fixed.len();
         let mut natural = vec![NONE; n_vars];
+        let mut natural_full = Vec::with_capacity(n_vars);
         let mut n_free = 0usize;
         for (v, &f) in fixed.iter().enumerate() {
             if !f {
                 natural[v] = n_free as u32;
+                natural_full.push(v);
                 n_free += 1;
             }
         }
@@ -423,21 +570,11 @@ impl Pattern {
                 fwd
             }
             None => {
-                let st = Structure::build(rows, &natural, n_free)?;
-                let mut fwd = vec![0u32; n_free];
-                let mut inv = vec![0u32; n_free];
-                let nnz = st.row_idx.len();
-                let mut mem =
-                    MemBuffer::new(faer::sparse::linalg::amd::order_scratch::<u32>(n_free, nnz));
-                faer::sparse::linalg::amd::order(
-                    &mut fwd,
-                    &mut inv,
-                    st.symbolic(n_free),
-                    faer::sparse::linalg::amd::Control::default(),
-                    MemStack::new(&mut mem),
-                )
-                .map_err(|e| Error::Numerical(format!("AMD ordering failed: {e:?}")))?;
-                fwd.into_iter().map(|f| f as usize).collect()
+                let st = Structure::build(rows, &natural, n_free, coupling, &natural_full)?;
+                match coupling.grid {
+                    Some(g) => node_amd(&st, n_free, |f| g.node(natural_full[f], n_vars))?,
+                    None => node_amd(&st, n_free, |f| f)?,
+                }
             }
         };
         let mut inv = vec![0u32; n_free];
@@ -454,7 +591,7 @@ impl Pattern {
                 free[r as usize] = v;
             }
         }
-        let st = Structure::build(rows, &reduced, n_free)?;
+        let st = Structure::build(rows, &reduced, n_free, coupling, &free)?;
         // Validate the pattern once; per-iteration views skip the checks.
         let _ =
             SymbolicSparseColMatRef::new_checked(n_free, n_free, &st.col_ptr, None, &st.row_idx);
@@ -481,6 +618,7 @@ impl Pattern {
         Ok(Pattern {
             key_ptr: rows.ptr.clone(),
             key_cols: rows.cols.clone(),
+            coupling: coupling.coupling,
             free,
             l_values: vec![0.0; symbolic.len_val()],
             mem: MemBuffer::new(req),
@@ -488,6 +626,62 @@ impl Pattern {
             symbolic,
         })
     }
+}
+
+/// AMD on the graph of nodes (e.g. grid vertices, each owning its
+/// coordinates), expanded to the variables node by node. Variables of one
+/// node are indistinguishable to elimination once any of them couples, so
+/// ordering the smaller node graph loses nothing and sees the vertex
+/// structure that per-coordinate terms (plain fairness) hide from AMD.
+fn node_amd(st: &Structure, n: usize, node: impl Fn(usize) -> usize) -> Result<Vec<usize>> {
+    // Dense node numbering in order of first appearance.
+    let mut id: std::collections::HashMap<usize, u32> = std::collections::HashMap::new();
+    let var_node: Vec<u32> = (0..n)
+        .map(|f| {
+            let k = id.len() as u32;
+            *id.entry(node(f)).or_insert(k)
+        })
+        .collect();
+    let nn = id.len();
+    let mut adj: Vec<Vec<u32>> = vec![Vec::new(); nn];
+    for c in 0..n {
+        for &r in &st.row_idx[st.col_ptr[c] as usize..st.col_ptr[c + 1] as usize] {
+            let (a, b) = (var_node[r as usize], var_node[c]);
+            let (hi, lo) = if a >= b { (a, b) } else { (b, a) };
+            adj[lo as usize].push(hi);
+        }
+    }
+    let mut col_ptr = vec![0u32];
+    let mut row_idx = Vec::new();
+    for (k, list) in adj.iter_mut().enumerate() {
+        list.push(k as u32);
+        list.sort_unstable();
+        list.dedup();
+        row_idx.extend_from_slice(list);
+        col_ptr.push(row_idx.len() as u32);
+    }
+    let mut fwd = vec![0u32; nn];
+    let mut inv = vec![0u32; nn];
+    let mut mem = MemBuffer::new(faer::sparse::linalg::amd::order_scratch::<u32>(
+        nn,
+        row_idx.len(),
+    ));
+    faer::sparse::linalg::amd::order(
+        &mut fwd,
+        &mut inv,
+        SymbolicSparseColMatRef::new_checked(nn, nn, &col_ptr, None, &row_idx),
+        faer::sparse::linalg::amd::Control::default(),
+        MemStack::new(&mut mem),
+    )
+    .map_err(|e| Error::Numerical(format!("AMD ordering failed: {e:?}")))?;
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); nn];
+    for (f, &k) in var_node.iter().enumerate() {
+        members[k as usize].push(f);
+    }
+    Ok(fwd
+        .iter()
+        .flat_map(|&k| members[k as usize].clone())
+        .collect())
 }
 
 /// The CSC pattern of the transpose of an `n × n` CSC pattern.
@@ -518,6 +712,10 @@ pub struct Solver {
     opts: Options,
     /// Elimination order hint over full variables (`None`: AMD).
     order: Option<Vec<usize>>,
+    /// Where grid vertices live among the variables (ordering, coupling).
+    grid: Option<GridVars>,
+    /// Which couplings the normal matrix keeps.
+    coupling: Coupling,
     /// Recently used patterns, most recent first (a driver may alternate
     /// between term lists, e.g. with and without fairness).
     patterns: Vec<Pattern>,
@@ -550,6 +748,8 @@ impl Solver {
             fixed: vec![false; n_vars],
             opts: Options::default(),
             order: None,
+            grid: None,
+            coupling: Coupling::All,
             patterns: Vec::new(),
             pattern_builds: 0,
             last_mu: None,
@@ -589,6 +789,22 @@ impl Solver {
     pub fn set_ordering(&mut self, order: Option<Vec<usize>>) {
         self.order = order;
         self.patterns.clear();
+    }
+
+    /// Tell the engine where grid vertices live (see [`GridVars`]): AMD
+    /// then orders the vertex graph. Drops the patterns if it changed.
+    pub fn set_grid(&mut self, grid: Option<GridVars>) {
+        if grid != self.grid {
+            self.grid = grid;
+            self.patterns.clear();
+        }
+    }
+
+    /// Keep only some couplings in the normal matrix (see [`Coupling`];
+    /// `Faces` needs [`Solver::set_grid`]). Patterns are kept per rule, so
+    /// a driver may switch between rules.
+    pub fn set_coupling(&mut self, coupling: Coupling) {
+        self.coupling = coupling;
     }
 
     /// Use a nested-dissection order of a `rows × cols` vertex grid whose
@@ -718,7 +934,10 @@ impl Solver {
         }
 
         let ts = Instant::now();
-        let hit = self.patterns.iter().position(|p| p.matches(&self.rows));
+        let hit = self
+            .patterns
+            .iter()
+            .position(|p| p.matches(&self.rows, self.coupling));
         // Same pattern as the previous call: the damping may continue.
         let rebuild = hit != Some(0);
         match hit {
@@ -728,7 +947,11 @@ impl Solver {
                 self.patterns.insert(0, p);
             }
             None => {
-                let p = Pattern::build(&self.rows, &self.fixed, self.order.as_deref())?;
+                let layout = Layout {
+                    grid: self.grid.as_ref(),
+                    coupling: self.coupling,
+                };
+                let p = Pattern::build(&self.rows, &self.fixed, self.order.as_deref(), &layout)?;
                 self.pattern_builds += 1;
                 self.patterns.insert(0, p);
                 self.patterns.truncate(MAX_PATTERNS);

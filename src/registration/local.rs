@@ -21,7 +21,14 @@
 //!   "What the paper's constant weights cannot do"). `λ_fair` and
 //!   `λ_close^panel` decay ×0.1 per iteration to floors; fairness at its
 //!   floor is dropped from the list (its second differences couple vertices
-//!   two apart and double the Cholesky factor).
+//!   two apart and double the Cholesky factor). While it is on, the solver
+//!   majorizes those couplings (`engine::Coupling::Faces`): the gradient is
+//!   exact, the normal matrix keeps only vertices sharing a face. The mold,
+//!   not fairness, fixes the shape here, so the fit is unchanged (same
+//!   tests, same final energies to 3 digits) and the first rounds'
+//!   factorizations are ~25% cheaper.
+//! - Up to scale, the mold's size is the variable instead of `κ²` on the
+//!   isometry ([`Registrar::register_up_to_scale`]).
 //! - Two phases when the panel may move: first `M` is held fixed
 //!   (`x = [v' + w']`) until that registration has settled; then `M` is
 //!   released and only absorbs what the mold cannot fit. Released from the
@@ -47,10 +54,10 @@ use std::time::{Duration, Instant};
 use crate::curvature::jets::{jets_on_grid, JetOptions};
 use crate::curvature::panel::panel_curvature;
 use crate::error::{Error, Result};
-use crate::isometry::engine::{Solver, Timing};
+use crate::isometry::engine::{Coupling, GridVars, Options, Solver, Timing};
 use crate::isometry::terms::close::PlaneTerm;
 use crate::isometry::terms::fair::FairTerm;
-use crate::isometry::terms::iso::{IsoScaleTerm, IsoTerm};
+use crate::isometry::terms::iso::IsoTerm;
 use crate::isometry::terms::orth::OrthTerm;
 use crate::isometry::{Term, Weighted};
 use crate::mesh::trimesh::SurfaceIndex;
@@ -59,7 +66,6 @@ use crate::molds::{Mold, MoldKind, PlacedMold};
 use crate::registration::global::place;
 use crate::registration::metrics::{fit_metrics, FitMetrics};
 use crate::Vec3;
-use nalgebra::{Isometry3, Translation3};
 
 /// Weights, iteration count and schedule of Algorithm 1 (energy (10)).
 /// Defaults: the paper's weights (Fig. 17) with our weight-update schedule.
@@ -243,7 +249,7 @@ enum Layout {
     /// `x = [M' | h]`, `M = M₀ + h·n` moving along the design normals,
     /// boundary of `M` fixed.
     MovePanel,
-    /// `x = [M' | κ²]`, `M` fixed, isometry up to scale.
+    /// `x = [M' | s]`, `M` fixed, the mold's size `s` free (up to scale).
     Scale,
 }
 
@@ -335,7 +341,8 @@ impl Registrar {
             .entry((rows, cols, layout, faired))
             .or_insert_with(|| {
                 let n = rows * cols;
-                match layout {
+                let mut grid = GridVars::coords(rows, cols, 0);
+                let mut s = match layout {
                     Layout::Fixed => Solver::new(3 * n, &[]),
                     Layout::Scale => Solver::new(3 * n + 1, &[]),
                     Layout::MovePanel => {
@@ -348,9 +355,31 @@ impl Registrar {
                             })
                             .map(|k| 3 * n + k)
                             .collect();
+                        grid.blocks.push((3 * n, 1));
                         Solver::new(4 * n, &fixed)
                     }
+                };
+                s.set_grid(Some(grid));
+                if layout == Layout::Scale {
+                    // The mold's size is a shallow valley: one size step
+                    // costs the energy ~1e-7 of what the closeness term's
+                    // stiffness suggests, so `μ0 = 1e-6·max diag` (Madsen's
+                    // τ for a good start) stalls it. Measured on a sphere
+                    // piece started at 0.8·K: τ = 1e-6 leaves K where it
+                    // started, 1e-9 moves it 20% of the way in 10
+                    // iterations, 1e-12 lands within 0.07% in 3.
+                    s.set_options(Options {
+                        damping_factor: 1e-12,
+                        ..Options::default()
+                    });
                 }
+                // While fairness is on, its couplings of vertices two apart
+                // are majorized (see `Coupling`): the mold, not fairness,
+                // fixes the shape here.
+                if faired {
+                    s.set_coupling(Coupling::Faces);
+                }
+                s
             })
     }
 
@@ -421,14 +450,21 @@ impl Registrar {
 
     /// [`register_up_to_scale`] with this registrar's solvers.
     ///
-    /// The paper registers to the unit mold with `κ²` variable. We solve the
-    /// same problem magnified so that `M'` keeps unit size (the weights are
-    /// meant for unit-sized panels): the mold is the one of the panel's
-    /// estimated curvature `K0` (normalized units), placed by global
-    /// registration, and `M'` is isometric to `M` up to the factor
-    /// `σ = κ²/K0` (the extra variable), so that `K = σ·K0`. The returned
-    /// fit is scaled back by `1/√σ`: `M'` isometric to `M` on the mold of
-    /// curvature `K`.
+    /// The paper registers `M'` to the unit mold isometrically up to the
+    /// factor `κ` (`E_iso^κ`, `κ²` a variable), so `K = ±κ²`. We solve the
+    /// same problem with the scale on the other side: `M'` stays isometric
+    /// to `M` (unit-sized, as the weights are meant) and the mold's size
+    /// `s` is the variable — the mold of the panel's estimated curvature
+    /// `K0` (normalized units) placed by global registration, then scaled
+    /// by `s` about its origin through the closeness term (8), so that
+    /// `K = K0/s²`. Both describe one family of solutions (scale `M'` by
+    /// `1/s` and the mold to unit size); here the path from a poor start is
+    /// a rigid motion of `M'` plus a bending, with no growth of `M'` across
+    /// the mold. The size direction is a shallow valley, so this layout's
+    /// solver starts with a small damping (see [`Registrar`]'s solvers).
+    /// Measured from 20–25% off: the paper's form with Madsen's `τ = 1e-6`
+    /// moved `K` by 1–3% in 10 iterations; this one lands within 0.07% in
+    /// 3–4 (tests/registration.rs).
     pub fn register_up_to_scale(
         &mut self,
         panel: &Grid,
@@ -479,25 +515,17 @@ impl Registrar {
         let mold_n = place(&m0, &pc, &Mold::with_curvature(kind, k0));
         let none = |q: &Vec3| (*q, Vec3::z());
         let out = algorithm1(self, &m0, &mold_n, Layout::Scale, &none, None, p)?;
-        if out.sigma.is_nan() || out.sigma <= 0.0 {
+        let s = out.mold_scale;
+        if !(s.is_finite() && s > 0.0) {
             return Err(Error::Numerical(format!(
-                "registration up to scale found no positive scale (κ²/K0 = {})",
-                out.sigma
+                "registration up to scale found no positive mold size (factor {s})"
             )));
         }
-        let k_norm = mold_n.mold.gaussian_curvature() * out.sigma;
+        // K = κ² of the paper for M' isometric to M on the mold of size s.
+        let k_norm = mold_n.mold.gaussian_curvature() / (s * s);
         let k_model = k_norm / (nz.scale * nz.scale);
-        // Back by 1/√σ about the normalized origin, then to model units.
-        let back = 1.0 / out.sigma.sqrt();
-        let mold_fit = PlacedMold::new(
-            mold_n.mold.scaled(back),
-            Isometry3::from_parts(
-                Translation3::from(mold_n.placement.translation.vector * back),
-                mold_n.placement.rotation,
-            ),
-        )
-        .denormalized(&nz);
-        let mp = out.mp.map(|q| nz.inverse(&(q * back)));
+        let mold_fit = PlacedMold::new(mold_n.mold.scaled(s), mold_n.placement).denormalized(&nz);
+        let mp = out.mp.map(|q| nz.inverse(q));
         let zero = |_: &Vec3| 0.0;
         let metrics = fit_metrics(panel, &mp, &mold_fit, &zero, out.iterations, out.converged);
         let mut timing = out.timing;
@@ -590,8 +618,9 @@ struct Alg1 {
     /// The moved design side, `None` when it never moved.
     m: Option<Grid>,
     mp: Grid,
-    /// `κ²/K0` of the up-to-scale layout (1 otherwise).
-    sigma: f64,
+    /// The mold's size factor `s` of the up-to-scale layout (1 otherwise):
+    /// `M'` lies on the mold scaled by `s` about its origin.
+    mold_scale: f64,
     energy: Vec<f64>,
     terms: Vec<(String, f64)>,
     iterations: usize,
@@ -653,7 +682,7 @@ fn algorithm1(
     // (like one LM run); across panels it must not, or a result would
     // depend on the panel the solver saw before.
     registrar.reset_damping();
-    // x = [M'], [M' | h] or [M' | κ²]: M' at 0, the second block at 3n.
+    // x = [M'], [M' | h] or [M' | s]: M' at 0, the second block at 3n.
     // The M-terms see the full vector [M' | M] through `AlongNormals`.
     let off_m = 3 * n;
     let mut x = m0.to_flat();
@@ -669,7 +698,6 @@ fn algorithm1(
 
     let iso_fixed = IsoTerm::to_reference(m0, 0);
     let iso_between = IsoTerm::between(rows, cols, off_m, 0);
-    let iso_scale = IsoScaleTerm::new(m0, 0, off_m);
     let fair_mp = FairTerm::new(rows, cols, 0);
     let fair_m_plain = FairTerm::new(rows, cols, off_m);
     let mut m0_full = vec![0.0; 3 * n];
@@ -680,6 +708,9 @@ fn algorithm1(
         name: "fair_panel".into(),
     };
     let mut close_mold = PlaneTerm::new(blank_feet(0..n), 0, p.epsilon).named("close_mold");
+    if layout == Layout::Scale {
+        close_mold = close_mold.with_scale(off_m, mold.placement.translation.vector, 1.0);
+    }
     let mut close_panel =
         PlaneTerm::new(blank_feet(interior.iter().copied()), off_m, 0.0).named("close_panel");
     // The design normals along which M moves (only when it may move).
@@ -713,14 +744,22 @@ fn algorithm1(
         // Closest points v* on the mold for M'.
         let tc = Instant::now();
         let mut mold_worst = 0.0f64;
-        close_mold.set_feet(
+        // Up to scale, the mold at its current size `s`.
+        let s_mold = if layout == Layout::Scale {
+            x[off_m]
+        } else {
+            1.0
+        };
+        let cur_mold = PlacedMold::new(mold.mold.scaled(s_mold), mold.placement);
+        close_mold.set_feet_at(
             (0..n)
                 .map(|k| {
-                    let f = mold.closest(&vertex(&x, 0, k));
+                    let f = cur_mold.closest(&vertex(&x, 0, k));
                     mold_worst = mold_worst.max(f.signed_distance.abs());
                     (k, f.point, f.normal)
                 })
                 .collect(),
+            s_mold,
         );
         let fair_at_floor = at_or_below(lf, p.fair_floor);
         // Release M once the fixed-design registration has settled (fairness
@@ -770,8 +809,8 @@ fn algorithm1(
 
         // E_orth(w') at the current M', w' = x − v' (6).
         let orth = OrthTerm::new(&m0.with_flat(&x[..3 * n]), 0, Some(x[..3 * n].to_vec()));
-        // Up to scale, plain fairness of M' would shrink it (E_fair scales
-        // with the size²) and so bias κ²: smooth the update w' instead.
+        // Up to scale, plain fairness of M' would flatten it and so bias the
+        // mold's size: smooth the update w' instead.
         let fair_update = Displacement {
             term: &fair_mp,
             origin: x.clone(),
@@ -780,7 +819,7 @@ fn algorithm1(
         let (iso, fair_mp_term): (&dyn Term, &dyn Term) = match phase {
             Layout::Fixed => (&iso_fixed, &fair_mp),
             Layout::MovePanel => (&iso_between_n, &fair_mp),
-            Layout::Scale => (&iso_scale, &fair_update),
+            Layout::Scale => (&iso_fixed, &fair_update),
         };
         // Fairness at its floor has done its work: dropped, it no longer
         // widens the normal equations' stencil (second differences couple
@@ -807,12 +846,6 @@ fn algorithm1(
         }
         before.copy_from_slice(&x);
         let solver = registrar.solver(rows, cols, phase, faired);
-        if layout == Layout::Scale {
-            // Isometry up to scale has the trivial minimizer κ² → 0 (M'
-            // shrunk to a point of the mold); a damping that keeps falling
-            // lets the iterate slide towards it. Each step starts at μ0.
-            solver.reset_damping();
-        }
         let rep = solver.step(&list, &mut x)?;
         timing.engine.add(&rep.timing);
         if energy.is_empty() {
@@ -867,7 +900,7 @@ fn algorithm1(
         mp: m0.with_flat(&x[..3 * n]),
         m: (phase == Layout::MovePanel)
             .then(|| Grid::new(rows, cols, AlongNormals::design(&m0.pts, &normals, &x))),
-        sigma: if layout == Layout::Scale {
+        mold_scale: if layout == Layout::Scale {
             x[off_m]
         } else {
             1.0

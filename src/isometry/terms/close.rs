@@ -56,6 +56,18 @@ pub struct PlaneTerm {
     offset: usize,
     sqrt_eps: f64,
     name: String,
+    scale: Option<Scaling>,
+}
+
+/// The target surface scaled by the variable `s = x[var]` about `origin`;
+/// the feet lie on it at `s = at`. The plane through a foot `y*` then
+/// passes through `origin + (s/at)(y* − origin)`, which is exact to first
+/// order in `s` (the surface point moves along `y* − origin`).
+#[derive(Clone, Copy, Debug)]
+struct Scaling {
+    var: usize,
+    origin: Vec3,
+    at: f64,
 }
 
 impl PlaneTerm {
@@ -66,6 +78,7 @@ impl PlaneTerm {
             feet,
             offset,
             sqrt_eps: epsilon.sqrt(),
+            scale: None,
             name: "close_plane".to_string(),
         }
     }
@@ -75,6 +88,23 @@ impl PlaneTerm {
     pub fn named(mut self, name: &str) -> Self {
         self.name = name.to_string();
         self
+    }
+
+    /// Let the target surface scale about `origin` with the variable
+    /// `x[var]` (registration up to scale with the mold's size as the
+    /// unknown); the feet must lie on the surface scaled by `at`.
+    pub fn with_scale(mut self, var: usize, origin: Vec3, at: f64) -> Self {
+        self.scale = Some(Scaling { var, origin, at });
+        self
+    }
+
+    /// Refresh foot points (on the surface at scale `at` if scaled) and
+    /// normals (same vertices, same order).
+    pub fn set_feet_at(&mut self, feet: Vec<(usize, Vec3, Vec3)>, at: f64) {
+        if let Some(sc) = self.scale.as_mut() {
+            sc.at = at;
+        }
+        self.set_feet(feet);
     }
 
     /// Refresh foot points and normals (same vertices, same order).
@@ -98,7 +128,17 @@ impl Term for PlaneTerm {
         for (v, y, n) in &self.feet {
             let b = self.offset + 3 * v;
             let d = Vec3::new(x[b] - y.x, x[b + 1] - y.y, x[b + 2] - y.z);
-            out.push(d.dot(n), &[(b, n.x), (b + 1, n.y), (b + 2, n.z)]);
+            match self.scale {
+                None => out.push(d.dot(n), &[(b, n.x), (b + 1, n.y), (b + 2, n.z)]),
+                Some(sc) => {
+                    let reach = n.dot(&(y - sc.origin)) / sc.at;
+                    let v = Vec3::new(x[b], x[b + 1], x[b + 2]);
+                    out.push(
+                        n.dot(&(v - sc.origin)) - x[sc.var] * reach,
+                        &[(b, n.x), (b + 1, n.y), (b + 2, n.z), (sc.var, -reach)],
+                    );
+                }
+            }
             if self.sqrt_eps > 0.0 {
                 for c in 0..3 {
                     out.push(self.sqrt_eps * d[c], &[(b + c, self.sqrt_eps)]);
@@ -121,6 +161,20 @@ mod tests {
         let n = Vec3::new(1.0, 2.0, 2.0) / 3.0;
         let pl = PlaneTerm::new(vec![(1, Vec3::new(0.0, 0.0, 1.0), n)], 0, 0.01);
         assert!(jacobian_fd_error(&pl, &x, 1e-6) < 1e-9);
+        let sc = PlaneTerm::new(vec![(1, Vec3::new(0.0, 0.0, 1.0), n)], 0, 0.0).with_scale(
+            8,
+            Vec3::new(0.5, -0.5, 0.0),
+            1.1,
+        );
+        assert!(jacobian_fd_error(&sc, &x, 1e-6) < 1e-9);
+        let mut r = Rows::new();
+        sc.eval(&x, &mut r);
+        // At x[8] = 1.1 = at, the scaled plane is the plane itself.
+        let mut x_at = x.clone();
+        x_at[8] = 1.1;
+        let mut r_at = Rows::new();
+        sc.eval(&x_at, &mut r_at);
+        assert!((r_at.res[0] - (-0.4 + 1.0 - 0.2) / 3.0).abs() < 1e-15);
         let mut r = Rows::new();
         pl.eval(&x, &mut r);
         assert_eq!(r.len(), 4);
