@@ -714,11 +714,16 @@ fn algorithm1(
     let mut close_panel =
         PlaneTerm::new(blank_feet(interior.iter().copied()), off_m, 0.0).named("close_panel");
     // The design normals along which M moves (only when it may move).
-    let normals: Vec<Vec3> = if layout == Layout::MovePanel {
-        m0.pts.iter().map(|q| panel_foot(q).1).collect()
+    // Foot points of M₀ on the design surface, found once: they give the
+    // normals and stay M's foot points (see the module docs).
+    let tc = Instant::now();
+    let design_feet: Vec<(Vec3, Vec3)> = if layout == Layout::MovePanel {
+        m0.pts.iter().map(panel_foot).collect()
     } else {
         Vec::new()
     };
+    let normals: Vec<Vec3> = design_feet.iter().map(|f| f.1).collect();
+    let t_design_feet = tc.elapsed();
     let iso_between_n = AlongNormals {
         inner: &iso_between,
         base: &m0.pts,
@@ -730,7 +735,10 @@ fn algorithm1(
         normals: &normals,
     };
 
-    let mut timing = RegistrationTiming::default();
+    let mut timing = RegistrationTiming {
+        closest: t_design_feet,
+        ..Default::default()
+    };
     let mut energy = Vec::new();
     let mut terms_last = Vec::new();
     let (mut lf, mut lp) = (p.lambda_fair, p.lambda_close_panel);
@@ -784,10 +792,7 @@ fn algorithm1(
                 close_panel.set_feet(
                     interior
                         .iter()
-                        .map(|&k| {
-                            let (f, nrm) = panel_foot(&m0.pts[k]);
-                            (k, f, nrm)
-                        })
+                        .map(|&k| (k, design_feet[k].0, design_feet[k].1))
                         .collect(),
                 );
                 panel_feet_found = true;
