@@ -1,7 +1,7 @@
 //! The least-squares engine itself: pattern and symbolic reuse, fixed
 //! variables, damping on non-positive pivots, determinism.
 
-use isopanel::isometry::engine::{Options, Solver};
+use isopanel::isometry::engine::{GridVars, Options, Solver};
 use isopanel::isometry::mapping::{isometric_map_with, MappingOptions};
 use isopanel::isometry::terms::close::PointTerm;
 use isopanel::isometry::terms::fair::FairTerm;
@@ -150,7 +150,8 @@ fn nested_dissection_order_gives_the_same_minimizer() {
     };
     let mut amd = Solver::new(3 * 14 * 14, &[]);
     let mut nd = Solver::new(3 * 14 * 14, &[]);
-    nd.set_grid_ordering(14, 14, &[0], 2);
+    nd.set_grid(Some(GridVars::coords(14, 14, 0)));
+    nd.set_grid_nested_dissection(2);
     let (a, _) = isometric_map_with(&mut amd, &m, &start, &[], &[0, 1, 14], &o).unwrap();
     let (b, _) = isometric_map_with(&mut nd, &m, &start, &[], &[0, 1, 14], &o).unwrap();
     let d = a
@@ -169,4 +170,25 @@ fn solver_can_move_to_a_worker_thread() {
     send(&s);
     let h = std::thread::spawn(move || s.n_free());
     assert_eq!(h.join().unwrap(), 3);
+}
+
+#[test]
+fn residuals_only_buffers_keep_the_residuals() {
+    // The engine's last trial point of a call is evaluated without its
+    // Jacobian: the residuals must be those of a full evaluation.
+    let m = panel(8, 0.3);
+    let x: Vec<f64> = m
+        .to_flat()
+        .iter()
+        .enumerate()
+        .map(|(i, v)| v * (1.0 + 0.01 * ((i * 7919) % 13) as f64))
+        .collect();
+    let term = IsoTerm::to_reference(&m, 0);
+    let (mut full, mut res) = (Rows::new(), Rows::residuals_only());
+    term.eval(&x, &mut full);
+    term.eval(&x, &mut res);
+    assert_eq!(full.res, res.res);
+    assert!(!full.cols.is_empty());
+    assert!(res.cols.is_empty() && res.vals.is_empty());
+    assert_eq!(res.len(), full.len());
 }

@@ -607,6 +607,15 @@ impl Pattern {
                 supernodal_params: faer::sparse::linalg::SymbolicSupernodalParams {
                     relax: Some(RELAX),
                 },
+                // With a caller's order faer's automatic choice can pick the
+                // simplicial factorization (few flops per factor entry): for
+                // the nested-dissection order of a face-coupled 32×32 grid
+                // (172k entries) it ran 25% slower than supernodal.
+                supernodal_flop_ratio_threshold: if order.is_some() {
+                    faer::sparse::linalg::SupernodalThreshold::FORCE_SUPERNODAL
+                } else {
+                    faer::sparse::linalg::SupernodalThreshold::AUTO
+                },
                 ..Default::default()
             },
         )
@@ -725,12 +734,25 @@ pub struct Solver {
     // Work storage.
     rows: Rows,
     trial: Rows,
+    trial_res: Rows,
     row_w: Vec<f64>,
     jtj: Vec<f64>,
     damped: Vec<f64>,
     grad: Vec<f64>,
     delta: Vec<f64>,
     x_trial: Vec<f64>,
+}
+
+/// Where [`Solver::evaluate`] writes.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Buffer {
+    /// The linearization point.
+    Current,
+    /// A trial point that becomes the next linearization if accepted.
+    Trial,
+    /// A trial point after which no linearization follows in this call
+    /// (a driver's single step): residuals only, ~20% of an evaluation saved.
+    TrialResiduals,
 }
 
 /// One linearization: weighted energy and per-term energies.
@@ -755,6 +777,7 @@ impl Solver {
             last_mu: None,
             rows: Rows::new(),
             trial: Rows::new(),
+            trial_res: Rows::residuals_only(),
             row_w: Vec::new(),
             jtj: Vec::new(),
             damped: Vec::new(),
@@ -807,19 +830,27 @@ impl Solver {
         self.coupling = coupling;
     }
 
-    /// Use a nested-dissection order of a `rows × cols` vertex grid whose
-    /// copies (e.g. `M` and `M'`) sit at the variable offsets `grids`;
-    /// variables outside the grids (e.g. `κ²`) are eliminated last.
-    /// Separators are `width` grid lines wide (2 when fairness triples couple
-    /// vertices two apart). Measured on the 32×32 mapping pattern (iso +
-    /// fairness): AMD 49 Mflop per factorization, this order (width 2)
-    /// 68 Mflop at similar speed, so AMD stays the default.
-    pub fn set_grid_ordering(&mut self, rows: usize, cols: usize, grids: &[usize], width: usize) {
-        let verts = grid_nested_dissection(rows, cols, width);
-        let mut order = Vec::with_capacity(3 * verts.len() * grids.len());
+    /// Eliminate in a nested-dissection order of the [`GridVars`] grid
+    /// (set by [`Solver::set_grid`]) instead of AMD's: vertex by vertex, each
+    /// vertex's variables in every block; variables outside the grid (e.g.
+    /// `κ²`) go last. Separators are `width` grid lines wide: 1 when only
+    /// vertices sharing a face couple, 2 when fairness triples couple
+    /// vertices two apart. Measured on 32×32 grids: with fairness (mapping),
+    /// AMD 49 Mflop per factorization, this order (width 2) 68 Mflop at
+    /// similar speed, so the mapping keeps AMD; on registration's face-only
+    /// patterns this order (width 1) has 4% more factor entries than AMD
+    /// but larger supernodes, and the panel-free registration is 6% faster.
+    pub fn set_grid_nested_dissection(&mut self, width: usize) {
+        let grid = self
+            .grid
+            .as_ref()
+            .expect("set_grid before set_grid_nested_dissection");
+        let verts = grid_nested_dissection(grid.rows, grid.cols, width);
+        let per: usize = grid.blocks.iter().map(|&(_, s)| s).sum();
+        let mut order = Vec::with_capacity(per * verts.len());
         for v in verts {
-            for &g in grids {
-                order.extend([g + 3 * v, g + 3 * v + 1, g + 3 * v + 2]);
+            for &(o, s) in &grid.blocks {
+                order.extend(o + s * v..o + s * (v + 1));
             }
         }
         self.set_ordering(Some(order));
@@ -895,13 +926,13 @@ impl Solver {
         self.run(terms, x, opts)
     }
 
-    /// Evaluate all terms at `x` into the current (or trial) buffer; returns
-    /// the weighted energy and per-term energies, and sets the row weights.
-    fn evaluate(&mut self, terms: &[Weighted], x: &[f64], into_trial: bool) -> Eval {
-        let out = if into_trial {
-            &mut self.trial
-        } else {
-            &mut self.rows
+    /// Evaluate all terms at `x` into one of the buffers; returns the
+    /// weighted energy and per-term energies, and sets the row weights.
+    fn evaluate(&mut self, terms: &[Weighted], x: &[f64], into: Buffer) -> Eval {
+        let out = match into {
+            Buffer::Current => &mut self.rows,
+            Buffer::Trial => &mut self.trial,
+            Buffer::TrialResiduals => &mut self.trial_res,
         };
         out.clear();
         self.row_w.clear();
@@ -924,7 +955,7 @@ impl Solver {
         let mut t = Timing::default();
 
         let t0 = Instant::now();
-        let mut cur = self.evaluate(terms, x, false);
+        let mut cur = self.evaluate(terms, x, Buffer::Current);
         t.evaluations += 1;
         let t_eval = t0.elapsed();
         if !cur.energy.is_finite() {
@@ -1048,7 +1079,14 @@ impl Solver {
                     self.x_trial[i] += self.delta[k];
                 }
                 let xt = std::mem::take(&mut self.x_trial);
-                let trial = self.evaluate(terms, &xt, true);
+                // The last step this call may take needs no Jacobian there.
+                let last = rep.iterations + 1 >= o.max_iterations;
+                let into = if last {
+                    Buffer::TrialResiduals
+                } else {
+                    Buffer::Trial
+                };
+                let trial = self.evaluate(terms, &xt, into);
                 self.x_trial = xt;
                 t.evaluations += 1;
                 t.assembly += ta.elapsed();
@@ -1060,7 +1098,9 @@ impl Solver {
                 };
                 if trial.energy.is_finite() && rho > 0.0 {
                     x.copy_from_slice(&self.x_trial);
-                    std::mem::swap(&mut self.rows, &mut self.trial);
+                    if !last {
+                        std::mem::swap(&mut self.rows, &mut self.trial);
+                    }
                     cur = trial;
                     mu *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
                     nu = 2.0;

@@ -13,6 +13,10 @@
 //! that changes its pattern must be rebuilt as a new term.
 
 /// Residuals and sparse Jacobian rows, appended by terms.
+///
+/// A buffer made by [`Rows::residuals_only`] keeps only the residuals
+/// (the engine's trial points need just the energy): `push` drops the
+/// entries, so `ptr`, `cols` and `vals` stay empty.
 #[derive(Default, Debug, Clone)]
 pub struct Rows {
     /// One residual per row.
@@ -21,6 +25,8 @@ pub struct Rows {
     pub ptr: Vec<usize>,
     pub cols: Vec<usize>,
     pub vals: Vec<f64>,
+    /// Residuals only (see the type's docs).
+    pub no_jacobian: bool,
 }
 
 impl Rows {
@@ -28,6 +34,14 @@ impl Rows {
         Rows {
             ptr: vec![0],
             ..Default::default()
+        }
+    }
+
+    /// A buffer that keeps residuals only.
+    pub fn residuals_only() -> Self {
+        Rows {
+            no_jacobian: true,
+            ..Rows::new()
         }
     }
 
@@ -45,6 +59,9 @@ impl Rows {
     #[inline]
     pub fn push(&mut self, residual: f64, entries: &[(usize, f64)]) {
         self.res.push(residual);
+        if self.no_jacobian {
+            return;
+        }
         for &(c, v) in entries {
             self.cols.push(c);
             self.vals.push(v);

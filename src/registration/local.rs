@@ -360,6 +360,13 @@ impl Registrar {
                     }
                 };
                 s.set_grid(Some(grid));
+                // Only vertices sharing a face couple (fairness, while on, is
+                // majorized below): a nested-dissection order with
+                // one-line separators. Measured against AMD (10 iterations,
+                // 32×32): panel fixed 29.9 → 27.7 ms, panel free
+                // 51 → 47 ms; it has fewer factor entries on M' alone
+                // (173k vs 219k), 4% more on [M' | h], but larger supernodes.
+                s.set_grid_nested_dissection(1);
                 if layout == Layout::Scale {
                     // The mold's size is a shallow valley: one size step
                     // costs the energy ~1e-7 of what the closeness term's
