@@ -25,7 +25,7 @@
 use crate::mesh::pca::principal_axes;
 
 use crate::error::{Error, Result};
-use crate::isometry::engine::{Options, Report, Solver};
+use crate::isometry::engine::{Coupling, GridVars, Options, Report, Solver};
 use crate::isometry::metrics::{diag_err, l_err};
 use crate::isometry::terms::fair::FairTerm;
 use crate::isometry::terms::iso::IsoTerm;
@@ -188,7 +188,14 @@ fn flatten_with(
         let mut fixed: Vec<usize> = (0..n).map(|k| 3 * k + 2).collect();
         fixed.extend([0, 1, 3 * far + 1]);
         fixed.sort_unstable();
-        *cache = Some((size, Solver::new(3 * n, &fixed)));
+        let mut solver = Solver::new(3 * n, &fixed);
+        // As in registration: only vertices sharing a face couple (the
+        // first stage's fairness is majorized), ordered by one-line nested
+        // dissection.
+        solver.set_grid(Some(GridVars::coords(m.rows, m.cols, 0)));
+        solver.set_grid_nested_dissection(1);
+        solver.set_coupling(Coupling::Faces);
+        *cache = Some((size, solver));
     }
     let solver = &mut cache.as_mut().expect("solver just set").1;
 
