@@ -6,19 +6,11 @@
 //! assembly, factorization and solve.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use isopanel::curvature::jets::{jets_on_grid, JetOptions};
-use isopanel::curvature::panel::panel_curvature;
-use isopanel::mesh::samples;
-use isopanel::mesh::trimesh::SurfaceIndex;
-use isopanel::mesh::Grid;
-use isopanel::molds::{Mold, MoldKind};
-use isopanel::registration::{place, PanelFit, Registrar, RegistrationParams};
+use isopanel::registration::{PanelFit, Registrar, RegistrationParams};
 use std::time::Duration;
 
-fn panel_of(name: &str, u: (f64, f64), v: (f64, f64), n: usize) -> Grid {
-    let s = samples::surface(name).unwrap();
-    Grid::from_fn(n, n, u, v, |a, b| s.eval(a, b))
-}
+#[path = "fixtures/register_panel.rs"]
+mod fixture;
 
 fn split(name: &str, fits: &[PanelFit]) {
     let n = fits.len() as f64;
@@ -37,26 +29,7 @@ fn split(name: &str, fits: &[PanelFit]) {
 }
 
 fn bench(c: &mut Criterion) {
-    // A panel of the wave roof's bump (K > 0) against the sphere of 1.2×
-    // its mean curvature (a cluster centre nearby), its design surface a
-    // finer mesh of the roof around it.
-    let (u, v) = ((0.7, 0.75), (0.7, 0.75));
-    let g = panel_of("wave-roof", u, v, 32);
-    let design = SurfaceIndex::from_grid(&panel_of("wave-roof", (0.68, 0.77), (0.68, 0.77), 97));
-    let pc = panel_curvature(&g, &jets_on_grid(&g, &JetOptions::default()));
-    let mold = place(
-        &g,
-        &pc,
-        &Mold::with_curvature(MoldKind::Sphere, 1.2 * pc.k_mean),
-    );
-    // Exactly 10 outer iterations: no early stop.
-    let p = RegistrationParams {
-        iterations: 10,
-        move_panel: true,
-        energy_threshold: 0.0,
-        step_tolerance: 0.0,
-        ..Default::default()
-    };
+    let (g, design, mold, p) = fixture::problem(true);
     let mut reg = Registrar::new();
     let fits: Vec<PanelFit> = (0..20)
         .map(|_| reg.register(&g, &mold, Some(&design), &p).unwrap())

@@ -9,41 +9,18 @@
 //!
 //! (`fixed`: the design side held fixed instead of free to move).
 
-use isopanel::curvature::jets::{jets_on_grid, JetOptions};
-use isopanel::curvature::panel::panel_curvature;
-use isopanel::mesh::samples;
-use isopanel::mesh::trimesh::SurfaceIndex;
-use isopanel::mesh::Grid;
-use isopanel::molds::{Mold, MoldKind};
-use isopanel::registration::{place, PanelFit, Registrar, RegistrationParams};
+use isopanel::registration::{PanelFit, Registrar};
 use std::time::Instant;
 
-fn panel_of(name: &str, u: (f64, f64), v: (f64, f64), n: usize) -> Grid {
-    let s = samples::surface(name).unwrap();
-    Grid::from_fn(n, n, u, v, |a, b| s.eval(a, b))
-}
+#[path = "../benches/fixtures/register_panel.rs"]
+mod fixture;
 
 fn main() {
     let mut args = std::env::args().skip(1);
     let runs: usize = args.next().and_then(|s| s.parse().ok()).unwrap_or(30);
     let move_panel = args.next().as_deref() != Some("fixed");
 
-    let g = panel_of("wave-roof", (0.7, 0.75), (0.7, 0.75), 32);
-    let design = SurfaceIndex::from_grid(&panel_of("wave-roof", (0.68, 0.77), (0.68, 0.77), 97));
-    let pc = panel_curvature(&g, &jets_on_grid(&g, &JetOptions::default()));
-    let mold = place(
-        &g,
-        &pc,
-        &Mold::with_curvature(MoldKind::Sphere, 1.2 * pc.k_mean),
-    );
-    // Exactly 10 outer iterations: no early stop.
-    let p = RegistrationParams {
-        iterations: 10,
-        move_panel,
-        energy_threshold: 0.0,
-        step_tolerance: 0.0,
-        ..Default::default()
-    };
+    let (g, design, mold, p) = fixture::problem(move_panel);
     let mut reg = Registrar::new();
     reg.register(&g, &mold, Some(&design), &p).unwrap();
     let mut best: Option<(f64, PanelFit)> = None;
