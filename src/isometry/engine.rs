@@ -20,7 +20,12 @@
 //! [`Solver`] keeps a few patterns between calls, so outer-loop drivers
 //! (Algorithm 1) and panels of the same size pay for them once.
 //! Factorization and solve run with `Par::Seq`: parallelism belongs across
-//! panels, and the result is then independent of the thread count.
+//! panels, and the result is then independent of the thread count. A driver
+//! on a quad grid says where the vertices live ([`GridVars`]): AMD then
+//! orders the vertex graph, or [`Solver::set_grid_nested_dissection`] gives
+//! a nested-dissection order, and [`Coupling::Faces`] majorizes couplings of
+//! vertices that share no face (exact gradient, sparser normal matrix). The
+//! last trial point of a call is evaluated without its Jacobian.
 //!
 //! Fixed variables are removed from the system (their Jacobian entries are
 //! dropped). A non-positive pivot (a numerically singular system) is treated
@@ -56,6 +61,15 @@ pub struct Options {
     /// pattern) instead of `μ0`, so that a driver's sequence of calls behaves
     /// like one LM run: `μ` keeps falling as the iterate converges.
     pub continue_damping: bool,
+    /// Keep `μ ≥ c·max_k |w_k r_k|` at the start of a call (0 = off). The
+    /// Gauss–Newton model drops `Σ w_k r_k ∇²r_k`, which for the quadratic
+    /// residuals of (1) is of the size of the weighted residuals: at a
+    /// minimum that keeps a residual, a smaller damping overshoots and the
+    /// step is rejected (a damping tied to the residual is Fan & Yuan's
+    /// choice for LM, 2005). Far from the minimum it only slows the descent
+    /// (measured: the mapping's L-err after 10 rounds 5e-2 instead of
+    /// 4.7e-4), so drivers turn it on once their energy has stalled.
+    pub residual_damping: f64,
 }
 
 impl Default for Options {
@@ -67,6 +81,7 @@ impl Default for Options {
             gradient_tolerance: 1e-30,
             step_tolerance: 1e-15,
             continue_damping: false,
+            residual_damping: 0.0,
         }
     }
 }
@@ -807,6 +822,11 @@ impl Solver {
         self.opts = opts;
     }
 
+    /// [`Options::residual_damping`] of [`Solver::step`].
+    pub fn set_residual_damping(&mut self, c: f64) {
+        self.opts.residual_damping = c;
+    }
+
     /// Eliminate variables in this order (full variable indices; missing
     /// ones go last) instead of AMD's. Drops the current pattern.
     pub fn set_ordering(&mut self, order: Option<Vec<usize>>) {
@@ -1019,6 +1039,16 @@ impl Solver {
         if let (true, false, Some(m)) = (o.continue_damping, rebuild, self.last_mu) {
             // Never below what round-off allows relative to the matrix.
             mu = m.max(1e-3 * f64::EPSILON * max_diag);
+        }
+        if o.residual_damping > 0.0 {
+            let wr = self
+                .rows
+                .res
+                .iter()
+                .zip(&self.row_w)
+                .map(|(r, w)| (w * r).abs())
+                .fold(0.0f64, f64::max);
+            mu = mu.max(o.residual_damping * wr);
         }
         let mut nu = 2.0f64;
 

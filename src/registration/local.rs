@@ -755,6 +755,8 @@ fn algorithm1(
     let mut panel_feet_found = false;
     let mut last_moved = f64::INFINITY;
     let mut last_energy = f64::INFINITY;
+    // The energy changed by less than `ENERGY_PLATEAU` in the last round.
+    let mut stalled = false;
     while iterations < p.iterations {
         // Closest points v* on the mold for M'.
         let tc = Instant::now();
@@ -858,6 +860,11 @@ fn algorithm1(
         }
         before.copy_from_slice(&x);
         let solver = registrar.solver(rows, cols, phase, faired);
+        if layout != Layout::Scale {
+            // At the stationary point the Gauss–Newton model overshoots by
+            // about the residual (see `Options::residual_damping`).
+            solver.set_residual_damping(if stalled { 1.0 } else { 0.0 });
+        }
         let rep = solver.step(&list, &mut x)?;
         timing.engine.add(&rep.timing);
         if energy.is_empty() {
@@ -889,7 +896,8 @@ fn algorithm1(
                 && (p.close_panel_decay >= 1.0
                     || at_or_below(lp, p.close_panel_floor)
                     || (panel_tolerance.is_some() && panel_within)));
-        let plateau = p.step_tolerance > 0.0 && (last_energy - e).abs() <= ENERGY_PLATEAU * e;
+        stalled = (last_energy - e).abs() <= ENERGY_PLATEAU * e;
+        let plateau = p.step_tolerance > 0.0 && stalled;
         last_energy = e;
         if e <= p.energy_threshold
             || (fair_settled && panel_settled && (moved <= p.step_tolerance || plateau))
