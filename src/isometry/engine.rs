@@ -283,12 +283,13 @@ struct Structure {
     /// Per Jacobian entry: position in its group's union, or `NONE` if fixed.
     ent_local: Vec<u32>,
     /// Row `k`'s distinct free columns as sorted positions in its group's
-    /// union: `row_loc[row_loc_ptr[k]..row_loc_ptr[k + 1]]` (the outer
+    /// union: `row_loc[row_loc_at[k].0..row_loc_at[k].1]` (the outer
     /// product of a row touches only these).
     row_loc: Vec<u8>,
-    row_loc_ptr: Vec<usize>,
-    /// Group `g` owns rows `grp_row[g]..grp_row[g+1]`, union columns
-    /// `union_col[grp_col[g]..grp_col[g+1]]`, slots from `grp_slot[g]`.
+    row_loc_at: Vec<(usize, usize)>,
+    /// Group `g` owns rows `grp_rows[grp_row[g]..grp_row[g+1]]`, union
+    /// columns `union_col[grp_col[g]..grp_col[g+1]]`, slots from `grp_slot[g]`.
+    grp_rows: Vec<u32>,
     grp_row: Vec<usize>,
     grp_col: Vec<usize>,
     grp_slot: Vec<usize>,
@@ -301,6 +302,17 @@ struct Structure {
     /// Slots with the `DECOUPLED` bit index this table: the diagonal slots
     /// of the pair's two variables, which receive `|h_pq|` each.
     decoupled: Vec<(u32, u32)>,
+}
+
+/// `a ⊆ b` for sorted, deduplicated lists.
+fn is_subset(a: &[u32], b: &[u32]) -> bool {
+    let mut j = 0;
+    a.iter().all(|x| {
+        while j < b.len() && b[j] < *x {
+            j += 1;
+        }
+        j < b.len() && b[j] == *x
+    })
 }
 
 /// Marks a slot of a decoupled pair (see [`Coupling`]).
@@ -329,13 +341,8 @@ impl Structure {
             d.dedup();
             rcols.push(d);
         }
-        // Greedy grouping with a short lookahead.
-        let mut grp_row = vec![0];
-        let mut grp_col = vec![0];
-        let mut union_col: Vec<u32> = Vec::new();
-        let mut ent_local = vec![NONE; rows.cols.len()];
-        let mut row_loc: Vec<u8> = Vec::new();
-        let mut row_loc_ptr = vec![0usize];
+        // Greedy grouping of consecutive rows with a short lookahead.
+        let mut runs: Vec<(usize, usize, Vec<u32>)> = Vec::new();
         let mut k = 0;
         let mut uni: Vec<u32> = Vec::new();
         while k < n_rows {
@@ -359,34 +366,72 @@ impl Structure {
                     best = e;
                 }
             }
-            let start = union_col.len();
-            for r in &rcols[k..=best] {
-                union_col.extend_from_slice(r);
-            }
-            union_col[start..].sort_unstable();
-            let mut u: Vec<u32> = union_col[start..].to_vec();
+            let mut u: Vec<u32> = rcols[k..=best].concat();
+            u.sort_unstable();
             u.dedup();
-            union_col.truncate(start);
-            union_col.extend_from_slice(&u);
-            for row in k..=best {
-                for e in rows.ptr[row]..rows.ptr[row + 1] {
-                    let c = reduced[rows.cols[e]];
-                    if c != NONE {
-                        ent_local[e] = u.binary_search(&c).expect("column in union") as u32;
-                    }
-                }
-                let start = row_loc.len();
-                row_loc.extend(
-                    rcols[row]
-                        .iter()
-                        .map(|c| u.binary_search(c).expect("column in union") as u8),
-                );
-                row_loc_ptr.push(row_loc.len());
-                debug_assert!(row_loc[start..].windows(2).all(|w| w[0] < w[1]));
-            }
-            grp_row.push(best + 1);
-            grp_col.push(union_col.len());
+            runs.push((k, best + 1, u));
             k = best + 1;
+        }
+        // Runs whose columns all lie in an earlier group's union join that
+        // group (e.g. a face's orthogonality rows join its isometry rows,
+        // a vertex triple's plain-fairness rows its tangential ones): one
+        // dense block and one scatter instead of two.
+        let mut hosts_of: std::collections::HashMap<u32, Vec<usize>> =
+            std::collections::HashMap::new();
+        let mut members: Vec<Vec<usize>> = Vec::new(); // group → its runs
+        let mut unions: Vec<Vec<u32>> = Vec::new();
+        for (r, (_, _, u)) in runs.iter().enumerate() {
+            let host = u.first().and_then(|c| {
+                hosts_of.get(c).and_then(|hs| {
+                    hs.iter()
+                        .copied()
+                        .filter(|&h| is_subset(u, &unions[h]))
+                        .min_by_key(|&h| unions[h].len())
+                })
+            });
+            match host {
+                Some(h) => members[h].push(r),
+                None => {
+                    let g = unions.len();
+                    for &c in u {
+                        hosts_of.entry(c).or_default().push(g);
+                    }
+                    unions.push(u.clone());
+                    members.push(vec![r]);
+                }
+            }
+        }
+        drop(hosts_of);
+        let mut grp_rows: Vec<u32> = Vec::with_capacity(n_rows);
+        let mut grp_row = vec![0];
+        let mut grp_col = vec![0];
+        let mut union_col: Vec<u32> = Vec::new();
+        let mut ent_local = vec![NONE; rows.cols.len()];
+        let mut row_loc: Vec<u8> = vec![0; 0];
+        let mut row_loc_at = vec![(0usize, 0usize); n_rows];
+        for (u, runs_of) in unions.iter().zip(&members) {
+            for &r in runs_of {
+                let (r0, r1, _) = runs[r];
+                for row in r0..r1 {
+                    grp_rows.push(row as u32);
+                    for e in rows.ptr[row]..rows.ptr[row + 1] {
+                        let c = reduced[rows.cols[e]];
+                        if c != NONE {
+                            ent_local[e] = u.binary_search(&c).expect("column in union") as u32;
+                        }
+                    }
+                    let start = row_loc.len();
+                    row_loc.extend(
+                        rcols[row]
+                            .iter()
+                            .map(|c| u.binary_search(c).expect("column in union") as u8),
+                    );
+                    row_loc_at[row] = (start, row_loc.len());
+                }
+            }
+            grp_row.push(grp_rows.len());
+            union_col.extend_from_slice(u);
+            grp_col.push(union_col.len());
         }
         drop(rcols);
         let n_groups = grp_row.len() - 1;
@@ -447,7 +492,8 @@ impl Structure {
         Ok(Structure {
             ent_local,
             row_loc,
-            row_loc_ptr,
+            row_loc_at,
+            grp_rows,
             grp_row,
             grp_col,
             grp_slot,
@@ -484,13 +530,15 @@ impl Structure {
             h[..nh].iter_mut().for_each(|v| *v = 0.0);
             // `gl` is all zeros between rows (each row clears what it set).
             let mut any = false;
-            let (r0, r1) = (self.grp_row[grp], self.grp_row[grp + 1]);
-            for (row, &w) in weights.iter().enumerate().take(r1).skip(r0) {
+            for &row in &self.grp_rows[self.grp_row[grp]..self.grp_row[grp + 1]] {
+                let row = row as usize;
+                let w = weights[row];
                 if w == 0.0 {
                     continue;
                 }
                 any = true;
-                let loc = &self.row_loc[self.row_loc_ptr[row]..self.row_loc_ptr[row + 1]];
+                let (l0, l1) = self.row_loc_at[row];
+                let loc = &self.row_loc[l0..l1];
                 for e in rows.ptr[row]..rows.ptr[row + 1] {
                     let l = self.ent_local[e];
                     if l != NONE {
