@@ -21,11 +21,11 @@
 //! (Algorithm 1) and panels of the same size pay for them once.
 //! Factorization and solve run with `Par::Seq`: parallelism belongs across
 //! panels, and the result is then independent of the thread count. A driver
-//! on a quad grid says where the vertices live ([`GridVars`]): AMD then
-//! orders the vertex graph, or [`Solver::set_grid_nested_dissection`] gives
-//! a nested-dissection order, and [`Coupling::Faces`] majorizes couplings of
-//! vertices that share no face (exact gradient, sparser normal matrix). The
-//! last trial point of a call is evaluated without its Jacobian.
+//! on a quad grid may say where the vertices live ([`GridVars`]):
+//! [`Solver::set_grid_nested_dissection`] then gives a nested-dissection
+//! order, and [`Coupling::Faces`] majorizes couplings of vertices that share
+//! no face (exact gradient, sparser normal matrix). The last trial point of
+//! a call is evaluated without its Jacobian.
 //!
 //! Fixed variables are removed from the system (their Jacobian entries are
 //! dropped). A non-positive pivot (a numerically singular system) is treated
@@ -173,11 +173,9 @@ const NONE: u32 = u32::MAX;
 /// Where the vertices of a `rows × cols` grid live in the variable vector:
 /// block `(offset, stride)` gives vertex `k` the variables
 /// `offset + stride·k .. offset + stride·(k+1)` (e.g. the coordinates of
-/// `M'`, or one normal offset per vertex of `M`). AMD then orders the vertex
-/// graph (all blocks' variables of vertex `k` form one node), which sees the
-/// vertex structure that per-coordinate terms (plain fairness) hide from a
-/// scalar ordering: on registration's patterns the factor shrinks 4–12%.
-/// With [`Coupling::Faces`] the engine also knows which vertices share a face.
+/// `M'`, or one normal offset per vertex of `M`). It gives the engine a
+/// nested-dissection order ([`Solver::set_grid_nested_dissection`]) and
+/// tells [`Coupling::Faces`] which vertices share a face.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GridVars {
     pub rows: usize,
@@ -202,11 +200,6 @@ impl GridVars {
             .iter()
             .find(|&&(o, s)| v >= o && v < o + s * n)
             .map(|&(o, s)| (v - o) / s)
-    }
-
-    /// Ordering node of variable `v` (`n_vars + v` outside the grid).
-    fn node(&self, v: usize, n_vars: usize) -> usize {
-        self.vertex(v).unwrap_or(n_vars + v)
     }
 
     fn share_face(&self, a: usize, b: usize) -> bool {
@@ -265,9 +258,12 @@ impl Layout<'_> {
 
 /// Rows are grouped for assembly: a run of consecutive rows whose free
 /// columns are all columns of one of its rows (e.g. the three residuals of
-/// one face, or the three coordinates of one tangential-fairness triple).
-/// A group accumulates its dense block `Σ w g gᵀ` locally and scatters it
-/// once, so the pattern is unchanged and the scatter traffic drops.
+/// one face, or the three coordinates of one tangential-fairness triple),
+/// and later runs whose columns all lie in such a group's union (the same
+/// face's orthogonality rows). A group accumulates its dense block
+/// `Σ w g gᵀ` locally and scatters it once, so the pattern is unchanged and
+/// the scatter traffic drops; each row's outer product touches only its
+/// own columns of the union.
 const GROUP_LOOKAHEAD: usize = 8;
 const GROUP_MAX_COLS: usize = 32;
 
@@ -320,12 +316,12 @@ const DECOUPLED: u32 = 1 << 31;
 
 impl Structure {
     /// `full[c]`: the full variable of numbered free variable `c`, for the
-    /// coupling rule.
+    /// layout's coupling rule.
     fn build(
         rows: &Rows,
         reduced: &[u32],
         n_free: usize,
-        coupling: &Layout,
+        layout: &Layout,
         full: &[usize],
     ) -> Result<Structure> {
         let n_rows = rows.len();
@@ -407,7 +403,7 @@ impl Structure {
         let mut grp_col = vec![0];
         let mut union_col: Vec<u32> = Vec::new();
         let mut ent_local = vec![NONE; rows.cols.len()];
-        let mut row_loc: Vec<u8> = vec![0; 0];
+        let mut row_loc: Vec<u8> = Vec::new();
         let mut row_loc_at = vec![(0usize, 0usize); n_rows];
         for (u, runs_of) in unions.iter().zip(&members) {
             for &r in runs_of {
@@ -443,7 +439,7 @@ impl Structure {
             for p in 0..u.len() {
                 for &q in &u[..=p] {
                     // u is sorted: u[p] ≥ q.
-                    if coupling.keeps(full[u[p] as usize], full[q as usize]) {
+                    if layout.keeps(full[u[p] as usize], full[q as usize]) {
                         col_rows[q as usize].push(u[p] as usize);
                     }
                 }
@@ -478,7 +474,7 @@ impl Structure {
             for p in 0..u.len() {
                 for &q in &u[..=p] {
                     let (a, b) = (u[p] as usize, q as usize);
-                    if coupling.keeps(full[a], full[b]) {
+                    if layout.keeps(full[a], full[b]) {
                         slots.push(find(a, b));
                     } else {
                         slots.push(DECOUPLED | decoupled.len() as u32);
@@ -603,7 +599,7 @@ impl Pattern {
         rows: &Rows,
         fixed: &[bool],
         order: Option<&[usize]>,
-        coupling: &Layout,
+        layout: &Layout,
     ) -> Result<Pattern> {
         let n_vars = fixed.len();
         let mut natural = vec![NONE; n_vars];
@@ -633,11 +629,21 @@ impl Pattern {
                 fwd
             }
             None => {
-                let st = Structure::build(rows, &natural, n_free, coupling, &natural_full)?;
-                match coupling.grid {
-                    Some(g) => node_amd(&st, n_free, |f| g.node(natural_full[f], n_vars))?,
-                    None => node_amd(&st, n_free, |f| f)?,
-                }
+                let st = Structure::build(rows, &natural, n_free, layout, &natural_full)?;
+                let mut fwd = vec![0u32; n_free];
+                let mut inv = vec![0u32; n_free];
+                let nnz = st.row_idx.len();
+                let mut mem =
+                    MemBuffer::new(faer::sparse::linalg::amd::order_scratch::<u32>(n_free, nnz));
+                faer::sparse::linalg::amd::order(
+                    &mut fwd,
+                    &mut inv,
+                    st.symbolic(n_free),
+                    faer::sparse::linalg::amd::Control::default(),
+                    MemStack::new(&mut mem),
+                )
+                .map_err(|e| Error::Numerical(format!("AMD ordering failed: {e:?}")))?;
+                fwd.into_iter().map(|f| f as usize).collect()
             }
         };
         let mut inv = vec![0u32; n_free];
@@ -654,7 +660,7 @@ impl Pattern {
                 free[r as usize] = v;
             }
         }
-        let st = Structure::build(rows, &reduced, n_free, coupling, &free)?;
+        let st = Structure::build(rows, &reduced, n_free, layout, &free)?;
         // Validate the pattern once; per-iteration views skip the checks.
         let _ =
             SymbolicSparseColMatRef::new_checked(n_free, n_free, &st.col_ptr, None, &st.row_idx);
@@ -690,7 +696,7 @@ impl Pattern {
         Ok(Pattern {
             key_ptr: rows.ptr.clone(),
             key_cols: rows.cols.clone(),
-            coupling: coupling.coupling,
+            coupling: layout.coupling,
             free,
             l_values: vec![0.0; symbolic.len_val()],
             mem: MemBuffer::new(req),
@@ -698,62 +704,6 @@ impl Pattern {
             symbolic,
         })
     }
-}
-
-/// AMD on the graph of nodes (e.g. grid vertices, each owning its
-/// coordinates), expanded to the variables node by node. Variables of one
-/// node are indistinguishable to elimination once any of them couples, so
-/// ordering the smaller node graph loses nothing and sees the vertex
-/// structure that per-coordinate terms (plain fairness) hide from AMD.
-fn node_amd(st: &Structure, n: usize, node: impl Fn(usize) -> usize) -> Result<Vec<usize>> {
-    // Dense node numbering in order of first appearance.
-    let mut id: std::collections::HashMap<usize, u32> = std::collections::HashMap::new();
-    let var_node: Vec<u32> = (0..n)
-        .map(|f| {
-            let k = id.len() as u32;
-            *id.entry(node(f)).or_insert(k)
-        })
-        .collect();
-    let nn = id.len();
-    let mut adj: Vec<Vec<u32>> = vec![Vec::new(); nn];
-    for c in 0..n {
-        for &r in &st.row_idx[st.col_ptr[c] as usize..st.col_ptr[c + 1] as usize] {
-            let (a, b) = (var_node[r as usize], var_node[c]);
-            let (hi, lo) = if a >= b { (a, b) } else { (b, a) };
-            adj[lo as usize].push(hi);
-        }
-    }
-    let mut col_ptr = vec![0u32];
-    let mut row_idx = Vec::new();
-    for (k, list) in adj.iter_mut().enumerate() {
-        list.push(k as u32);
-        list.sort_unstable();
-        list.dedup();
-        row_idx.extend_from_slice(list);
-        col_ptr.push(row_idx.len() as u32);
-    }
-    let mut fwd = vec![0u32; nn];
-    let mut inv = vec![0u32; nn];
-    let mut mem = MemBuffer::new(faer::sparse::linalg::amd::order_scratch::<u32>(
-        nn,
-        row_idx.len(),
-    ));
-    faer::sparse::linalg::amd::order(
-        &mut fwd,
-        &mut inv,
-        SymbolicSparseColMatRef::new_checked(nn, nn, &col_ptr, None, &row_idx),
-        faer::sparse::linalg::amd::Control::default(),
-        MemStack::new(&mut mem),
-    )
-    .map_err(|e| Error::Numerical(format!("AMD ordering failed: {e:?}")))?;
-    let mut members: Vec<Vec<usize>> = vec![Vec::new(); nn];
-    for (f, &k) in var_node.iter().enumerate() {
-        members[k as usize].push(f);
-    }
-    Ok(fwd
-        .iter()
-        .flat_map(|&k| members[k as usize].clone())
-        .collect())
 }
 
 /// The CSC pattern of the transpose of an `n × n` CSC pattern.
@@ -882,8 +832,9 @@ impl Solver {
         self.patterns.clear();
     }
 
-    /// Tell the engine where grid vertices live (see [`GridVars`]): AMD
-    /// then orders the vertex graph. Drops the patterns if it changed.
+    /// Tell the engine where grid vertices live (see [`GridVars`]), for
+    /// [`Solver::set_grid_nested_dissection`] and [`Coupling::Faces`].
+    /// Drops the patterns if it changed.
     pub fn set_grid(&mut self, grid: Option<GridVars>) {
         if grid != self.grid {
             self.grid = grid;

@@ -30,7 +30,7 @@
 //! so the weights mean the same for every panel size.
 
 use crate::error::{Error, Result};
-use crate::isometry::engine::{GridVars, Options, Report, Solver};
+use crate::isometry::engine::{Options, Report, Solver};
 use crate::isometry::terms::close::PointTerm;
 use crate::isometry::terms::fair::FairTerm;
 use crate::isometry::terms::iso::IsoTerm;
@@ -160,7 +160,6 @@ pub fn isometric_map_with(
         *solver = Solver::new(3 * n, &[]);
     }
     solver.set_fixed(&fixed_vars(fixed));
-    solver.set_grid(Some(GridVars::coords(reference.rows, reference.cols, 0)));
     solver.reset_damping();
 
     let norm = if o.normalize {

@@ -142,6 +142,12 @@ impl PlacedMold {
         PlacedMold { mold, placement }
     }
 
+    /// The mold scaled by `s` about its own origin (the sphere's centre, a
+    /// point of the pseudosphere's axis), in the same placement.
+    pub fn resized(&self, s: f64) -> PlacedMold {
+        PlacedMold::new(self.mold.scaled(s), self.placement)
+    }
+
     /// Closest point, normal and signed distance in world coordinates.
     pub fn closest(&self, p: &Vec3) -> MoldFoot {
         let q = self.placement.inverse_transform_point(&Point3::from(*p));

@@ -364,8 +364,8 @@ impl Registrar {
                 // majorized below): a nested-dissection order with
                 // one-line separators. Measured against AMD (10 iterations,
                 // 32×32): panel fixed 29.9 → 27.7 ms, panel free
-                // 51 → 47 ms; it has fewer factor entries on M' alone
-                // (173k vs 219k), 4% more on [M' | h], but larger supernodes.
+                // 51 → 47 ms, with about as many factor entries (222k vs
+                // 219k on M', 377k vs 378k on [M' | h]) in larger supernodes.
                 s.set_grid_nested_dissection(1);
                 if layout == Layout::Scale {
                     // The mold's size is a shallow valley: one size step
@@ -531,7 +531,7 @@ impl Registrar {
         // K = κ² of the paper for M' isometric to M on the mold of size s.
         let k_norm = mold_n.mold.gaussian_curvature() / (s * s);
         let k_model = k_norm / (nz.scale * nz.scale);
-        let mold_fit = PlacedMold::new(mold_n.mold.scaled(s), mold_n.placement).denormalized(&nz);
+        let mold_fit = mold_n.resized(s).denormalized(&nz);
         let mp = out.mp.map(|q| nz.inverse(q));
         let zero = |_: &Vec3| 0.0;
         let metrics = fit_metrics(panel, &mp, &mold_fit, &zero, out.iterations, out.converged);
@@ -767,7 +767,7 @@ fn algorithm1(
         } else {
             1.0
         };
-        let cur_mold = PlacedMold::new(mold.mold.scaled(s_mold), mold.placement);
+        let cur_mold = mold.resized(s_mold);
         close_mold.set_feet_at(
             (0..n)
                 .map(|k| {
