@@ -192,3 +192,92 @@ fn residuals_only_buffers_keep_the_residuals() {
     assert!(res.cols.is_empty() && res.vals.is_empty());
     assert_eq!(res.len(), full.len());
 }
+
+/// A flat 12×12 reference pulled towards a spherical cap it cannot be
+/// isometric to: the minimum keeps a residual (the setting of a settled
+/// registration, where the damping sits at its residual floor).
+fn conflicted() -> (Grid, Vec<(usize, Vec3)>) {
+    let n = 12;
+    let m = Grid::from_fn(n, n, (0.0, 1.0), (0.0, 1.0), |u, v| Vec3::new(u, v, 0.0));
+    let cap = m.map(|p| {
+        let (u, v) = (p.x - 0.5, p.y - 0.5);
+        Vec3::new(p.x, p.y, 0.3 * (1.0 - u * u - v * v))
+    });
+    (m, cap.pts.iter().copied().enumerate().collect())
+}
+
+/// 25 single steps of a driver (`Solver::step`) with the damping's
+/// residual floor on; `reuse` is `Options::reuse_factor`.
+fn settle(reuse: f64) -> (Vec<f64>, f64, usize, usize) {
+    let (m, targets) = conflicted();
+    let iso = IsoTerm::to_reference(&m, 0);
+    let close = PointTerm::new(targets, 0);
+    let terms = [Weighted::new(1.0, &iso), Weighted::new(0.1, &close)];
+    let mut s = Solver::new(3 * m.vertex_count(), &[]);
+    s.set_options(Options {
+        residual_damping: 1.0,
+        reuse_factor: reuse,
+        ..Default::default()
+    });
+    let mut x = m.to_flat();
+    let (mut energy, mut factorizations, mut reused) = (f64::NAN, 0, 0);
+    for _ in 0..25 {
+        let r = s.step(&terms, &mut x).unwrap();
+        energy = *r.energy.last().unwrap();
+        factorizations += r.timing.factorizations;
+        reused += r.timing.reused;
+    }
+    (x, energy, factorizations, reused)
+}
+
+#[test]
+fn a_settled_run_reuses_its_factorization_and_reaches_the_same_minimum() {
+    let (xa, ea, fa, ra) = settle(Options::default().reuse_factor);
+    let (xb, eb, fb, rb) = settle(0.0);
+    eprintln!("reuse: E {ea:.12e}, {fa} factorizations, {ra} reused; never: E {eb:.12e}, {fb}");
+    assert_eq!(rb, 0);
+    assert!(ra >= 5, "only {ra} of 25 steps reused a factorization");
+    assert!(fa + 5 <= fb, "{fa} factorizations with reuse, {fb} without");
+    assert!((ea - eb).abs() <= 1e-9 * eb, "energies {ea:e} vs {eb:e}");
+    let d = xa
+        .iter()
+        .zip(&xb)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(d < 1e-7, "minimizers differ by {d:e}");
+}
+
+#[test]
+fn a_new_run_never_reuses_an_earlier_factorization() {
+    // Two problems whose normal matrices differ by far less than the reuse
+    // tolerance: the second `minimize` must still factor afresh, or its
+    // result would depend on what the solver solved before (thread count).
+    let (m, targets) = conflicted();
+    let shifted: Vec<(usize, Vec3)> = targets
+        .iter()
+        .map(|(k, p)| (*k, p + Vec3::new(1e-9, 0.0, 0.0)))
+        .collect();
+    let iso = IsoTerm::to_reference(&m, 0);
+    let (c1, c2) = (PointTerm::new(targets, 0), PointTerm::new(shifted, 0));
+    let solve = |s: &mut Solver, close: &PointTerm, steps: usize| {
+        let terms = [Weighted::new(1.0, &iso), Weighted::new(0.1, close)];
+        let mut x = m.to_flat();
+        let o = Options {
+            max_iterations: steps,
+            ..Default::default()
+        };
+        let r = s.minimize(&terms, &mut x, &o).unwrap();
+        (
+            x.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            r.timing.reused,
+        )
+    };
+    // One step leaves the factor of the start point at the starting
+    // damping: exactly what the second run's first step would factor.
+    let mut used = Solver::new(3 * m.vertex_count(), &[]);
+    solve(&mut used, &c1, 1);
+    let (after, reused) = solve(&mut used, &c2, 6);
+    let (fresh, _) = solve(&mut Solver::new(3 * m.vertex_count(), &[]), &c2, 6);
+    assert_eq!(reused, 0);
+    assert_eq!(after, fresh);
+}

@@ -25,7 +25,11 @@
 //! [`Solver::set_grid_nested_dissection`] then gives a nested-dissection
 //! order, and [`Coupling::Faces`] majorizes couplings of vertices that share
 //! no face (exact gradient, sparser normal matrix). The last trial point of
-//! a call is evaluated without its Jacobian.
+//! a call is evaluated without its Jacobian. Within one LM run (a driver's
+//! sequence of [`Solver::step`]s), a factorization is reused while the
+//! damped matrix and `μ` have not moved ([`Options::reuse_factor`]): near a
+//! stationary point that saves whole factorizations for the price of a
+//! matrix comparison.
 //!
 //! Fixed variables are removed from the system (their Jacobian entries are
 //! dropped). A non-positive pivot (a numerically singular system) is treated
@@ -70,6 +74,18 @@ pub struct Options {
     /// (measured: the mapping's L-err after 10 rounds 5e-2 instead of
     /// 4.7e-4), so drivers turn it on once their energy has stalled.
     pub residual_damping: f64,
+    /// Reuse the last numeric factorization of the same pattern while the
+    /// damped normal matrix `JᵀWJ + μI` differs from the factored one by at
+    /// most this, relative, in the Frobenius norm (0 = refactor every
+    /// step). Near a stationary point the matrix barely changes from step
+    /// to step (measured on registration's last rounds: 1e-5 to 1e-6), and
+    /// a refactorization costs ten triangular solves. The step then solves
+    /// the factored system with the exact gradient `JᵀWr`; its predicted
+    /// decrease is taken from the current Gauss–Newton model, so the gain
+    /// ratio judges it as any other step, and a rejected reused step is
+    /// retried with a fresh factorization at the same `μ` (never worse than
+    /// not reusing, save one solve).
+    pub reuse_factor: f64,
 }
 
 impl Default for Options {
@@ -82,6 +98,7 @@ impl Default for Options {
             step_tolerance: 1e-15,
             continue_damping: false,
             residual_damping: 0.0,
+            reuse_factor: REUSE_FACTOR,
         }
     }
 }
@@ -99,6 +116,8 @@ pub struct Timing {
     pub symbolic: Duration,
     /// Number of numeric factorizations performed.
     pub factorizations: usize,
+    /// Steps solved with an earlier factorization ([`Options::reuse_factor`]).
+    pub reused: usize,
     /// Number of term evaluations (linearizations) performed.
     pub evaluations: usize,
 }
@@ -111,6 +130,7 @@ impl Timing {
         self.solve += o.solve;
         self.symbolic += o.symbolic;
         self.factorizations += o.factorizations;
+        self.reused += o.reused;
         self.evaluations += o.evaluations;
     }
 
@@ -267,6 +287,22 @@ impl Layout<'_> {
 const GROUP_LOOKAHEAD: usize = 8;
 const GROUP_MAX_COLS: usize = 32;
 
+/// Default of [`Options::reuse_factor`]: far above the step-to-step change
+/// of registration's settled rounds (≤ 1.3e-5), far below that of a mapping
+/// whose shape is still forming (≥ 9e-3), where a stale factor would only
+/// cost rejected steps.
+const REUSE_FACTOR: f64 = 1e-4;
+
+/// A reused factorization's damping may differ from the step's `μ` by at
+/// most this fraction. The Frobenius norm does not see `μ` where it
+/// matters, in the near-null space of `JᵀWJ` that the damping governs:
+/// there a step at a stale, 3× larger `μ` creeps (measured on a wave-roof
+/// panel: the energy stalled 1% above the fresh run's and the panel missed
+/// convergence). LM moves `μ` by factors of 1/3 to 2, so this admits only
+/// rounds where the damping holds still, e.g. at the residual floor of
+/// [`Options::residual_damping`].
+const REUSE_DAMPING: f64 = 0.1;
+
 /// How many patterns a solver keeps.
 const MAX_PATTERNS: usize = 4;
 
@@ -278,11 +314,6 @@ const RELAX: &[(usize, f64)] = &[(4, 1.0), (16, 0.8), (48, 0.1), (usize::MAX, 0.
 struct Structure {
     /// Per Jacobian entry: position in its group's union, or `NONE` if fixed.
     ent_local: Vec<u32>,
-    /// Row `k`'s distinct free columns as sorted positions in its group's
-    /// union: `row_loc[row_loc_at[k].0..row_loc_at[k].1]` (the outer
-    /// product of a row touches only these).
-    row_loc: Vec<u8>,
-    row_loc_at: Vec<(usize, usize)>,
     /// Group `g` owns rows `grp_rows[grp_row[g]..grp_row[g+1]]`, union
     /// columns `union_col[grp_col[g]..grp_col[g+1]]`, slots from `grp_slot[g]`.
     grp_rows: Vec<u32>,
@@ -403,8 +434,6 @@ impl Structure {
         let mut grp_col = vec![0];
         let mut union_col: Vec<u32> = Vec::new();
         let mut ent_local = vec![NONE; rows.cols.len()];
-        let mut row_loc: Vec<u8> = Vec::new();
-        let mut row_loc_at = vec![(0usize, 0usize); n_rows];
         for (u, runs_of) in unions.iter().zip(&members) {
             for &r in runs_of {
                 let (r0, r1, _) = runs[r];
@@ -416,13 +445,6 @@ impl Structure {
                             ent_local[e] = u.binary_search(&c).expect("column in union") as u32;
                         }
                     }
-                    let start = row_loc.len();
-                    row_loc.extend(
-                        rcols[row]
-                            .iter()
-                            .map(|c| u.binary_search(c).expect("column in union") as u8),
-                    );
-                    row_loc_at[row] = (start, row_loc.len());
                 }
             }
             grp_row.push(grp_rows.len());
@@ -487,8 +509,6 @@ impl Structure {
         let diag_slot = (0..n_free).map(|c| find(c, c) as usize).collect();
         Ok(Structure {
             ent_local,
-            row_loc,
-            row_loc_at,
             grp_rows,
             grp_row,
             grp_col,
@@ -510,21 +530,43 @@ impl Structure {
         unsafe { SymbolicSparseColMatRef::new_unchecked(n, n, &self.col_ptr, None, &self.row_idx) }
     }
 
+    /// `y = A x` for the symmetric `A` whose lower triangle `a` holds.
+    fn lower_times(&self, a: &[f64], x: &[f64], y: &mut [f64]) {
+        y.iter_mut().for_each(|v| *v = 0.0);
+        for j in 0..x.len() {
+            let (xj, mut yj) = (x[j], 0.0);
+            for s in self.col_ptr[j] as usize..self.col_ptr[j + 1] as usize {
+                let i = self.row_idx[s] as usize;
+                let v = a[s];
+                if i == j {
+                    yj += v * xj;
+                } else {
+                    yj += v * x[i];
+                    y[i] += v * xj;
+                }
+            }
+            y[j] += yj;
+        }
+    }
+
     /// Scatter-add `JᵀWJ` into `a` and `JᵀWr` into `g` (both zeroed first).
+    ///
+    /// Each group's rows are gathered into a dense `m × u` block `G` over
+    /// the group's union of columns; `GᵀWG` is formed by a small dense kernel
+    /// ([`group_block`]) and its lower triangle scattered to the group's
+    /// slots.
     fn assemble(&self, rows: &Rows, weights: &[f64], a: &mut [f64], g: &mut [f64]) {
         a.iter_mut().for_each(|v| *v = 0.0);
         g.iter_mut().for_each(|v| *v = 0.0);
-        let mut gl = [0.0f64; GROUP_MAX_COLS];
-        let mut h = [0.0f64; GROUP_MAX_COLS * (GROUP_MAX_COLS + 1) / 2];
+        let mut blk = GroupBlock::new();
+        let kernel = group_kernel();
         for grp in 0..self.grp_row.len() - 1 {
             let cols = &self.union_col[self.grp_col[grp]..self.grp_col[grp + 1]];
             let u = cols.len();
             if u == 0 {
                 continue;
             }
-            let nh = u * (u + 1) / 2;
-            h[..nh].iter_mut().for_each(|v| *v = 0.0);
-            // `gl` is all zeros between rows (each row clears what it set).
+            blk.start(u);
             let mut any = false;
             for &row in &self.grp_rows[self.grp_row[grp]..self.grp_row[grp + 1]] {
                 let row = row as usize;
@@ -533,31 +575,28 @@ impl Structure {
                     continue;
                 }
                 any = true;
-                let (l0, l1) = self.row_loc_at[row];
-                let loc = &self.row_loc[l0..l1];
+                if blk.m == BLOCK_ROWS {
+                    kernel(&mut blk);
+                }
+                let gr = blk.next_row(w, w * rows.res[row]);
                 for e in rows.ptr[row]..rows.ptr[row + 1] {
                     let l = self.ent_local[e];
                     if l != NONE {
-                        gl[l as usize] += rows.vals[e];
+                        gr[l as usize] += rows.vals[e];
                     }
-                }
-                let wr = w * rows.res[row];
-                for (i, &p) in loc.iter().enumerate() {
-                    let p = p as usize;
-                    let wp = w * gl[p];
-                    g[cols[p] as usize] += wr * gl[p];
-                    let tri = p * (p + 1) / 2;
-                    for &q in &loc[..=i] {
-                        h[tri + q as usize] += wp * gl[q as usize];
-                    }
-                }
-                for &p in loc {
-                    gl[p as usize] = 0.0;
                 }
             }
-            if any {
-                let slots = &self.slots[self.grp_slot[grp]..self.grp_slot[grp] + nh];
-                for (&slot, &v) in slots.iter().zip(&h[..nh]) {
+            if !any {
+                continue;
+            }
+            kernel(&mut blk);
+            for (&c, &v) in cols.iter().zip(&blk.gsum[..u]) {
+                g[c as usize] += v;
+            }
+            let mut slots = self.slots[self.grp_slot[grp]..].iter();
+            for p in 0..u {
+                for &v in &blk.h[p * u..=p * u + p] {
+                    let slot = *slots.next().expect("one slot per pair");
                     if slot & DECOUPLED == 0 {
                         a[slot as usize] += v;
                     } else {
@@ -569,6 +608,130 @@ impl Structure {
             }
         }
     }
+}
+
+/// Rows of a [`GroupBlock`] between two kernel calls.
+const BLOCK_ROWS: usize = 16;
+
+/// One row group's Jacobian rows as a dense block over its union of `u`
+/// columns, and the accumulated `h = GᵀWG` (full `u × u`, row-major) and
+/// `gsum = GᵀWr`.
+struct GroupBlock {
+    u: usize,
+    m: usize,
+    g: [f64; BLOCK_ROWS * GROUP_MAX_COLS],
+    w: [f64; BLOCK_ROWS],
+    wr: [f64; BLOCK_ROWS],
+    h: [f64; GROUP_MAX_COLS * GROUP_MAX_COLS],
+    gsum: [f64; GROUP_MAX_COLS],
+}
+
+impl GroupBlock {
+    fn new() -> Box<GroupBlock> {
+        Box::new(GroupBlock {
+            u: 0,
+            m: 0,
+            g: [0.0; BLOCK_ROWS * GROUP_MAX_COLS],
+            w: [0.0; BLOCK_ROWS],
+            wr: [0.0; BLOCK_ROWS],
+            h: [0.0; GROUP_MAX_COLS * GROUP_MAX_COLS],
+            gsum: [0.0; GROUP_MAX_COLS],
+        })
+    }
+
+    fn start(&mut self, u: usize) {
+        self.u = u;
+        self.m = 0;
+        self.h[..u * u].iter_mut().for_each(|v| *v = 0.0);
+        self.gsum[..u].iter_mut().for_each(|v| *v = 0.0);
+    }
+
+    /// A zeroed row of `G` with weight `w` and weighted residual `wr`.
+    fn next_row(&mut self, w: f64, wr: f64) -> &mut [f64] {
+        let (m, u) = (self.m, self.u);
+        self.w[m] = w;
+        self.wr[m] = wr;
+        self.m += 1;
+        let row = &mut self.g[m * u..(m + 1) * u];
+        row.iter_mut().for_each(|v| *v = 0.0);
+        row
+    }
+}
+
+/// `h += GᵀWG`, `gsum += GᵀWr` over the block's rows, which it then empties.
+#[inline(always)]
+fn group_block(b: &mut GroupBlock) {
+    match b.u {
+        3 => block_n::<3>(b),
+        4 => block_n::<4>(b),
+        6 => block_n::<6>(b),
+        9 => block_n::<9>(b),
+        12 => block_n::<12>(b),
+        16 => block_n::<16>(b),
+        _ => block_any(b),
+    }
+    b.m = 0;
+}
+
+/// [`group_block`] for a union of `N` columns: each row `p` of `h` is
+/// accumulated in registers over the block's rows and stored once.
+#[inline(always)]
+fn block_n<const N: usize>(b: &mut GroupBlock) {
+    let m = b.m;
+    for p in 0..N {
+        let mut acc = [0.0f64; N];
+        let mut gp = 0.0;
+        for r in 0..m {
+            let row: &[f64; N] = b.g[r * N..r * N + N].try_into().expect("N columns");
+            let a = b.w[r] * row[p];
+            gp += b.wr[r] * row[p];
+            for q in 0..N {
+                acc[q] += a * row[q];
+            }
+        }
+        b.gsum[p] += gp;
+        let out: &mut [f64; N] = (&mut b.h[p * N..p * N + N]).try_into().expect("N columns");
+        for q in 0..N {
+            out[q] += acc[q];
+        }
+    }
+}
+
+#[inline(always)]
+fn block_any(b: &mut GroupBlock) {
+    let (m, u) = (b.m, b.u);
+    for p in 0..u {
+        for r in 0..m {
+            let row = &b.g[r * u..(r + 1) * u];
+            let a = b.w[r] * row[p];
+            b.gsum[p] += b.wr[r] * row[p];
+            for (hq, &gq) in b.h[p * u..(p + 1) * u].iter_mut().zip(row) {
+                *hq += a * gq;
+            }
+        }
+    }
+}
+
+/// The group kernel for this CPU: [`group_block`] compiled for AVX2 where
+/// the CPU has it (the crate's baseline is SSE2). No fused multiply-adds
+/// are formed either way, so both give the same bits.
+fn group_kernel() -> fn(&mut GroupBlock) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return |b| {
+                // SAFETY: the CPU supports AVX2 (checked above).
+                unsafe { group_block_avx2(b) }
+            };
+        }
+    }
+    |b| group_block(b)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn group_block_avx2(b: &mut GroupBlock) {
+    group_block(b)
 }
 
 /// Everything that depends on one list of term patterns: the elimination
@@ -585,6 +748,10 @@ struct Pattern {
     st: Structure,
     symbolic: SymbolicCholesky<u32>,
     l_values: Vec<f64>,
+    /// The damped matrix `l_values` factors and its damping `μ`, if they
+    /// hold a factorization of this solver's current problem
+    /// ([`Options::reuse_factor`]).
+    factored: Option<(Vec<f64>, f64)>,
     mem: MemBuffer,
 }
 
@@ -699,6 +866,7 @@ impl Pattern {
             coupling: layout.coupling,
             free,
             l_values: vec![0.0; symbolic.len_val()],
+            factored: None,
             mem: MemBuffer::new(req),
             st,
             symbolic,
@@ -751,6 +919,8 @@ pub struct Solver {
     row_w: Vec<f64>,
     jtj: Vec<f64>,
     damped: Vec<f64>,
+    /// `JᵀWJ δ` (the model decrease of a step with a reused factor).
+    jtj_delta: Vec<f64>,
     grad: Vec<f64>,
     delta: Vec<f64>,
     x_trial: Vec<f64>,
@@ -794,6 +964,7 @@ impl Solver {
             row_w: Vec::new(),
             jtj: Vec::new(),
             damped: Vec::new(),
+            jtj_delta: Vec::new(),
             grad: Vec::new(),
             delta: Vec::new(),
             x_trial: Vec::new(),
@@ -930,8 +1101,15 @@ impl Solver {
     }
 
     /// Forget the damping of previous calls (next call starts at `μ0`).
+    ///
+    /// Also forgets the kept factorizations: a driver that resets the
+    /// damping between independent problems (panels) gets results that do
+    /// not depend on the problems solved before.
     pub fn reset_damping(&mut self) {
         self.last_mu = None;
+        for p in &mut self.patterns {
+            p.factored = None;
+        }
     }
 
     /// Iterate LM steps until the energy threshold, a stationary point, or
@@ -1007,12 +1185,18 @@ impl Solver {
                 self.patterns.truncate(MAX_PATTERNS);
             }
         }
+        if !o.continue_damping {
+            // A new LM run: factorizations of earlier runs are not reused
+            // (a result must not depend on what the solver saw before).
+            self.patterns.iter_mut().for_each(|p| p.factored = None);
+        }
         {
             let p = &self.patterns[0];
             self.jtj.resize(p.st.row_idx.len(), 0.0);
             self.damped.resize(p.st.row_idx.len(), 0.0);
             self.grad.resize(p.free.len(), 0.0);
             self.delta.resize(p.free.len(), 0.0);
+            self.jtj_delta.resize(p.free.len(), 0.0);
         }
         t.symbolic += ts.elapsed();
         let nf = self.grad.len();
@@ -1068,12 +1252,21 @@ impl Solver {
                 rep.converged = true;
                 break;
             }
+            // A reused factor gets one chance per linearization.
+            let mut may_reuse = o.reuse_factor > 0.0;
             loop {
-                // Factor JᵀWJ + μI.
+                // Factor JᵀWJ + μI, or keep the factor of a matrix that
+                // differs from it by at most `reuse_factor`.
                 let tf = Instant::now();
-                let factored = self.factor(mu);
-                t.factorization += tf.elapsed();
-                t.factorizations += 1;
+                let reused = may_reuse && self.factor_still_fits(mu, o.reuse_factor);
+                may_reuse = false;
+                let factored = reused || self.factor(mu);
+                if reused {
+                    t.reused += 1;
+                } else {
+                    t.factorization += tf.elapsed();
+                    t.factorizations += 1;
+                }
                 if !factored {
                     rep.rejected += 1;
                     mu *= nu;
@@ -1094,12 +1287,24 @@ impl Solver {
                     rep.converged = true;
                     break 'outer;
                 }
-                let pred: f64 = self
-                    .delta
-                    .iter()
-                    .zip(&self.grad)
-                    .map(|(h, g)| h * (mu * h - g))
-                    .sum();
+                // Decrease of the Gauss–Newton model `E + 2gᵀδ + δᵀJᵀWJδ`;
+                // with a fresh factor `(JᵀWJ + μI)δ = −g` makes it δ·(μδ − g).
+                let pred: f64 = if reused {
+                    let p = &self.patterns[0];
+                    p.st.lower_times(&self.jtj, &self.delta, &mut self.jtj_delta);
+                    self.delta
+                        .iter()
+                        .zip(&self.grad)
+                        .zip(&self.jtj_delta)
+                        .map(|((h, g), ah)| -2.0 * g * h - h * ah)
+                        .sum()
+                } else {
+                    self.delta
+                        .iter()
+                        .zip(&self.grad)
+                        .map(|(h, g)| h * (mu * h - g))
+                        .sum()
+                };
 
                 let ta = Instant::now();
                 self.x_trial.clear();
@@ -1138,6 +1343,11 @@ impl Solver {
                     rep.terms.push(cur.terms.clone());
                     break;
                 }
+                if reused {
+                    // The stale factor's step failed: retry with a fresh
+                    // factorization at the same damping.
+                    continue;
+                }
                 rep.rejected += 1;
                 mu *= nu;
                 nu *= 2.0;
@@ -1162,18 +1372,46 @@ impl Solver {
         p.st.assemble(&self.rows, &self.row_w, &mut self.jtj, &mut self.grad);
     }
 
+    /// `JᵀWJ + μI` into `self.damped`.
+    fn damp(&mut self, mu: f64) {
+        self.damped.copy_from_slice(&self.jtj);
+        for &s in &self.patterns[0].st.diag_slot {
+            self.damped[s] += mu;
+        }
+    }
+
+    /// Whether the pattern's factorization is of a matrix within `tol`
+    /// (relative, Frobenius norm of the stored lower triangle) of
+    /// `JᵀWJ + μI`, with a damping within [`REUSE_DAMPING`] of `μ`.
+    fn factor_still_fits(&mut self, mu: f64, tol: f64) -> bool {
+        let Some((_, mu_f)) = &self.patterns[0].factored else {
+            return false;
+        };
+        if (mu - mu_f).abs() > REUSE_DAMPING * mu {
+            return false;
+        }
+        self.damp(mu);
+        let Some((f, _)) = &self.patterns[0].factored else {
+            return false;
+        };
+        let (mut diff, mut norm) = (0.0f64, 0.0f64);
+        for (a, b) in self.damped.iter().zip(f) {
+            diff += (a - b) * (a - b);
+            norm += a * a;
+        }
+        diff <= tol * tol * norm
+    }
+
     /// Numeric Cholesky of `JᵀWJ + μI` into the pattern's storage; `false`
     /// on a non-positive pivot.
     fn factor(&mut self, mu: f64) -> bool {
+        self.damp(mu);
         let p = &mut self.patterns[0];
-        self.damped.copy_from_slice(&self.jtj);
-        for &s in &p.st.diag_slot {
-            self.damped[s] += mu;
-        }
         let n = p.free.len();
         let a = SparseColMatRef::new(p.st.symbolic(n), &self.damped);
         let stack = MemStack::new(&mut p.mem);
-        p.symbolic
+        let ok = p
+            .symbolic
             .factorize_numeric_llt(
                 &mut p.l_values,
                 a,
@@ -1183,7 +1421,19 @@ impl Solver {
                 stack,
                 Default::default(),
             )
-            .is_ok()
+            .is_ok();
+        if ok {
+            match &mut p.factored {
+                Some((f, m)) => {
+                    f.copy_from_slice(&self.damped);
+                    *m = mu;
+                }
+                None => p.factored = Some((self.damped.clone(), mu)),
+            }
+        } else {
+            p.factored = None;
+        }
+        ok
     }
 
     /// `δ = −(JᵀWJ + μI)⁻¹ JᵀWr` with the current factor.

@@ -280,6 +280,36 @@ impl SurfaceIndex {
         )
     }
 
+    /// [`closest`](Self::closest) knowing a point `near` of the mesh (e.g.
+    /// the foot of a point that has since moved a little): the closest
+    /// point is no farther from `p` than `near` is, so only triangles whose
+    /// boxes lie that close are examined — exact, and a handful of
+    /// triangles instead of a best-first descent when `p` is near the
+    /// surface.
+    pub fn closest_near(&self, p: &Vec3, near: &Vec3) -> Foot {
+        let q = [p.x, p.y, p.z];
+        // `near` lies on the mesh up to rounding: widen the ball by a little.
+        let r2 = (p - near).norm_squared() * (1.0 + 1e-6) + 1e-24 * (1.0 + p.norm_squared());
+        let mut best: Option<(f64, &IndexedTriangle)> = None;
+        for t in self.tree.locate_within_distance(q, r2) {
+            let d2 = t.distance_2(&q);
+            if best.is_none_or(|(b, bt)| d2 < b || (d2 == b && t.index < bt.index)) {
+                best = Some((d2, t));
+            }
+        }
+        let Some((_, hit)) = best else {
+            return self.closest(p);
+        };
+        let [a, b, c] = &hit.corners;
+        let (point, _) = closest_on_triangle(p, a, b, c);
+        Foot {
+            point,
+            normal: self.face_normals[hit.index],
+            distance: (point - p).norm(),
+            triangle: hit.index,
+        }
+    }
+
     /// Unit normal at a foot interpolated from the area-weighted vertex
     /// normals — smooth across triangle edges, unlike [`Foot::normal`].
     pub fn closest_smooth_normal(&self, p: &Vec3) -> (Foot, Vec3) {
@@ -321,6 +351,38 @@ mod tests {
         // degenerate: all on the x axis
         let (q, _) = closest_on_triangle(&Vec3::new(0.5, 1.0, 0.0), &a, &b, &(b * 2.0));
         assert!((q - Vec3::new(0.5, 0.0, 0.0)).norm() < 1e-15);
+    }
+
+    #[test]
+    fn closest_near_a_known_foot_is_the_exact_closest_point() {
+        // A bumpy 40×40 sheet; points near it, their feet, then the points
+        // moved by up to 5% of the sheet (hint far from the new foot too).
+        let g = crate::mesh::Grid::from_fn(40, 40, (0.0, 1.0), (0.0, 1.0), |u, v| {
+            Vec3::new(u, v, 0.1 * (5.0 * u).sin() * (3.0 * v).cos())
+        });
+        let index = SurfaceIndex::from_grid(&g);
+        let mut worst = 0.0f64;
+        let mut same_triangle = 0;
+        let n = 500;
+        for k in 0..n {
+            let t = k as f64;
+            let p0 = Vec3::new(
+                (0.37 * t).fract(),
+                (0.61 * t + 0.1).fract(),
+                0.02 * (1.3 * t).sin(),
+            );
+            let f0 = index.closest(&p0);
+            let scale = if k % 2 == 0 { 1e-4 } else { 0.05 };
+            let p = p0 + scale * Vec3::new((2.1 * t).sin(), (1.7 * t).cos(), (0.9 * t).sin());
+            let exact = index.closest(&p);
+            let near = index.closest_near(&p, &f0.point);
+            worst = worst.max((near.distance - exact.distance).abs());
+            same_triangle += usize::from(near.triangle == exact.triangle);
+        }
+        assert!(worst <= 1e-15, "closest_near off by {worst:e}");
+        // Ties (a foot on a shared edge or vertex) may pick another triangle
+        // of the same distance; most feet are inside one triangle.
+        assert!(same_triangle > n * 9 / 10, "{same_triangle} of {n}");
     }
 
     #[test]

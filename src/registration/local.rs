@@ -193,6 +193,14 @@ impl RegistrationParams {
 /// (model units): foot point and unit normal.
 pub trait DesignSurface: Sync {
     fn foot(&self, p: &Vec3) -> (Vec3, Vec3);
+
+    /// The distance of `p` to the surface, given a point `near` on it (the
+    /// foot of a nearby point): surfaces with a spatial index search only
+    /// within `|p − near|`.
+    fn distance_near(&self, p: &Vec3, near: &Vec3) -> f64 {
+        let _ = near;
+        (self.foot(p).0 - p).norm()
+    }
 }
 
 /// A triangle mesh: the exact closest point, with the normal interpolated
@@ -202,6 +210,10 @@ impl DesignSurface for SurfaceIndex {
     fn foot(&self, p: &Vec3) -> (Vec3, Vec3) {
         let (f, n) = self.closest_smooth_normal(p);
         (f.point, n)
+    }
+
+    fn distance_near(&self, p: &Vec3, near: &Vec3) -> f64 {
+        self.closest_near(p, near).distance
     }
 }
 
@@ -325,8 +337,11 @@ impl Registrar {
                 } else {
                     "fairness dropped"
                 };
-                s.nnz()
-                    .map(|(a, f)| (format!("{r}x{c} {l:?} {fair}"), s.n_free(), a, f))
+                let (_, flops) = s.factor_stats()?;
+                s.nnz().map(|(a, f)| {
+                    let what = format!("{r}x{c} {l:?} {fair}, {:.1} Mflop", flops / 1e6);
+                    (what, s.n_free(), a, f)
+                })
             })
             .collect()
     }
@@ -440,7 +455,13 @@ impl Registrar {
             None => panel.clone(),
         };
         let mp = out.mp.map(|q| nz.inverse(q));
-        let dist = |q: &Vec3| (design.foot(q).0 - q).norm();
+        // A moved design vertex is near its start's foot (found once by
+        // Algorithm 1), which bounds the search for its own.
+        let feet: Vec<Vec3> = out.design_feet.iter().map(|f| nz.inverse(f)).collect();
+        let dist = |k: usize, q: &Vec3| match feet.get(k) {
+            Some(f) => design.distance_near(q, f),
+            None => (design.foot(q).0 - q).norm(),
+        };
         let metrics = fit_metrics(&m, &mp, mold, &dist, out.iterations, out.converged);
         let mut timing = out.timing;
         timing.total = t_all.elapsed();
@@ -533,7 +554,7 @@ impl Registrar {
         let k_model = k_norm / (nz.scale * nz.scale);
         let mold_fit = mold_n.resized(s).denormalized(&nz);
         let mp = out.mp.map(|q| nz.inverse(q));
-        let zero = |_: &Vec3| 0.0;
+        let zero = |_: usize, _: &Vec3| 0.0;
         let metrics = fit_metrics(panel, &mp, &mold_fit, &zero, out.iterations, out.converged);
         let mut timing = out.timing;
         timing.total = t_all.elapsed();
@@ -628,6 +649,9 @@ struct Alg1 {
     /// The mold's size factor `s` of the up-to-scale layout (1 otherwise):
     /// `M'` lies on the mold scaled by `s` about its origin.
     mold_scale: f64,
+    /// Foot points of `M₀` on the design surface (when the design side
+    /// may move; empty otherwise).
+    design_feet: Vec<Vec3>,
     energy: Vec<f64>,
     terms: Vec<(String, f64)>,
     iterations: usize,
@@ -925,6 +949,7 @@ fn algorithm1(
         } else {
             1.0
         },
+        design_feet: design_feet.iter().map(|f| f.0).collect(),
         energy,
         terms: terms_last,
         iterations,

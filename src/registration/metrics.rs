@@ -49,17 +49,23 @@ fn max_avg(d: impl Iterator<Item = f64>) -> (f64, f64) {
     (mx, if n > 0 { sum / n as f64 } else { 0.0 })
 }
 
-/// The metrics of a fit; `design_distance(p)` is the distance of `p` to the
-/// design surface.
+/// The metrics of a fit; `design_distance(k, p)` is the distance of vertex
+/// `k` of the design-side panel, at `p`, to the design surface.
 pub fn fit_metrics(
     design: &Grid,
     on_mold: &Grid,
     mold: &PlacedMold,
-    design_distance: &dyn Fn(&Vec3) -> f64,
+    design_distance: &dyn Fn(usize, &Vec3) -> f64,
     iterations: usize,
     converged: bool,
 ) -> FitMetrics {
-    let (pmax, pavg) = max_avg(design.pts.iter().map(design_distance));
+    let (pmax, pavg) = max_avg(
+        design
+            .pts
+            .iter()
+            .enumerate()
+            .map(|(k, p)| design_distance(k, p)),
+    );
     let (mmax, mavg) = max_avg(on_mold.pts.iter().map(|p| mold.closest(p).signed_distance));
     let diag = design.bbox_diagonal();
     let rel = |v: f64| if diag > 0.0 { v / diag } else { v };
