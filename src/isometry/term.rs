@@ -62,10 +62,8 @@ impl Rows {
         if self.no_jacobian {
             return;
         }
-        for &(c, v) in entries {
-            self.cols.push(c);
-            self.vals.push(v);
-        }
+        self.cols.extend(entries.iter().map(|e| e.0));
+        self.vals.extend(entries.iter().map(|e| e.1));
         self.ptr.push(self.cols.len());
     }
 

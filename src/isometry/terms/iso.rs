@@ -36,30 +36,54 @@ fn pt(x: &[f64], offset: usize, v: usize) -> Vec3 {
     Vec3::new(x[k], x[k + 1], x[k + 2])
 }
 
+/// The Jacobian rows of one face's three residuals, in fixed storage: at
+/// most 24 entries a row (both sides variable), no allocation per face.
+struct FaceRows {
+    e: [[(usize, f64); 24]; 3],
+    len: [usize; 3],
+}
+
+impl FaceRows {
+    fn new() -> Self {
+        FaceRows {
+            e: [[(0, 0.0); 24]; 3],
+            len: [0; 3],
+        }
+    }
+
+    #[inline]
+    fn clear(&mut self) {
+        self.len = [0; 3];
+    }
+
+    #[inline]
+    fn push(&mut self, k: usize, entry: (usize, f64)) {
+        self.e[k][self.len[k]] = entry;
+        self.len[k] += 1;
+    }
+
+    fn row(&self, k: usize) -> &[(usize, f64)] {
+        &self.e[k][..self.len[k]]
+    }
+}
+
 /// Append the Jacobian of `−q(M')` (the `M'` side of (1)) for face `f` with
 /// diagonals `a' = v0'−v2'`, `b' = v1'−v3'` at variable offset `off`.
 /// `sign` is −1 for the `M'` side and +1 for a variable `M` side.
 #[inline]
-fn side_entries(
-    f: &[usize; 4],
-    off: usize,
-    a: &Vec3,
-    b: &Vec3,
-    sign: f64,
-    e: &mut [Vec<(usize, f64)>; 3],
-) {
+fn side_entries(f: &[usize; 4], off: usize, a: &Vec3, b: &Vec3, sign: f64, e: &mut FaceRows) {
     let c = |v: usize, d: usize| off + 3 * f[v] + d;
     for d in 0..3 {
         // c0 = |a|²: ∂/∂v0 = 2a, ∂/∂v2 = −2a
-        e[0].push((c(0, d), sign * 2.0 * a[d]));
-        e[0].push((c(2, d), -sign * 2.0 * a[d]));
-        e[1].push((c(1, d), sign * 2.0 * b[d]));
-        e[1].push((c(3, d), -sign * 2.0 * b[d]));
+        e.push(0, (c(0, d), sign * 2.0 * a[d]));
+        e.push(0, (c(2, d), -sign * 2.0 * a[d]));
+        e.push(1, (c(1, d), sign * 2.0 * b[d]));
+        e.push(1, (c(3, d), -sign * 2.0 * b[d]));
         // c2 = ⟨a,b⟩: ∂/∂v0 = b, v2 = −b, v1 = a, v3 = −a
-        e[2].push((c(0, d), sign * b[d]));
-        e[2].push((c(2, d), -sign * b[d]));
-        e[2].push((c(1, d), sign * a[d]));
-        e[2].push((c(3, d), -sign * a[d]));
+        e.push(2, (c(0, d), sign * b[d]));
+        e.push(2, (c(2, d), -sign * b[d]));
+        e.push(2, (c(1, d), sign * a[d]));
+        e.push(2, (c(3, d), -sign * a[d]));
     }
 }
 
@@ -117,25 +141,31 @@ impl Term for IsoTerm {
     }
 
     fn eval(&self, x: &[f64], out: &mut Rows) {
-        let mut e: [Vec<(usize, f64)>; 3] = Default::default();
+        // A residuals-only buffer needs no Jacobian entries.
+        let jac = !out.no_jacobian;
+        let mut e = FaceRows::new();
         for (fi, f) in self.faces.iter().enumerate() {
             let o = self.offset_mp;
             let a = pt(x, o, f[0]) - pt(x, o, f[2]);
             let b = pt(x, o, f[1]) - pt(x, o, f[3]);
             let qp = invariants(&a, &b);
-            e.iter_mut().for_each(|v| v.clear());
+            e.clear();
             let q = match &self.reference {
                 RefSide::Fixed(q) => q[fi],
                 RefSide::Variable(om) => {
                     let am = pt(x, *om, f[0]) - pt(x, *om, f[2]);
                     let bm = pt(x, *om, f[1]) - pt(x, *om, f[3]);
-                    side_entries(f, *om, &am, &bm, 1.0, &mut e);
+                    if jac {
+                        side_entries(f, *om, &am, &bm, 1.0, &mut e);
+                    }
                     invariants(&am, &bm)
                 }
             };
-            side_entries(f, o, &a, &b, -1.0, &mut e);
+            if jac {
+                side_entries(f, o, &a, &b, -1.0, &mut e);
+            }
             for k in 0..3 {
-                out.push(q[k] - qp[k], &e[k]);
+                out.push(q[k] - qp[k], e.row(k));
             }
         }
     }
@@ -175,17 +205,17 @@ impl Term for IsoScaleTerm {
 
     fn eval(&self, x: &[f64], out: &mut Rows) {
         let k2 = x[self.kappa2_var];
-        let mut e: [Vec<(usize, f64)>; 3] = Default::default();
+        let mut e = FaceRows::new();
         for (f, q) in self.faces.iter().zip(&self.reference) {
             let o = self.offset;
             let a = pt(x, o, f[0]) - pt(x, o, f[2]);
             let b = pt(x, o, f[1]) - pt(x, o, f[3]);
             let qp = invariants(&a, &b);
-            e.iter_mut().for_each(|v| v.clear());
+            e.clear();
             side_entries(f, o, &a, &b, -1.0, &mut e);
             for k in 0..3 {
-                e[k].push((self.kappa2_var, q[k]));
-                out.push(k2 * q[k] - qp[k], &e[k]);
+                e.push(k, (self.kappa2_var, q[k]));
+                out.push(k2 * q[k] - qp[k], e.row(k));
             }
         }
     }
