@@ -267,6 +267,11 @@ impl SurfaceIndex {
             // search give up; its iterator never does.
             .or_else(|| self.tree.nearest_neighbor_iter(q).next())
             .expect("closest point query on a mesh without triangles");
+        self.foot_on(hit, p)
+    }
+
+    /// The foot of `p` on triangle `hit`, with its barycentric coordinates.
+    fn foot_on(&self, hit: &IndexedTriangle, p: &Vec3) -> (Foot, [f64; 3]) {
         let [a, b, c] = &hit.corners;
         let (point, bary) = closest_on_triangle(p, a, b, c);
         (
@@ -297,16 +302,9 @@ impl SurfaceIndex {
                 best = Some((d2, t));
             }
         }
-        let Some((_, hit)) = best else {
-            return self.closest(p);
-        };
-        let [a, b, c] = &hit.corners;
-        let (point, _) = closest_on_triangle(p, a, b, c);
-        Foot {
-            point,
-            normal: self.face_normals[hit.index],
-            distance: (point - p).norm(),
-            triangle: hit.index,
+        match best {
+            Some((_, hit)) => self.foot_on(hit, p).0,
+            None => self.closest(p),
         }
     }
 
