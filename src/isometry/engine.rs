@@ -76,10 +76,11 @@ pub struct Options {
     pub residual_damping: f64,
     /// Reuse the last numeric factorization of the same pattern while the
     /// damped normal matrix `JᵀWJ + μI` differs from the factored one by at
-    /// most this, relative, in the Frobenius norm (0 = refactor every
-    /// step). Near a stationary point the matrix barely changes from step
-    /// to step (measured on registration's last rounds: 1e-5 to 1e-6), and
-    /// a refactorization costs ten triangular solves. The step then solves
+    /// most this, relative, in the Frobenius norm, and `μ` from the
+    /// factored damping by at most 10% (0 = refactor every step). Near a
+    /// stationary point the matrix barely changes from step to step
+    /// (measured on registration's last rounds: 1e-5 to 1e-6), and a
+    /// refactorization costs 6–9 triangular solves. The step then solves
     /// the factored system with the exact gradient `JᵀWr`; its predicted
     /// decrease is taken from the current Gauss–Newton model, so the gain
     /// ratio judges it as any other step, and a rejected reused step is

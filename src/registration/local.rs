@@ -326,8 +326,9 @@ impl Registrar {
         Registrar::default()
     }
 
-    /// Per solver built so far: `(description, free variables, nonzeros of
-    /// the lower triangle of JᵀJ, nonzeros of its Cholesky factor)`.
+    /// Per solver built so far: `(description with the Mflop of one
+    /// factorization, free variables, nonzeros of the lower triangle of
+    /// JᵀJ, nonzeros of its Cholesky factor)`.
     pub fn solver_sizes(&self) -> Vec<(String, usize, usize, usize)> {
         self.solvers
             .iter()
@@ -887,8 +888,9 @@ fn algorithm1(
         if layout != Layout::Scale {
             // At the stationary point the Gauss–Newton model overshoots by
             // about the residual (see `Options::residual_damping`). The
-            // design side is released only once M' has settled, so its
-            // phase starts there: with the damping at the residual floor,
+            // design side is released only once M' has settled (or half the
+            // iterations are spent), so its phase starts near that point:
+            // with the damping at the residual floor,
             // not falling 3× per step, its later steps reuse the first
             // one's factorization (`Options::reuse_factor`). Measured on the
             // benchmark panel: 1 factorization in that phase instead of 3,
