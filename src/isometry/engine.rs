@@ -749,10 +749,11 @@ struct Pattern {
     st: Structure,
     symbolic: SymbolicCholesky<u32>,
     l_values: Vec<f64>,
-    /// The damped matrix `l_values` factors and its damping `μ`, if they
-    /// hold a factorization of this solver's current problem
-    /// ([`Options::reuse_factor`]).
-    factored: Option<(Vec<f64>, f64)>,
+    /// The damped matrix `JᵀWJ + μI` last handed to the factorization.
+    damped: Vec<f64>,
+    /// Its `μ`, when `l_values` hold its factorization for this solver's
+    /// current problem ([`Options::reuse_factor`]).
+    factored: Option<f64>,
     mem: MemBuffer,
 }
 
@@ -867,6 +868,7 @@ impl Pattern {
             coupling: layout.coupling,
             free,
             l_values: vec![0.0; symbolic.len_val()],
+            damped: vec![0.0; st.row_idx.len()],
             factored: None,
             mem: MemBuffer::new(req),
             st,
@@ -919,7 +921,6 @@ pub struct Solver {
     trial_res: Rows,
     row_w: Vec<f64>,
     jtj: Vec<f64>,
-    damped: Vec<f64>,
     /// `JᵀWJ δ` (the model decrease of a step with a reused factor).
     jtj_delta: Vec<f64>,
     grad: Vec<f64>,
@@ -964,7 +965,6 @@ impl Solver {
             trial_res: Rows::residuals_only(),
             row_w: Vec::new(),
             jtj: Vec::new(),
-            damped: Vec::new(),
             jtj_delta: Vec::new(),
             grad: Vec::new(),
             delta: Vec::new(),
@@ -1194,7 +1194,6 @@ impl Solver {
         {
             let p = &self.patterns[0];
             self.jtj.resize(p.st.row_idx.len(), 0.0);
-            self.damped.resize(p.st.row_idx.len(), 0.0);
             self.grad.resize(p.free.len(), 0.0);
             self.delta.resize(p.free.len(), 0.0);
             self.jtj_delta.resize(p.free.len(), 0.0);
@@ -1373,31 +1372,26 @@ impl Solver {
         p.st.assemble(&self.rows, &self.row_w, &mut self.jtj, &mut self.grad);
     }
 
-    /// `JᵀWJ + μI` into `self.damped`.
-    fn damp(&mut self, mu: f64) {
-        self.damped.copy_from_slice(&self.jtj);
-        for &s in &self.patterns[0].st.diag_slot {
-            self.damped[s] += mu;
-        }
-    }
-
     /// Whether the pattern's factorization is of a matrix within `tol`
     /// (relative, Frobenius norm of the stored lower triangle) of
     /// `JᵀWJ + μI`, with a damping within [`REUSE_DAMPING`] of `μ`.
-    fn factor_still_fits(&mut self, mu: f64, tol: f64) -> bool {
-        let Some((_, mu_f)) = &self.patterns[0].factored else {
+    fn factor_still_fits(&self, mu: f64, tol: f64) -> bool {
+        let p = &self.patterns[0];
+        let Some(mu_f) = p.factored else {
             return false;
         };
         if (mu - mu_f).abs() > REUSE_DAMPING * mu {
             return false;
         }
-        self.damp(mu);
-        let Some((f, _)) = &self.patterns[0].factored else {
-            return false;
-        };
         let (mut diff, mut norm) = (0.0f64, 0.0f64);
-        for (a, b) in self.damped.iter().zip(f) {
-            diff += (a - b) * (a - b);
+        let mut diag = p.st.diag_slot.iter().peekable();
+        for (s, (&a, &f)) in self.jtj.iter().zip(&p.damped).enumerate() {
+            let a = if diag.next_if_eq(&&s).is_some() {
+                a + mu
+            } else {
+                a
+            };
+            diff += (a - f) * (a - f);
             norm += a * a;
         }
         diff <= tol * tol * norm
@@ -1406,10 +1400,13 @@ impl Solver {
     /// Numeric Cholesky of `JᵀWJ + μI` into the pattern's storage; `false`
     /// on a non-positive pivot.
     fn factor(&mut self, mu: f64) -> bool {
-        self.damp(mu);
         let p = &mut self.patterns[0];
+        p.damped.copy_from_slice(&self.jtj);
+        for &s in &p.st.diag_slot {
+            p.damped[s] += mu;
+        }
         let n = p.free.len();
-        let a = SparseColMatRef::new(p.st.symbolic(n), &self.damped);
+        let a = SparseColMatRef::new(p.st.symbolic(n), &p.damped);
         let stack = MemStack::new(&mut p.mem);
         let ok = p
             .symbolic
@@ -1423,17 +1420,7 @@ impl Solver {
                 Default::default(),
             )
             .is_ok();
-        if ok {
-            match &mut p.factored {
-                Some((f, m)) => {
-                    f.copy_from_slice(&self.damped);
-                    *m = mu;
-                }
-                None => p.factored = Some((self.damped.clone(), mu)),
-            }
-        } else {
-            p.factored = None;
-        }
+        p.factored = ok.then_some(mu);
         ok
     }
 
