@@ -27,9 +27,10 @@
 //! no face (exact gradient, sparser normal matrix). The last trial point of
 //! a call is evaluated without its Jacobian. Within one LM run (a driver's
 //! sequence of [`Solver::step`]s), a factorization is reused while the
-//! damped matrix and `μ` have not moved ([`Options::reuse_factor`]): near a
-//! stationary point that saves whole factorizations for the price of a
-//! matrix comparison.
+//! weighted Jacobian and `μ` have not moved ([`Options::reuse_factor`]):
+//! near a stationary point that saves whole factorizations, and the normal
+//! matrix is then not even assembled (one pass over the Jacobian gives the
+//! gradient and the comparison).
 //!
 //! Fixed variables are removed from the system (their Jacobian entries are
 //! dropped). A non-positive pivot (a numerically singular system) is treated
@@ -75,17 +76,19 @@ pub struct Options {
     /// 4.7e-4), so drivers turn it on once their energy has stalled.
     pub residual_damping: f64,
     /// Reuse the last numeric factorization of the same pattern while the
-    /// damped normal matrix `JᵀWJ + μI` differs from the factored one by at
-    /// most this, relative, in the Frobenius norm, and `μ` from the
+    /// weighted Jacobian `√W·J` differs from the factored linearization's
+    /// by at most this, relative, in the Frobenius norm, and `μ` from the
     /// factored damping by at most 10% (0 = refactor every step). Near a
-    /// stationary point the matrix barely changes from step to step
-    /// (measured on registration's last rounds: 1e-5 to 1e-6), and a
+    /// stationary point the linearization barely changes from step to step
+    /// (measured on registration's last rounds: 1.3e-5 to 4.1e-5), and a
     /// refactorization costs 6–9 triangular solves. The step then solves
     /// the factored system with the exact gradient `JᵀWr`; its predicted
-    /// decrease is taken from the current Gauss–Newton model, so the gain
-    /// ratio judges it as any other step, and a rejected reused step is
-    /// retried with a fresh factorization at the same `μ` (never worse than
-    /// not reusing, save one solve).
+    /// decrease is taken from the current Gauss–Newton model (`Σ w (Jδ)²`
+    /// from the rows), so the gain ratio judges it as any other step, and a
+    /// rejected reused step is retried with a fresh factorization at the
+    /// same `μ` (never worse than not reusing, save one solve). The
+    /// comparison is on `J`, not `JᵀWJ`, so that a reused step never
+    /// assembles the normal matrix.
     pub reuse_factor: f64,
 }
 
@@ -288,10 +291,11 @@ impl Layout<'_> {
 const GROUP_LOOKAHEAD: usize = 8;
 const GROUP_MAX_COLS: usize = 32;
 
-/// Default of [`Options::reuse_factor`]: far above the step-to-step change
-/// of registration's settled rounds (≤ 1.3e-5), far below that of a mapping
-/// whose shape is still forming (≥ 9e-3), where a stale factor would only
-/// cost rejected steps.
+/// Default of [`Options::reuse_factor`]: above the step-to-step change of
+/// `√W·J` in registration's settled rounds (≤ 4.1e-5 on the benchmark
+/// panel), far below that of a mapping whose shape is still forming (its
+/// normal matrix changes by ≥ 9e-3), where a stale factor would only cost
+/// rejected steps.
 const REUSE_FACTOR: f64 = 1e-4;
 
 /// A reused factorization's damping may differ from the step's `μ` by at
@@ -315,6 +319,8 @@ const RELAX: &[(usize, f64)] = &[(4, 1.0), (16, 0.8), (48, 0.1), (usize::MAX, 0.
 struct Structure {
     /// Per Jacobian entry: position in its group's union, or `NONE` if fixed.
     ent_local: Vec<u32>,
+    /// Per Jacobian entry: its free column, or `NONE` if fixed.
+    ent_col: Vec<u32>,
     /// Group `g` owns rows `grp_rows[grp_row[g]..grp_row[g+1]]`, union
     /// columns `union_col[grp_col[g]..grp_col[g+1]]`, slots from `grp_slot[g]`.
     grp_rows: Vec<u32>,
@@ -508,8 +514,10 @@ impl Structure {
         }
         grp_slot.push(slots.len());
         let diag_slot = (0..n_free).map(|c| find(c, c) as usize).collect();
+        let ent_col = rows.cols.iter().map(|&c| reduced[c]).collect();
         Ok(Structure {
             ent_local,
+            ent_col,
             grp_rows,
             grp_row,
             grp_col,
@@ -531,23 +539,65 @@ impl Structure {
         unsafe { SymbolicSparseColMatRef::new_unchecked(n, n, &self.col_ptr, None, &self.row_idx) }
     }
 
-    /// `y = A x` for the symmetric `A` whose lower triangle `a` holds.
-    fn lower_times(&self, a: &[f64], x: &[f64], y: &mut [f64]) {
-        y.iter_mut().for_each(|v| *v = 0.0);
-        for j in 0..x.len() {
-            let (xj, mut yj) = (x[j], 0.0);
-            for s in self.col_ptr[j] as usize..self.col_ptr[j + 1] as usize {
-                let i = self.row_idx[s] as usize;
-                let v = a[s];
-                if i == j {
-                    yj += v * xj;
-                } else {
-                    yj += v * x[i];
-                    y[i] += v * xj;
+    /// `g = JᵀWr`, and the change of `√W·J` from `kept` (a copy made by
+    /// [`Structure::weighted_jacobian`] for the same pattern): returns
+    /// `(‖√W J − kept‖², ‖√W J‖²)` over the free entries. One pass over the
+    /// rows, none over the normal matrix.
+    fn gradient_and_change(
+        &self,
+        rows: &Rows,
+        weights: &[f64],
+        kept: &[f64],
+        g: &mut [f64],
+    ) -> (f64, f64) {
+        g.iter_mut().for_each(|v| *v = 0.0);
+        let (mut diff, mut norm) = (0.0f64, 0.0f64);
+        for row in 0..rows.len() {
+            let w = weights[row];
+            let (wr, sw) = (w * rows.res[row], w.sqrt());
+            let (mut d_row, mut n_row) = (0.0, 0.0);
+            for e in rows.ptr[row]..rows.ptr[row + 1] {
+                let c = self.ent_col[e];
+                if c != NONE {
+                    let v = rows.vals[e];
+                    g[c as usize] += wr * v;
+                    let (a, k) = (sw * v, kept[e]);
+                    d_row += (a - k) * (a - k);
+                    n_row += a * a;
                 }
             }
-            y[j] += yj;
+            diff += d_row;
+            norm += n_row;
         }
+        (diff, norm)
+    }
+
+    /// `out[e] = √w·J_e` per Jacobian entry (0 on fixed columns).
+    fn weighted_jacobian(&self, rows: &Rows, weights: &[f64], out: &mut Vec<f64>) {
+        out.clear();
+        out.resize(rows.vals.len(), 0.0);
+        for row in 0..rows.len() {
+            let sw = weights[row].sqrt();
+            for e in rows.ptr[row]..rows.ptr[row + 1] {
+                if self.ent_col[e] != NONE {
+                    out[e] = sw * rows.vals[e];
+                }
+            }
+        }
+    }
+
+    /// `δᵀJᵀWJδ = Σ_k w_k (J_k δ)²`, the Gauss–Newton model's curvature
+    /// along `δ` (over free columns).
+    fn model_curvature(&self, rows: &Rows, weights: &[f64], delta: &[f64]) -> f64 {
+        (0..rows.len())
+            .map(|row| {
+                let jd: f64 = (rows.ptr[row]..rows.ptr[row + 1])
+                    .filter(|&e| self.ent_col[e] != NONE)
+                    .map(|e| rows.vals[e] * delta[self.ent_col[e] as usize])
+                    .sum();
+                weights[row] * jd * jd
+            })
+            .sum()
     }
 
     /// Scatter-add `JᵀWJ` into `a` and `JᵀWr` into `g` (both zeroed first).
@@ -754,6 +804,11 @@ struct Pattern {
     /// Its `μ`, when `l_values` hold its factorization for this solver's
     /// current problem ([`Options::reuse_factor`]).
     factored: Option<f64>,
+    /// `√W·J` per Jacobian entry of the linearization factored.
+    jac: Vec<f64>,
+    /// `max diag(JᵀWJ)` of the last matrix assembled (the damping's scale
+    /// when a kept factorization spares the assembly).
+    max_diag: f64,
     mem: MemBuffer,
 }
 
@@ -870,6 +925,8 @@ impl Pattern {
             l_values: vec![0.0; symbolic.len_val()],
             damped: vec![0.0; st.row_idx.len()],
             factored: None,
+            jac: Vec::new(),
+            max_diag: 0.0,
             mem: MemBuffer::new(req),
             st,
             symbolic,
@@ -922,7 +979,6 @@ pub struct Solver {
     row_w: Vec<f64>,
     jtj: Vec<f64>,
     /// `JᵀWJ δ` (the model decrease of a step with a reused factor).
-    jtj_delta: Vec<f64>,
     grad: Vec<f64>,
     delta: Vec<f64>,
     x_trial: Vec<f64>,
@@ -965,7 +1021,6 @@ impl Solver {
             trial_res: Rows::residuals_only(),
             row_w: Vec::new(),
             jtj: Vec::new(),
-            jtj_delta: Vec::new(),
             grad: Vec::new(),
             delta: Vec::new(),
             x_trial: Vec::new(),
@@ -1196,25 +1251,25 @@ impl Solver {
             self.jtj.resize(p.st.row_idx.len(), 0.0);
             self.grad.resize(p.free.len(), 0.0);
             self.delta.resize(p.free.len(), 0.0);
-            self.jtj_delta.resize(p.free.len(), 0.0);
         }
         t.symbolic += ts.elapsed();
         let nf = self.grad.len();
 
         let ta = Instant::now();
-        self.assemble_current();
+        // Within one LM run a kept factorization may serve this step: then
+        // the normal matrix is assembled only if it turns out not to.
+        let may_keep = o.reuse_factor > 0.0
+            && o.continue_damping
+            && !rebuild
+            && self.last_mu.is_some()
+            && self.patterns[0].factored.is_some();
+        let mut change = self.linearize(may_keep);
         t.assembly += t_eval + ta.elapsed();
 
         rep.energy.push(cur.energy);
         rep.terms.push(cur.terms.clone());
 
-        let max_diag = {
-            let p = &self.patterns[0];
-            p.st.diag_slot
-                .iter()
-                .map(|&s| self.jtj[s])
-                .fold(0.0f64, f64::max)
-        };
+        let max_diag = self.patterns[0].max_diag;
         let mut mu = o.damping_factor * max_diag;
         if mu.is_nan() || mu <= 0.0 {
             mu = o.damping_factor.max(f64::MIN_POSITIVE);
@@ -1244,7 +1299,8 @@ impl Solver {
                 // Linearize at the accepted point (lazily: a driver's single
                 // step never needs it).
                 let ta = Instant::now();
-                self.assemble_current();
+                let may_keep = o.reuse_factor > 0.0 && self.patterns[0].factored.is_some();
+                change = self.linearize(may_keep);
                 t.assembly += ta.elapsed();
             }
             let gmax = self.grad.iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -1255,11 +1311,20 @@ impl Solver {
             // A reused factor gets one chance per linearization.
             let mut may_reuse = o.reuse_factor > 0.0;
             loop {
-                // Factor JᵀWJ + μI, or keep the factor of a matrix that
-                // differs from it by at most `reuse_factor`.
-                let tf = Instant::now();
-                let reused = may_reuse && self.factor_still_fits(mu, o.reuse_factor);
+                // Factor JᵀWJ + μI, or keep the factor of a linearization
+                // that differs from this one by at most `reuse_factor`.
+                let reused = may_reuse
+                    && change.is_some_and(|c| c <= o.reuse_factor)
+                    && self.damping_still_fits(mu);
                 may_reuse = false;
+                if !reused && change.is_some() {
+                    // The kept factor does not fit: the matrix is needed.
+                    let ta = Instant::now();
+                    self.assemble_current();
+                    change = None;
+                    t.assembly += ta.elapsed();
+                }
+                let tf = Instant::now();
                 let factored = reused || self.factor(mu);
                 if reused {
                     t.reused += 1;
@@ -1291,13 +1356,9 @@ impl Solver {
                 // with a fresh factor `(JᵀWJ + μI)δ = −g` makes it δ·(μδ − g).
                 let pred: f64 = if reused {
                     let p = &self.patterns[0];
-                    p.st.lower_times(&self.jtj, &self.delta, &mut self.jtj_delta);
-                    self.delta
-                        .iter()
-                        .zip(&self.grad)
-                        .zip(&self.jtj_delta)
-                        .map(|((h, g), ah)| -2.0 * g * h - h * ah)
-                        .sum()
+                    let curv = p.st.model_curvature(&self.rows, &self.row_w, &self.delta);
+                    let gd: f64 = self.delta.iter().zip(&self.grad).map(|(h, g)| h * g).sum();
+                    -2.0 * gd - curv
                 } else {
                     self.delta
                         .iter()
@@ -1368,33 +1429,41 @@ impl Solver {
     }
 
     fn assemble_current(&mut self) {
-        let p = &self.patterns[0];
+        let p = &mut self.patterns[0];
         p.st.assemble(&self.rows, &self.row_w, &mut self.jtj, &mut self.grad);
+        p.max_diag =
+            p.st.diag_slot
+                .iter()
+                .map(|&s| self.jtj[s])
+                .fold(0.0f64, f64::max);
     }
 
-    /// Whether the pattern's factorization is of a matrix within `tol`
-    /// (relative, Frobenius norm of the stored lower triangle) of
-    /// `JᵀWJ + μI`, with a damping within [`REUSE_DAMPING`] of `μ`.
-    fn factor_still_fits(&self, mu: f64, tol: f64) -> bool {
+    /// Linearize at the current rows: the gradient `JᵀWr` always, the
+    /// normal matrix `JᵀWJ` unless `may_keep` (a kept factorization might
+    /// still serve). Returns, when the matrix was deferred, the relative
+    /// change `‖√W J − √W J_f‖_F / ‖√W J‖_F` from the factored
+    /// linearization `J_f`.
+    fn linearize(&mut self, may_keep: bool) -> Option<f64> {
+        if !may_keep {
+            self.assemble_current();
+            return None;
+        }
         let p = &self.patterns[0];
-        let Some(mu_f) = p.factored else {
-            return false;
-        };
-        if (mu - mu_f).abs() > REUSE_DAMPING * mu {
-            return false;
-        }
-        let (mut diff, mut norm) = (0.0f64, 0.0f64);
-        let mut diag = p.st.diag_slot.iter().peekable();
-        for (s, (&a, &f)) in self.jtj.iter().zip(&p.damped).enumerate() {
-            let a = if diag.next_if_eq(&&s).is_some() {
-                a + mu
-            } else {
-                a
-            };
-            diff += (a - f) * (a - f);
-            norm += a * a;
-        }
-        diff <= tol * tol * norm
+        let (diff, norm) =
+            p.st.gradient_and_change(&self.rows, &self.row_w, &p.jac, &mut self.grad);
+        Some(if norm > 0.0 {
+            (diff / norm).sqrt()
+        } else {
+            f64::INFINITY
+        })
+    }
+
+    /// Whether the pattern holds a factorization at a damping within
+    /// [`REUSE_DAMPING`] of `μ`.
+    fn damping_still_fits(&self, mu: f64) -> bool {
+        self.patterns[0]
+            .factored
+            .is_some_and(|mu_f| (mu - mu_f).abs() <= REUSE_DAMPING * mu)
     }
 
     /// Numeric Cholesky of `JᵀWJ + μI` into the pattern's storage; `false`
@@ -1421,6 +1490,9 @@ impl Solver {
             )
             .is_ok();
         p.factored = ok.then_some(mu);
+        if ok {
+            p.st.weighted_jacobian(&self.rows, &self.row_w, &mut p.jac);
+        }
         ok
     }
 

@@ -894,7 +894,12 @@ fn algorithm1(
             // not falling 3× per step, its later steps reuse the first
             // one's factorization (`Options::reuse_factor`). Measured on the
             // benchmark panel: 1 factorization in that phase instead of 3,
-            // the same final energy to 7 digits.
+            // the same final energy to 7 digits. Not earlier (say once
+            // fairness is dropped): on a panel that fits its mold exactly
+            // the floor slows the descent to a linear rate (measured: a
+            // flat vault panel then misses the energy threshold in 10
+            // iterations, 1.6e-11 against 1e-14), and the benchmark panel
+            // saved only one factorization.
             solver.set_residual_damping(if stalled || moving { 1.0 } else { 0.0 });
         }
         let rep = solver.step(&list, &mut x)?;
