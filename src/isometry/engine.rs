@@ -1257,18 +1257,19 @@ impl Solver {
 
         let ta = Instant::now();
         // Within one LM run a kept factorization may serve this step: then
-        // the normal matrix is assembled only if it turns out not to.
-        let may_keep = o.reuse_factor > 0.0
-            && o.continue_damping
-            && !rebuild
-            && self.last_mu.is_some()
-            && self.patterns[0].factored.is_some();
-        let mut change = self.linearize(may_keep);
+        // the normal matrix is assembled only if it turns out not to. `μ`
+        // continues from the previous call, so it is known before the matrix.
+        let continued = o.continue_damping && !rebuild && self.last_mu.is_some();
+        let may_keep = o.reuse_factor > 0.0 && continued && self.patterns[0].factored.is_some();
+        if !may_keep {
+            self.assemble_current();
+        }
         t.assembly += t_eval + ta.elapsed();
 
         rep.energy.push(cur.energy);
         rep.terms.push(cur.terms.clone());
 
+        // With a kept factorization, the scale of the matrix last assembled.
         let max_diag = self.patterns[0].max_diag;
         let mut mu = o.damping_factor * max_diag;
         if mu.is_nan() || mu <= 0.0 {
@@ -1288,6 +1289,12 @@ impl Solver {
                 .fold(0.0f64, f64::max);
             mu = mu.max(o.residual_damping * wr);
         }
+        let ta = Instant::now();
+        let mut change = None;
+        if may_keep {
+            change = self.linearize(self.damping_still_fits(mu));
+        }
+        t.assembly += ta.elapsed();
         let mut nu = 2.0f64;
 
         'outer: while rep.iterations < o.max_iterations {
@@ -1299,7 +1306,7 @@ impl Solver {
                 // Linearize at the accepted point (lazily: a driver's single
                 // step never needs it).
                 let ta = Instant::now();
-                let may_keep = o.reuse_factor > 0.0 && self.patterns[0].factored.is_some();
+                let may_keep = o.reuse_factor > 0.0 && self.damping_still_fits(mu);
                 change = self.linearize(may_keep);
                 t.assembly += ta.elapsed();
             }

@@ -170,19 +170,33 @@ fn closest_on_edges(p: &Vec3, a: &Vec3, b: &Vec3, c: &Vec3) -> (Vec3, [f64; 3]) 
     best
 }
 
-/// One triangle as an R-tree entry.
+/// One triangle as an R-tree entry, with its bounding box: the searches
+/// ask for a leaf's box at every visit, and most leaves they visit are
+/// rejected by it without the exact distance.
 struct IndexedTriangle {
     corners: [Vec3; 3],
     index: usize,
+    bbox: AABB<[f64; 3]>,
+}
+
+impl IndexedTriangle {
+    fn new(corners: [Vec3; 3], index: usize) -> IndexedTriangle {
+        let [a, b, c] = &corners;
+        let lo = a.inf(b).inf(c);
+        let hi = a.sup(b).sup(c);
+        let bbox = AABB::from_corners([lo.x, lo.y, lo.z], [hi.x, hi.y, hi.z]);
+        IndexedTriangle {
+            corners,
+            index,
+            bbox,
+        }
+    }
 }
 
 impl RTreeObject for IndexedTriangle {
     type Envelope = AABB<[f64; 3]>;
     fn envelope(&self) -> Self::Envelope {
-        let [a, b, c] = &self.corners;
-        let lo = a.inf(b).inf(c);
-        let hi = a.sup(b).sup(c);
-        AABB::from_corners([lo.x, lo.y, lo.z], [hi.x, hi.y, hi.z])
+        self.bbox
     }
 }
 
@@ -191,6 +205,14 @@ impl PointDistance for IndexedTriangle {
         let q = Vec3::new(p[0], p[1], p[2]);
         let [a, b, c] = &self.corners;
         (closest_on_triangle(&q, a, b, c).0 - q).norm_squared()
+    }
+
+    fn distance_2_if_less_or_equal(&self, p: &[f64; 3], max: f64) -> Option<f64> {
+        if self.bbox.distance_2(p) > max {
+            return None;
+        }
+        let d = self.distance_2(p);
+        (d <= max).then_some(d)
     }
 }
 
@@ -229,10 +251,7 @@ impl SurfaceIndex {
             .triangles
             .iter()
             .enumerate()
-            .map(|(index, t)| IndexedTriangle {
-                corners: mesh.corners(t).0,
-                index,
-            })
+            .map(|(index, t)| IndexedTriangle::new(mesh.corners(t).0, index))
             .collect();
         SurfaceIndex {
             tree: RTree::bulk_load(entries),
