@@ -54,7 +54,10 @@ fn main() {
         println!("  solver {what}: {n} unknowns, JᵀJ lower nnz {a}, factor nnz {l}");
     }
     println!(
-        "  L-err {:.2e}, δ_mold avg {:.2e} (rel), δ_panel max {:.2e} (rel)",
-        f.metrics.l_err, f.metrics.delta_mold_avg_rel, f.metrics.delta_panel_max_rel
+        "  L-err {:.2e}, δ_mold avg {:.2e} (rel), δ_panel max {:.2e} (rel), final energy {:.6e}",
+        f.metrics.l_err,
+        f.metrics.delta_mold_avg_rel,
+        f.metrics.delta_panel_max_rel,
+        f.energy.last().copied().unwrap_or(f64::NAN)
     );
 }

@@ -277,7 +277,8 @@ fn a_new_run_never_reuses_an_earlier_factorization() {
     let mut used = Solver::new(3 * m.vertex_count(), &[]);
     solve(&mut used, &c1, 1);
     let (after, reused) = solve(&mut used, &c2, 6);
-    let (fresh, _) = solve(&mut Solver::new(3 * m.vertex_count(), &[]), &c2, 6);
-    assert_eq!(reused, 0);
+    let (fresh, reused_fresh) = solve(&mut Solver::new(3 * m.vertex_count(), &[]), &c2, 6);
+    // Within the run, factors of its own steps may serve (as in a fresh run).
+    assert_eq!(reused, reused_fresh);
     assert_eq!(after, fresh);
 }

@@ -78,7 +78,8 @@ pub struct Options {
     /// Reuse the last numeric factorization of the same pattern while the
     /// weighted Jacobian `√W·J` differs from the factored linearization's
     /// by at most this, relative, in the Frobenius norm, and `μ` from the
-    /// factored damping by at most 10% (0 = refactor every step). Near a
+    /// factored damping by at most 10% or, once per factorization, by one
+    /// LM decrease (see [`REUSE_DAMPING`]; 0 = refactor every step). Near a
     /// stationary point the linearization barely changes from step to step
     /// (measured on registration's last rounds: 1.3e-5 to 4.1e-5), and a
     /// refactorization costs 6–9 triangular solves. The step then solves
@@ -305,7 +306,14 @@ const REUSE_FACTOR: f64 = 1e-4;
 /// panel: the energy stalled 1% above the fresh run's and the panel missed
 /// convergence). LM moves `μ` by factors of 1/3 to 2, so this admits only
 /// rounds where the damping holds still, e.g. at the residual floor of
-/// [`Options::residual_damping`].
+/// [`Options::residual_damping`] — with one exception: a factorization may
+/// serve one step at its own damping after LM lowered `μ` (by at most 3×).
+/// That step is an LM step whose damping falls one round later; the next
+/// refactors, so `μ` still falls at least 3× every two steps and cannot
+/// creep. Measured: registration's benchmark panel 5 factorizations
+/// instead of 6 (design side fixed: 6 instead of 8), the same final energy
+/// to 7 digits; wave roof 1899 instead of 2158, L-err 5.6650e-6 as before
+/// and every panel in as many iterations.
 const REUSE_DAMPING: f64 = 0.1;
 
 /// How many patterns a solver keeps.
@@ -806,6 +814,9 @@ struct Pattern {
     factored: Option<f64>,
     /// `√W·J` per Jacobian entry of the linearization factored.
     jac: Vec<f64>,
+    /// The factorization served a step at its damping after LM had
+    /// lowered `μ` (once per factorization).
+    held: bool,
     /// `max diag(JᵀWJ)` of the last matrix assembled (the damping's scale
     /// when a kept factorization spares the assembly).
     max_diag: f64,
@@ -926,6 +937,7 @@ impl Pattern {
             damped: vec![0.0; st.row_idx.len()],
             factored: None,
             jac: Vec::new(),
+            held: false,
             max_diag: 0.0,
             mem: MemBuffer::new(req),
             st,
@@ -1323,6 +1335,14 @@ impl Solver {
                 let reused = may_reuse
                     && change.is_some_and(|c| c <= o.reuse_factor)
                     && self.damping_still_fits(mu);
+                if reused {
+                    let p = &mut self.patterns[0];
+                    let mu_f = p.factored.expect("a kept factorization");
+                    if (mu - mu_f).abs() > REUSE_DAMPING * mu {
+                        p.held = true;
+                        mu = mu_f;
+                    }
+                }
                 may_reuse = false;
                 if !reused && change.is_some() {
                     // The kept factor does not fit: the matrix is needed.
@@ -1466,11 +1486,14 @@ impl Solver {
     }
 
     /// Whether the pattern holds a factorization at a damping within
-    /// [`REUSE_DAMPING`] of `μ`.
+    /// [`REUSE_DAMPING`] of `μ`, or one LM decrease above it and not yet
+    /// held there.
     fn damping_still_fits(&self, mu: f64) -> bool {
-        self.patterns[0]
-            .factored
-            .is_some_and(|mu_f| (mu - mu_f).abs() <= REUSE_DAMPING * mu)
+        let p = &self.patterns[0];
+        p.factored.is_some_and(|mu_f| {
+            (mu - mu_f).abs() <= REUSE_DAMPING * mu
+                || (!p.held && mu_f > mu && mu_f <= 3.0 * (1.0 + REUSE_DAMPING) * mu)
+        })
     }
 
     /// Numeric Cholesky of `JᵀWJ + μI` into the pattern's storage; `false`
@@ -1497,6 +1520,7 @@ impl Solver {
             )
             .is_ok();
         p.factored = ok.then_some(mu);
+        p.held = false;
         if ok {
             p.st.weighted_jacobian(&self.rows, &self.row_w, &mut p.jac);
         }
