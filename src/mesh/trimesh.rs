@@ -223,6 +223,8 @@ pub struct SurfaceIndex {
     tree: RTree<IndexedTriangle>,
     face_normals: Vec<Vec3>,
     vertex_normals: Vec<Vec3>,
+    /// Mean edge length: the half-side of the box a query searches first.
+    reach: f64,
 }
 
 impl SurfaceIndex {
@@ -247,17 +249,26 @@ impl SurfaceIndex {
                 }
             })
             .collect();
-        let entries = mesh
+        let entries: Vec<IndexedTriangle> = mesh
             .triangles
             .iter()
             .enumerate()
             .map(|(index, t)| IndexedTriangle::new(mesh.corners(t).0, index))
             .collect();
+        let edges: f64 = entries
+            .iter()
+            .map(|t| {
+                let [a, b, c] = &t.corners;
+                (b - a).norm() + (c - b).norm() + (a - c).norm()
+            })
+            .sum();
+        let reach = edges / (3 * entries.len().max(1)) as f64;
         SurfaceIndex {
             tree: RTree::bulk_load(entries),
             mesh,
             face_normals,
             vertex_normals,
+            reach,
         }
     }
 
@@ -277,8 +288,31 @@ impl SurfaceIndex {
     }
 
     /// [`closest`](Self::closest) plus the foot's barycentric coordinates in its triangle.
+    ///
+    /// Most queries lie within an edge length of the mesh (feet of panel
+    /// vertices): the triangles whose boxes meet the cube of half-side
+    /// `reach` around `p` are searched first. When the closest of them is
+    /// within `reach`, it is the closest of all (any closer triangle has its
+    /// foot inside the cube, so its box meets it) — exact, without the
+    /// best-first descent, which is only the fallback.
     pub fn closest_with_barycentric(&self, p: &Vec3) -> (Foot, [f64; 3]) {
         let q = [p.x, p.y, p.z];
+        let h = self.reach;
+        let cube = AABB::from_corners([p.x - h, p.y - h, p.z - h], [p.x + h, p.y + h, p.z + h]);
+        let mut best: Option<(f64, &IndexedTriangle)> = None;
+        for t in self.tree.locate_in_envelope_intersecting(cube) {
+            let bound = best.map_or(f64::INFINITY, |(b, _)| b);
+            if let Some(d2) = t.distance_2_if_less_or_equal(&q, bound) {
+                if best.is_none_or(|(b, bt)| d2 < b || (d2 == b && t.index < bt.index)) {
+                    best = Some((d2, t));
+                }
+            }
+        }
+        if let Some((d2, hit)) = best {
+            if d2 <= h * h {
+                return self.foot_on(hit, p);
+            }
+        }
         let hit = self
             .tree
             .nearest_neighbor(q)
@@ -400,6 +434,37 @@ mod tests {
         // Ties (a foot on a shared edge or vertex) may pick another triangle
         // of the same distance; most feet are inside one triangle.
         assert!(same_triangle > n * 9 / 10, "{same_triangle} of {n}");
+    }
+
+    #[test]
+    fn closest_is_the_brute_force_closest_at_every_distance() {
+        // Points from on the sheet to far off it: the cube search and its
+        // fallback both give the exact distance of a scan of all triangles.
+        let g = crate::mesh::Grid::from_fn(30, 30, (0.0, 1.0), (0.0, 1.0), |u, v| {
+            Vec3::new(u, v, 0.1 * (5.0 * u).sin() * (3.0 * v).cos())
+        });
+        let index = SurfaceIndex::from_grid(&g);
+        let mesh = index.mesh();
+        let mut worst = 0.0f64;
+        for k in 0..600 {
+            let t = k as f64;
+            let off = [0.0, 1e-6, 1e-3, 0.02, 0.3, 2.0][k % 6];
+            let p = Vec3::new(
+                1.4 * (0.37 * t).fract() - 0.2,
+                1.4 * (0.61 * t + 0.1).fract() - 0.2,
+                off * (1.3 * t).sin().signum(),
+            );
+            let brute = mesh
+                .triangles
+                .iter()
+                .map(|tri| {
+                    let [a, b, c] = mesh.corners(tri).0;
+                    (closest_on_triangle(&p, &a, &b, &c).0 - p).norm()
+                })
+                .fold(f64::INFINITY, f64::min);
+            worst = worst.max((index.closest(&p).distance - brute).abs());
+        }
+        assert!(worst <= 1e-15, "off by {worst:e}");
     }
 
     #[test]
