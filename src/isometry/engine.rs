@@ -990,7 +990,6 @@ pub struct Solver {
     trial_res: Rows,
     row_w: Vec<f64>,
     jtj: Vec<f64>,
-    /// `JᵀWJ δ` (the model decrease of a step with a reused factor).
     grad: Vec<f64>,
     delta: Vec<f64>,
     x_trial: Vec<f64>,

@@ -216,6 +216,25 @@ impl PointDistance for IndexedTriangle {
     }
 }
 
+/// The closest of `candidates` to `q` with its squared distance; of equally
+/// close ones the lowest-numbered, so the answer does not depend on the
+/// order the tree yields them in.
+fn closest_of<'a>(
+    candidates: impl Iterator<Item = &'a IndexedTriangle>,
+    q: &[f64; 3],
+) -> Option<(f64, &'a IndexedTriangle)> {
+    let mut best: Option<(f64, &IndexedTriangle)> = None;
+    for t in candidates {
+        let bound = best.map_or(f64::INFINITY, |(b, _)| b);
+        if let Some(d2) = t.distance_2_if_less_or_equal(q, bound) {
+            if best.is_none_or(|(b, bt)| d2 < b || (d2 == b && t.index < bt.index)) {
+                best = Some((d2, t));
+            }
+        }
+    }
+    best
+}
+
 /// Exact closest-point queries on a triangle mesh (Send + Sync: share it
 /// across rayon workers by reference).
 pub struct SurfaceIndex {
@@ -292,24 +311,16 @@ impl SurfaceIndex {
     /// Most queries lie within an edge length of the mesh (feet of panel
     /// vertices): the triangles whose boxes meet the cube of half-side
     /// `reach` around `p` are searched first. When the closest of them is
-    /// within `reach`, it is the closest of all (any closer triangle has its
-    /// foot inside the cube, so its box meets it) — exact, without the
-    /// best-first descent, which is only the fallback.
+    /// within `0.9·reach`, it is the closest of all (any closer triangle has
+    /// its foot inside the cube, clear of its faces by more than rounding,
+    /// so its box meets it) — exact, without the best-first descent, which
+    /// is only the fallback.
     pub fn closest_with_barycentric(&self, p: &Vec3) -> (Foot, [f64; 3]) {
         let q = [p.x, p.y, p.z];
         let h = self.reach;
         let cube = AABB::from_corners([p.x - h, p.y - h, p.z - h], [p.x + h, p.y + h, p.z + h]);
-        let mut best: Option<(f64, &IndexedTriangle)> = None;
-        for t in self.tree.locate_in_envelope_intersecting(cube) {
-            let bound = best.map_or(f64::INFINITY, |(b, _)| b);
-            if let Some(d2) = t.distance_2_if_less_or_equal(&q, bound) {
-                if best.is_none_or(|(b, bt)| d2 < b || (d2 == b && t.index < bt.index)) {
-                    best = Some((d2, t));
-                }
-            }
-        }
-        if let Some((d2, hit)) = best {
-            if d2 <= h * h {
+        if let Some((d2, hit)) = closest_of(self.tree.locate_in_envelope_intersecting(cube), &q) {
+            if d2 <= 0.81 * h * h {
                 return self.foot_on(hit, p);
             }
         }
@@ -348,14 +359,7 @@ impl SurfaceIndex {
         let q = [p.x, p.y, p.z];
         // `near` lies on the mesh up to rounding: widen the ball by a little.
         let r2 = (p - near).norm_squared() * (1.0 + 1e-6) + 1e-24 * (1.0 + p.norm_squared());
-        let mut best: Option<(f64, &IndexedTriangle)> = None;
-        for t in self.tree.locate_within_distance(q, r2) {
-            let d2 = t.distance_2(&q);
-            if best.is_none_or(|(b, bt)| d2 < b || (d2 == b && t.index < bt.index)) {
-                best = Some((d2, t));
-            }
-        }
-        match best {
+        match closest_of(self.tree.locate_within_distance(q, r2), &q) {
             Some((_, hit)) => self.foot_on(hit, p).0,
             None => self.closest(p),
         }
