@@ -274,11 +274,18 @@ fn a_new_run_never_reuses_an_earlier_factorization() {
     };
     // One step leaves the factor of the start point at the starting
     // damping: exactly what the second run's first step would factor.
-    let mut used = Solver::new(3 * m.vertex_count(), &[]);
-    solve(&mut used, &c1, 1);
-    let (after, reused) = solve(&mut used, &c2, 6);
-    let (fresh, reused_fresh) = solve(&mut Solver::new(3 * m.vertex_count(), &[]), &c2, 6);
-    // Within the run, factors of its own steps may serve (as in a fresh run).
-    assert_eq!(reused, reused_fresh);
-    assert_eq!(after, fresh);
+    let n = 3 * m.vertex_count();
+    for steps in [1, 6] {
+        let mut used = Solver::new(n, &[]);
+        solve(&mut used, &c1, 1);
+        let (after, reused) = solve(&mut used, &c2, steps);
+        let (fresh, reused_fresh) = solve(&mut Solver::new(n, &[]), &c2, steps);
+        if steps == 1 {
+            // The run's first step has no factor of its own to reuse.
+            assert_eq!(reused, 0);
+        }
+        // Later steps may reuse the run's own factors, as a fresh run does.
+        assert_eq!(reused, reused_fresh, "{steps} steps");
+        assert_eq!(after, fresh, "{steps} steps");
+    }
 }

@@ -807,8 +807,6 @@ struct Pattern {
     st: Structure,
     symbolic: SymbolicCholesky<u32>,
     l_values: Vec<f64>,
-    /// The damped matrix `JᵀWJ + μI` last handed to the factorization.
-    damped: Vec<f64>,
     /// Its `μ`, when `l_values` hold its factorization for this solver's
     /// current problem ([`Options::reuse_factor`]).
     factored: Option<f64>,
@@ -934,7 +932,6 @@ impl Pattern {
             coupling: layout.coupling,
             free,
             l_values: vec![0.0; symbolic.len_val()],
-            damped: vec![0.0; st.row_idx.len()],
             factored: None,
             jac: Vec::new(),
             held: false,
@@ -990,6 +987,8 @@ pub struct Solver {
     trial_res: Rows,
     row_w: Vec<f64>,
     jtj: Vec<f64>,
+    /// `JᵀWJ + μI` as handed to the factorization (scratch).
+    damped: Vec<f64>,
     grad: Vec<f64>,
     delta: Vec<f64>,
     x_trial: Vec<f64>,
@@ -1032,6 +1031,7 @@ impl Solver {
             trial_res: Rows::residuals_only(),
             row_w: Vec::new(),
             jtj: Vec::new(),
+            damped: Vec::new(),
             grad: Vec::new(),
             delta: Vec::new(),
             x_trial: Vec::new(),
@@ -1260,6 +1260,7 @@ impl Solver {
         {
             let p = &self.patterns[0];
             self.jtj.resize(p.st.row_idx.len(), 0.0);
+            self.damped.resize(p.st.row_idx.len(), 0.0);
             self.grad.resize(p.free.len(), 0.0);
             self.delta.resize(p.free.len(), 0.0);
         }
@@ -1303,7 +1304,7 @@ impl Solver {
         let ta = Instant::now();
         let mut change = None;
         if may_keep {
-            change = self.linearize(self.damping_still_fits(mu));
+            change = self.linearize(self.kept_damping(mu).is_some());
         }
         t.assembly += ta.elapsed();
         let mut nu = 2.0f64;
@@ -1317,7 +1318,7 @@ impl Solver {
                 // Linearize at the accepted point (lazily: a driver's single
                 // step never needs it).
                 let ta = Instant::now();
-                let may_keep = o.reuse_factor > 0.0 && self.damping_still_fits(mu);
+                let may_keep = o.reuse_factor > 0.0 && self.kept_damping(mu).is_some();
                 change = self.linearize(may_keep);
                 t.assembly += ta.elapsed();
             }
@@ -1331,16 +1332,12 @@ impl Solver {
             loop {
                 // Factor JᵀWJ + μI, or keep the factor of a linearization
                 // that differs from this one by at most `reuse_factor`.
-                let reused = may_reuse
-                    && change.is_some_and(|c| c <= o.reuse_factor)
-                    && self.damping_still_fits(mu);
-                if reused {
-                    let p = &mut self.patterns[0];
-                    let mu_f = p.factored.expect("a kept factorization");
-                    if (mu - mu_f).abs() > REUSE_DAMPING * mu {
-                        p.held = true;
-                        mu = mu_f;
-                    }
+                let close = may_reuse && change.is_some_and(|c| c <= o.reuse_factor);
+                let kept = close.then(|| self.kept_damping(mu)).flatten();
+                let reused = kept.is_some();
+                if let Some(mu_kept) = kept.filter(|&m| m != mu) {
+                    self.patterns[0].held = true;
+                    mu = mu_kept;
                 }
                 may_reuse = false;
                 if !reused && change.is_some() {
@@ -1484,27 +1481,32 @@ impl Solver {
         })
     }
 
-    /// Whether the pattern holds a factorization at a damping within
-    /// [`REUSE_DAMPING`] of `μ`, or one LM decrease above it and not yet
-    /// held there.
-    fn damping_still_fits(&self, mu: f64) -> bool {
+    /// The damping a step at `μ` runs at with the pattern's kept
+    /// factorization, if it may: `μ` itself when the factored damping is
+    /// within [`REUSE_DAMPING`] of it; the factored damping when that is one
+    /// LM decrease above `μ` and not yet held there.
+    fn kept_damping(&self, mu: f64) -> Option<f64> {
         let p = &self.patterns[0];
-        p.factored.is_some_and(|mu_f| {
-            (mu - mu_f).abs() <= REUSE_DAMPING * mu
-                || (!p.held && mu_f > mu && mu_f <= 3.0 * (1.0 + REUSE_DAMPING) * mu)
-        })
+        let mu_f = p.factored?;
+        if (mu - mu_f).abs() <= REUSE_DAMPING * mu {
+            Some(mu)
+        } else if !p.held && mu_f > mu && mu_f <= 3.0 * (1.0 + REUSE_DAMPING) * mu {
+            Some(mu_f)
+        } else {
+            None
+        }
     }
 
     /// Numeric Cholesky of `JᵀWJ + μI` into the pattern's storage; `false`
     /// on a non-positive pivot.
     fn factor(&mut self, mu: f64) -> bool {
         let p = &mut self.patterns[0];
-        p.damped.copy_from_slice(&self.jtj);
+        self.damped.copy_from_slice(&self.jtj);
         for &s in &p.st.diag_slot {
-            p.damped[s] += mu;
+            self.damped[s] += mu;
         }
         let n = p.free.len();
-        let a = SparseColMatRef::new(p.st.symbolic(n), &p.damped);
+        let a = SparseColMatRef::new(p.st.symbolic(n), &self.damped);
         let stack = MemStack::new(&mut p.mem);
         let ok = p
             .symbolic

@@ -366,7 +366,7 @@ fn register_all(
 /// The stand-in fit of a panel whose registration failed: the design panel
 /// itself as `M'` on the globally placed mold, not converged.
 fn unbent(panel: &Grid, mold: &PlacedMold, design: &dyn DesignSurface) -> PanelFit {
-    let dist = |_: usize, q: &Vec3| (design.foot(q).0 - q).norm();
+    let dist = |_: usize, q: &Vec3| design.distance(q);
     PanelFit {
         design: panel.clone(),
         on_mold: panel.clone(),

@@ -32,7 +32,7 @@ pub fn unroll_on_plane(
     let unrolled = |m: &Grid, flattener: &mut Flattener| -> Option<PanelFit> {
         let flat = flattener.flatten(m, &FlattenOptions::default()).ok()?.flat;
         let on_mold = lay_into_plane(fit, &flat);
-        let dist = |_: usize, q: &Vec3| (design.foot(q).0 - q).norm();
+        let dist = |_: usize, q: &Vec3| design.distance(q);
         let r = &fit.metrics;
         let metrics = fit_metrics(m, &on_mold, &fit.mold, &dist, r.iterations, r.converged);
         Some(PanelFit {

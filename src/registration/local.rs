@@ -194,12 +194,17 @@ impl RegistrationParams {
 pub trait DesignSurface: Sync {
     fn foot(&self, p: &Vec3) -> (Vec3, Vec3);
 
-    /// The distance of `p` to the surface, given a point `near` on it (the
+    /// The distance of `p` to the surface.
+    fn distance(&self, p: &Vec3) -> f64 {
+        (self.foot(p).0 - p).norm()
+    }
+
+    /// [`DesignSurface::distance`] given a point `near` on the surface (the
     /// foot of a nearby point): surfaces with a spatial index search only
     /// within `|p − near|`.
     fn distance_near(&self, p: &Vec3, near: &Vec3) -> f64 {
         let _ = near;
-        (self.foot(p).0 - p).norm()
+        self.distance(p)
     }
 }
 
@@ -461,7 +466,7 @@ impl Registrar {
         let feet: Vec<Vec3> = out.design_feet.iter().map(|f| nz.inverse(f)).collect();
         let dist = |k: usize, q: &Vec3| match feet.get(k) {
             Some(f) => design.distance_near(q, f),
-            None => (design.foot(q).0 - q).norm(),
+            None => design.distance(q),
         };
         let metrics = fit_metrics(&m, &mp, mold, &dist, out.iterations, out.converged);
         let mut timing = out.timing;
@@ -890,9 +895,8 @@ fn algorithm1(
             // about the residual (see `Options::residual_damping`). The
             // design side is released only once M' has settled (or half the
             // iterations are spent), so its phase starts near that point:
-            // with the damping at the residual floor,
-            // not falling 3× per step, its later steps reuse the first
-            // one's factorization (`Options::reuse_factor`). Measured on the
+            // with the damping at the residual floor, not falling 3× per
+            // step, its later steps reuse the first one's factorization (`Options::reuse_factor`). Measured on the
             // benchmark panel: 1 factorization in that phase instead of 3,
             // the same final energy to 7 digits. Not earlier (say once
             // fairness is dropped): on a panel that fits its mold exactly

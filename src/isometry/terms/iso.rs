@@ -205,6 +205,7 @@ impl Term for IsoScaleTerm {
 
     fn eval(&self, x: &[f64], out: &mut Rows) {
         let k2 = x[self.kappa2_var];
+        let jac = !out.no_jacobian;
         let mut e = FaceRows::new();
         for (f, q) in self.faces.iter().zip(&self.reference) {
             let o = self.offset;
@@ -212,9 +213,13 @@ impl Term for IsoScaleTerm {
             let b = pt(x, o, f[1]) - pt(x, o, f[3]);
             let qp = invariants(&a, &b);
             e.clear();
-            side_entries(f, o, &a, &b, -1.0, &mut e);
+            if jac {
+                side_entries(f, o, &a, &b, -1.0, &mut e);
+            }
             for k in 0..3 {
-                e.push(k, (self.kappa2_var, q[k]));
+                if jac {
+                    e.push(k, (self.kappa2_var, q[k]));
+                }
                 out.push(k2 * q[k] - qp[k], e.row(k));
             }
         }
