@@ -316,6 +316,10 @@ const REUSE_FACTOR: f64 = 1e-4;
 /// and every panel in as many iterations.
 const REUSE_DAMPING: f64 = 0.1;
 
+/// The most an accepted LM step lowers `μ` by (Madsen et al. 2004 §3.2:
+/// `μ·max(1/3, 1 − (2ρ − 1)³)`); [`Solver::kept_damping`] relies on it.
+const MAX_DAMPING_DECREASE: f64 = 3.0;
+
 /// How many patterns a solver keeps.
 const MAX_PATTERNS: usize = 4;
 
@@ -1420,7 +1424,7 @@ impl Solver {
                         std::mem::swap(&mut self.rows, &mut self.trial);
                     }
                     cur = trial;
-                    mu *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
+                    mu *= (1.0 / MAX_DAMPING_DECREASE).max(1.0 - (2.0 * rho - 1.0).powi(3));
                     nu = 2.0;
                     rep.iterations += 1;
                     rep.energy.push(cur.energy);
@@ -1490,7 +1494,8 @@ impl Solver {
         let mu_f = p.factored?;
         if (mu - mu_f).abs() <= REUSE_DAMPING * mu {
             Some(mu)
-        } else if !p.held && mu_f > mu && mu_f <= 3.0 * (1.0 + REUSE_DAMPING) * mu {
+        } else if !p.held && mu_f > mu && mu_f <= MAX_DAMPING_DECREASE * (1.0 + REUSE_DAMPING) * mu
+        {
             Some(mu_f)
         } else {
             None

@@ -896,8 +896,9 @@ fn algorithm1(
             // design side is released only once M' has settled (or half the
             // iterations are spent), so its phase starts near that point:
             // with the damping at the residual floor, not falling 3× per
-            // step, its later steps reuse the first one's factorization (`Options::reuse_factor`). Measured on the
-            // benchmark panel: 1 factorization in that phase instead of 3,
+            // step, its later steps reuse the first one's factorization
+            // (`Options::reuse_factor`). Measured on the benchmark panel:
+            // 1 factorization in that phase instead of 3,
             // the same final energy to 7 digits. Not earlier (say once
             // fairness is dropped): on a panel that fits its mold exactly
             // the floor slows the descent to a linear rate (measured: a
