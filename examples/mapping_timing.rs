@@ -1,7 +1,7 @@
 //! Time split of one isometric mapping of a 32×32 grid (10 outer
 //! iterations, single threaded): assembly, numeric factorization and solve
 //! per iteration, the fraction in factorization, and the factor's size —
-//! the figures the README quotes. Best of `N` runs (default 30; `cargo run
+//! the figures `docs/performance.md` quotes. Best of `N` runs (default 30; `cargo run
 //! --release --example mapping_timing -- N`), reusing one solver as the
 //! pipeline does for panels of one size. Two problems: bending a flat grid
 //! by pulling two corners together (the isometry test), and pulling the

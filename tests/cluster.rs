@@ -1,4 +1,4 @@
-//! Mold clustering (paper §5.1.1; issue 2, "Clustering"): flat / sphere /
+//! Mold clustering (paper §5.1.1, "Clustering"): flat / sphere /
 //! pseudosphere split, exact k-means, tolerance merging, ids, determinism —
 //! on synthetic values and on panels measured by jets.
 

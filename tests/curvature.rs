@@ -1,5 +1,5 @@
-//! Osculating jets on analytic surfaces (issue 2, "Jets on analytic
-//! surfaces"): sphere, pseudosphere, cylinder, `z = xy`, on perfect grids,
+//! Osculating jets on analytic surfaces (`docs/design.md`, "Geometry
+//! facts"): sphere, pseudosphere, cylinder, `z = xy`, on perfect grids,
 //! tangentially jittered grids and random point samples. Every test prints the
 //! figure it measured (`cargo test --release --test curvature -- --nocapture`).
 

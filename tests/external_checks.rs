@@ -1,4 +1,4 @@
-//! Fabrication files checked by real, independent clients (issue 5): every
+//! Fabrication files checked by real, independent clients (ezdxf, trimesh): every
 //! DXF must open in ezdxf with no audit errors, in millimetres, with closed
 //! outlines (and, for a developable panel, outline edge lengths equal to the
 //! 3-D boundary's within the L-err); every STL must load in trimesh as a

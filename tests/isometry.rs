@@ -1,4 +1,4 @@
-//! Isometric mapping (issue 3): bending a flat grid, tangential vs plain
+//! Isometric mapping (paper §2): bending a flat grid, tangential vs plain
 //! fairness (Fig. 16), isometry up to scale (§4).
 
 use isopanel::isometry::engine::{Options, Solver};

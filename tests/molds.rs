@@ -1,4 +1,4 @@
-//! Closest points on the molds against brute-force dense sampling (issue 4):
+//! Closest points on the molds against brute-force dense sampling (paper §5.1.1):
 //! plane, sphere and pseudosphere (both nappes, both sides of the surface,
 //! near the cuspidal rim and near the axis), under rigid placements.
 

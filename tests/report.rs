@@ -1,5 +1,5 @@
 //! The tolerance report: aggregation and pass/fail on synthetic panels,
-//! report.json keys as issue 5 lists them, report.csv, seam kink and gap,
+//! the report.json keys (`docs/design.md`, "The report"), report.csv, seam kink and gap,
 //! and the HTML page's content.
 
 mod common;

@@ -1,5 +1,5 @@
 //! `isopanel run` end to end through the real binary on the shipped
-//! configs (issue 5): every sample runs and writes every output; the dome
+//! configs (`docs/design.md`, "The pipeline"): every sample runs and writes every output; the dome
 //! gets spheres only; the vault flat molds only, with cut outlines that are
 //! exact unrollings; the wave roof all three kinds and the acceptance
 //! numbers; the bytes do not depend on the thread count; failing panels

@@ -1,4 +1,4 @@
-//! DXF cut files and mold layout sheets (`shared/DESIGN.md`, "Fabrication outputs").
+//! DXF cut files and mold layout sheets (`docs/design.md`, "Fabrication outputs").
 //!
 //! In: plain polylines in millimetres (a closed 2-D blank outline, an optional
 //! 3-D trim polyline in mold coordinates, an optional 2-D trim line inside the

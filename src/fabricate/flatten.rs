@@ -1,5 +1,5 @@
 //! Least-distortion flattening of an on-mold panel into a sheet blank, and
-//! the blank's margin offset (`shared/DESIGN.md`, "Fabrication outputs").
+//! the blank's margin offset (`docs/design.md`, "Fabrication outputs").
 //!
 //! In: a panel grid `M` in 3-D (the on-mold panel `M'` of the registration,
 //! any units). Out: a grid of the same size in the plane `z = 0` whose edge
@@ -15,8 +15,8 @@
 //! them, so a flat pattern with correct diagonals also has correct edges.
 //! Start: the PCA projection of `M` seen from its normal side. A small
 //! fairness (3) (`FairTerm`) steadies the first iterations and is then
-//! switched off, so the final iterate is unbiased (DESIGN.md, "Fairness biases
-//! the isometry"). Work is done on the panel normalized to unit bounding-box
+//! switched off, so the final iterate is unbiased (`docs/design.md`, "Deviations
+//! from the paper"). Work is done on the panel normalized to unit bounding-box
 //! diagonal and scaled back.
 //!
 //! [`offset_outline`] grows a closed polygon outwards by a margin with mitre

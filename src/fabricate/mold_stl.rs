@@ -1,4 +1,4 @@
-//! Mold solids as STL (`shared/DESIGN.md`, "Fabrication outputs"; paper §5.1.1,
+//! Mold solids as STL (`docs/design.md`, "Molds"; paper §5.1.1,
 //! "construction of molds").
 //!
 //! In: a mold surface patch (a spherical cap, a band of the pseudosphere, or

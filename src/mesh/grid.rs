@@ -1,5 +1,5 @@
 //! The structured quad grid every isometry computation works on
-//! (`shared/DESIGN.md`, "Data model").
+//! (`docs/design.md`, "Data model").
 //!
 //! A grid has `rows × cols` vertices stored row-major, `v[i][j] = pts[i*cols + j]`,
 //! and `(rows-1) × (cols-1)` quad faces `f(i,j) = (v[i][j], v[i+1][j], v[i+1][j+1], v[i][j+1])`.

@@ -1,6 +1,6 @@
 //! Panel layout: the structured grid behind a quad mesh, a smooth
 //! interpolation of it, and the split into panels resampled on the design
-//! surface (`shared/DESIGN.md`, "panel layout").
+//! surface (`docs/design.md`, "The pipeline" and "Data model").
 //!
 //! In: a [`PolyMesh`] (from an OBJ) and the layout (`rows × cols`, or one panel
 //! per OBJ group) and a `resolution`. Out: [`Panel`]s, each a

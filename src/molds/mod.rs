@@ -1,5 +1,5 @@
 //! Molds of constant Gaussian curvature: plane, sphere, pseudosphere
-//! (paper §5.1.1, "construction of molds"; `shared/DESIGN.md`, "Data model").
+//! (paper §5.1.1, "construction of molds"; `docs/design.md`, "Data model").
 //!
 //! A [`Mold`] is a surface in canonical position (plane `z = 0`, sphere about
 //! the origin, pseudosphere about the `y` axis); a [`PlacedMold`] adds the

@@ -1,6 +1,6 @@
 //! The pseudosphere mold of scale `a` (Gaussian curvature `−1/a²`) about the
 //! `y` axis, both nappes: meridian `r(t) = a sech t`, `y(t) = ±a (t − tanh t)`,
-//! `t ≥ 0`, rim circle `r = a` at `t = 0` (`shared/DESIGN.md`, "Geometry facts").
+//! `t ≥ 0`, rim circle `r = a` at `t = 0` (`docs/design.md`, "Geometry facts").
 //!
 //! Closest point: by rotational symmetry the foot lies in the meridian plane
 //! of the query `q`, so the 3-D problem is the 1-D one of the closest point

@@ -1,5 +1,5 @@
 //! One millable solid per curved mold, and where each of its panels sits on
-//! it (`shared/DESIGN.md`, "Fabrication outputs"; paper §5.1.1,
+//! it (`docs/design.md`, "Molds"; paper §5.1.1,
 //! "construction of molds").
 //!
 //! In: the mold's kind and size (model units), the on-mold panels `M'` of

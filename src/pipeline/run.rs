@@ -1,4 +1,4 @@
-//! `isopanel run`: the whole paneling job (`shared/DESIGN.md`, "The
+//! `isopanel run`: the whole paneling job (`docs/design.md`, "The
 //! pipeline"; paper §5.1.1 and Fig. 17).
 //!
 //! In: a validated [`Config`]. Out: the output directory — mold solids

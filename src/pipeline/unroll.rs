@@ -1,5 +1,5 @@
-//! The exact unrolling of a flat panel (`shared/DESIGN.md`, "A panel on the
-//! plane mold *is* its unrolled cut pattern").
+//! The exact unrolling of a flat panel (`docs/design.md`,
+//! "Fabrication outputs": a panel on the plane mold *is* its cut pattern).
 //!
 //! In: the registration of a panel onto the plane mold (design side `M`, its
 //! bent copy `M'` near the plane), the panel as laid out (`M₀`) and a

@@ -1,6 +1,6 @@
 //! Global registration: the initial rigid placement of a mold against a
 //! panel (paper §5.1.1, "local panel optimization", first alignment;
-//! `shared/DESIGN.md`, "Geometry facts").
+//! `docs/design.md`, "Registration" and "Geometry facts").
 //!
 //! In: a panel grid, its curvature summary and a mold in canonical position.
 //! Out: the [`PlacedMold`] close to the panel.

@@ -17,8 +17,8 @@
 //!
 //! - "Update weights": the paper keeps them constant, but on unit-sized
 //!   panels `λ_fair = 0.01` outweighs isometry (E_iso scales like L⁴,
-//!   E_fair like L²), so the minimizer is not isometric (`shared/DESIGN.md`,
-//!   "What the paper's constant weights cannot do"). `λ_fair` and
+//!   E_fair like L²), so the minimizer is not isometric (`docs/design.md`,
+//!   "Deviations from the paper"). `λ_fair` and
 //!   `λ_close^panel` decay ×0.1 per iteration to floors; fairness at its
 //!   floor is dropped from the list (its second differences couple vertices
 //!   two apart and double the Cholesky factor). While it is on, the solver

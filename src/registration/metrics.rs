@@ -1,5 +1,5 @@
-//! Per-panel registration metrics (paper Fig. 17; `shared/DESIGN.md`,
-//! "Fabrication outputs", report quantities).
+//! Per-panel registration metrics (paper Fig. 17; `docs/design.md`,
+//! "The report").
 //!
 //! In: the design-side panel `M`, the on-mold panel `M'` (model units), the
 //! placed mold, the distance of a point to the design surface, and the

@@ -1,5 +1,5 @@
 //! The per-panel tolerance report for QA sign-off (paper §5.1.1, Fig. 17;
-//! `shared/DESIGN.md`, "Fabrication outputs").
+//! `docs/design.md`, "The report").
 //!
 //! In: one [`PanelMeasure`] per panel (its fit metrics in model units, the
 //! edge-length sums of L-err, its seam metrics), one [`MoldMeasure`] per mold,

@@ -1,5 +1,5 @@
 //! Seam metrics between neighbouring panels: kink angle and gap
-//! (`shared/DESIGN.md`, "Fabrication outputs"; issue 5, "Seams").
+//! (`docs/design.md`, "The report").
 //!
 //! In: every placed panel as a [`Grid`] (model units, any resolution). Out:
 //! the seams (pairs of panels sharing a boundary curve) and, per panel, the

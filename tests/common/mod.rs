@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 
-/// The report.json keys issue 5 names, in its order (the struct order).
+/// The report.json summary keys (`docs/design.md`, "The report"), in struct order.
 pub const SUMMARY_KEYS: [&str; 18] = [
     "panels",
     "molds",
