@@ -237,7 +237,7 @@ fn developable_panels_unroll_exactly_onto_the_plane() {
         assert!(f.metrics.delta_mold_max_rel < 1e-6, "{name}: planar");
         assert!(f.metrics.l_err < 1e-4, "{name}: its own unrolling");
         assert!(f.metrics.converged);
-        // The paper's constant weights do not unroll it (measured 3.2e-3; `docs/design.md`, "Deviations from the paper").
+        // The paper's constant weights do not unroll it (cone: measured L-err 7.0e-3; `docs/design.md`, "Deviations from the paper").
         let paper = register(&g, &plane, None, &RegistrationParams::paper()).unwrap();
         report(&format!("{name} (paper's constant weights)"), &paper);
         if name == "cone" {
