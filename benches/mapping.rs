@@ -4,8 +4,8 @@
 //! `reused` is the per-panel cost when a solver serves panels of one size.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use isopanel::isometry::engine::Solver;
 use isopanel::isometry::mapping::{isometric_map, isometric_map_with, MappingOptions};
+use isopanel::lsq::Solver;
 use isopanel::mesh::Grid;
 use isopanel::Vec3;
 use std::hint::black_box;

@@ -7,9 +7,9 @@
 //! by pulling two corners together (the isometry test), and pulling the
 //! corners of a cylinder piece (a start close to the result).
 
-use isopanel::isometry::engine::{Solver, Timing};
 use isopanel::isometry::mapping::{isometric_map_with, MappingOptions};
 use isopanel::isometry::metrics::{diag_err, l_err};
+use isopanel::lsq::{Solver, Timing};
 use isopanel::mesh::Grid;
 use isopanel::Vec3;
 use std::time::{Duration, Instant};

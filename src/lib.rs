@@ -11,7 +11,8 @@
 //! | [`curvature`] | Gaussian curvature by osculating jets (Cazals & Pouget 2003) |
 //! | [`cluster`] | flat / K>0 / K<0 split and 1-D k-means on K (paper §5.1.1) |
 //! | [`molds`] | plane, sphere, pseudosphere: closest point, normal, distance |
-//! | [`isometry`] | the least-squares engine, its terms, i-fields, Killing fields (§2, §3) |
+//! | [`lsq`] | the sparse least-squares engine (LM) every optimization uses |
+//! | [`isometry`] | the paper's terms, mapping, i-fields, Killing fields, bending (§2, §3, §5.2.2) |
 //! | [`registration`] | global placement and Algorithm 1 (§4, §5.1.1) |
 //! | [`fabricate`] | mold STL, cut DXF |
 //! | [`report`] | tolerance report (JSON, CSV, HTML) |
@@ -24,6 +25,7 @@ pub mod curvature;
 pub mod error;
 pub mod fabricate;
 pub mod isometry;
+pub mod lsq;
 pub mod mesh;
 pub mod molds;
 pub mod pipeline;

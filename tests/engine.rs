@@ -1,12 +1,11 @@
 //! The least-squares engine itself: pattern and symbolic reuse, fixed
 //! variables, damping on non-positive pivots, determinism.
 
-use isopanel::isometry::engine::{GridVars, Options, Solver};
 use isopanel::isometry::mapping::{isometric_map_with, MappingOptions};
 use isopanel::isometry::terms::close::PointTerm;
 use isopanel::isometry::terms::fair::FairTerm;
 use isopanel::isometry::terms::iso::IsoTerm;
-use isopanel::isometry::{Rows, Term, Weighted};
+use isopanel::lsq::{GridVars, Options, Rows, Solver, Term, Weighted};
 use isopanel::mesh::Grid;
 use isopanel::Vec3;
 

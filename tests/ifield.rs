@@ -3,8 +3,9 @@
 //! the sparse projection / basis agree with the oracle.
 
 use faer::Mat;
-use isopanel::isometry::ifield::{r_field, r_field_basis, sp_mul, IFieldSpace};
+use isopanel::isometry::ifield::{r_field, r_field_basis, IFieldSpace};
 use isopanel::isometry::terms::orth::orth_matrix;
+use isopanel::lsq::sparse::sp_mul;
 use isopanel::mesh::Grid;
 use isopanel::Vec3;
 use rand::{Rng, SeedableRng};

@@ -1,13 +1,12 @@
 //! Isometric mapping (issue 3): bending a flat grid, tangential vs plain
 //! fairness (Fig. 16), isometry up to scale (§4).
 
-use isopanel::isometry::engine::{Options, Solver};
 use isopanel::isometry::mapping::{isometric_map, Fairness, MappingOptions};
 use isopanel::isometry::metrics::{diag_angle_err, diag_err, l_err};
 use isopanel::isometry::terms::close::PlaneTerm;
 use isopanel::isometry::terms::fair::FairTerm;
 use isopanel::isometry::terms::iso::IsoScaleTerm;
-use isopanel::isometry::Weighted;
+use isopanel::lsq::{Options, Solver, Weighted};
 use isopanel::mesh::Grid;
 use isopanel::Vec3;
 
@@ -177,7 +176,7 @@ fn tangential_fairness_ends_lower_than_plain_on_a_curved_target() {
     };
     let (mp_t, rep_t) = run(Fairness::Tangential);
     let (mp_p, rep_p) = run(Fairness::Plain);
-    let hist = |r: &isopanel::isometry::engine::Report, n: &str| {
+    let hist = |r: &isopanel::lsq::Report, n: &str| {
         r.term_history(n)
             .iter()
             .map(|v| format!("{v:.3e}"))

@@ -6,7 +6,7 @@
 //! lengths and face diagonals match `M` as well as possible in the least
 //! squares sense — exactly, to working precision, when `M` is developable.
 //!
-//! Energy (minimized by the shared engine, `isometry::engine`): the paper's
+//! Energy (minimized by the shared engine, `lsq`): the paper's
 //! checkerboard isometry (1),(2) between `M` and the planar unknowns
 //! (`IsoTerm`, the `z` variables held at 0), plus [`EdgeLengthTerm`]
 //! `|l_e|² − |l_e'|²` over every grid edge. Checkerboard isometry alone only
@@ -25,11 +25,10 @@
 use crate::mesh::pca::principal_axes;
 
 use crate::error::{Error, Result};
-use crate::isometry::engine::{Coupling, GridVars, Options, Report, Solver};
 use crate::isometry::metrics::{diag_err, l_err};
 use crate::isometry::terms::fair::FairTerm;
 use crate::isometry::terms::iso::IsoTerm;
-use crate::isometry::{Rows, Term, Weighted};
+use crate::lsq::{Coupling, GridVars, Options, Report, Rows, Solver, Term, Weighted};
 use crate::mesh::Grid;
 use crate::Vec3;
 
@@ -384,7 +383,7 @@ pub fn signed_area(p: &[[f64; 2]]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::isometry::engine::jacobian_fd_error;
+    use crate::lsq::jacobian_fd_error;
 
     #[test]
     fn edge_term_jacobian_matches_finite_differences() {

@@ -39,14 +39,13 @@
 //! weights mean the same for every model size. The [`spec`] module reads
 //! the `isopanel bend` TOML job and writes its outputs.
 
-use crate::isometry::engine::{Options, Solver};
 use crate::isometry::metrics::{diag_err, l_err};
 use crate::isometry::terms::close::PointTerm;
 use crate::isometry::terms::fair::FairTerm;
 use crate::isometry::terms::iso::IsoTerm;
 use crate::isometry::terms::orth::OrthTerm;
 use crate::isometry::terms::tangential_fair::TangentialFairTerm;
-use crate::isometry::{Rows, Term, Weighted};
+use crate::lsq::{Options, Rows, Solver, Term, Weighted};
 use crate::mesh::Grid;
 use crate::{Error, Result, Vec3};
 

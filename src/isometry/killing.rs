@@ -50,11 +50,11 @@
 //! curvature at the scale of the piece (e.g. a gently curved roof
 //! normalized to unit size) show near-Killing fields with smaller gaps.
 
-use crate::isometry::engine::grid_nested_dissection;
-use crate::isometry::ifield::{diagonal, dot, normal_matrix, sp_mul, SpdFactor};
 use crate::isometry::terms::fair::FairTerm;
 use crate::isometry::terms::orth::OrthTerm;
-use crate::isometry::{Rows, Term, Weighted};
+use crate::lsq::ordering::grid_nested_dissection;
+use crate::lsq::sparse::{add_to_diagonal, diagonal, dot, normal_matrix, sp_mul, SpdFactor};
+use crate::lsq::{Rows, Term, Weighted};
 use crate::mesh::Grid;
 use crate::{Error, Result, Vec3};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
@@ -291,7 +291,7 @@ pub fn smallest_eigenpairs_ordered(
     let mut sigma = shift.unwrap_or(SHIFT * mean_diag).max(f64::MIN_POSITIVE);
     let factor = loop {
         let mut shifted = a.clone();
-        crate::isometry::ifield::add_to_diagonal(&mut shifted, sigma)?;
+        add_to_diagonal(&mut shifted, sigma)?;
         match SpdFactor::with_order(&shifted, order) {
             Ok(f) => break f,
             Err(_) if sigma < mean_diag => sigma *= 100.0,

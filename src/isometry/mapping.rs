@@ -30,12 +30,11 @@
 //! so the weights mean the same for every panel size.
 
 use crate::error::{Error, Result};
-use crate::isometry::engine::{Options, Report, Solver};
 use crate::isometry::terms::close::PointTerm;
 use crate::isometry::terms::fair::FairTerm;
 use crate::isometry::terms::iso::IsoTerm;
 use crate::isometry::terms::tangential_fair::TangentialFairTerm;
-use crate::isometry::{Term, Weighted};
+use crate::lsq::{Options, Report, Solver, Term, Weighted};
 use crate::mesh::Grid;
 use crate::Vec3;
 

@@ -1,13 +1,11 @@
-//! Discrete isometries of quad grids (paper §2, §3, §5.2.2), built on one
-//! least-squares engine: a new optimization is a new list of terms.
+//! Discrete isometries of quad grids (paper §2, §3, §5.2.2): the paper's
+//! energy terms, isometric mapping, i-fields, Killing fields and bending.
+//! Every optimization here is a list of terms for the least-squares engine
+//! of [`crate::lsq`].
 
 pub mod bending;
-pub mod engine;
 pub mod ifield;
 pub mod killing;
 pub mod mapping;
 pub mod metrics;
-pub mod term;
 pub mod terms;
-
-pub use term::{Rows, Term, Weighted};

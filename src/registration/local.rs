@@ -22,7 +22,7 @@
 //!   `λ_close^panel` decay ×0.1 per iteration to floors; fairness at its
 //!   floor is dropped from the list (its second differences couple vertices
 //!   two apart and double the Cholesky factor). While it is on, the solver
-//!   majorizes those couplings (`engine::Coupling::Faces`): the gradient is
+//!   majorizes those couplings (`lsq::Coupling::Faces`): the gradient is
 //!   exact, the normal matrix keeps only vertices sharing a face. The mold,
 //!   not fairness, fixes the shape here, so the fit is unchanged (same
 //!   tests, same final energies to 3 digits) and the first rounds'
@@ -54,12 +54,11 @@ use std::time::{Duration, Instant};
 use crate::curvature::jets::{jets_on_grid, JetOptions};
 use crate::curvature::panel::panel_curvature;
 use crate::error::{Error, Result};
-use crate::isometry::engine::{Coupling, GridVars, Options, Solver, Timing};
 use crate::isometry::terms::close::PlaneTerm;
 use crate::isometry::terms::fair::FairTerm;
 use crate::isometry::terms::iso::IsoTerm;
 use crate::isometry::terms::orth::OrthTerm;
-use crate::isometry::{Term, Weighted};
+use crate::lsq::{Coupling, GridVars, Options, Solver, Term, Timing, Weighted};
 use crate::mesh::trimesh::SurfaceIndex;
 use crate::mesh::Grid;
 use crate::molds::{Mold, MoldKind, PlacedMold};
@@ -606,7 +605,7 @@ impl Term for AlongNormals<'_> {
         self.inner.name()
     }
 
-    fn eval(&self, x: &[f64], out: &mut crate::isometry::Rows) {
+    fn eval(&self, x: &[f64], out: &mut crate::lsq::Rows) {
         let n = self.base.len();
         let mut full = Vec::with_capacity(6 * n);
         full.extend_from_slice(&x[..3 * n]);
@@ -641,7 +640,7 @@ impl Term for Displacement<'_> {
         &self.name
     }
 
-    fn eval(&self, x: &[f64], out: &mut crate::isometry::Rows) {
+    fn eval(&self, x: &[f64], out: &mut crate::lsq::Rows) {
         let shifted: Vec<f64> = x.iter().zip(&self.origin).map(|(a, b)| a - b).collect();
         self.term.eval(&shifted, out);
     }

@@ -8,7 +8,7 @@
 //! points on a mold or on the design surface) and are refreshed between
 //! outer iterations with `set_feet`, which keeps the pattern.
 
-use crate::isometry::{Rows, Term};
+use crate::lsq::{Rows, Term};
 use crate::Vec3;
 
 /// `Σ |x_v − y_v|²` over `(vertex v, target y_v)`.
@@ -151,7 +151,7 @@ impl Term for PlaneTerm {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::isometry::engine::jacobian_fd_error;
+    use crate::lsq::jacobian_fd_error;
 
     #[test]
     fn jacobians() {

@@ -5,7 +5,7 @@
 //! directions) the three coordinates of the second difference
 //! `Δ_ijk = v_i − 2v_j + v_k`. `E_fair = Σ |Δ_ijk|²`.
 
-use crate::isometry::{Rows, Term};
+use crate::lsq::{Rows, Term};
 
 /// Consecutive triples of a `rows × cols` grid (same order as `Grid::triples`).
 pub(crate) fn grid_triples(rows: usize, cols: usize) -> Vec<[usize; 3]> {
@@ -59,7 +59,7 @@ impl Term for FairTerm {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::isometry::engine::jacobian_fd_error;
+    use crate::lsq::jacobian_fd_error;
     use crate::mesh::Grid;
     use crate::Vec3;
 

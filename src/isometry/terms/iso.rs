@@ -9,7 +9,7 @@
 //! i.e. the inscribed parallelograms of `M` and `M'` are isometric when all
 //! vanish. [`IsoScaleTerm`] multiplies the `M` side by the variable `κ²`.
 
-use crate::isometry::{Rows, Term};
+use crate::lsq::{Rows, Term};
 use crate::mesh::Grid;
 use crate::Vec3;
 
@@ -229,7 +229,7 @@ impl Term for IsoScaleTerm {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::isometry::engine::jacobian_fd_error;
+    use crate::lsq::jacobian_fd_error;
 
     fn wavy(rows: usize, cols: usize, s: f64) -> Grid {
         Grid::from_fn(rows, cols, (0.0, 1.0), (0.0, 1.2), |u, v| {

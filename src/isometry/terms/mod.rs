@@ -1,4 +1,4 @@
-//! The energy terms of the paper, each a [`crate::isometry::Term`].
+//! The energy terms of the paper, each a [`crate::lsq::Term`].
 
 pub mod close;
 pub mod fair;

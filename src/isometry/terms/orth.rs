@@ -15,7 +15,7 @@
 //! trajectory bending use `origin = current M'` so that `x = v' + w'`.
 //! [`orth_matrix`] is the matrix `C` of (6), read off this term's rows.
 
-use crate::isometry::{Rows, Term};
+use crate::lsq::{Rows, Term};
 use crate::mesh::Grid;
 use crate::Vec3;
 use faer::sparse::SparseColMat;
@@ -112,7 +112,7 @@ impl Term for OrthTerm {
 /// term's residuals at `x = w`.
 pub fn orth_matrix(g: &Grid) -> SparseColMat<usize, f64> {
     let term = OrthTerm::new(g, 0, None);
-    crate::isometry::ifield::linear_jacobian(&term, 3 * g.vertex_count())
+    crate::lsq::sparse::linear_jacobian(&term, 3 * g.vertex_count())
 }
 
 #[cfg(test)]

@@ -17,7 +17,7 @@
 use nalgebra::Matrix3;
 
 use crate::isometry::terms::fair::grid_triples;
-use crate::isometry::{Rows, Term};
+use crate::lsq::{Rows, Term};
 use crate::mesh::Grid;
 use crate::Vec3;
 
@@ -164,7 +164,7 @@ impl Term for TangentialFairTerm {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::isometry::engine::jacobian_fd_error;
+    use crate::lsq::jacobian_fd_error;
 
     fn cyl(r: f64) -> Grid {
         // Unrolls to [0,1]×[0,1]; radius r.

@@ -1,10 +1,13 @@
 //! The contract every energy term of the least-squares engine fulfils
-//! (`shared/DESIGN.md`, "The least-squares engine").
+//! (`docs/design.md`, "The least-squares engine"; the paper's energies of
+//! §2.2, §3 and §4 are all sums of squares of this kind).
 //!
-//! A term owns whatever data it needs (reference grid, foot points, normals)
-//! and, given the full variable vector `x`, appends its residuals `r_k` and
-//! their Jacobian rows `∂r_k/∂x` to a [`Rows`] buffer. The energy of a term
-//! is `Σ r_k²`; the engine minimizes `Σ_terms weight · Σ r_k²`.
+//! In: the full variable vector `x`. Out: the term's residuals `r_k` and
+//! their Jacobian rows `∂r_k/∂x`, appended to a [`Rows`] buffer. A term owns
+//! whatever data it needs (reference grid, foot points, normals); its
+//! energy is `Σ r_k²`, and the engine minimizes `Σ_terms weight · Σ r_k²`.
+//! [`jacobian_fd_error`] checks a term's Jacobian against finite
+//! differences.
 //!
 //! The pattern contract: a term must push the same number of rows, each with
 //! the same column list in the same order, at every evaluation (values may
@@ -101,4 +104,39 @@ impl<'a> Weighted<'a> {
     pub fn new(weight: f64, term: &'a dyn Term) -> Self {
         Weighted { weight, term }
     }
+}
+
+/// Largest absolute difference between a term's analytic Jacobian and
+/// central finite differences at `x`, relative to `max(1, max |J|)`.
+/// A test aid for every term (also terms outside this module).
+pub fn jacobian_fd_error(term: &dyn Term, x: &[f64], h: f64) -> f64 {
+    let mut rows = Rows::new();
+    term.eval(x, &mut rows);
+    let m = rows.len();
+    let n = x.len();
+    let mut dense = vec![0.0; m * n];
+    for k in 0..m {
+        for e in rows.ptr[k]..rows.ptr[k + 1] {
+            dense[k * n + rows.cols[e]] += rows.vals[e];
+        }
+    }
+    let scale = dense.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+    let mut xp = x.to_vec();
+    let mut err = 0.0f64;
+    let (mut rp, mut rm) = (Rows::new(), Rows::new());
+    for i in 0..n {
+        xp[i] = x[i] + h;
+        rp.clear();
+        term.eval(&xp, &mut rp);
+        xp[i] = x[i] - h;
+        rm.clear();
+        term.eval(&xp, &mut rm);
+        xp[i] = x[i];
+        assert_eq!(rp.len(), m, "term changed its row count");
+        for k in 0..m {
+            let fd = (rp.res[k] - rm.res[k]) / (2.0 * h);
+            err = err.max((fd - dense[k * n + i]).abs());
+        }
+    }
+    err / scale
 }

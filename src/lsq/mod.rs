@@ -1,0 +1,49 @@
+//! The one sparse least-squares engine (`docs/design.md`, "The least-squares
+//! engine"): isometric mapping (paper §2.2.3), registration (§4, Algorithm
+//! 1), bending (§5.2.2), flattening and every later optimization are lists
+//! of [`Term`]s handed to one [`Solver`].
+//!
+//! In: a weighted list of terms over a flat variable vector `x`, some of
+//! whose entries are fixed. Out: `x` moved to (a local) minimizer of
+//! `E(x) = Σ_t λ_t Σ_k r_{t,k}(x)²`, with a [`Report`] of energies and
+//! timings. Method: Levenberg–Marquardt after Madsen, Nielsen & Tingleff
+//! 2004, §3.2, as the paper's §6 ("Implementation and Properties of the
+//! Optimization") prescribes; each step is one sparse Cholesky solve.
+//!
+//! One job per file, in the order data flows through a step:
+//!
+//! | file | what it does |
+//! |---|---|
+//! | [`term`] | the contract a term fulfils: residuals and Jacobian rows ([`Rows`]) |
+//! | [`options`] | stopping rules, damping and reuse tolerance ([`Options`]) |
+//! | [`report`] | what a call did: energies, timings ([`Report`], [`Timing`]) |
+//! | [`coupling`] | where grid vertices live, which couplings the normal matrix keeps |
+//! | [`ordering`] | fill-reducing elimination orders (AMD, grid nested dissection) |
+//! | `structure` | row groups and the `JᵀJ` pattern; scatter-add assembly |
+//! | `kernel` | the dense per-group kernel `GᵀWG` |
+//! | `pattern` | one term pattern's numbering, structure and symbolic Cholesky |
+//! | [`solver`] | the solver's state and configuration |
+//! | `lm` | the LM loop and its factorization-reuse rules |
+//! | [`sparse`] | sparse helpers for linear terms: `J`, `Σ λ JᵀJ`, `A x`, SPD factor |
+//!
+//! Factorization and solve run sequentially (`Par::Seq`): parallelism
+//! belongs across panels, and results are then independent of the thread
+//! count.
+
+pub mod coupling;
+mod kernel;
+mod lm;
+pub mod options;
+pub mod ordering;
+mod pattern;
+pub mod report;
+pub mod solver;
+pub mod sparse;
+mod structure;
+pub mod term;
+
+pub use coupling::{Coupling, GridVars};
+pub use options::Options;
+pub use report::{Report, Timing};
+pub use solver::Solver;
+pub use term::{jacobian_fd_error, Rows, Term, Weighted};
