@@ -2,10 +2,11 @@
 //! resampling accuracy, panel split, groups round trip, samples.
 
 use isopanel::mesh::io::{read_mesh, read_obj, read_obj_grid, read_stl, write_obj_groups};
-use isopanel::mesh::io::{write_obj_grid, write_obj_grid_with, ObjWriteOptions, PolyMesh};
+use isopanel::mesh::io::{write_obj_grid, write_obj_grid_with, ObjWriteOptions};
 use isopanel::mesh::layout::{
     check_split, detect_grid, split_design_grid, split_grid, split_groups, GridSurface,
 };
+use isopanel::mesh::poly::PolyMesh;
 use isopanel::mesh::samples::{self, ParamSurface, SpherePiece, WaveRoof};
 use isopanel::mesh::{Grid, SurfaceIndex, TriMesh};
 use isopanel::{Error, Vec3};

@@ -11,8 +11,10 @@ use std::path::{Path, PathBuf};
 
 use crate::curvature::jets::{jets_on_grid, JetOptions};
 use crate::curvature::panel::panel_curvature;
-use crate::mesh::io::{fmt_sig, read_mesh, read_obj, write_atomic, PolyMesh};
+use crate::mesh::fmt::fmt_sig;
+use crate::mesh::io::{read_mesh, read_obj, write_atomic};
 use crate::mesh::layout::detect_grid;
+use crate::mesh::poly::PolyMesh;
 use crate::mesh::trimesh::SurfaceIndex;
 use crate::mesh::Grid;
 use crate::molds::{Mold, MoldKind};

@@ -13,66 +13,12 @@
 //! vertex shared by two groups arrives twice: we weld by exact position, which
 //! also joins objects a modeller exported separately.
 
-use crate::mesh::{layout, Grid, TriMesh};
+use crate::mesh::fmt::fmt_sig;
+use crate::mesh::{layout, Grid, PolyMesh, TriMesh};
 use crate::{Error, Result, Vec3};
 use std::collections::HashMap;
 use std::io::Write;
 use std::path::Path;
-
-/// A polygon mesh as read from an OBJ file.
-#[derive(Clone, Debug, PartialEq)]
-pub struct PolyMesh {
-    /// Every `v` record in file order (vertex `k` of the file is `vertices[k-1]`).
-    pub vertices: Vec<Vec3>,
-    /// Faces in file order, as indices into `vertices`; coincident vertices are
-    /// welded to the first one in the file.
-    pub faces: Vec<Vec<usize>>,
-    /// OBJ groups/objects in order of first appearance with their face indices;
-    /// faces outside any group are in group `default`.
-    pub groups: Vec<(String, Vec<usize>)>,
-}
-
-impl PolyMesh {
-    /// The triangulation: quads split along `v0–v2` (as [`Grid::triangles`]),
-    /// larger polygons as fans from their first corner.
-    pub fn triangulated(&self) -> TriMesh {
-        let mut triangles = Vec::with_capacity(2 * self.faces.len());
-        for f in &self.faces {
-            for k in 1..f.len() - 1 {
-                triangles.push([f[0], f[k], f[k + 1]]);
-            }
-        }
-        TriMesh {
-            vertices: self.vertices.clone(),
-            triangles,
-        }
-    }
-
-    /// The sub-mesh of the given faces, with only the vertices they use
-    /// (renumbered in order of first use).
-    pub fn submesh(&self, faces: &[usize]) -> PolyMesh {
-        let mut map: HashMap<usize, usize> = HashMap::new();
-        let mut vertices = Vec::new();
-        let mut out = Vec::with_capacity(faces.len());
-        for &f in faces {
-            let face = self.faces[f]
-                .iter()
-                .map(|&v| {
-                    *map.entry(v).or_insert_with(|| {
-                        vertices.push(self.vertices[v]);
-                        vertices.len() - 1
-                    })
-                })
-                .collect();
-            out.push(face);
-        }
-        PolyMesh {
-            vertices,
-            faces: out,
-            groups: vec![("default".into(), (0..faces.len()).collect())],
-        }
-    }
-}
 
 fn read_bytes(path: &Path, what: &str) -> Result<Vec<u8>> {
     match std::fs::read(path) {
@@ -501,23 +447,6 @@ pub fn read_obj_grid(path: &Path) -> Result<Grid> {
     layout::detect_grid(&mesh, path)
 }
 
-/// `x` with `digits` significant digits, in the shortest form that reads
-/// back to the rounded value (like C's `%.9g` without padding zeros).
-pub fn fmt_sig(x: f64, digits: usize) -> String {
-    if x == 0.0 {
-        return "0".into();
-    }
-    let r: f64 = format!("{:.*e}", digits.saturating_sub(1), x)
-        .parse()
-        .unwrap_or(x);
-    let a = r.abs();
-    if (1e-5..1e15).contains(&a) {
-        format!("{r}")
-    } else {
-        format!("{r:e}")
-    }
-}
-
 /// Options for OBJ output.
 #[derive(Clone, Debug)]
 pub struct ObjWriteOptions {
@@ -626,19 +555,4 @@ pub fn write_obj_groups(path: &Path, groups: &[(String, Grid)], o: &ObjWriteOpti
         }
         Ok(())
     })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn significant_digits() {
-        assert_eq!(fmt_sig(0.0, 9), "0");
-        assert_eq!(fmt_sig(1.0, 9), "1");
-        assert_eq!(fmt_sig(-12.3456789012, 9), "-12.3456789");
-        assert_eq!(fmt_sig(1.0 / 3.0, 9), "0.333333333");
-        assert_eq!(fmt_sig(3.2e-15, 9), "3.2e-15");
-        assert_eq!(fmt_sig(0.1 + 0.2, 17), "0.30000000000000004");
-    }
 }

@@ -19,7 +19,8 @@
 //!   `R{row}C{col}`, 1-based, two digits (`R01C03`).
 //! - [`split_groups`]: each OBJ group is one panel, itself a quad grid.
 
-use crate::mesh::io::PolyMesh;
+use crate::mesh::fmt::fmt_sig;
+use crate::mesh::poly::PolyMesh;
 use crate::mesh::samples::ParamSurface;
 use crate::mesh::Grid;
 use crate::{Error, Result, Vec3};
@@ -46,7 +47,6 @@ pub fn panel_id(row: usize, col: usize) -> String {
 }
 
 fn fmt_point(p: &Vec3) -> String {
-    use crate::mesh::io::fmt_sig;
     format!(
         "({}, {}, {})",
         fmt_sig(p.x, 6),

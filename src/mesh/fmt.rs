@@ -1,0 +1,40 @@
+//! Numbers as text for files and messages (`docs/design.md`, "Fabrication
+//! outputs").
+//!
+//! In: a coordinate and a number of significant digits. Out: its shortest
+//! decimal form that reads back to the rounded value — 17 digits read back
+//! bit-exactly (OBJ output of `register`), 9 are the OBJ writer's default,
+//! 6 suit messages. Shared by the OBJ writer, the panel layout's messages
+//! and the CLI, so it belongs to none of them.
+
+/// `x` with `digits` significant digits, in the shortest form that reads
+/// back to the rounded value (like C's `%.9g` without padding zeros).
+pub fn fmt_sig(x: f64, digits: usize) -> String {
+    if x == 0.0 {
+        return "0".into();
+    }
+    let r: f64 = format!("{:.*e}", digits.saturating_sub(1), x)
+        .parse()
+        .unwrap_or(x);
+    let a = r.abs();
+    if (1e-5..1e15).contains(&a) {
+        format!("{r}")
+    } else {
+        format!("{r:e}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn significant_digits() {
+        assert_eq!(fmt_sig(0.0, 9), "0");
+        assert_eq!(fmt_sig(1.0, 9), "1");
+        assert_eq!(fmt_sig(-12.3456789012, 9), "-12.3456789");
+        assert_eq!(fmt_sig(1.0 / 3.0, 9), "0.333333333");
+        assert_eq!(fmt_sig(3.2e-15, 9), "3.2e-15");
+        assert_eq!(fmt_sig(0.1 + 0.2, 17), "0.30000000000000004");
+    }
+}
