@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::cluster::ClusterParams;
 use crate::registration::RegistrationParams;
-use crate::{Error, Result};
+use crate::{Error, Result, Vec3};
 
 /// A whole project config.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -70,6 +70,17 @@ pub enum Units {
 }
 
 impl Units {
+    /// The name as written in the config.
+    pub fn name(self) -> &'static str {
+        match self {
+            Units::M => "m",
+            Units::Cm => "cm",
+            Units::Mm => "mm",
+            Units::In => "in",
+            Units::Ft => "ft",
+        }
+    }
+
     /// Millimetres per model unit (fabrication files are in mm).
     pub fn to_mm(self) -> f64 {
         match self {
@@ -222,6 +233,20 @@ impl Config {
         let source = absolute(file);
         let mut cfg: Config = toml::from_str(text).map_err(|e| toml_error(text, &source, &e))?;
         cfg.source = source;
+        // An empty value is a mistake, not a request for the default.
+        for (key, empty) in [
+            ("project.name", cfg.project.name.is_empty()),
+            ("project.output", cfg.project.output.as_os_str().is_empty()),
+        ] {
+            if empty && key_span(text, key).is_some() {
+                return Err(config_error(
+                    text,
+                    &cfg.source,
+                    key,
+                    "is empty; give a value or remove the line to get the default".into(),
+                ));
+            }
+        }
         cfg.resolve();
         cfg.validate(text)?;
         Ok(cfg)
@@ -232,6 +257,144 @@ impl Config {
     pub fn value_error(&self, key: &str, msg: String) -> Error {
         let text = std::fs::read_to_string(&self.source).unwrap_or_default();
         config_error(&text, &self.source, key, msg)
+    }
+
+    /// Every numeric key with its value (`None` where an optional key is
+    /// unset), in [`NUMERIC_RANGES`] order.
+    fn numeric_values(&self) -> Vec<(&'static str, Option<f64>)> {
+        let (l, c, r, t, f) = (
+            &self.layout,
+            &self.clustering,
+            &self.registration,
+            &self.tolerance,
+            &self.fabrication,
+        );
+        let n = |v: usize| Some(v as f64);
+        vec![
+            ("layout.rows", l.rows.map(|v| v as f64)),
+            ("layout.cols", l.cols.map(|v| v as f64)),
+            ("layout.resolution", n(l.resolution)),
+            ("clustering.flat_threshold", Some(c.flat_threshold)),
+            ("clustering.positive_molds", n(c.positive_molds)),
+            ("clustering.negative_molds", n(c.negative_molds)),
+            ("clustering.merge_tolerance", Some(c.merge_tolerance)),
+            ("registration.lambda_iso", Some(r.lambda_iso)),
+            ("registration.lambda_fair", Some(r.lambda_fair)),
+            (
+                "registration.lambda_close_panel",
+                Some(r.lambda_close_panel),
+            ),
+            ("registration.lambda_close_mold", Some(r.lambda_close_mold)),
+            ("registration.lambda_orth", Some(r.lambda_orth)),
+            ("registration.epsilon", Some(r.epsilon)),
+            ("registration.iterations", n(r.iterations)),
+            ("registration.energy_threshold", Some(r.energy_threshold)),
+            ("registration.fair_decay", Some(r.fair_decay)),
+            ("registration.fair_floor", Some(r.fair_floor)),
+            ("registration.close_panel_decay", Some(r.close_panel_decay)),
+            ("registration.close_panel_floor", Some(r.close_panel_floor)),
+            ("registration.step_tolerance", Some(r.step_tolerance)),
+            ("registration.panel_release", Some(r.panel_release)),
+            ("tolerance.delta_panel_max_mm", Some(t.delta_panel_max_mm)),
+            ("tolerance.delta_mold_max_mm", Some(t.delta_mold_max_mm)),
+            ("tolerance.l_err_max", Some(t.l_err_max)),
+            ("tolerance.kink_max_deg", Some(t.kink_max_deg)),
+            ("tolerance.gap_max_mm", Some(t.gap_max_mm)),
+            ("fabrication.panel_thickness_mm", Some(f.panel_thickness_mm)),
+            ("fabrication.mold_margin_mm", Some(f.mold_margin_mm)),
+            ("fabrication.blank_margin_mm", Some(f.blank_margin_mm)),
+            ("fabrication.base_thickness_mm", Some(f.base_thickness_mm)),
+        ]
+    }
+
+    /// Refuse a job of `panels` panels whose vertices (`panels ×
+    /// resolution²`) exceed [`MAX_PANEL_VERTICES`], naming the keys.
+    pub fn check_panel_count(&self, panels: usize) -> Result<()> {
+        match self.panel_vertices_problem(panels) {
+            Some(msg) => Err(self.value_error("layout.resolution", msg)),
+            None => Ok(()),
+        }
+    }
+
+    fn panel_vertices_problem(&self, panels: usize) -> Option<String> {
+        let res = self.layout.resolution;
+        let total = (panels as u128) * (res as u128) * (res as u128);
+        if total <= MAX_PANEL_VERTICES as u128 {
+            return None;
+        }
+        let what = match (self.layout.mode, self.layout.rows, self.layout.cols) {
+            (LayoutMode::Grid, Some(r), Some(c)) => {
+                format!("layout.rows × layout.cols × layout.resolution² = {r} × {c} × {res}²")
+            }
+            _ => format!("{panels} OBJ groups × layout.resolution² = {panels} × {res}²"),
+        };
+        Some(format!(
+            "{what} = {total} panel vertices, more than the {MAX_PANEL_VERTICES} a job may have; \
+             lower layout.resolution or use fewer panels"
+        ))
+    }
+
+    /// Refuse a design surface whose coordinates (model units) are not a
+    /// building's: a vertex farther than [`MAX_COORDINATE_MM`] from the
+    /// origin, or an extent (bounding-box diagonal) beyond
+    /// [`MAX_EXTENT_MM`] or below [`MIN_EXTENT_MM`]. Such values are a
+    /// wrong `project.units` or a broken export, and would overflow later
+    /// (squared lengths, mold sizes).
+    pub fn check_surface_extent(&self, file: &Path, vertices: &[Vec3]) -> Result<()> {
+        let mm = self.mm_per_unit();
+        let units = self.project.units.name();
+        let g = |x: f64| fmt_number(round_sig(x, 4));
+        let point = |p: &Vec3| format!("({}, {}, {})", g(p.x), g(p.y), g(p.z));
+        for (k, p) in vertices.iter().enumerate() {
+            let r = p.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+            if !(r * mm <= MAX_COORDINATE_MM) {
+                return Err(Error::input(
+                    file,
+                    format!(
+                        "vertex {} at {} {units} is farther than {} km from the origin; \
+                         check project.units (\"{units}\") and the export, or move the model near the origin",
+                        k + 1,
+                        point(p),
+                        MAX_COORDINATE_MM / 1e6
+                    ),
+                ));
+            }
+        }
+        let mut lo = Vec3::repeat(f64::INFINITY);
+        let mut hi = Vec3::repeat(f64::NEG_INFINITY);
+        for p in vertices {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        let extent = (hi - lo).norm() * mm;
+        if !(extent <= MAX_EXTENT_MM) {
+            let far = vertices
+                .iter()
+                .enumerate()
+                .max_by(|a, b| (a.1 - lo).norm().total_cmp(&(b.1 - lo).norm()))
+                .map(|(k, p)| format!("; vertex {} is at {} {units}", k + 1, point(p)))
+                .unwrap_or_default();
+            return Err(Error::input(
+                file,
+                format!(
+                    "the surface is {} km across (bounding-box diagonal), more than the {} km a design surface may span{far}; \
+                     check project.units (\"{units}\") and the export",
+                    g(extent / 1e6),
+                    MAX_EXTENT_MM / 1e6
+                ),
+            ));
+        }
+        if !(extent >= MIN_EXTENT_MM) {
+            return Err(Error::input(
+                file,
+                format!(
+                    "the surface is {} mm across (bounding-box diagonal), less than {MIN_EXTENT_MM} mm; \
+                     check project.units (\"{units}\") and the export",
+                    g(extent)
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// Directory of the config file; relative paths are relative to it.
@@ -382,22 +545,12 @@ impl Config {
         match l.mode {
             LayoutMode::Grid => {
                 for (key, v) in [("layout.rows", l.rows), ("layout.cols", l.cols)] {
-                    match v {
-                        None => {
-                            return fail(
-                                key,
-                                "missing: grid mode needs `rows` and `cols` (panels per direction)"
-                                    .into(),
-                            )
-                        }
-                        Some(0) => return fail(key, "must be at least 1".into()),
-                        Some(n) if n > 1000 => {
-                            return fail(
-                                key,
-                                format!("{n} is more panels than is sensible; use at most 1000"),
-                            )
-                        }
-                        _ => {}
+                    if v.is_none() {
+                        return fail(
+                            key,
+                            "missing: grid mode needs `rows` and `cols` (panels per direction)"
+                                .into(),
+                        );
                     }
                 }
             }
@@ -419,84 +572,274 @@ impl Config {
                 }
             }
         }
-        if !(4..=256).contains(&l.resolution) {
-            return fail(
-                "layout.resolution",
-                format!(
-                    "{} is out of range; use 4 to 256 vertices per panel side (32 is typical)",
-                    l.resolution
-                ),
-            );
-        }
 
-        let c = &self.clustering;
-        if !(c.flat_threshold.is_finite() && c.flat_threshold >= 0.0) {
-            return fail(
-                "clustering.flat_threshold",
-                "must be a finite number ≥ 0".into(),
-            );
-        }
-        for (key, n) in [
-            ("clustering.positive_molds", c.positive_molds),
-            ("clustering.negative_molds", c.negative_molds),
-        ] {
-            if n > 100 {
-                return fail(key, format!("{n} molds is more than a workshop can use; use at most 100 (0 sends those panels to the flat mold)"));
+        for (key, value) in self.numeric_values() {
+            let Some(v) = value else { continue };
+            let range = numeric_range(key).expect("every numeric key has a range");
+            if !range.contains(v) {
+                return fail(key, range.refusal(v));
             }
         }
-        if !(c.merge_tolerance.is_finite() && (0.0..1.0).contains(&c.merge_tolerance)) {
-            return fail(
-                "clustering.merge_tolerance",
-                "must be a relative tolerance in [0, 1), e.g. 0.01 for 1%".into(),
-            );
-        }
-
-        let t = &self.tolerance;
-        for (key, v) in [
-            ("tolerance.delta_panel_max_mm", t.delta_panel_max_mm),
-            ("tolerance.delta_mold_max_mm", t.delta_mold_max_mm),
-            ("tolerance.l_err_max", t.l_err_max),
-            ("tolerance.kink_max_deg", t.kink_max_deg),
-            ("tolerance.gap_max_mm", t.gap_max_mm),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return fail(key, "must be a finite number > 0".into());
+        if let (Some(rows), Some(cols)) = (l.rows, l.cols) {
+            if let Some(msg) = self.panel_vertices_problem(rows * cols) {
+                return fail("layout.resolution", msg);
             }
         }
 
-        let r = &self.registration;
+        // The ranges above imply the registration step's own checks; this
+        // keeps the two in step.
         if let Err((key, msg)) = self.registration_params().validate() {
             return fail(&format!("registration.{key}"), msg);
         }
-        if r.iterations > 1000 {
-            return fail(
-                "registration.iterations",
-                "use 1 to 1000 outer iterations (10 is typical)".into(),
-            );
-        }
-
-        let f = &self.fabrication;
-        if !(f.panel_thickness_mm.is_finite() && f.panel_thickness_mm > 0.0) {
-            return fail(
-                "fabrication.panel_thickness_mm",
-                "must be a finite number > 0".into(),
-            );
-        }
-        if !(f.base_thickness_mm.is_finite() && f.base_thickness_mm > 0.0) {
-            return fail(
-                "fabrication.base_thickness_mm",
-                "must be a finite number > 0".into(),
-            );
-        }
-        for (key, v) in [
-            ("fabrication.mold_margin_mm", f.mold_margin_mm),
-            ("fabrication.blank_margin_mm", f.blank_margin_mm),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return fail(key, "must be a finite number ≥ 0".into());
-            }
-        }
         Ok(())
+    }
+}
+
+/// The allowed values of one numeric key: `min ≤ v ≤ max`, finite.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NumericRange {
+    pub key: &'static str,
+    pub min: f64,
+    pub max: f64,
+    /// Whether the key takes whole numbers (TOML integers).
+    pub integer: bool,
+    /// What to do when out of range (appended to the message).
+    pub hint: &'static str,
+}
+
+impl NumericRange {
+    pub fn contains(&self, v: f64) -> bool {
+        v >= self.min && v <= self.max
+    }
+
+    /// `[min, max]` as written in messages and in `docs/config.md`.
+    pub fn interval(&self) -> String {
+        format!("[{}, {}]", fmt_number(self.min), fmt_number(self.max))
+    }
+
+    fn refusal(&self, v: f64) -> String {
+        let what = if self.integer {
+            "a whole number"
+        } else {
+            "a finite number"
+        };
+        let mut msg = format!(
+            "{} is out of range; use {what} in {}",
+            fmt_number(v),
+            self.interval()
+        );
+        if !self.hint.is_empty() {
+            msg.push_str(" (");
+            msg.push_str(self.hint);
+            msg.push(')');
+        }
+        msg
+    }
+}
+
+/// Every numeric key and its range. Wide enough for any real job, narrow
+/// enough that no accepted value overflows, exhausts memory or poisons a
+/// later stage with non-finite numbers (e.g. a 1e300 mm margin). The table
+/// is the reference `docs/config.md` lists.
+pub const NUMERIC_RANGES: &[NumericRange] = &[
+    range_int("layout.rows", 1, 1000, "panel rows of the grid"),
+    range_int("layout.cols", 1, 1000, "panel columns of the grid"),
+    range_int(
+        "layout.resolution",
+        4,
+        256,
+        "vertices per panel side; 32 is typical",
+    ),
+    range(
+        "clustering.flat_threshold",
+        0.0,
+        10.0,
+        "|K_mean|·area below which a panel is flat; 1e-3 is typical",
+    ),
+    range_int(
+        "clustering.positive_molds",
+        0,
+        100,
+        "0 sends those panels to the flat mold",
+    ),
+    range_int(
+        "clustering.negative_molds",
+        0,
+        100,
+        "0 sends those panels to the flat mold",
+    ),
+    range(
+        "clustering.merge_tolerance",
+        0.0,
+        0.5,
+        "a relative tolerance, e.g. 0.01 for 1%",
+    ),
+    range(
+        "registration.lambda_iso",
+        1e-6,
+        1e6,
+        "a weight; 1 is typical",
+    ),
+    range(
+        "registration.lambda_fair",
+        0.0,
+        1e6,
+        "a weight; 0.01 is typical",
+    ),
+    range(
+        "registration.lambda_close_panel",
+        0.0,
+        1e6,
+        "a weight; 0.01 is typical",
+    ),
+    range(
+        "registration.lambda_close_mold",
+        1e-6,
+        1e6,
+        "a weight; 0.1 is typical",
+    ),
+    range(
+        "registration.lambda_orth",
+        0.0,
+        1e6,
+        "a weight; 0.1 is typical",
+    ),
+    range(
+        "registration.epsilon",
+        0.0,
+        1.0,
+        "the regularizer of the closeness term; 0 is typical",
+    ),
+    range_int(
+        "registration.iterations",
+        1,
+        1000,
+        "outer iterations; 10 is typical",
+    ),
+    range(
+        "registration.energy_threshold",
+        0.0,
+        1.0,
+        "1e-14 is typical",
+    ),
+    range(
+        "registration.fair_decay",
+        1e-6,
+        1.0,
+        "1 keeps the weight constant",
+    ),
+    range(
+        "registration.fair_floor",
+        0.0,
+        1e6,
+        "a weight; 1e-5 is typical",
+    ),
+    range(
+        "registration.close_panel_decay",
+        1e-6,
+        1.0,
+        "1 keeps the weight constant",
+    ),
+    range(
+        "registration.close_panel_floor",
+        0.0,
+        1e6,
+        "a weight; 1e-6 is typical",
+    ),
+    range(
+        "registration.step_tolerance",
+        0.0,
+        1.0,
+        "in units of the panel diagonal; 1e-6 is typical",
+    ),
+    range(
+        "registration.panel_release",
+        0.0,
+        1.0,
+        "in units of the panel diagonal; 1e-4 is typical",
+    ),
+    range("tolerance.delta_panel_max_mm", 1e-6, 1e4, "mm"),
+    range("tolerance.delta_mold_max_mm", 1e-6, 1e4, "mm"),
+    range(
+        "tolerance.l_err_max",
+        1e-9,
+        1.0,
+        "a relative edge-length error",
+    ),
+    range("tolerance.kink_max_deg", 1e-6, 180.0, "degrees"),
+    range("tolerance.gap_max_mm", 1e-6, 1e4, "mm"),
+    range("fabrication.panel_thickness_mm", 0.01, 500.0, "mm"),
+    range("fabrication.mold_margin_mm", 0.0, 1000.0, "mm"),
+    range("fabrication.blank_margin_mm", 0.0, 1000.0, "mm"),
+    range("fabrication.base_thickness_mm", 1.0, 1000.0, "mm"),
+];
+
+const fn range(key: &'static str, min: f64, max: f64, hint: &'static str) -> NumericRange {
+    NumericRange {
+        key,
+        min,
+        max,
+        integer: false,
+        hint,
+    }
+}
+
+const fn range_int(key: &'static str, min: u32, max: u32, hint: &'static str) -> NumericRange {
+    NumericRange {
+        key,
+        min: min as f64,
+        max: max as f64,
+        integer: true,
+        hint,
+    }
+}
+
+/// The range of a numeric key (dotted name), if it is one.
+pub fn numeric_range(key: &str) -> Option<&'static NumericRange> {
+    NUMERIC_RANGES.iter().find(|r| r.key == key)
+}
+
+/// Most vertices all panels together may have (`rows × cols ×
+/// resolution²`): beyond it the analysis alone needs more memory than a
+/// workstation has.
+pub const MAX_PANEL_VERTICES: usize = 16_000_000;
+
+/// Largest extent of a design surface (mm): 10 km.
+pub const MAX_EXTENT_MM: f64 = 1e7;
+
+/// Smallest extent of a design surface (mm).
+pub const MIN_EXTENT_MM: f64 = 1.0;
+
+/// Largest distance of any vertex from the origin (mm): 1000 km, so that
+/// georeferenced models still load but squares of coordinates stay finite
+/// and precise.
+pub const MAX_COORDINATE_MM: f64 = 1e9;
+
+/// `x` rounded to `digits` significant digits.
+fn round_sig(x: f64, digits: usize) -> f64 {
+    format!("{:.*e}", digits.saturating_sub(1), x)
+        .parse()
+        .unwrap_or(x)
+}
+
+/// A number as messages and `docs/config.md` write it: whole numbers
+/// plainly, others in the shortest form (`1e-6`, `0.01`).
+fn fmt_number(v: f64) -> String {
+    if v.is_nan() {
+        return "nan".into();
+    }
+    if v.is_infinite() {
+        return if v > 0.0 { "inf".into() } else { "-inf".into() };
+    }
+    if v == v.trunc() && v.abs() < 1e5 {
+        return format!("{v}");
+    }
+    let plain = format!("{v}");
+    let sci = format!("{v:e}");
+    if plain.len() <= sci.len() {
+        plain
+    } else {
+        sci
     }
 }
 

@@ -1,7 +1,8 @@
 //! One error type for the whole tool. Every variant that comes from the user's
 //! input names the file (and the key or element) and says what to do; all of
-//! them map to exit status 2. Internal failures are distinguished so the CLI
-//! never reports a bug as bad input.
+//! them map to exit status 2. Internal failures ([`Error::Numerical`], exit
+//! status 3) are distinguished so the CLI never reports a bug as bad input,
+//! nor bad input as a bug: anything the user can fix is one of the others.
 
 use std::path::PathBuf;
 
@@ -34,8 +35,8 @@ pub enum Error {
         source: std::io::Error,
     },
 
-    /// A numerical step failed in a way that is not the user's fault.
-    #[error("numerical failure: {0}")]
+    /// A numerical step failed in a way no input should cause: a bug.
+    #[error("internal error: {0}. This is a bug in isopanel; please report it together with the config and input files that caused it")]
     Numerical(String),
 }
 
@@ -50,7 +51,7 @@ impl Error {
 
     /// Process exit status for this error: 2 for anything the user can fix
     /// in their input, config, arguments or output folder; 3 for internal
-    /// numerical failures.
+    /// errors (bugs) only.
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::Input { .. } | Error::Config { .. } | Error::Usage(_) | Error::Output { .. } => {

@@ -1,5 +1,5 @@
 //! The `isopanel` binary: parse arguments, call the library, map errors to
-//! exit status (0 ok, 1 completed with failing panels, 2 bad input or config).
+//! exit status (see `cli::main`).
 
 fn main() {
     std::process::exit(isopanel::cli::main());

@@ -316,7 +316,7 @@ fn bad_value() {
     let job = Job::new();
     job.write("roof.obj", grid_obj(5, 5));
     job.config("roof.obj", 0, 2, "");
-    job.refuses(&["job.toml", "layout.rows", "line 9, column 1", "at least 1"]);
+    job.refuses(&["job.toml", "layout.rows", "line 9, column 1", "[1, 1000]"]);
 }
 
 #[test]

@@ -11,10 +11,21 @@ pub struct Args {
     /// The bend job (TOML): `mesh`, `output`, `steps`, `[[handles]]` with
     /// `vertex` (OBJ vertex number) or `ij` and a `trajectory` polyline.
     pub spec: PathBuf,
+    /// Write the frames into DIR instead of the spec's `output`.
+    #[arg(
+        short = 'o',
+        long = "out",
+        visible_alias = "output",
+        value_name = "DIR"
+    )]
+    pub out: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> Result<i32> {
-    let spec = BendSpec::load(&args.spec)?;
+    let mut spec = BendSpec::load(&args.spec)?;
+    if let Some(out) = args.out {
+        spec.output = out;
+    }
     let (json, _) = run_spec(&spec)?;
     println!(
         "{}: {}×{} grid, {} handles, {} steps",

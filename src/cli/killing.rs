@@ -1,4 +1,4 @@
-//! `isopanel killing MESH.obj [--count N] [-o DIR]`: near-Killing vector
+//! `isopanel killing MESH.obj [--count N] [-o/--out DIR]`: near-Killing vector
 //! fields of a quad-grid OBJ (paper §3.2); prints the eigenvalues and the
 //! dimension estimate, writes `DIR/killing.json` and `DIR/killing.vtk`.
 
@@ -16,7 +16,13 @@ pub struct Args {
     #[arg(long, default_value_t = 4)]
     pub count: usize,
     /// Output folder for killing.json and killing.vtk.
-    #[arg(short = 'o', long = "output", default_value = ".")]
+    #[arg(
+        short = 'o',
+        long = "out",
+        visible_alias = "output",
+        value_name = "DIR",
+        default_value = "."
+    )]
     pub output: PathBuf,
     /// Tangency by vertex normals (the paper's nnᵀ) instead of the face form of Remark 4.
     #[arg(long)]

@@ -47,7 +47,12 @@ pub struct ProjectArgs {
     /// Project config (TOML).
     pub config: std::path::PathBuf,
     /// Write into DIR instead of the config's `project.output`.
-    #[arg(long, value_name = "DIR")]
+    #[arg(
+        short = 'o',
+        long = "out",
+        visible_alias = "output",
+        value_name = "DIR"
+    )]
     pub out: Option<std::path::PathBuf>,
     /// Print nothing but errors: no progress, no summary.
     #[arg(long)]
@@ -55,8 +60,59 @@ pub struct ProjectArgs {
 }
 
 /// Parse `std::env::args`, run, and return the exit status. Errors are
-/// printed once, on stderr, as `isopanel: <message>`.
+/// printed once, on stderr, as `isopanel: <message>`, with control
+/// characters escaped (messages echo file content, keys and values). Exit
+/// statuses: 0 done and every panel passes; 1 done, some panels fail; 2 bad
+/// input, config, arguments or output folder; 3 internal error (a bug,
+/// panics included); 130 and 143 interrupted by SIGINT and SIGTERM.
 pub fn main() -> i32 {
+    if let Err(e) = crate::pipeline::output::install_signal_handler() {
+        eprintln!("isopanel: warning: cannot handle SIGINT/SIGTERM ({e}); an interrupted run may leave a temporary directory next to its output");
+    }
+    let code = match std::panic::catch_unwind(dispatch) {
+        Ok(code) => code,
+        Err(panic) => {
+            let msg = panic
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_else(|| "panic".into());
+            report(&crate::Error::Numerical(msg));
+            3
+        }
+    };
+    if code >= 2 && crate::pipeline::output::interrupted() {
+        // The signal handler is cleaning up and exits with its own status.
+        loop {
+            std::thread::park();
+        }
+    }
+    code
+}
+
+/// Print an error once, on stderr, as `isopanel: <message>`.
+fn report(e: &crate::Error) {
+    if crate::pipeline::output::interrupted() {
+        return;
+    }
+    eprintln!("isopanel: {}", printable(&e.to_string()));
+}
+
+/// `s` with control characters escaped (`\n`, `\u{1b}`), so echoed input
+/// cannot break the one-line message or drive the terminal.
+pub fn printable(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        if c.is_control() {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+fn dispatch() -> i32 {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
@@ -77,7 +133,7 @@ pub fn main() -> i32 {
     match result {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("isopanel: {e}");
+            report(&e);
             e.exit_code()
         }
     }

@@ -44,7 +44,12 @@ pub struct Args {
     #[arg(long)]
     pub fixed_panel: bool,
     /// Output folder (created if missing).
-    #[arg(short = 'o', long = "out", value_name = "DIR")]
+    #[arg(
+        short = 'o',
+        long = "out",
+        visible_alias = "output",
+        value_name = "DIR"
+    )]
     pub out: PathBuf,
 }
 

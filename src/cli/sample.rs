@@ -14,7 +14,12 @@ pub struct Args {
     /// Sample to write (see --list).
     pub name: Option<String>,
     /// Output OBJ file [default: NAME.obj].
-    #[arg(short, long)]
+    #[arg(
+        short = 'o',
+        long = "output",
+        visible_alias = "out",
+        value_name = "FILE"
+    )]
     pub output: Option<PathBuf>,
 }
 

@@ -239,9 +239,9 @@ pub fn sphere_mold_with(
     // Chord sag of a step `Δ` on a circle of radius ρ is ρΔ²/8; a quarter of the
     // tolerance per direction keeps the triangles' deviation below it.
     let step = (8.0 * 0.25 * max_sag_mm / rm).sqrt();
-    let rings = ((theta_max / step).ceil() as usize).max(2);
-    let sectors = ((std::f64::consts::TAU * theta_max.sin() / step).ceil() as usize).max(12);
-    check_size(rings * sectors)?;
+    let rings = count(theta_max / step, 2);
+    let sectors = count(std::f64::consts::TAU * theta_max.sin() / step, 12);
+    check_size(rings * sectors, &sag(max_sag_mm))?;
     // The cap about −z for a bowl: the panel lies inside the sphere, on its bottom.
     let zsign = if convex { 1.0 } else { -1.0 };
     let at = |theta: f64, phi: f64| {
@@ -336,8 +336,8 @@ pub fn pseudosphere_mold_with(
     // Parallel circles are largest at t0.
     let rho_max = a / t0.cosh() + d;
     let dphi = (8.0 * s / rho_max).sqrt();
-    let sectors = ((2.0 * half_width / dphi).ceil() as usize).max(4);
-    check_size(ts.len() * (sectors + 1))?;
+    let sectors = count(2.0 * half_width / dphi, 4);
+    check_size(ts.len() * (sectors + 1), &sag(max_sag_mm))?;
     let phis: Vec<f64> = (0..=sectors)
         .map(|j| -half_width + 2.0 * half_width * j as f64 / sectors as f64)
         .collect();
@@ -404,9 +404,9 @@ pub fn height_field_mold(
             if !(x.1 > x.0 && y.1 > y.0) {
                 return Err(config(format!("empty rectangle footprint {x:?} × {y:?}")));
             }
-            let nx = (((x.1 - x.0) / spacing_mm).ceil() as usize).max(1) + 1;
-            let ny = (((y.1 - y.0) / spacing_mm).ceil() as usize).max(1) + 1;
-            check_size(nx * ny)?;
+            let nx = count((x.1 - x.0) / spacing_mm, 1) + 1;
+            let ny = count((y.1 - y.0) / spacing_mm, 1) + 1;
+            check_size(nx * ny, &spacing(spacing_mm))?;
             let mut pts = Vec::with_capacity(nx * ny);
             for i in 0..ny {
                 let yy = y.0 + (y.1 - y.0) * i as f64 / (ny - 1) as f64;
@@ -419,9 +419,9 @@ pub fn height_field_mold(
         }
         Footprint::Disk { centre, radius } => {
             positive("disk footprint radius (mm)", radius)?;
-            let rings = ((radius / spacing_mm).ceil() as usize).max(2);
-            let sectors = ((std::f64::consts::TAU * radius / spacing_mm).ceil() as usize).max(12);
-            check_size(rings * sectors)?;
+            let rings = count(radius / spacing_mm, 2);
+            let sectors = count(std::f64::consts::TAU * radius / spacing_mm, 12);
+            check_size(rings * sectors, &spacing(spacing_mm))?;
             let at = |r: f64, phi: f64| {
                 let (xx, yy) = (centre[0] + r * phi.cos(), centre[1] + r * phi.sin());
                 Vec3::new(xx, yy, h(xx, yy))
@@ -459,7 +459,7 @@ fn equidistributed_t(a: f64, t0: f64, t1: f64, d: f64, s: f64) -> Vec<f64> {
         let (ta, tb) = (t0 + k as f64 * dt, t0 + (k + 1) as f64 * dt);
         cum[k + 1] = cum[k] + 0.5 * (density(ta) + density(tb)) * dt;
     }
-    let steps = (cum[N].ceil() as usize).max(2);
+    let steps = count(cum[N], 2);
     let mut ts = Vec::with_capacity(steps + 1);
     let mut k = 0;
     for i in 0..=steps {
@@ -672,10 +672,32 @@ fn check_simple_boundary(p: &[Vec3], b: &[usize]) -> Result<()> {
     Ok(())
 }
 
-fn check_size(n: usize) -> Result<()> {
+fn sag(mm: f64) -> String {
+    format!("to stay within {mm} mm of the exact surface")
+}
+
+fn spacing(mm: f64) -> String {
+    format!("at {mm} mm spacing")
+}
+
+/// A sample count `⌈x⌉`, at least `min`, saturated just past
+/// [`MAX_TOP_VERTICES`] so that products of two counts cannot overflow and
+/// [`check_size`] refuses them (NaN counts as too many).
+fn count(x: f64, min: usize) -> usize {
+    let cap = (MAX_TOP_VERTICES + 1) as f64;
+    if x.is_nan() {
+        return MAX_TOP_VERTICES + 1;
+    }
+    (x.ceil().min(cap) as usize).max(min)
+}
+
+/// Refuse a top surface of `n` vertices sampled `what` (e.g. "within 0.01
+/// mm of the exact surface").
+fn check_size(n: usize, what: &str) -> Result<()> {
     if n > MAX_TOP_VERTICES {
         return Err(config(format!(
-            "the faceting tolerance needs {n} top vertices (limit {MAX_TOP_VERTICES}); raise the tolerance or shrink the mold"
+            "the mold is too large: its top surface needs {} vertices {what} (limit {MAX_TOP_VERTICES})",
+            if n > MAX_TOP_VERTICES * 2 { format!("more than {}", MAX_TOP_VERTICES * 2) } else { n.to_string() }
         )));
     }
     Ok(())
@@ -706,7 +728,7 @@ fn undercut(msg: String) -> Error {
     Error::input(
         "mold",
         format!(
-            "the mold surface is not a height field over its base (undercut): {msg}; a 3-axis mill cannot make it — use smaller panels or a smaller cap/band"
+            "the mold surface is not a height field over its base (undercut): {msg}; a 3-axis mill cannot make it"
         ),
     )
 }

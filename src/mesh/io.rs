@@ -5,9 +5,10 @@
 //! recovered), a [`TriMesh`] (STL, or any mesh triangulated), or a [`Grid`].
 //! Every refusal is an [`Error::Input`] naming the file, the element (vertex,
 //! face or triangle number, 1-based as in the file, and the line for OBJ) and
-//! what to fix: missing, empty or non-OBJ/STL files, no faces, non-finite
-//! coordinates, degenerate faces (a repeated corner or zero area), face
-//! indices out of range.
+//! what to fix: missing, empty or non-OBJ/STL files, no faces, faces of
+//! fewer than 3 corners, non-finite coordinates or ones beyond
+//! [`MAX_COORDINATE`], degenerate faces (a repeated corner or zero area),
+//! face indices out of range.
 //!
 //! tobj starts a new model at every `g`/`o` and stores vertices per model, so a
 //! vertex shared by two groups arrives twice: we weld by exact position, which
@@ -107,7 +108,7 @@ fn scan_obj(path: &Path, text: &str) -> Result<ObjScan> {
             continue;
         }
         if first_content.is_none() {
-            first_content = Some((ln, line.chars().take(60).collect()));
+            first_content = Some((ln, snippet(line)));
         }
         match key {
             "v" => {
@@ -116,7 +117,7 @@ fn scan_obj(path: &Path, text: &str) -> Result<ObjScan> {
                 let bad = || {
                     Error::input(
                         path,
-                        format!("line {ln}: vertex {n} cannot be read: `{}`; a vertex is `v x y z` with three numbers", line.trim()),
+                        format!("line {ln}: vertex {n} cannot be read: `{}`; a vertex is `v x y z` with three numbers", snippet(line)),
                     )
                 };
                 if vals.len() < 3 {
@@ -143,15 +144,32 @@ fn scan_obj(path: &Path, text: &str) -> Result<ObjScan> {
                         ),
                     ));
                 }
+                if let Some(k) = c.iter().position(|x| x.abs() > MAX_COORDINATE) {
+                    return Err(Error::input(
+                        path,
+                        format!(
+                            "line {ln}: vertex {n} has {} = {:e}, beyond ±{MAX_COORDINATE:e}: no surface is that large in any unit; check the export (units, scale) or remove the vertex",
+                            ["x", "y", "z"][k],
+                            c[k]
+                        ),
+                    ));
+                }
                 vertices.push(Vec3::new(c[0], c[1], c[2]));
             }
             "f" => {
                 let toks: Vec<&str> = words.collect();
-                if toks.len() < 3 {
-                    // tobj reads 1- and 2-vertex `f` records as points and lines, which we ignore
-                    continue;
-                }
                 faces_seen += 1;
+                if toks.len() < 3 {
+                    return Err(Error::input(
+                        path,
+                        format!(
+                            "line {ln}: face {faces_seen} has {} corner{}: `{}`; a face needs at least 3 vertices (`f i j k ...`) — remove the line or repair the export",
+                            toks.len(),
+                            if toks.len() == 1 { "" } else { "s" },
+                            snippet(line)
+                        ),
+                    ));
+                }
                 face_lines.push(ln);
                 for t in &toks {
                     let first = t.split('/').next().unwrap_or("");
@@ -216,9 +234,6 @@ fn scan_obj(path: &Path, text: &str) -> Result<ObjScan> {
                 continue;
             }
             let toks: Vec<&str> = words.collect();
-            if toks.len() < 3 {
-                continue;
-            }
             k += 1;
             for t in toks {
                 let i: i64 = t.split('/').next().unwrap_or("").parse().unwrap_or(0);
@@ -242,6 +257,21 @@ fn scan_obj(path: &Path, text: &str) -> Result<ObjScan> {
         vertices,
         face_lines,
     })
+}
+
+/// Largest coordinate magnitude a mesh file may hold (in its own units):
+/// far beyond any building in any unit, small enough that squared lengths
+/// and products of coordinates stay finite and precise.
+pub const MAX_COORDINATE: f64 = 1e12;
+
+/// The start of a line, as messages echo it.
+fn snippet(line: &str) -> String {
+    let t = line.trim();
+    let mut s: String = t.chars().take(60).collect();
+    if t.chars().count() > 60 {
+        s.push('…');
+    }
+    s
 }
 
 fn position_key(p: &Vec3) -> [u64; 3] {
@@ -458,6 +488,19 @@ pub fn read_stl(path: &Path) -> Result<TriMesh> {
                 path,
                 format!(
                     "triangle {} has a non-finite coordinate at its corner {}; repair the mesh",
+                    t + 1,
+                    fmt_point(&vertices[v])
+                ),
+            ));
+        }
+        if let Some(&v) = tri
+            .iter()
+            .find(|&&v| vertices[v].iter().any(|x| x.abs() > MAX_COORDINATE))
+        {
+            return Err(Error::input(
+                path,
+                format!(
+                    "triangle {} has a corner at {}, beyond ±{MAX_COORDINATE:e}: no surface is that large in any unit; check the export (units, scale)",
                     t + 1,
                     fmt_point(&vertices[v])
                 ),

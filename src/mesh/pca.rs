@@ -18,7 +18,11 @@ pub struct PrincipalAxes {
     pub variances: [f64; 3],
 }
 
-/// PCA of `pts` (an empty slice gives a centroid at the origin).
+/// Iteration bound of the eigen-solver.
+const MAX_SWEEPS: usize = 1000;
+
+/// PCA of `pts` (an empty slice gives a centroid at the origin; a
+/// non-finite covariance gives the coordinate axes).
 pub fn principal_axes(pts: &[Vec3]) -> PrincipalAxes {
     let centroid = pts.iter().sum::<Vec3>() / pts.len().max(1) as f64;
     let mut cov = Matrix3::zeros();
@@ -26,7 +30,16 @@ pub fn principal_axes(pts: &[Vec3]) -> PrincipalAxes {
         let d = p - centroid;
         cov += d * d.transpose();
     }
-    let eig = SymmetricEigen::new(cov);
+    // Bounded iterations: a non-finite covariance (overflowing coordinates)
+    // never converges, and nalgebra's unbounded solver would loop forever;
+    // a 3 × 3 solve converges in a handful of sweeps.
+    let Some(eig) = SymmetricEigen::try_new(cov, f64::EPSILON, MAX_SWEEPS) else {
+        return PrincipalAxes {
+            centroid,
+            axes: [Vec3::x(), Vec3::y(), Vec3::z()],
+            variances: [cov[(0, 0)], cov[(1, 1)], cov[(2, 2)]],
+        };
+    };
     let mut order = [0usize, 1, 2];
     order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
     PrincipalAxes {

@@ -155,6 +155,7 @@ pub fn read_design(cfg: &Config) -> Result<Design> {
     match cfg.surface.source() {
         SurfaceSource::Obj(path) => {
             let mesh = read_obj(path)?;
+            cfg.check_surface_extent(path, &mesh.vertices)?;
             let grid = match cfg.layout.mode {
                 LayoutMode::Grid => Some(detect_grid(&mesh, path)?),
                 LayoutMode::Groups => None,
@@ -245,7 +246,10 @@ pub fn layout(cfg: &Config, design: &Design) -> Result<Vec<Panel>> {
                 )),
             }
         }
-        (LayoutMode::Groups, Design::Obj { path, mesh, .. }) => split_groups(mesh, path, res),
+        (LayoutMode::Groups, Design::Obj { path, mesh, .. }) => {
+            cfg.check_panel_count(mesh.groups.len())?;
+            split_groups(mesh, path, res)
+        }
         (LayoutMode::Groups, Design::Sample { .. }) => Err(cfg.value_error(
             "layout.mode",
             "samples are single grids; use mode = \"grid\" with a sample".into(),

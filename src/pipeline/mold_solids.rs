@@ -114,14 +114,42 @@ fn sphere(
         aligns.push(align);
     }
     let r_mm = radius * mm;
+    if offset >= r_mm {
+        return Err(Error::input(
+            "mold",
+            format!(
+                "the panels are {} mm thick (fabrication.panel_thickness_mm), more than the sphere's \
+                 diameter {:.4} mm: the milled surface, half a thickness inside the sphere, does not exist; \
+                 use a thinner fabrication.panel_thickness_mm",
+                fab.panel_thickness_mm,
+                2.0 * r_mm
+            ),
+        ));
+    }
+    let panels_angle = half_angle;
     half_angle += fab.mold_margin_mm / r_mm;
+    if half_angle >= std::f64::consts::FRAC_PI_2 {
+        return Err(Error::input(
+            "mold",
+            format!(
+                "its panels reach {:.1}° from the cap's pole and fabrication.mold_margin_mm = {} mm adds {:.1}° \
+                 on a sphere of radius {:.1} mm: a cap past the equator cannot be milled from above; \
+                 lower fabrication.mold_margin_mm or use smaller panels (more layout.rows and layout.cols)",
+                panels_angle.to_degrees(),
+                fab.mold_margin_mm,
+                (fab.mold_margin_mm / r_mm).to_degrees(),
+                r_mm
+            ),
+        ));
+    }
     let solid = sphere_mold(
         r_mm,
         CapSize::HalfAngle(half_angle),
         offset,
         true,
         fab.base_thickness_mm,
-    )?;
+    )
+    .map_err(size_hint)?;
     Ok(finish(solid, canon, aligns, mm))
 }
 
@@ -168,12 +196,16 @@ fn pseudosphere(
     // The parallel's radius a·sech t is smallest at t1.
     let w = wmax + m / (a_mm / t1.cosh());
     if w >= std::f64::consts::PI {
-        return Err(Error::Numerical(format!(
+        return Err(Error::input(
+            "mold",
+            format!(
             "the pseudosphere band its panels need spans {:.0}° about the axis (with the margin); \
              it cannot be milled as one height field — use more negative molds \
-             (clustering.negative_molds) or smaller panels",
+             (clustering.negative_molds), smaller panels (more layout.rows and layout.cols) \
+             or a smaller fabrication.mold_margin_mm",
             2.0 * w.to_degrees()
-        )));
+        ),
+        ));
     }
     let solid = pseudosphere_mold(
         a_mm,
@@ -182,8 +214,24 @@ fn pseudosphere(
         offset,
         PanelSide::Outside,
         fab.base_thickness_mm,
-    )?;
+    )
+    .map_err(size_hint)?;
     Ok(finish(solid, canon, aligns, mm))
+}
+
+/// A mold the builder refuses (too large to facet, an undercut) is made
+/// smaller by these keys.
+fn size_hint(e: Error) -> Error {
+    match e {
+        Error::Input { file, msg } => Error::Input {
+            file,
+            msg: format!(
+                "{msg}; to make the mold smaller use smaller panels (more layout.rows and layout.cols) \
+                 or a smaller fabrication.mold_margin_mm"
+            ),
+        },
+        other => other,
+    }
 }
 
 fn finish(

@@ -12,11 +12,82 @@
 //! An existing target is only replaced if it is empty or carries the marker
 //! file [`MARKER`] of an earlier isopanel job — a mistyped `output` must not
 //! delete someone's folder.
+//!
+//! Interruption: [`install_signal_handler`] makes SIGINT and SIGTERM remove
+//! every temporary directory in flight and exit with status 130 or 143
+//! (128 + the signal), the previous outputs untouched. A process killed
+//! outright (SIGKILL, power loss) cannot clean up, so temporary directories
+//! carry the owning process id in their name (`.<name>.tmp-<pid>-…`) and
+//! [`OutputDir::create`] sweeps away those of dead processes that carry the
+//! marker (or are empty), restoring a previous output that was moved aside
+//! for the final rename.
 
 use std::fs;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Mutex, MutexGuard};
 
 use crate::{Error, Result};
+
+/// Temporary directories of jobs in flight (and the topmost parent each had
+/// to create), removed by the signal handler. Held while a directory is
+/// created, committed or dropped, so the handler never races those steps.
+static IN_FLIGHT: Mutex<Vec<(PathBuf, Option<PathBuf>)>> = Mutex::new(Vec::new());
+
+/// Set once a termination signal arrived.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+fn in_flight() -> MutexGuard<'static, Vec<(PathBuf, Option<PathBuf>)>> {
+    IN_FLIGHT.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// On SIGINT or SIGTERM: remove the temporary directories in flight (and
+/// the parents they created), then exit with 128 + the signal (130, 143).
+/// Call once, at the start of `main`.
+pub fn install_signal_handler() -> std::io::Result<()> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM])?;
+    std::thread::Builder::new()
+        .name("isopanel-signals".into())
+        .spawn(move || {
+            if let Some(sig) = signals.forever().next() {
+                INTERRUPTED.store(true, Ordering::SeqCst);
+                let dirs = in_flight();
+                for (tmp, created) in dirs.iter() {
+                    discard(tmp);
+                    remove_created(created.as_deref());
+                }
+                // Exit with the lock held: no job can commit after this.
+                std::process::exit(128 + sig);
+            }
+        })?;
+    Ok(())
+}
+
+/// Whether a termination signal arrived (the handler is about to exit the
+/// process; a failure seen now is its doing, not worth a message).
+pub fn interrupted() -> bool {
+    INTERRUPTED.load(Ordering::SeqCst)
+}
+
+/// Remove a temporary directory other threads may still be writing into:
+/// rename it first, so no new file can appear in it by its old path.
+fn discard(tmp: &Path) {
+    let doomed = tmp.with_file_name(format!(
+        "{}.discard",
+        tmp.file_name().unwrap_or_default().to_string_lossy()
+    ));
+    let dir = if fs::rename(tmp, &doomed).is_ok() {
+        doomed
+    } else {
+        tmp.to_path_buf()
+    };
+    for _ in 0..10 {
+        if fs::remove_dir_all(&dir).is_ok() || !dir.exists() {
+            return;
+        }
+    }
+}
 
 /// Name of the marker file every output directory carries.
 pub const MARKER: &str = ".isopanel-output";
@@ -35,25 +106,29 @@ impl OutputDir {
     /// Prepare to write `target`. Refuses (before touching anything) a target
     /// that is a file or a non-empty directory not made by isopanel.
     pub fn create(target: &Path) -> Result<OutputDir> {
-        check_replaceable(target)?;
         let parent = target
             .parent()
             .filter(|p| !p.as_os_str().is_empty())
             .unwrap_or(Path::new("."));
-        let created = first_missing_ancestor(parent);
-        fs::create_dir_all(parent).map_err(|e| output_err(parent, e))?;
         let stem = target
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_else(|| "out".into());
+        let mut flying = in_flight();
+        sweep_stale(parent, &stem, target);
+        check_replaceable(target)?;
+        let created = first_missing_ancestor(parent);
+        fs::create_dir_all(parent).map_err(|e| output_err(parent, e))?;
         let tmp = tempfile::Builder::new()
-            .prefix(&format!(".{stem}.tmp-"))
+            .prefix(&format!(".{stem}.tmp-{}-", std::process::id()))
             .tempdir_in(parent)
             .map_err(|e| {
                 let err = output_err(parent, e);
                 remove_created(created.as_deref());
                 err
             })?;
+        flying.push((tmp.path().to_path_buf(), created.clone()));
+        drop(flying);
         let dir = OutputDir {
             target: target.to_path_buf(),
             tmp: Some(tmp),
@@ -89,8 +164,10 @@ impl OutputDir {
     /// Move the finished outputs into place, replacing the previous target.
     /// Returns the target path.
     pub fn commit(mut self) -> Result<PathBuf> {
+        let mut flying = in_flight();
         let tmp = self.tmp.take().expect("commit once");
         let staged = tmp.keep();
+        flying.retain(|(p, _)| *p != staged);
         // Re-check: the target may have appeared while the job ran.
         if let Err(e) = check_replaceable(&self.target) {
             let _ = fs::remove_dir_all(&staged);
@@ -125,9 +202,78 @@ impl OutputDir {
 impl Drop for OutputDir {
     fn drop(&mut self) {
         if let Some(tmp) = self.tmp.take() {
+            let mut flying = in_flight();
+            flying.retain(|(p, _)| p != tmp.path());
             let _ = tmp.close();
             remove_created(self.created.as_deref());
         }
+    }
+}
+
+/// Remove what killed jobs on `target` left in `parent`: temporary
+/// directories `.<stem>.tmp-<pid>-…` whose process is gone and that carry
+/// the marker (or are empty, killed before the marker was written), and
+/// backups `.<stem>.old-<pid>-<n>` of a previous output, moved back into
+/// place if the job died before its output replaced them. Directories of
+/// live processes, and anything without the marker, are left alone.
+fn sweep_stale(parent: &Path, stem: &str, target: &Path) {
+    let Ok(entries) = fs::read_dir(parent) else {
+        return;
+    };
+    let mut names: Vec<(String, PathBuf)> = entries
+        .filter_map(|e| e.ok())
+        .map(|e| (e.file_name().to_string_lossy().into_owned(), e.path()))
+        .collect();
+    names.sort();
+    for (name, path) in names {
+        let Some(rest) = name.strip_prefix(&format!(".{stem}.")) else {
+            continue;
+        };
+        let (tag, rest) = match rest.split_once('-') {
+            Some((tag @ ("tmp" | "old"), rest)) => (tag, rest),
+            _ => continue,
+        };
+        let Some(pid) = rest
+            .split(['-', '.'])
+            .next()
+            .and_then(|p| p.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        if pid == std::process::id() || process_alive(pid) {
+            continue;
+        }
+        let is_dir = fs::symlink_metadata(&path).is_ok_and(|m| m.is_dir());
+        let ours = is_dir
+            && (path.join(MARKER).is_file()
+                || fs::read_dir(&path).is_ok_and(|mut d| d.next().is_none()));
+        if !ours {
+            continue;
+        }
+        if tag == "old" && fs::symlink_metadata(target).is_err() {
+            let _ = fs::rename(&path, target);
+        } else {
+            let _ = fs::remove_dir_all(&path);
+        }
+    }
+}
+
+/// Whether a process of that id exists (unknown counts as alive, so
+/// nothing is removed on a guess).
+fn process_alive(pid: u32) -> bool {
+    #[cfg(unix)]
+    {
+        let Ok(pid) = libc::pid_t::try_from(pid) else {
+            return true;
+        };
+        // SAFETY: signal 0 only checks that the process exists.
+        let r = unsafe { libc::kill(pid, 0) };
+        r == 0 || std::io::Error::last_os_error().raw_os_error() != Some(libc::ESRCH)
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = pid;
+        true
     }
 }
 

@@ -72,7 +72,11 @@ fn frame_with_z(z: &Vec3, x_hint: &Vec3) -> UnitQuaternion<f64> {
     }
     let x = x.normalize();
     let y = z.cross(&x);
-    UnitQuaternion::from_matrix(&Matrix3::from_columns(&[x, y, z]))
+    // Orthonormal by construction; `from_matrix` would iterate towards the
+    // nearest rotation without bound, forever on non-finite input.
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(
+        &[x, y, z],
+    )))
 }
 
 /// The grid's first row direction, a deterministic in-plane axis.
