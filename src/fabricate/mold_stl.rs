@@ -233,7 +233,7 @@ pub fn sphere_mold_with(
     // half-angle of π or more is not a cap at all.
     if theta_max >= std::f64::consts::PI {
         return Err(config(format!(
-            "cap half-angle {theta_max} rad is not below π"
+            "a cap of half-angle {theta_max} rad reaches past the sphere's far pole (π)"
         )));
     }
     // Chord sag of a step `Δ` on a circle of radius ρ is ρΔ²/8; a quarter of the
@@ -313,7 +313,7 @@ pub fn pseudosphere_mold_with(
     }
     if half_width >= std::f64::consts::PI {
         return Err(config(format!(
-            "band half-width {half_width} rad is not below π"
+            "a band of half-width {half_width} rad reaches around the axis (π)"
         )));
     }
     // Milled surface = p − d·n_panel (away from the panel).

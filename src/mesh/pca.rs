@@ -33,7 +33,10 @@ pub fn principal_axes(pts: &[Vec3]) -> PrincipalAxes {
     // Bounded iterations: a non-finite covariance (overflowing coordinates)
     // never converges, and nalgebra's unbounded solver would loop forever;
     // a 3 × 3 solve converges in a handful of sweeps.
-    let Some(eig) = SymmetricEigen::try_new(cov, f64::EPSILON, MAX_SWEEPS) else {
+    let eig = SymmetricEigen::try_new(cov, f64::EPSILON, MAX_SWEEPS).filter(|e| {
+        e.eigenvalues.iter().all(|x| x.is_finite()) && e.eigenvectors.iter().all(|x| x.is_finite())
+    });
+    let Some(eig) = eig else {
         return PrincipalAxes {
             centroid,
             axes: [Vec3::x(), Vec3::y(), Vec3::z()],
