@@ -1,7 +1,10 @@
 //! report.html rendered by an independent client: headless Chromium (Debian
 //! package `chromium`), offline, screenshot decoded and checked not blank —
 //! many colours, real contrast, and the map's sphere red and pseudosphere
-//! blue on screen.
+//! blue on screen; and printed to PDF on A3 landscape (the page's print
+//! stylesheet), read back with poppler's `pdfinfo` and `pdftotext`: every
+//! column of the panel table and every failing panel's failed checks are on
+//! paper.
 
 use isopanel::mesh::Grid;
 use isopanel::molds::MoldKind;
@@ -9,6 +12,7 @@ use isopanel::report::{build, html, EdgeSums, MoldMeasure, PanelMeasure, Toleran
 use isopanel::Vec3;
 
 mod common;
+mod print;
 use common::{decode_rgb, screenshot};
 
 /// A 6 × 8 layout of panels on a wave roof, kinds by the sign of the
@@ -142,4 +146,51 @@ fn report_renders_in_headless_chromium() {
     assert!(blue > 2000, "pseudosphere blue on screen: {blue} px");
     assert!(green > 2000, "pass green on screen: {green} px");
     assert!(orange > 200, "fail orange on screen: {orange} px");
+}
+
+#[test]
+fn report_prints_every_column_on_a3_landscape() {
+    let (report, outlines) = synthetic();
+    let dir = tempfile::tempdir().unwrap();
+    let page = dir.path().join("report.html");
+    html::write_html(&page, &report, &outlines).unwrap();
+    let pdf = print::print_pdf(&page, dir.path());
+    if let Some(keep) = std::env::var_os("ISOPANEL_KEEP_PDF") {
+        std::fs::copy(&pdf, keep).unwrap();
+    }
+    let (pages, w, h) = print::pdf_info(&pdf);
+    let text = print::pdf_text(&pdf);
+    eprintln!(
+        "{} panels printed on {pages} pages of {w} × {h} pt, {} characters of text",
+        report.panels.len(),
+        text.len()
+    );
+    // A3 landscape: 420 × 297 mm = 1190.55 × 841.89 pt.
+    assert!(
+        (w - 1190.55).abs() < 1.0 && (h - 841.89).abs() < 1.0,
+        "{w} × {h} pt"
+    );
+    // Header, summary, maps, molds, histograms, 48-row table: measured 4 pages.
+    assert!((3..=5).contains(&pages), "{pages} pages");
+    // The table's header row is printed whole, in order.
+    let header = print::column_headers("m").join(" ");
+    assert!(
+        text.contains(&header),
+        "header row `{header}` not in the PDF text"
+    );
+    // Every row reaches the last column (the cut file), and every failing
+    // panel shows its failed checks.
+    for p in &report.panels {
+        assert!(text.contains(&p.dxf), "{}: cut file column missing", p.id);
+    }
+    let failing: Vec<_> = report.panels.iter().filter(|p| !p.pass).collect();
+    assert!(!failing.is_empty());
+    for p in failing {
+        let checks = p.failures.join(", ");
+        assert!(
+            text.contains(&format!("FAIL {checks} {}", p.dxf)),
+            "{}: failed checks `{checks}` not printed beside its cut file",
+            p.id
+        );
+    }
 }

@@ -9,7 +9,8 @@ use isopanel::molds::MoldKind;
 use isopanel::report::json::{from_json, to_csv, to_json, CSV_HEADER};
 use isopanel::report::seams::{seams, SeamOptions};
 use isopanel::report::{
-    build, html, EdgeSums, MoldMeasure, PanelMeasure, Report, Tolerances, Units, CHECKS,
+    build, html, EdgeSums, InputFile, MoldMeasure, PanelMeasure, Report, RunId, SeamRow,
+    Tolerances, Units, CHECKS,
 };
 use isopanel::Vec3;
 use std::path::Path;
@@ -289,15 +290,96 @@ fn json_keys_as_issue_lists() {
     assert_eq!(to_json(&back), nan_text);
 }
 
+/// The CSV column of each JSON panel key: the key with its unit.
+fn csv_column(json_key: &str) -> String {
+    match json_key {
+        "k_mean" => "k_mean_per_m2".into(),
+        "l_err" | "diag_err" => format!("{json_key}_ratio"),
+        k if k.starts_with("delta_") && !k.ends_with("_rel") => format!("{k}_mm"),
+        k => k.into(),
+    }
+}
+
+/// A run identification as the pipeline fills it in.
+fn run_id() -> RunId {
+    RunId {
+        project: "wave, roof".into(),
+        tool: "isopanel".into(),
+        version: "9.9.9".into(),
+        inputs: vec![
+            InputFile {
+                role: "config".into(),
+                file: "wave.toml".into(),
+                sha256: "ab".repeat(32),
+            },
+            InputFile {
+                role: "surface".into(),
+                file: "wave.obj".into(),
+                sha256: "cd".repeat(32),
+            },
+        ],
+        sample: None,
+    }
+}
+
 #[test]
 fn csv_header_and_rows() {
-    let (_, r) = sample();
+    let (_, mut r) = sample();
+    r.run = run_id();
+    // Curvature in 1/m² whatever the model unit: the same panels in mm.
+    let mut r_mm = r.clone();
+    r_mm.units = Units {
+        model: "mm".into(),
+        mm_per_unit: 1.0,
+    };
+    for p in &mut r_mm.panels {
+        p.k_mean *= 1e-6;
+    }
     let text = to_csv(&r);
-    let mut rd = csv::Reader::from_reader(text.as_bytes());
+    // The identification: `#` lines first, without commas, then the table.
+    let preamble: Vec<&str> = text.lines().take_while(|l| l.starts_with('#')).collect();
+    assert_eq!(preamble.len(), 4, "{text}");
+    assert!(preamble.iter().all(|l| !l.contains(',')), "{preamble:?}");
+    assert_eq!(
+        preamble[0],
+        "# isopanel 9.9.9 tolerance report; project wave  roof"
+    );
+    assert_eq!(
+        preamble[1],
+        format!("# config wave.toml sha256 {}", "ab".repeat(32))
+    );
+    assert_eq!(
+        preamble[2],
+        format!("# surface wave.obj sha256 {}", "cd".repeat(32))
+    );
+    let mut rd = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .from_reader(text.as_bytes());
     let header: Vec<String> = rd.headers().unwrap().iter().map(String::from).collect();
     assert_eq!(header, CSV_HEADER.to_vec());
     for k in PANEL_KEYS {
-        assert!(header.contains(&k.to_string()), "csv column {k} missing");
+        let c = csv_column(k);
+        assert!(header.contains(&c), "csv column {c} (JSON {k}) missing");
+    }
+    // Every measured column names its unit.
+    for h in &header {
+        let unitless = [
+            "id",
+            "mold",
+            "kind",
+            "iterations",
+            "converged",
+            "pass",
+            "failures",
+            "dxf",
+        ];
+        assert!(
+            unitless.contains(&h.as_str())
+                || ["_mm", "_deg", "_per_m2", "_rel", "_ratio"]
+                    .iter()
+                    .any(|u| h.ends_with(u)),
+            "column {h} has no unit"
+        );
     }
     let rows: Vec<csv::StringRecord> = rd.records().map(|r| r.unwrap()).collect();
     assert_eq!(rows.len(), r.panels.len());
@@ -305,13 +387,23 @@ fn csv_header_and_rows() {
     for (row, p) in rows.iter().zip(&r.panels) {
         assert_eq!(&row[col("id")], p.id);
         assert_eq!(row[col("pass")].parse::<bool>().unwrap(), p.pass);
-        assert_eq!(row[col("l_err")].parse::<f64>().unwrap(), p.l_err);
+        assert_eq!(row[col("l_err_ratio")].parse::<f64>().unwrap(), p.l_err);
         assert_eq!(row[col("gap_max_mm")].parse::<f64>().unwrap(), p.gap_max_mm);
+        assert_eq!(row[col("k_mean_per_m2")].parse::<f64>().unwrap(), p.k_mean);
         assert_eq!(row[col("failures")], p.failures.join(";"));
     }
     // The NaN distance is an empty field, not a made-up number.
-    assert_eq!(&rows[4][col("delta_panel_max")], "");
+    assert_eq!(&rows[4][col("delta_panel_max_mm")], "");
     assert_eq!(&rows[2][col("kind")], "sphere");
+    // A model in mm: K = 1e-8 /mm² is 0.01 /m².
+    let text_mm = to_csv(&r_mm);
+    let mut rd = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .from_reader(text_mm.as_bytes());
+    let k: f64 = rd.records().next().unwrap().unwrap()[col("k_mean_per_m2")]
+        .parse()
+        .unwrap();
+    assert!((k - 0.01).abs() < 1e-15, "{k}");
 }
 
 /// A planar `n × n` panel spanning `[0, s]²` in the frame (origin, e1, e2).
@@ -460,9 +552,11 @@ fn html_page_content() {
             "page refers to an external resource: {bad}"
         );
     }
-    // Two maps with a polygon per panel, three tolerance histograms.
-    assert_eq!(page.matches("<polygon").count(), 2 * r.panels.len());
-    assert_eq!(page.matches("class=\"hist\"").count(), 5);
+    // Four maps with a polygon per panel (the panel map outlines the 3
+    // failing panels once more), each with a north arrow's head; seven
+    // histograms.
+    assert_eq!(page.matches("<polygon").count(), 4 * r.panels.len() + 3 + 4);
+    assert_eq!(page.matches("class=\"hist\"").count(), 7);
     assert!(page.contains(html::COLOR_SPHERE) && page.contains(html::COLOR_PSEUDOSPHERE));
     // Failing panels first in the table, then by id.
     let table = &page[page.find("<h2>Panels</h2>").unwrap()..];
@@ -534,4 +628,197 @@ fn seams_of_a_full_layout() {
         (kmax - oracle).abs() < 1e-6 * oracle.max(1.0),
         "{kmax} vs {oracle}"
     );
+}
+
+/// Adjacent unit squares in a row along x (panel `i` at x = i), or in the
+/// xz plane (a facade facing -y) when `facade`.
+fn row_outlines(n: usize, facade: bool) -> Vec<Vec<Vec3>> {
+    (0..n)
+        .map(|i| {
+            let e2 = if facade { Vec3::z() } else { Vec3::y() };
+            let g = planar(5, 5, Vec3::new(i as f64, 0.0, 0.0), Vec3::x(), e2, 1.0);
+            g.boundary_loop().iter().map(|&k| g.pts[k]).collect()
+        })
+        .collect()
+}
+
+/// The `data-max` of the `k`-th colour legend.
+fn legend_max(page: &str, k: usize) -> f64 {
+    let key = "data-max=\"";
+    let at = page.match_indices(key).nth(k).expect("a legend").0 + key.len();
+    page[at..at + page[at..].find('"').unwrap()]
+        .parse()
+        .unwrap()
+}
+
+#[test]
+fn html_identifies_the_run_and_draws_the_maps() {
+    let (mut p, _) = sample();
+    p[1].mold = "S2".into();
+    let mut m = molds();
+    m.push(MoldMeasure {
+        id: "S2".into(),
+        kind: MoldKind::Sphere,
+        curvature: 0.02,
+        radius: Some(7.0),
+        stl: Some("molds/S2.stl".into()),
+    });
+    let mut r = build(&p, &m, &tol(), &metres());
+    r.run = run_id();
+    r.seams = vec![
+        SeamRow {
+            a: "R01C01".into(),
+            b: "R01C02".into(),
+            kink_max_deg: 0.5,
+            gap_max_mm: 0.1,
+        },
+        SeamRow {
+            a: "R01C02".into(),
+            b: "R01C03".into(),
+            kink_max_deg: 3.0,
+            gap_max_mm: 0.1,
+        },
+    ];
+    let outlines = row_outlines(r.panels.len(), false);
+    let page = html::render(&r, &outlines);
+    // The run: project, version and every input's sha256, before the banner.
+    let banner = page.find("class=\"banner").unwrap();
+    for needle in [
+        "wave, roof".to_string(),
+        "isopanel 9.9.9".into(),
+        format!("wave.toml <span class=\"sha\">sha256 {}", "ab".repeat(32)),
+        format!("wave.obj <span class=\"sha\">sha256 {}", "cd".repeat(32)),
+    ] {
+        let at = page
+            .find(&needle)
+            .unwrap_or_else(|| panic!("{needle} missing"));
+        assert!(at < banner, "{needle} after the banner");
+    }
+    // Deviation legend: 0 to the largest finite δ_panel,max (mm); kink
+    // legend: 0 to the largest seam kink.
+    let dmax = r
+        .panels
+        .iter()
+        .map(|p| p.delta_panel_max)
+        .filter(|d| d.is_finite())
+        .fold(0.0, f64::max);
+    assert_eq!(dmax, 2.0, "the sample's largest finite δ_panel,max");
+    assert_eq!(legend_max(&page, 0), dmax);
+    assert_eq!(legend_max(&page, 1), 3.0);
+    assert!(page.contains(">2 mm</text>") && page.contains(">3 °</text>"));
+    // The kink map draws each seam once, along the shared edge.
+    assert_eq!(page.matches("<polyline").count(), 2);
+    // Every id is written on the panel map, not only in a hover title.
+    let map = &page[page.find("class=\"map panels\"").unwrap()..];
+    let map = &map[..map.find("</svg>").unwrap()];
+    for p in &r.panels {
+        let label = format!(">{}</text>", html::escape(&p.id));
+        assert!(map.contains(&label), "label {label} missing");
+    }
+    // Axes in metres (0 to 5 along the row) and a north arrow.
+    assert!(map.contains(">5</text>") && map.contains(">m</text>"));
+    assert_eq!(map.matches("class=\"north\"").count(), 1);
+    // Molds told apart: four molds, four distinct swatch colours, the
+    // spheres' two in different hues.
+    let molds_table = &page[page.find("<h2>Molds</h2>").unwrap()..];
+    let molds_table = &molds_table[..molds_table.find("</table>").unwrap()];
+    let mut swatches: Vec<&str> = molds_table
+        .match_indices("background:")
+        .map(|(i, _)| &molds_table[i + 11..i + 18])
+        .collect();
+    assert_eq!(swatches.len(), 4, "{molds_table}");
+    swatches.sort_unstable();
+    swatches.dedup();
+    assert_eq!(swatches.len(), 4, "{swatches:?}");
+    // Per-mold worst values: S1 holds only R01C03 now.
+    let s1 = r.molds.iter().find(|m| m.id == "S1").unwrap();
+    assert_eq!(s1.panels, ["R01C03"]);
+    assert_eq!(s1.delta_mold_max, r.panels[2].delta_mold_max);
+    assert_eq!(s1.kink_max_deg, 3.0);
+    assert_eq!(s1.failed, 1);
+    let n1 = r.molds.iter().find(|m| m.id == "N1").unwrap();
+    assert!(
+        n1.delta_panel_max.is_nan(),
+        "a NaN panel makes its mold NaN"
+    );
+    assert_eq!(n1.l_err_max, r.panels[3].l_err);
+    // A facade facing south: no north on the page plane, so no arrow.
+    let page = html::render(&r, &row_outlines(r.panels.len(), true));
+    assert!(!page.contains("class=\"north\""));
+    // The identification is in report.json, and reads back.
+    let text = to_json(&r);
+    let back = from_json(&text, Path::new("report.json")).unwrap();
+    assert_eq!(back.run, r.run);
+    assert_eq!(back.seams, r.seams);
+}
+
+/// A 100 × 100-panel wave roof at resolution 8 through the report writer:
+/// its seams found as in a run, the page under 10 MB.
+#[test]
+fn report_of_10000_panels_stays_under_10_mb() {
+    let (rows, cols, res) = (100usize, 100usize, 8usize);
+    let f = |x: f64, y: f64| Vec3::new(x, y, 2.0 * (x * 0.05).sin() * (y * 0.05).sin());
+    let mut grids = Vec::new();
+    let mut panels = Vec::new();
+    for r in 0..rows {
+        for c in 0..cols {
+            let (x0, y0) = (c as f64, r as f64);
+            let g = Grid::from_fn(res, res, (x0, x0 + 1.0), (y0, y0 + 1.0), f);
+            let i = r * cols + c;
+            let (kind, mold) = match i % 3 {
+                0 => (MoldKind::Plane, "F"),
+                1 => (MoldKind::Sphere, "S1"),
+                _ => (MoldKind::Pseudosphere, "N1"),
+            };
+            let mut p = good(&format!("R{:03}C{:03}", r + 1, c + 1), mold, kind, 64, 1.4);
+            p.delta_panel_max = 0.0003 * (1 + i % 13) as f64;
+            p.delta_mold_max = 0.00001 * (1 + i % 17) as f64;
+            // One panel in 50 fails.
+            if i % 50 == 7 {
+                p.delta_mold_max = 0.0009;
+            }
+            panels.push(p);
+            grids.push(g);
+        }
+    }
+    let s = seams(&grids, &SeamOptions::default());
+    let outlines: Vec<Vec<Vec3>> = grids
+        .iter()
+        .map(|g| g.boundary_loop().iter().map(|&k| g.pts[k]).collect())
+        .collect();
+    let mut r = build(&panels, &molds(), &tol(), &metres());
+    let ids: Vec<String> = r.panels.iter().map(|p| p.id.clone()).collect();
+    r.seams = isopanel::report::seam_rows(&s, &ids, 1000.0);
+    assert_eq!(r.seams.len(), 2 * rows * (cols - 1), "grid seams");
+    assert_eq!(r.summary.failed, 200);
+    let t = std::time::Instant::now();
+    let page = html::render(&r, &outlines);
+    let took = t.elapsed();
+    let kinks = page.matches("<polyline").count();
+    eprintln!(
+        "10 000 panels: report.html {} bytes in {took:.2?}, {kinks} seam polylines, report.json {} bytes, report.csv {} bytes",
+        page.len(),
+        to_json(&r).len(),
+        to_csv(&r).len()
+    );
+    assert!(page.len() < 10_000_000, "{} bytes", page.len());
+    // Every seam drawn, every id labelled.
+    assert!(kinks >= r.seams.len(), "{kinks} polylines");
+    assert_eq!(page.matches("</text>").count() >= 10_000, true);
+    // The table: failing panels and the worst ones in full, the rest
+    // compact, every panel once.
+    let table = &page[page.find("<h2>Panels</h2>").unwrap()..];
+    let full = table.matches("<tr").count() - 1;
+    let compact = &table[table.find("<pre class=\"compact\">").unwrap()..];
+    let compact = &compact[..compact.find("</pre>").unwrap()];
+    // Its first line is the column header.
+    let compact_lines = compact.lines().count() - 1;
+    assert!(
+        full >= 200 && full <= 200 + 5 * html::WORST_N,
+        "{full} rows"
+    );
+    assert_eq!(full + compact_lines, 10_000, "{full} + {compact_lines}");
+    for p in r.panels.iter().filter(|p| !p.pass) {
+        assert!(table.contains(&format!("<td class=\"t\">{}</td>", p.id)));
+    }
 }

@@ -197,9 +197,10 @@ fn check_outputs(name: &str, r: &Run) {
         }
     }
     assert_eq!(have, want, "{name}: output files");
-    // report.csv: a header and one row per panel.
+    // report.csv: `#` identification lines, a header and one row per panel.
     let csv = fs::read_to_string(r.path("report.csv")).unwrap();
-    assert_eq!(csv.lines().count(), panels.len() + 1, "{name}");
+    let table = csv.lines().filter(|l| !l.starts_with('#'));
+    assert_eq!(table.count(), panels.len() + 1, "{name}");
     // The manifest hashes every other output (the marker aside) correctly.
     let man = r.manifest();
     assert_eq!(man["tool"], "isopanel");

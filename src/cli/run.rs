@@ -6,6 +6,7 @@
 use crate::config::Config;
 use crate::pipeline::progress::Progress;
 use crate::pipeline::run::{run as run_job, RunOptions};
+use crate::report::html::num;
 use crate::Result;
 
 /// `CONFIG [--out DIR] [--quiet]`, as every project command.
@@ -35,14 +36,19 @@ pub fn run(args: Args) -> Result<i32> {
             s.failed
         );
         println!(
-            "  δ_mold avg {:.3e} max {:.3e} (normalized), δ_panel avg {:.3e} max {:.3e}, L-err {:.3e}, kink {:.3}°, gap {:.3} mm",
-            s.delta_mold_avg_rel,
-            s.delta_mold_max_rel,
+            "  δ_panel avg {} mm ({:.3e} normalized), max {} mm ({:.3e}); δ_mold avg {} mm ({:.3e}), max {} mm ({:.3e})",
+            num(s.delta_panel_avg),
             s.delta_panel_avg_rel,
+            num(s.delta_panel_max),
             s.delta_panel_max_rel,
-            s.l_err,
-            s.kink_max_deg,
-            s.gap_max_mm
+            num(s.delta_mold_avg),
+            s.delta_mold_avg_rel,
+            num(s.delta_mold_max),
+            s.delta_mold_max_rel,
+        );
+        println!(
+            "  L-err {:.3e}, kink {:.3}°, gap {:.3} mm",
+            s.l_err, s.kink_max_deg, s.gap_max_mm
         );
         for p in outcome.report.panels.iter().filter(|p| !p.pass).take(10) {
             println!("  FAIL {} ({}): {}", p.id, p.mold, p.failures.join(", "));

@@ -4,9 +4,12 @@
 //! and the stage timings. Out: a JSON file with the tool's name and version,
 //! the resolved config, the sha256 of every input and of every output file
 //! (paths relative to the output directory, sorted), the per-stage wall
-//! times, the thread count and any warnings. It is the only output that
-//! differs between runs of the same config (timings, thread count): every
-//! other file is byte-identical, which the hashes let anyone check.
+//! times, the thread count, the date and time of the run (UTC) and any
+//! warnings, with every path absolute. It is the only output that differs
+//! between runs of the same config (date, timings, thread count, where the
+//! project lives): every other file is byte-identical, which the hashes let
+//! anyone check. [`run_id`] gives the report the part of this record that
+//! does not change between runs (`docs/design.md`, "The report").
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -15,7 +18,8 @@ use std::time::Duration;
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 
-use crate::config::Config;
+use crate::config::{Config, SurfaceSource};
+use crate::report::{InputFile, RunId};
 use crate::{Error, Result};
 
 /// Name of the manifest in the output directory.
@@ -40,6 +44,10 @@ pub struct StageTime {
 struct Manifest<'a> {
     tool: &'static str,
     version: &'static str,
+    /// When the manifest was written, UTC, RFC 3339 to the second.
+    created_utc: String,
+    /// The output directory's final location (absolute).
+    output_dir: String,
     config_file: String,
     config: &'a Config,
     inputs: Vec<FileHash>,
@@ -108,9 +116,64 @@ fn collect(root: &Path, dir: &Path, out: &mut Vec<(String, PathBuf)>) -> Result<
     Ok(())
 }
 
+/// The config and the surface files it names, with their roles.
+fn input_files(cfg: &Config) -> Vec<(&'static str, PathBuf)> {
+    let mut inputs = vec![("config", cfg.source.clone())];
+    inputs.extend(cfg.surface.path.iter().map(|p| ("surface", p.clone())));
+    inputs.extend(
+        cfg.surface
+            .reference
+            .iter()
+            .map(|p| ("reference", p.clone())),
+    );
+    inputs
+}
+
+/// sha256 of an input, or an input error naming it.
+fn input_hash(p: &Path) -> Result<(u64, String)> {
+    sha256_file(p).map_err(|_| {
+        Error::input(
+            p,
+            "cannot be read again to record its sha256 (was it moved or deleted during the run?)",
+        )
+    })
+}
+
+/// What identifies a run in its report: the project, the tool's name and
+/// version and the sha256 of the config and of each surface file, named by
+/// file name only (the absolute paths are the manifest's).
+pub fn run_id(cfg: &Config) -> Result<RunId> {
+    let inputs = input_files(cfg)
+        .into_iter()
+        .map(|(role, p)| {
+            let (_, sha256) = input_hash(&p)?;
+            Ok(InputFile {
+                role: role.into(),
+                file: p
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default(),
+                sha256,
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(RunId {
+        project: cfg.project.name.clone(),
+        tool: env!("CARGO_PKG_NAME").into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        inputs,
+        sample: match cfg.surface.source() {
+            SurfaceSource::Sample(s) => Some(s.to_string()),
+            SurfaceSource::Obj(_) => None,
+        },
+    })
+}
+
 /// What goes into the manifest besides the hashes.
 pub struct RunRecord<'a> {
     pub config: &'a Config,
+    /// Where the outputs end up (the manifest is written before the move).
+    pub output_dir: &'a Path,
     pub design_distance: &'a str,
     pub timings: &'a [(String, Duration)],
     pub details: &'a [(String, f64)],
@@ -121,20 +184,18 @@ pub struct RunRecord<'a> {
 /// `dir` (except the manifest itself and `skip`).
 pub fn write_manifest(dir: &Path, rec: &RunRecord, skip: &[&str]) -> Result<()> {
     let cfg = rec.config;
-    let mut inputs = vec![cfg.source.clone()];
-    inputs.extend(cfg.surface.path.iter().cloned());
-    inputs.extend(cfg.surface.reference.iter().cloned());
-    let inputs = inputs
+    let abs = |p: &Path| {
+        std::path::absolute(p)
+            .unwrap_or_else(|_| p.to_path_buf())
+            .to_string_lossy()
+            .into_owned()
+    };
+    let inputs = input_files(cfg)
         .iter()
-        .map(|p| {
-            let (bytes, sha256) = sha256_file(p).map_err(|_| {
-                Error::input(
-                    p,
-                    "cannot be read again to record its sha256 in the manifest",
-                )
-            })?;
+        .map(|(_, p)| {
+            let (bytes, sha256) = input_hash(p)?;
             Ok(FileHash {
-                path: p.to_string_lossy().into_owned(),
+                path: abs(p),
                 bytes,
                 sha256,
             })
@@ -145,7 +206,9 @@ pub fn write_manifest(dir: &Path, rec: &RunRecord, skip: &[&str]) -> Result<()> 
     let m = Manifest {
         tool: env!("CARGO_PKG_NAME"),
         version: env!("CARGO_PKG_VERSION"),
-        config_file: cfg.source.to_string_lossy().into_owned(),
+        created_utc: chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Secs, true),
+        output_dir: abs(rec.output_dir),
+        config_file: abs(&cfg.source),
         config: cfg,
         inputs,
         design_distance: rec.design_distance,

@@ -230,7 +230,10 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
     let seam = seams(&designs, &SeamOptions::default());
     timings.push(("seams".into(), t.elapsed()));
 
-    let report = build_report(cfg, &a, &molds, &registered, &fabricated, &seam);
+    let mut report = build_report(cfg, &a, &molds, &registered, &fabricated, &seam);
+    report.run = crate::pipeline::manifest::run_id(cfg)?;
+    let ids: Vec<String> = a.panels.iter().map(|p| p.id.clone()).collect();
+    report.seams = report::seam_rows(&seam, &ids, cfg.mm_per_unit());
 
     let t = Instant::now();
     write_all(
@@ -252,6 +255,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
         dir.path(),
         &RunRecord {
             config: cfg,
+            output_dir: dir.target(),
             design_distance: query.method(),
             timings: &timings,
             details: &details,

@@ -1,34 +1,48 @@
 //! `report.html`: the QA page, one self-contained file (inline CSS and SVG,
 //! a few lines of inline script for sorting the table; nothing from the
-//! network), deterministic bytes for a given report.
+//! network), deterministic bytes for a given report (`docs/design.md`, "The
+//! report"; the paper's Fig. 17 for the deviations).
 //!
 //! In: a [`Report`] and, per panel row, its boundary polyline in model units
 //! (design side). Out: HTML with
-//! - a PASS/FAIL banner and the summary against the tolerances;
-//! - two panel maps (SVG): the outlines projected to the best-fit plane of all
-//!   outlines (PCA; viewed from the side the plane normal points to, chosen
-//!   with a positive z component), filled by mold kind (red sphere, blue
-//!   pseudosphere, light grey plane) and by pass/fail;
-//! - histograms (SVG) of the panels' δ_panel,max, δ_mold,max and L-err with
-//!   the tolerance marked;
+//! - what run it is (project, tool version, sha256 of the config and of the
+//!   surface files) and a PASS/FAIL banner;
+//! - the summary against the tolerances;
+//! - the maps ([`super::svg_maps`]): panel ids, molds in distinct hues,
+//!   failing panels outlined, axes in metres and a north arrow; δ_panel per
+//!   panel with its legend in mm; the seams' kinks with a legend in degrees;
+//!   pass/fail;
+//! - per-mold worst values; histograms against the tolerance lines
+//!   ([`super::histogram`]);
 //! - the panel table, failing panels first, then by id (click a header to
-//!   re-sort); the mold listing.
+//!   re-sort). Up to [`FULL_TABLE_PANELS`] panels every row is in full; above
+//!   it the table holds the failing panels (at most [`FULL_TABLE_PANELS`])
+//!   and the [`WORST_N`] worst of each toleranced value, and every other
+//!   panel is one line of a compact listing, which keeps a 10 000-panel page
+//!   a few megabytes (`report.csv` / `report.json` have every value).
 //!
-//! All text is HTML-escaped.
+//! A print stylesheet (`print.css`) sets A3 landscape and sizes the table so
+//! that every column is on the page. All text is HTML-escaped.
 
+use super::histogram::histogram_svg;
+use super::svg_maps::{self, mold_colors, View};
 use super::{PanelRow, Report};
-use crate::mesh::pca::principal_axes;
-use crate::molds::MoldKind;
 use crate::{Error, Result, Vec3};
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// Fill colours of the maps. Chosen saturated so a screenshot shows them.
-pub const COLOR_SPHERE: &str = "#d62020";
-pub const COLOR_PSEUDOSPHERE: &str = "#2050d6";
-pub const COLOR_PLANE: &str = "#e4e4e4";
-pub const COLOR_PASS: &str = "#3aa655";
-pub const COLOR_FAIL: &str = "#ff9800";
+pub use super::svg_maps::{
+    COLOR_FAIL, COLOR_PASS, COLOR_PLANE, COLOR_PSEUDOSPHERE, COLOR_SPHERE, KINK_SCALE, SCALE,
+};
+
+/// Up to this many panels the table lists every panel in full.
+pub const FULL_TABLE_PANELS: usize = 1000;
+/// Above [`FULL_TABLE_PANELS`], the worst panels per toleranced value that
+/// the table lists in full besides the failing ones.
+pub const WORST_N: usize = 25;
+
+/// The print stylesheet (A3 landscape).
+const PRINT_CSS: &str = include_str!("print.css");
 
 /// Escape text for HTML element content and attribute values.
 pub fn escape(s: &str) -> String {
@@ -47,7 +61,7 @@ pub fn escape(s: &str) -> String {
 }
 
 /// A number for people: 4 significant digits, scientific when small or large.
-fn num(x: f64) -> String {
+pub fn num(x: f64) -> String {
     if x.is_nan() {
         "NaN".into()
     } else if x.is_infinite() {
@@ -67,205 +81,6 @@ fn num(x: f64) -> String {
     }
 }
 
-fn kind_color(k: MoldKind) -> &'static str {
-    match k {
-        MoldKind::Sphere => COLOR_SPHERE,
-        MoldKind::Pseudosphere => COLOR_PSEUDOSPHERE,
-        MoldKind::Plane => COLOR_PLANE,
-    }
-}
-
-/// Orthonormal frame of the best-fit plane of `pts`: (e1, e2, normal),
-/// right-handed, e1 along the largest spread, normal with positive z (or y,
-/// x when z vanishes), so the map is a top view and always the same.
-fn best_fit_frame(pts: &[Vec3]) -> (Vec3, Vec3, Vec3) {
-    let pa = principal_axes(pts);
-    let mut e1 = pa.axes[0];
-    let mut nrm = pa.axes[2];
-    let lead = |v: &Vec3| {
-        if v.z.abs() > 1e-9 {
-            v.z
-        } else if v.y.abs() > 1e-9 {
-            v.y
-        } else {
-            v.x
-        }
-    };
-    if lead(&nrm) < 0.0 {
-        nrm = -nrm;
-    }
-    let imax = e1.iamax();
-    if e1[imax] < 0.0 {
-        e1 = -e1;
-    }
-    let e2 = nrm.cross(&e1);
-    (e1, e2, nrm)
-}
-
-/// Panel outlines in map coordinates (x right, y down) fitted into width `w`
-/// and at most height `h_max`, and the height they take.
-fn project(outlines: &[Vec<Vec3>], w: f64, h_max: f64, pad: f64) -> (Vec<Vec<(f64, f64)>>, f64) {
-    let all: Vec<Vec3> = outlines.iter().flatten().copied().collect();
-    if all.is_empty() {
-        return (vec![Vec::new(); outlines.len()], 2.0 * pad);
-    }
-    let (e1, e2, _) = best_fit_frame(&all);
-    let uv: Vec<Vec<(f64, f64)>> = outlines
-        .iter()
-        .map(|o| o.iter().map(|p| (p.dot(&e1), -p.dot(&e2))).collect())
-        .collect();
-    let (mut x0, mut x1, mut y0, mut y1) = (
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    );
-    for &(x, y) in uv.iter().flatten() {
-        x0 = x0.min(x);
-        x1 = x1.max(x);
-        y0 = y0.min(y);
-        y1 = y1.max(y);
-    }
-    let tiny = (x1 - x0).max(y1 - y0).max(1e-300) * 1e-9;
-    let s = ((w - 2.0 * pad) / (x1 - x0).max(tiny)).min((h_max - 2.0 * pad) / (y1 - y0).max(tiny));
-    let ox = pad + ((w - 2.0 * pad) - s * (x1 - x0)) / 2.0;
-    let poly = uv
-        .into_iter()
-        .map(|o| {
-            o.into_iter()
-                .map(|(x, y)| (ox + s * (x - x0), pad + s * (y - y0)))
-                .collect()
-        })
-        .collect();
-    (poly, s * (y1 - y0) + 2.0 * pad)
-}
-
-/// Map dimensions in CSS pixels.
-const MAP_W: f64 = 600.0;
-
-/// One SVG map: each panel a polygon filled by `fill`.
-fn map_svg(
-    report: &Report,
-    poly: &[Vec<(f64, f64)>],
-    h: f64,
-    title: &str,
-    fill: &dyn Fn(&PanelRow) -> &'static str,
-) -> String {
-    let mut s = String::new();
-    let _ = write!(
-        s,
-        r##"<svg class="map" xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" role="img" aria-label="{t}"><rect width="{w}" height="{h}" fill="#ffffff"/>"##,
-        w = MAP_W,
-        h = num(h),
-        t = escape(title)
-    );
-    let label = report.panels.len() <= 80;
-    for (p, pts) in report.panels.iter().zip(poly) {
-        if pts.len() < 3 {
-            continue;
-        }
-        let mut d = String::new();
-        for (x, y) in pts {
-            let _ = write!(d, "{:.2},{:.2} ", x, y);
-        }
-        let _ = write!(
-            s,
-            r##"<polygon points="{}" fill="{}" stroke="#333333" stroke-width="0.6"><title>{} · mold {} · {}</title></polygon>"##,
-            d.trim_end(),
-            fill(p),
-            escape(&p.id),
-            escape(&p.mold),
-            if p.pass { "pass" } else { "FAIL" }
-        );
-        if label {
-            let n = pts.len() as f64;
-            let cx = pts.iter().map(|q| q.0).sum::<f64>() / n;
-            let cy = pts.iter().map(|q| q.1).sum::<f64>() / n;
-            let _ = write!(
-                s,
-                r#"<text x="{cx:.1}" y="{cy:.1}" class="lbl">{}</text>"#,
-                escape(&p.id)
-            );
-        }
-    }
-    s.push_str("</svg>");
-    s
-}
-
-/// An SVG histogram of `values` on `[0, max(values, limit)]` with the
-/// tolerance `limit` drawn as a dashed line.
-fn histogram_svg(title: &str, values: &[f64], limit: Option<f64>) -> String {
-    let (w, h, ml, mb, mt) = (380.0, 200.0, 40.0, 34.0, 22.0);
-    let bins = 20usize;
-    let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
-    let hi = finite
-        .iter()
-        .copied()
-        .fold(limit.unwrap_or(0.0), f64::max)
-        .max(1e-300)
-        * 1.05;
-    let mut counts = vec![0usize; bins];
-    for v in &finite {
-        let b = ((v / hi) * bins as f64)
-            .floor()
-            .clamp(0.0, (bins - 1) as f64) as usize;
-        counts[b] += 1;
-    }
-    let cmax = counts.iter().copied().max().unwrap_or(0).max(1);
-    let pw = w - ml - 10.0;
-    let ph = h - mb - mt;
-    let mut s = String::new();
-    let _ = write!(
-        s,
-        r##"<svg class="hist" xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" role="img" aria-label="{t}"><rect width="{w}" height="{h}" fill="#ffffff"/><text x="{ml}" y="15" class="ht">{t}</text>"##,
-        t = escape(title)
-    );
-    for (i, &c) in counts.iter().enumerate() {
-        if c == 0 {
-            continue;
-        }
-        let bh = ph * c as f64 / cmax as f64;
-        let x = ml + pw * i as f64 / bins as f64;
-        let _ = write!(
-            s,
-            r##"<rect x="{:.2}" y="{:.2}" width="{:.2}" height="{:.2}" fill="#5b7fa6"><title>{}</title></rect>"##,
-            x,
-            mt + ph - bh,
-            pw / bins as f64 - 1.0,
-            bh,
-            c
-        );
-    }
-    let _ = write!(
-        s,
-        r##"<line x1="{ml}" y1="{y}" x2="{x2}" y2="{y}" stroke="#000000"/><line x1="{ml}" y1="{mt}" x2="{ml}" y2="{y}" stroke="#000000"/><text x="{ml}" y="{ty}" class="ax">0</text><text x="{x2}" y="{ty}" class="ax" text-anchor="end">{hi}</text><text x="{lx}" y="{cy}" class="ax" text-anchor="end">{cmax}</text>"##,
-        y = mt + ph,
-        x2 = ml + pw,
-        ty = mt + ph + 14.0,
-        hi = escape(&num(hi)),
-        lx = ml - 4.0,
-        cy = mt + 10.0,
-    );
-    if let Some(l) = limit.filter(|l| l.is_finite()) {
-        let x = ml + pw * l / hi;
-        let _ = write!(
-            s,
-            r##"<line x1="{x:.2}" y1="{mt}" x2="{x:.2}" y2="{y}" stroke="#c00000" stroke-dasharray="4 3" stroke-width="1.5"/><text x="{x:.2}" y="{ty}" class="ax tol" text-anchor="middle">tol {l}</text>"##,
-            y = mt + ph,
-            ty = mt + ph + 28.0,
-            l = escape(&num(l)),
-        );
-    }
-    let _ = write!(
-        s,
-        r#"<text x="{x}" y="{y}" class="ax" text-anchor="end">{n} panels</text></svg>"#,
-        x = w - 10.0,
-        y = 15.0,
-        n = values.len()
-    );
-    s
-}
-
 const STYLE: &str = r#"
 body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,Arial,sans-serif;margin:24px;color:#1b1b1b;background:#ffffff}
 h1{font-size:22px;margin:0 0 12px}h2{font-size:18px;margin:28px 0 8px}
@@ -281,10 +96,15 @@ td.bad{background:#ffd2cc;font-weight:700}
 .ok{color:#2e7d32;font-weight:700}.no{color:#c62828;font-weight:700}
 .maps,.hists{display:flex;flex-wrap:wrap;gap:16px}
 figure{margin:0}figcaption{font-size:13px;margin:4px 0}
-.lbl{font-size:7px;text-anchor:middle;dominant-baseline:middle;fill:#000000}
 .ht{font-size:13px;font-weight:700}.ax{font-size:11px}.tol{fill:#c00000}
 .sw{display:inline-block;width:12px;height:12px;border:1px solid #333;vertical-align:middle;margin:0 4px 0 10px}
 .scroll{overflow-x:auto}
+table.run{margin:0 0 12px;font-size:12px}table.run th{cursor:auto}
+.sha{font-family:ui-monospace,Menlo,Consolas,monospace;font-size:11px;color:#333333}
+svg.map,svg.legend{max-width:100%;height:auto;display:block}
+.lbl{text-anchor:middle;dominant-baseline:middle;fill:#000000}
+.nl{font-size:13px;font-weight:700}
+pre.compact{font-size:11px;line-height:1.2}
 .note{font-size:12px;color:#555555;max-width:1100px}
 "#;
 
@@ -318,6 +138,146 @@ fn td_text(s: &str, bad: bool) -> String {
     )
 }
 
+/// One row of the panel table.
+fn panel_row(h: &mut String, p: &PanelRow) {
+    let fails = |n: &str| p.failures.iter().any(|f| f == n);
+    let _ = write!(h, "<tr{}>", if p.pass { "" } else { r#" class="failrow""# });
+    h.push_str(&td_text(&p.id, false));
+    h.push_str(&td_text(&p.mold, false));
+    h.push_str(&td_text(p.kind.as_str(), false));
+    h.push_str(&td_num(p.k_mean, false));
+    h.push_str(&td_num(p.delta_panel_max, fails("delta_panel_max")));
+    h.push_str(&td_num(p.delta_panel_avg, false));
+    h.push_str(&td_num(p.delta_mold_max, fails("delta_mold_max")));
+    h.push_str(&td_num(p.delta_mold_avg, false));
+    h.push_str(&td_num(p.delta_panel_max_rel, false));
+    h.push_str(&td_num(p.delta_panel_avg_rel, false));
+    h.push_str(&td_num(p.delta_mold_max_rel, false));
+    h.push_str(&td_num(p.delta_mold_avg_rel, false));
+    h.push_str(&td_num(p.l_err, fails("l_err")));
+    h.push_str(&td_num(p.diag_err, false));
+    h.push_str(&td_num(p.kink_max_deg, fails("kink_max_deg")));
+    h.push_str(&td_num(p.gap_max_mm, fails("gap_max_mm")));
+    h.push_str(&td_num(p.iterations as f64, false));
+    h.push_str(&td_text(
+        if p.converged { "yes" } else { "no" },
+        !p.converged,
+    ));
+    h.push_str(&td_text(if p.pass { "pass" } else { "FAIL" }, !p.pass));
+    let _ = write!(
+        h,
+        r#"<td class="t fc">{}</td>"#,
+        escape(&p.failures.join(", "))
+    );
+    h.push_str(&td_text(&p.dxf, false));
+    h.push_str("</tr>");
+}
+
+/// Which panels the table lists in full: all up to [`FULL_TABLE_PANELS`];
+/// above, the failing ones (at most that many) and the [`WORST_N`] worst of
+/// each toleranced value. `true` at index `i` = panel `i` in full.
+fn full_rows(report: &Report) -> Vec<bool> {
+    let n = report.panels.len();
+    if n <= FULL_TABLE_PANELS {
+        return vec![true; n];
+    }
+    let mut full = vec![false; n];
+    let mut failing = 0;
+    for (i, p) in report.panels.iter().enumerate() {
+        if !p.pass && failing < FULL_TABLE_PANELS {
+            full[i] = true;
+            failing += 1;
+        }
+    }
+    let keys: [&dyn Fn(&PanelRow) -> f64; 5] = [
+        &|p| p.delta_panel_max,
+        &|p| p.delta_mold_max,
+        &|p| p.l_err,
+        &|p| p.kink_max_deg,
+        &|p| p.gap_max_mm,
+    ];
+    for key in keys {
+        let mut idx: Vec<usize> = (0..n).collect();
+        // Largest first, NaN first of all; ties by panel order.
+        idx.sort_by(|&a, &b| {
+            let (x, y) = (key(&report.panels[a]), key(&report.panels[b]));
+            let (x, y) = (
+                if x.is_nan() { f64::INFINITY } else { x },
+                if y.is_nan() { f64::INFINITY } else { y },
+            );
+            y.total_cmp(&x).then(a.cmp(&b))
+        });
+        for &i in idx.iter().take(WORST_N) {
+            full[i] = true;
+        }
+    }
+    full
+}
+
+/// A compact listing line (fixed-width columns).
+fn compact_line(h: &mut String, p: &PanelRow) {
+    let _ = writeln!(
+        h,
+        "{:<12} {:<6} {:<4} {:>9} {:>9} {:>9} {:>7} {:>8} {:>4} {}",
+        escape(&p.id),
+        escape(&p.mold),
+        if p.pass { "pass" } else { "FAIL" },
+        num(p.delta_panel_max),
+        num(p.delta_mold_max),
+        num(p.l_err),
+        num(p.kink_max_deg),
+        num(p.gap_max_mm),
+        p.iterations,
+        escape(&p.failures.join(","))
+    );
+}
+
+/// The run's identification block.
+fn run_block(h: &mut String, report: &Report) {
+    let r = &report.run;
+    h.push_str(r#"<table class="run"><tbody>"#);
+    let _ = write!(
+        h,
+        r#"<tr><th class="t">project</th><td class="t">{}</td></tr><tr><th class="t">tool</th><td class="t">{} {}</td></tr>"#,
+        escape(&r.project),
+        escape(&r.tool),
+        escape(&r.version)
+    );
+    if let Some(sample) = &r.sample {
+        let _ = write!(
+            h,
+            r#"<tr><th class="t">surface</th><td class="t">built-in sample “{}”</td></tr>"#,
+            escape(sample)
+        );
+    }
+    for f in &r.inputs {
+        let _ = write!(
+            h,
+            r#"<tr><th class="t">{}</th><td class="t">{} <span class="sha">sha256 {}</span></td></tr>"#,
+            escape(&f.role),
+            escape(&f.file),
+            escape(&f.sha256)
+        );
+    }
+    h.push_str("</tbody></table>");
+}
+
+/// The page's `<head>` and the styles.
+fn head(h: &mut String, report: &Report) {
+    h.push_str("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">");
+    h.push_str("<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">");
+    let project = if report.run.project.is_empty() {
+        String::new()
+    } else {
+        format!("{} — ", escape(&report.run.project))
+    };
+    let _ = write!(
+        h,
+        "<title>{project}isopanel tolerance report — {}</title><style>{STYLE}{PRINT_CSS}</style></head><body>",
+        if report.summary.pass { "PASS" } else { "FAIL" }
+    );
+}
+
 /// The report page. `outlines[i]` is the boundary of `report.panels[i]`
 /// (model units); with a different count the maps are left out.
 pub fn render(report: &Report, outlines: &[Vec<Vec3>]) -> String {
@@ -325,14 +285,17 @@ pub fn render(report: &Report, outlines: &[Vec<Vec3>]) -> String {
     let t = &report.tolerances;
     let u = &report.units;
     let mut h = String::new();
-    h.push_str("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">");
-    h.push_str("<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">");
-    let _ = write!(
-        h,
-        "<title>isopanel tolerance report — {}</title><style>{STYLE}</style></head><body>",
-        if s.pass { "PASS" } else { "FAIL" }
-    );
-    h.push_str("<h1>isopanel tolerance report</h1>");
+    head(&mut h, report);
+    if report.run.project.is_empty() {
+        h.push_str("<h1>isopanel tolerance report</h1>");
+    } else {
+        let _ = write!(
+            h,
+            "<h1>isopanel tolerance report: {}</h1>",
+            escape(&report.run.project)
+        );
+    }
+    run_block(&mut h, report);
     if s.pass {
         let _ = write!(
             h,
@@ -477,31 +440,92 @@ pub fn render(report: &Report, outlines: &[Vec<Vec3>]) -> String {
         escape(&num(s.normalization_mm))
     );
 
-    // Panel maps.
-    h.push_str("<h2>Panel map (top view on the best-fit plane)</h2>");
+    // Maps.
+    let colors = mold_colors(report);
     if outlines.len() == report.panels.len() && !outlines.is_empty() {
-        let (poly, mh) = project(outlines, MAP_W, MAP_W, 12.0);
-        h.push_str(r#"<div class="maps"><figure>"#);
-        h.push_str(&map_svg(report, &poly, mh, "panels by mold kind", &|p| {
-            kind_color(p.kind)
-        }));
+        let view = View::new(outlines);
+        h.push_str("<h2>Panel map</h2><figure>");
+        h.push_str(&svg_maps::panel_map(report, &view));
+        h.push_str("<figcaption>Plan on the best-fit plane of the skin, north (+y of the model) up; axes in metres. Panel ids at the panel centres (zoom in, or print); failing panels outlined in orange. Molds:");
+        for m in &report.molds {
+            let _ = write!(
+                h,
+                r#"<span class="sw" style="background:{}"></span>{} ({})"#,
+                colors.get(&m.id).copied().unwrap_or("#000000"),
+                escape(&m.id),
+                m.kind.as_str()
+            );
+        }
         let _ = write!(
             h,
-            r#"<figcaption>by mold kind:<span class="sw" style="background:{COLOR_SPHERE}"></span>sphere (K&gt;0)<span class="sw" style="background:{COLOR_PSEUDOSPHERE}"></span>pseudosphere (K&lt;0)<span class="sw" style="background:{COLOR_PLANE}"></span>plane</figcaption></figure><figure>"#
+            r#"<span class="sw" style="border:2px solid {COLOR_FAIL}"></span>failing</figcaption></figure>"#
         );
-        h.push_str(&map_svg(report, &poly, mh, "panels by pass/fail", &|p| {
-            if p.pass {
-                COLOR_PASS
-            } else {
-                COLOR_FAIL
-            }
-        }));
+        h.push_str(r#"<div class="maps"><figure>"#);
+        h.push_str(&svg_maps::deviation_map(report, &view));
+        h.push_str("<figcaption>Deviation map: δ_panel max of each panel (distance of the placed panel to the design surface), mm.</figcaption></figure><figure>");
+        h.push_str(&svg_maps::kink_map(report, &report.seams, &view));
         let _ = write!(
             h,
-            r#"<figcaption>by tolerance:<span class="sw" style="background:{COLOR_PASS}"></span>pass<span class="sw" style="background:{COLOR_FAIL}"></span>fail</figcaption></figure></div>"#
+            "<figcaption>Kink map: each seam coloured by its largest angle between the panels’ normals, degrees ({} seams).</figcaption></figure><figure>",
+            report.seams.len()
+        );
+        h.push_str(&svg_maps::pass_map(report, &view));
+        let _ = write!(
+            h,
+            r#"<figcaption>By tolerance:<span class="sw" style="background:{COLOR_PASS}"></span>pass<span class="sw" style="background:{COLOR_FAIL}"></span>fail</figcaption></figure></div>"#
         );
     } else {
-        h.push_str(r#"<p class="note">No panel outlines were given.</p>"#);
+        h.push_str(r#"<h2>Panel map</h2><p class="note">No panel outlines were given.</p>"#);
+    }
+
+    // Per-mold summaries.
+    h.push_str("<h2>Molds</h2><table class=\"sortable\"><thead><tr><th class=\"t\">id</th><th class=\"t\">kind</th><th>curvature K</th><th>radius / scale mm</th><th>panels</th><th>failing</th><th>worst δ_panel max mm</th><th>worst δ_mold max mm</th><th>worst L-err</th><th>worst kink °</th><th>worst gap mm</th><th class=\"t\">size / volume</th><th class=\"t\">solid</th></tr></thead><tbody>");
+    for m in &report.molds {
+        let _ = write!(
+            h,
+            r#"<tr><td class="t"><span class="sw" style="background:{}"></span>{}</td>"#,
+            colors.get(&m.id).copied().unwrap_or("#000000"),
+            escape(&m.id)
+        );
+        h.push_str(&td_text(m.kind.as_str(), false));
+        h.push_str(&td_num(m.curvature, false));
+        match m.radius_mm {
+            Some(r) => h.push_str(&td_num(r, false)),
+            None => h.push_str("<td>—</td>"),
+        }
+        h.push_str(&td_num(m.panels.len() as f64, false));
+        h.push_str(&td_num(m.failed as f64, m.failed > 0));
+        h.push_str(&td_num(
+            m.delta_panel_max,
+            !(m.delta_panel_max <= t.delta_panel_max_mm),
+        ));
+        h.push_str(&td_num(
+            m.delta_mold_max,
+            !(m.delta_mold_max <= t.delta_mold_max_mm),
+        ));
+        h.push_str(&td_num(m.l_err_max, !(m.l_err_max <= t.l_err_max)));
+        h.push_str(&td_num(m.kink_max_deg, !(m.kink_max_deg <= t.kink_max_deg)));
+        h.push_str(&td_num(m.gap_max_mm, !(m.gap_max_mm <= t.gap_max_mm)));
+        h.push_str(&td_text("—", false));
+        h.push_str(&td_text(m.stl.as_deref().unwrap_or("—"), false));
+        h.push_str("</tr>");
+    }
+    h.push_str("</tbody></table>");
+    if report.panels.len() <= FULL_TABLE_PANELS {
+        h.push_str("<table><thead><tr><th class=\"t\">mold</th><th class=\"t\">panel ids</th></tr></thead><tbody>");
+        for m in &report.molds {
+            let _ = write!(
+                h,
+                r#"<tr><td class="t">{}</td><td class="w">{}</td></tr>"#,
+                escape(&m.id),
+                escape(&m.panels.join(" "))
+            );
+        }
+        h.push_str("</tbody></table>");
+    } else {
+        h.push_str(
+            r#"<p class="note">Each mold’s panel ids are in report.json (molds[].panels).</p>"#,
+        );
     }
 
     // Distributions.
@@ -523,6 +547,16 @@ pub fn render(report: &Report, outlines: &[Vec<Vec3>]) -> String {
         Some(t.l_err_max),
     ));
     h.push_str(&histogram_svg(
+        "kink max (°)",
+        &col(&|p| p.kink_max_deg),
+        Some(t.kink_max_deg),
+    ));
+    h.push_str(&histogram_svg(
+        "seam gap max (mm)",
+        &col(&|p| p.gap_max_mm),
+        Some(t.gap_max_mm),
+    ));
+    h.push_str(&histogram_svg(
         "δ_panel avg (mm)",
         &col(&|p| p.delta_panel_avg),
         None,
@@ -535,14 +569,28 @@ pub fn render(report: &Report, outlines: &[Vec<Vec3>]) -> String {
     h.push_str("</div>");
 
     // Panel table: failing first, then by id.
-    let mut order: Vec<&PanelRow> = report.panels.iter().collect();
-    order.sort_by(|a, b| a.pass.cmp(&b.pass).then_with(|| a.id.cmp(&b.id)));
-    h.push_str("<h2>Panels</h2><div class=\"scroll\"><table class=\"sortable\"><thead><tr>");
+    let full = full_rows(report);
+    let mut order: Vec<usize> = (0..report.panels.len()).collect();
+    order.sort_by(|&a, &b| {
+        let (a, b) = (&report.panels[a], &report.panels[b]);
+        a.pass.cmp(&b.pass).then_with(|| a.id.cmp(&b.id))
+    });
+    let in_full = full.iter().filter(|&&f| f).count();
+    h.push_str("<h2>Panels</h2>");
+    if in_full < report.panels.len() {
+        let _ = write!(
+            h,
+            r#"<p class="note">{in_full} of {} panels in full: the failing ones (up to {FULL_TABLE_PANELS}) and the {WORST_N} worst of each toleranced value; the others follow as one line each. Every value of every panel is in report.csv and report.json.</p>"#,
+            report.panels.len()
+        );
+    }
+    h.push_str("<div class=\"scroll\"><table class=\"sortable panels\"><thead><tr>");
+    let k_head = format!("K mean 1/{}²", u.model);
     for (name, text) in [
         ("id", true),
         ("mold", true),
         ("kind", true),
-        ("K mean", false),
+        (k_head.as_str(), false),
         ("δ_panel max mm", false),
         ("δ_panel avg mm", false),
         ("δ_mold max mm", false),
@@ -569,54 +617,26 @@ pub fn render(report: &Report, outlines: &[Vec<Vec3>]) -> String {
         );
     }
     h.push_str("</tr></thead><tbody>");
-    for p in order {
-        let fails = |n: &str| p.failures.iter().any(|f| f == n);
-        let _ = write!(h, "<tr{}>", if p.pass { "" } else { r#" class="failrow""# });
-        h.push_str(&td_text(&p.id, false));
-        h.push_str(&td_text(&p.mold, false));
-        h.push_str(&td_text(p.kind.as_str(), false));
-        h.push_str(&td_num(p.k_mean, false));
-        h.push_str(&td_num(p.delta_panel_max, fails("delta_panel_max")));
-        h.push_str(&td_num(p.delta_panel_avg, false));
-        h.push_str(&td_num(p.delta_mold_max, fails("delta_mold_max")));
-        h.push_str(&td_num(p.delta_mold_avg, false));
-        h.push_str(&td_num(p.delta_panel_max_rel, false));
-        h.push_str(&td_num(p.delta_panel_avg_rel, false));
-        h.push_str(&td_num(p.delta_mold_max_rel, false));
-        h.push_str(&td_num(p.delta_mold_avg_rel, false));
-        h.push_str(&td_num(p.l_err, fails("l_err")));
-        h.push_str(&td_num(p.diag_err, false));
-        h.push_str(&td_num(p.kink_max_deg, fails("kink_max_deg")));
-        h.push_str(&td_num(p.gap_max_mm, fails("gap_max_mm")));
-        h.push_str(&td_num(p.iterations as f64, false));
-        h.push_str(&td_text(
-            if p.converged { "yes" } else { "no" },
-            !p.converged,
-        ));
-        h.push_str(&td_text(if p.pass { "pass" } else { "FAIL" }, !p.pass));
-        h.push_str(&td_text(&p.failures.join(", "), false));
-        h.push_str(&td_text(&p.dxf, false));
-        h.push_str("</tr>");
+    for &i in &order {
+        if full[i] {
+            panel_row(&mut h, &report.panels[i]);
+        }
     }
     h.push_str("</tbody></table></div>");
-
-    // Molds.
-    h.push_str("<h2>Molds</h2><table class=\"sortable\"><thead><tr><th class=\"t\">id</th><th class=\"t\">kind</th><th>curvature K</th><th>radius / scale mm</th><th>panels</th><th class=\"t\">panel ids</th><th class=\"t\">solid</th></tr></thead><tbody>");
-    for m in &report.molds {
-        h.push_str("<tr>");
-        h.push_str(&td_text(&m.id, false));
-        h.push_str(&td_text(m.kind.as_str(), false));
-        h.push_str(&td_num(m.curvature, false));
-        match m.radius_mm {
-            Some(r) => h.push_str(&td_num(r, false)),
-            None => h.push_str("<td>—</td>"),
+    if in_full < report.panels.len() {
+        h.push_str("<h2>Other panels</h2><pre class=\"compact\">");
+        let _ = writeln!(
+            h,
+            "{:<12} {:<6} {:<4} {:>9} {:>9} {:>9} {:>7} {:>8} {:>4} failed checks",
+            "id", "mold", "", "δp max mm", "δm max mm", "L-err", "kink °", "gap mm", "its"
+        );
+        for &i in &order {
+            if !full[i] {
+                compact_line(&mut h, &report.panels[i]);
+            }
         }
-        h.push_str(&td_num(m.panels.len() as f64, false));
-        let _ = write!(h, r#"<td class="w">{}</td>"#, escape(&m.panels.join(" ")));
-        h.push_str(&td_text(m.stl.as_deref().unwrap_or("—"), false));
-        h.push_str("</tr>");
+        h.push_str("</pre>");
     }
-    h.push_str("</tbody></table>");
     let _ = writeln!(h, "<script>{SCRIPT}</script></body></html>");
     h
 }

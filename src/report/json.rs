@@ -6,6 +6,16 @@
 //! a missing value empty). Floats are written by `ryu` (serde_json and csv
 //! both): the shortest text that reads back to the same `f64`, so equal
 //! numbers give equal bytes. A non-finite float is written as JSON `null`.
+//!
+//! `report.csv` names the unit of every column ([`CSV_HEADER`]: `_mm`
+//! millimetres, `_deg` degrees, `_per_m2` 1/m², `_rel` divided by the mean
+//! panel bounding-box diagonal, `_ratio` a ratio of lengths). The curvature
+//! column is converted to 1/m² so the header does not depend on the model
+//! unit. The run's identification comes first, as lines starting with `#`
+//! (project, tool and version, sha256 of each input, the normalization), and
+//! holds no comma, so a spreadsheet shows each in its first cell and the
+//! table below it; readers skip them with `comment='#'` (pandas) or
+//! `ReaderBuilder::comment(Some(b'#'))` (Rust csv).
 
 use super::{PanelRow, Report};
 use crate::{Error, Result};
@@ -23,22 +33,23 @@ pub fn from_json(text: &str, file: &Path) -> Result<Report> {
     serde_json::from_str(text).map_err(|e| Error::input(file, format!("not a report.json: {e}")))
 }
 
-/// Column names of `report.csv`, the [`PanelRow`] fields in order.
+/// Column names of `report.csv`, the [`PanelRow`] fields in order, each
+/// with its unit.
 pub const CSV_HEADER: [&str; 21] = [
     "id",
     "mold",
     "kind",
-    "k_mean",
-    "delta_panel_max",
-    "delta_panel_avg",
-    "delta_mold_max",
-    "delta_mold_avg",
+    "k_mean_per_m2",
+    "delta_panel_max_mm",
+    "delta_panel_avg_mm",
+    "delta_mold_max_mm",
+    "delta_mold_avg_mm",
     "delta_panel_max_rel",
     "delta_panel_avg_rel",
     "delta_mold_max_rel",
     "delta_mold_avg_rel",
-    "l_err",
-    "diag_err",
+    "l_err_ratio",
+    "diag_err_ratio",
     "kink_max_deg",
     "gap_max_mm",
     "iterations",
@@ -48,8 +59,9 @@ pub const CSV_HEADER: [&str; 21] = [
     "dxf",
 ];
 
-/// One panel as CSV fields (floats via `ryu`, like serde_json).
-fn csv_record(p: &PanelRow) -> Vec<String> {
+/// One panel as CSV fields (floats via `ryu`, like serde_json); `per_m2`
+/// converts a curvature in 1/(model unit)² to 1/m².
+fn csv_record(p: &PanelRow, per_m2: f64) -> Vec<String> {
     let f = |x: f64| {
         if x.is_finite() {
             ryu_text(x)
@@ -61,7 +73,7 @@ fn csv_record(p: &PanelRow) -> Vec<String> {
         p.id.clone(),
         p.mold.clone(),
         p.kind.as_str().to_string(),
-        f(p.k_mean),
+        f(p.k_mean * per_m2),
         f(p.delta_panel_max),
         f(p.delta_panel_avg),
         f(p.delta_mold_max),
@@ -87,14 +99,56 @@ fn ryu_text(x: f64) -> String {
     serde_json::Value::from(x).to_string()
 }
 
-/// The CSV text of `report.csv`: header plus one row per panel.
+/// Text for a `#` line: no control character (a line break would end the
+/// comment) and no comma (a spreadsheet would split the line into cells).
+fn comment_text(s: &str) -> String {
+    s.chars()
+        .map(|c| if c.is_control() || c == ',' { ' ' } else { c })
+        .collect()
+}
+
+/// The `#` lines that open `report.csv`: the run's identification.
+pub fn csv_preamble(report: &Report) -> String {
+    let r = &report.run;
+    let mut s = format!(
+        "# {} {} tolerance report; project {}\n",
+        comment_text(&r.tool),
+        comment_text(&r.version),
+        comment_text(&r.project)
+    );
+    if let Some(sample) = &r.sample {
+        s += &format!("# surface: built-in sample {}\n", comment_text(sample));
+    }
+    for f in &r.inputs {
+        s += &format!(
+            "# {} {} sha256 {}\n",
+            comment_text(&f.role),
+            comment_text(&f.file),
+            comment_text(&f.sha256)
+        );
+    }
+    s += &format!(
+        "# units: lengths mm; curvature 1/m^2; _rel = value / {} mm (mean panel bounding-box diagonal); lines starting with # are comments\n",
+        ryu_text(report.summary.normalization_mm)
+    );
+    s
+}
+
+/// The CSV text of `report.csv`: the `#` identification lines, the header
+/// and one row per panel.
 pub fn to_csv(report: &Report) -> String {
+    // 1/(model unit)² → 1/m²: divide by (m per unit)².
+    let m_per_unit = report.units.mm_per_unit / 1000.0;
+    let per_m2 = 1.0 / (m_per_unit * m_per_unit);
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(CSV_HEADER).expect("in-memory CSV");
     for p in &report.panels {
-        w.write_record(csv_record(p)).expect("in-memory CSV");
+        w.write_record(csv_record(p, per_m2))
+            .expect("in-memory CSV");
     }
-    String::from_utf8(w.into_inner().expect("in-memory CSV")).expect("CSV of UTF-8 fields")
+    let table =
+        String::from_utf8(w.into_inner().expect("in-memory CSV")).expect("CSV of UTF-8 fields");
+    csv_preamble(report) + &table
 }
 
 fn write(path: &Path, text: &str) -> Result<()> {

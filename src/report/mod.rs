@@ -22,10 +22,16 @@
 //!   is the same ratio over all edges of all panels, `√(ΣΣ(L'−L)²)/√(ΣΣL²)`.
 //! - A panel passes when it converged and each of δ_panel,max, δ_mold,max,
 //!   L-err, kink and gap is within its tolerance; a NaN never passes.
+//! - The report identifies its run ([`RunId`]: project, tool version, the
+//!   sha256 of the config and of the input surface files, by file name) but
+//!   holds no date and no absolute path, so two runs of the same config give
+//!   the same report bytes; those go to `manifest.json` only.
 
+mod histogram;
 pub mod html;
 pub mod json;
 pub mod seams;
+mod svg_maps;
 
 use crate::mesh::Grid;
 use crate::molds::MoldKind;
@@ -174,14 +180,55 @@ fn nullable<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, 
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
+/// One input file of the run: its name (no directory, so the report does not
+/// depend on where the project lives) and its sha256 (lowercase hex).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct InputFile {
+    /// What the file is: `config`, `surface` or `reference`.
+    pub role: String,
+    pub file: String,
+    pub sha256: String,
+}
+
+/// What identifies the run a report belongs to.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunId {
+    pub project: String,
+    pub tool: String,
+    pub version: String,
+    /// The config first, then the surface and reference files it names.
+    pub inputs: Vec<InputFile>,
+    /// The built-in sample surface, when the config names one instead of a file.
+    #[serde(default)]
+    pub sample: Option<String>,
+}
+
+/// One seam between two panels (ids), its worst kink and gap.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SeamRow {
+    pub a: String,
+    pub b: String,
+    #[serde(deserialize_with = "nullable")]
+    pub kink_max_deg: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub gap_max_mm: f64,
+}
+
 /// The whole report; field order is the key order of `report.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Report {
+    /// Empty from [`build`]; the pipeline fills it in.
+    #[serde(default)]
+    pub run: RunId,
     pub summary: Summary,
     pub tolerances: Tolerances,
     pub units: Units,
     pub molds: Vec<MoldRow>,
     pub panels: Vec<PanelRow>,
+    /// Seams between panels, sorted by panel order of `(a, b)`; empty from
+    /// [`build`] (see [`seam_rows`]).
+    #[serde(default)]
+    pub seams: Vec<SeamRow>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -238,6 +285,21 @@ pub struct MoldRow {
     /// Ids of the panels on this mold, in panel order.
     pub panels: Vec<String>,
     pub stl: Option<String>,
+    /// Failing panels on this mold.
+    #[serde(default)]
+    pub failed: usize,
+    /// Worst values over the mold's panels (as the panel rows; 0 when the
+    /// mold has no panel, NaN when one of them is NaN).
+    #[serde(default, deserialize_with = "nullable")]
+    pub delta_panel_max: f64,
+    #[serde(default, deserialize_with = "nullable")]
+    pub delta_mold_max: f64,
+    #[serde(default, deserialize_with = "nullable")]
+    pub l_err_max: f64,
+    #[serde(default, deserialize_with = "nullable")]
+    pub kink_max_deg: f64,
+    #[serde(default, deserialize_with = "nullable")]
+    pub gap_max_mm: f64,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -405,25 +467,47 @@ pub fn build(
 
     let mold_rows = molds
         .iter()
-        .map(|m| MoldRow {
-            id: m.id.clone(),
-            kind: m.kind,
-            curvature: m.curvature,
-            radius_mm: m.radius.map(|r| r * mm),
-            panels: panels
-                .iter()
-                .filter(|p| p.mold == m.id)
-                .map(|p| p.id.clone())
-                .collect(),
-            stl: m.stl.clone(),
+        .map(|m| {
+            let on: Vec<&PanelRow> = rows.iter().filter(|p| p.mold == m.id).collect();
+            let worst = |f: &dyn Fn(&PanelRow) -> f64| nan_max(on.iter().map(|p| f(p)));
+            MoldRow {
+                id: m.id.clone(),
+                kind: m.kind,
+                curvature: m.curvature,
+                radius_mm: m.radius.map(|r| r * mm),
+                panels: on.iter().map(|p| p.id.clone()).collect(),
+                stl: m.stl.clone(),
+                failed: on.iter().filter(|p| !p.pass).count(),
+                delta_panel_max: worst(&|p| p.delta_panel_max),
+                delta_mold_max: worst(&|p| p.delta_mold_max),
+                l_err_max: worst(&|p| p.l_err),
+                kink_max_deg: worst(&|p| p.kink_max_deg),
+                gap_max_mm: worst(&|p| p.gap_max_mm),
+            }
         })
         .collect();
 
     Report {
+        run: RunId::default(),
         summary,
         tolerances: tolerances.clone(),
         units: units.clone(),
         molds: mold_rows,
         panels: rows,
+        seams: Vec::new(),
     }
+}
+
+/// The report's seam list from [`seams::Seams`] (`ids[i]` the id of panel
+/// `i`, gaps converted to mm).
+pub fn seam_rows(s: &seams::Seams, ids: &[String], mm_per_unit: f64) -> Vec<SeamRow> {
+    s.seams
+        .iter()
+        .map(|e| SeamRow {
+            a: ids[e.a].clone(),
+            b: ids[e.b].clone(),
+            kink_max_deg: e.kink_max_deg,
+            gap_max_mm: e.gap_max * mm_per_unit,
+        })
+        .collect()
 }

@@ -1,0 +1,152 @@
+//! Printing a page to PDF with headless Chromium and reading the PDF back
+//! with poppler (`pdfinfo`, `pdftotext`), for the report's print tests.
+//! Tests install nothing: a missing tool fails with the command that
+//! installs it. Chromium is `$ISOPANEL_CHROMIUM` if set, else `chromium`.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+pub const INSTALL: &str = "apt-get install -y chromium poppler-utils";
+
+fn chromium() -> PathBuf {
+    std::env::var_os("ISOPANEL_CHROMIUM")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("chromium"))
+}
+
+fn run(cmd: &mut Command, what: &str) -> std::process::Output {
+    match cmd.output() {
+        Ok(o) => o,
+        Err(e) => panic!("cannot run {what} ({e}); install it with `{INSTALL}`"),
+    }
+}
+
+/// Print `page` to `dir/<stem>.pdf` the way a QA reviewer would (the page's
+/// own @page size, no header or footer) and return the PDF's path.
+pub fn print_pdf(page: &Path, dir: &Path) -> PathBuf {
+    let stem = page.file_stem().unwrap().to_string_lossy().into_owned();
+    let pdf = dir.join(format!("{stem}.pdf"));
+    let profile = tempfile::tempdir_in(dir).unwrap();
+    let page = std::fs::canonicalize(page).unwrap();
+    // `timeout` so a stuck browser fails the test instead of hanging it.
+    let out = run(
+        Command::new("timeout")
+            .arg("180")
+            .arg(chromium())
+            .args([
+                "--headless",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--no-first-run",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+            ])
+            .arg(format!("--user-data-dir={}", profile.path().display()))
+            .arg("--no-pdf-header-footer")
+            .arg(format!("--print-to-pdf={}", pdf.display()))
+            .arg(format!("file://{}", page.display())),
+        "chromium",
+    );
+    assert_ne!(
+        out.status.code(),
+        Some(127),
+        "{} not found; install it with `{INSTALL}` (or set ISOPANEL_CHROMIUM)",
+        chromium().display()
+    );
+    assert!(
+        pdf.exists(),
+        "chromium wrote no PDF (status {:?}): {}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    pdf
+}
+
+/// `(pages, width_pt, height_pt)` of a PDF (first page's size).
+pub fn pdf_info(pdf: &Path) -> (usize, f64, f64) {
+    let out = run(Command::new("pdfinfo").arg(pdf), "pdfinfo");
+    assert!(out.status.success(), "pdfinfo failed on {}", pdf.display());
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    let field = |name: &str| {
+        text.lines()
+            .find_map(|l| l.strip_prefix(name))
+            .unwrap_or_else(|| panic!("no `{name}` in pdfinfo output:\n{text}"))
+            .trim()
+            .to_string()
+    };
+    let pages: usize = field("Pages:").parse().unwrap();
+    let size = field("Page size:");
+    let nums: Vec<f64> = size
+        .split_whitespace()
+        .filter_map(|w| w.parse().ok())
+        .collect();
+    (pages, nums[0], nums[1])
+}
+
+/// The PDF's text, every run of whitespace one space.
+pub fn pdf_text(pdf: &Path) -> String {
+    let out = run(Command::new("pdftotext").arg(pdf).arg("-"), "pdftotext");
+    assert!(
+        out.status.success(),
+        "pdftotext failed on {}",
+        pdf.display()
+    );
+    String::from_utf8_lossy(&out.stdout)
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// Render `pdf`'s page `page` (1-based) to a PNG at `dpi`; returns its path.
+pub fn pdf_page_png(pdf: &Path, page: usize, dpi: u32, dir: &Path) -> PathBuf {
+    let prefix = dir.join(format!("page{page}"));
+    let out = run(
+        Command::new("pdftoppm")
+            .arg("-png")
+            .arg("-r")
+            .arg(dpi.to_string())
+            .arg("-f")
+            .arg(page.to_string())
+            .arg("-l")
+            .arg(page.to_string())
+            .arg("-singlefile")
+            .arg(pdf)
+            .arg(&prefix),
+        "pdftoppm",
+    );
+    assert!(out.status.success(), "pdftoppm failed");
+    prefix.with_extension("png")
+}
+
+/// The panel table's column headers as the page prints them (`model` the
+/// model unit of the K column).
+pub fn column_headers(model: &str) -> Vec<String> {
+    [
+        "id",
+        "mold",
+        "kind",
+        &format!("K mean 1/{model}²"),
+        "δ_panel max mm",
+        "δ_panel avg mm",
+        "δ_mold max mm",
+        "δ_mold avg mm",
+        "δ_panel max rel",
+        "δ_panel avg rel",
+        "δ_mold max rel",
+        "δ_mold avg rel",
+        "L-err",
+        "diag err",
+        "kink °",
+        "gap mm",
+        "iterations",
+        "converged",
+        "pass",
+        "failed checks",
+        "cut file",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect()
+}
