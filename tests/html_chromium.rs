@@ -8,7 +8,10 @@
 
 use isopanel::mesh::Grid;
 use isopanel::molds::MoldKind;
-use isopanel::report::{build, html, EdgeSums, MoldMeasure, PanelMeasure, Tolerances, Units};
+use isopanel::report::seams::{seams, SeamOptions};
+use isopanel::report::{
+    build, html, seam_rows, EdgeSums, MoldMeasure, PanelMeasure, Tolerances, Units,
+};
 use isopanel::Vec3;
 
 mod common;
@@ -22,11 +25,13 @@ fn synthetic() -> (isopanel::report::Report, Vec<Vec<Vec3>>) {
     let f = |x: f64, y: f64| Vec3::new(x, y, 0.4 * (x * 0.5).sin() * (y * 0.5).sin());
     let mut panels = Vec::new();
     let mut outlines = Vec::new();
+    let mut grids = Vec::new();
     for r in 0..rows {
         for c in 0..cols {
             let (x0, y0) = (c as f64 * 1.5, r as f64 * 1.5);
             let g = Grid::from_fn(9, 9, (x0, x0 + 1.5), (y0, y0 + 1.5), f);
             outlines.push(g.boundary_loop().iter().map(|&k| g.pts[k]).collect());
+            grids.push(g.clone());
             let (xm, ym) = ((x0 + 0.75) * 0.5, (y0 + 0.75) * 0.5);
             let k = -(xm.sin() * ym.sin()).powi(2) + (xm.cos() * ym.cos()).powi(2);
             let (kind, mold) = if k.abs() < 0.1 {
@@ -88,7 +93,11 @@ fn synthetic() -> (isopanel::report::Report, Vec<Vec<Vec3>>) {
         model: "m".into(),
         mm_per_unit: 1000.0,
     };
-    let report = build(&panels, &molds, &Tolerances::default(), &units);
+    let mut report = build(&panels, &molds, &Tolerances::default(), &units);
+    let ids: Vec<String> = report.panels.iter().map(|p| p.id.clone()).collect();
+    let found = seams(&grids, &SeamOptions::default());
+    report.seams = seam_rows(&found, &ids, units.mm_per_unit);
+    assert_eq!(report.seams.len(), rows * (cols - 1) + cols * (rows - 1));
     (report, outlines)
 }
 
@@ -101,12 +110,12 @@ fn report_renders_in_headless_chromium() {
     let dir = tempfile::tempdir().unwrap();
     let page = dir.path().join("report.html");
     html::write_html(&page, &report, &outlines).unwrap();
-    let shot = screenshot(&page, dir.path(), 1280, 2000);
+    let shot = screenshot(&page, dir.path(), 1280, 4000);
     if let Some(keep) = std::env::var_os("ISOPANEL_KEEP_SCREENSHOT") {
         std::fs::copy(&shot, keep).unwrap();
     }
     let (w, h, px) = decode_rgb(&shot);
-    assert_eq!((w, h), (1280, 2000));
+    assert_eq!((w, h), (1280, 4000));
 
     // Not blank: many colours and real contrast.
     let mut colours: Vec<[u8; 3]> = px.clone();
@@ -170,8 +179,9 @@ fn report_prints_every_column_on_a3_landscape() {
         (w - 1190.55).abs() < 1.0 && (h - 841.89).abs() < 1.0,
         "{w} × {h} pt"
     );
-    // Header, summary, maps, molds, histograms, 48-row table: measured 4 pages.
-    assert!((3..=5).contains(&pages), "{pages} pages");
+    // Identification and summary, panel map, two pages of maps, molds and
+    // histograms, the 48-row table: measured 6 pages.
+    assert!((5..=7).contains(&pages), "{pages} pages");
     // The table's header row is printed whole, in order.
     let header = print::column_headers("m").join(" ");
     assert!(
@@ -185,12 +195,15 @@ fn report_prints_every_column_on_a3_landscape() {
     }
     let failing: Vec<_> = report.panels.iter().filter(|p| !p.pass).collect();
     assert!(!failing.is_empty());
+    let lines = print::pdf_lines(&pdf);
     for p in failing {
-        let checks = p.failures.join(", ");
-        assert!(
-            text.contains(&format!("FAIL {checks} {}", p.dxf)),
-            "{}: failed checks `{checks}` not printed beside its cut file",
-            p.id
-        );
+        let row = print::printed_row(&lines, &p.dxf);
+        assert!(row.contains("FAIL"), "`{row}`: no FAIL");
+        for c in &p.failures {
+            assert!(
+                row.contains(c.as_str()),
+                "`{row}`: failed check {c} not printed"
+            );
+        }
     }
 }

@@ -85,9 +85,13 @@ pub fn pdf_info(pdf: &Path) -> (usize, f64, f64) {
     (pages, nums[0], nums[1])
 }
 
-/// The PDF's text, every run of whitespace one space.
+/// The PDF's text in its printed layout (`pdftotext -layout`: one table
+/// row a line), every run of whitespace one space.
 pub fn pdf_text(pdf: &Path) -> String {
-    let out = run(Command::new("pdftotext").arg(pdf).arg("-"), "pdftotext");
+    let out = run(
+        Command::new("pdftotext").arg("-layout").arg(pdf).arg("-"),
+        "pdftotext",
+    );
     assert!(
         out.status.success(),
         "pdftotext failed on {}",
@@ -97,6 +101,37 @@ pub fn pdf_text(pdf: &Path) -> String {
         .split_whitespace()
         .collect::<Vec<_>>()
         .join(" ")
+}
+
+/// The PDF's text lines in printed layout, whitespace runs one space.
+pub fn pdf_lines(pdf: &Path) -> Vec<String> {
+    let out = run(
+        Command::new("pdftotext").arg("-layout").arg(pdf).arg("-"),
+        "pdftotext",
+    );
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| l.split_whitespace().collect::<Vec<_>>().join(" "))
+        .collect()
+}
+
+/// The table row of the panel whose cut file is `dxf` as printed: its line
+/// and the continuation lines of a wrapped cell (those before the next
+/// line holding another cut file, at most 3).
+pub fn printed_row(lines: &[String], dxf: &str) -> String {
+    let at = lines
+        .iter()
+        .position(|l| l.contains(dxf))
+        .unwrap_or_else(|| panic!("{dxf} not printed"));
+    let mut row = lines[at].clone();
+    for l in lines.iter().skip(at + 1).take(3) {
+        if l.contains(".dxf") || l.is_empty() {
+            break;
+        }
+        row.push(' ');
+        row.push_str(l);
+    }
+    row
 }
 
 /// Render `pdf`'s page `page` (1-based) to a PNG at `dpi`; returns its path.
