@@ -1,14 +1,21 @@
 //! report.html rendered by an independent client: headless Chromium (Debian
 //! package `chromium`), offline, screenshot decoded and checked not blank —
 //! many colours, real contrast, and the map's sphere red and pseudosphere
-//! blue on screen.
+//! blue on screen; and printed to PDF on A3 landscape (the page's print
+//! stylesheet), read back with poppler's `pdfinfo` and `pdftotext`: every
+//! column of the panel table and every failing panel's failed checks are on
+//! paper.
 
 use isopanel::mesh::Grid;
 use isopanel::molds::MoldKind;
-use isopanel::report::{build, html, EdgeSums, MoldMeasure, PanelMeasure, Tolerances, Units};
+use isopanel::report::seams::{seams, SeamOptions};
+use isopanel::report::{
+    build, html, seam_rows, EdgeSums, MoldMeasure, PanelMeasure, Tolerances, Units,
+};
 use isopanel::Vec3;
 
 mod common;
+mod print;
 use common::{decode_rgb, screenshot};
 
 /// A 6 × 8 layout of panels on a wave roof, kinds by the sign of the
@@ -18,11 +25,13 @@ fn synthetic() -> (isopanel::report::Report, Vec<Vec<Vec3>>) {
     let f = |x: f64, y: f64| Vec3::new(x, y, 0.4 * (x * 0.5).sin() * (y * 0.5).sin());
     let mut panels = Vec::new();
     let mut outlines = Vec::new();
+    let mut grids = Vec::new();
     for r in 0..rows {
         for c in 0..cols {
             let (x0, y0) = (c as f64 * 1.5, r as f64 * 1.5);
             let g = Grid::from_fn(9, 9, (x0, x0 + 1.5), (y0, y0 + 1.5), f);
             outlines.push(g.boundary_loop().iter().map(|&k| g.pts[k]).collect());
+            grids.push(g.clone());
             let (xm, ym) = ((x0 + 0.75) * 0.5, (y0 + 0.75) * 0.5);
             let k = -(xm.sin() * ym.sin()).powi(2) + (xm.cos() * ym.cos()).powi(2);
             let (kind, mold) = if k.abs() < 0.1 {
@@ -84,7 +93,11 @@ fn synthetic() -> (isopanel::report::Report, Vec<Vec<Vec3>>) {
         model: "m".into(),
         mm_per_unit: 1000.0,
     };
-    let report = build(&panels, &molds, &Tolerances::default(), &units);
+    let mut report = build(&panels, &molds, &Tolerances::default(), &units);
+    let ids: Vec<String> = report.panels.iter().map(|p| p.id.clone()).collect();
+    let found = seams(&grids, &SeamOptions::default());
+    report.seams = seam_rows(&found, &ids, units.mm_per_unit);
+    assert_eq!(report.seams.len(), rows * (cols - 1) + cols * (rows - 1));
     (report, outlines)
 }
 
@@ -97,12 +110,12 @@ fn report_renders_in_headless_chromium() {
     let dir = tempfile::tempdir().unwrap();
     let page = dir.path().join("report.html");
     html::write_html(&page, &report, &outlines).unwrap();
-    let shot = screenshot(&page, dir.path(), 1280, 2000);
+    let shot = screenshot(&page, dir.path(), 1280, 4000);
     if let Some(keep) = std::env::var_os("ISOPANEL_KEEP_SCREENSHOT") {
         std::fs::copy(&shot, keep).unwrap();
     }
     let (w, h, px) = decode_rgb(&shot);
-    assert_eq!((w, h), (1280, 2000));
+    assert_eq!((w, h), (1280, 4000));
 
     // Not blank: many colours and real contrast.
     let mut colours: Vec<[u8; 3]> = px.clone();
@@ -142,4 +155,55 @@ fn report_renders_in_headless_chromium() {
     assert!(blue > 2000, "pseudosphere blue on screen: {blue} px");
     assert!(green > 2000, "pass green on screen: {green} px");
     assert!(orange > 200, "fail orange on screen: {orange} px");
+}
+
+#[test]
+fn report_prints_every_column_on_a3_landscape() {
+    let (report, outlines) = synthetic();
+    let dir = tempfile::tempdir().unwrap();
+    let page = dir.path().join("report.html");
+    html::write_html(&page, &report, &outlines).unwrap();
+    let pdf = print::print_pdf(&page, dir.path());
+    if let Some(keep) = std::env::var_os("ISOPANEL_KEEP_PDF") {
+        std::fs::copy(&pdf, keep).unwrap();
+    }
+    let (pages, w, h) = print::pdf_info(&pdf);
+    let text = print::pdf_text(&pdf);
+    eprintln!(
+        "{} panels printed on {pages} pages of {w} × {h} pt, {} characters of text",
+        report.panels.len(),
+        text.len()
+    );
+    // A3 landscape: 420 × 297 mm = 1190.55 × 841.89 pt.
+    assert!(
+        (w - 1190.55).abs() < 1.0 && (h - 841.89).abs() < 1.0,
+        "{w} × {h} pt"
+    );
+    // Identification and summary, panel map, two pages of maps, molds and
+    // histograms, the 48-row table: measured 6 pages.
+    assert!((5..=7).contains(&pages), "{pages} pages");
+    // The table's header row is printed whole, in order.
+    let header = print::column_headers("m").join(" ");
+    assert!(
+        text.contains(&header),
+        "header row `{header}` not in the PDF text"
+    );
+    // Every row reaches the last column (the cut file), and every failing
+    // panel shows its failed checks.
+    for p in &report.panels {
+        assert!(text.contains(&p.dxf), "{}: cut file column missing", p.id);
+    }
+    let failing: Vec<_> = report.panels.iter().filter(|p| !p.pass).collect();
+    assert!(!failing.is_empty());
+    let lines = print::pdf_lines(&pdf);
+    for p in failing {
+        let row = print::printed_row(&lines, &p.dxf);
+        assert!(row.contains("FAIL"), "`{row}`: no FAIL");
+        for c in &p.failures {
+            assert!(
+                row.contains(c.as_str()),
+                "`{row}`: failed check {c} not printed"
+            );
+        }
+    }
 }
