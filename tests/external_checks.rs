@@ -6,11 +6,10 @@
 //! z = 0, and a sphere mold's top vertices must lie on one sphere of the
 //! milled radius within 0.01 mm.
 //!
-//! The checks run `tests/external/check_{dxf,stl}.py` in a Python venv that
-//! this test provisions itself when missing (`<target>/test-venv`, packages
-//! from `tests/external/requirements.txt`), so `cargo test --release` works on
-//! a fresh machine with Python 3 and network access to PyPI. Without them the
-//! tests fail and say what to install. Each check also runs on deliberately
+//! The checks run `tests/external/check_{dxf,stl}.py` with `$ISOPANEL_PYTHON`
+//! or `<repo>/.venv/bin/python`, a venv of `tests/external/requirements.txt`
+//! that `.ci/run` builds (`docs/testing.md`); the tests install nothing, and
+//! without it they fail with the command that makes it. Each check also runs on deliberately
 //! broken files and must reject them, so a checker that accepts anything
 //! cannot pass.
 

@@ -239,9 +239,30 @@ fn check_outputs(name: &str, r: &Run) {
     }
 }
 
+/// Regression bounds of the shipped samples: `(name, L-err, δ_mold,avg,
+/// δ_panel,max (both normalized), kink °)`, each 1.5–2× the figure measured
+/// on 2026-12-17 (in the comment; δ_mold,avg and the flat samples' figures
+/// are at round-off level and get 2×). A result beyond its bound is a change
+/// of the numerics to look at, not noise: the runs are deterministic.
+const SAMPLE_BOUNDS: [(&str, f64, f64, f64, f64); 6] = [
+    // measured: L-err 9.053e-6, δ_mold,avg 4.711e-11, δ_panel,max 2.425e-5, kink 0.376°
+    ("dome", 1.4e-5, 1e-10, 3.7e-5, 0.57),
+    // measured: 2.126e-5, 8.946e-11, 9.024e-5, 0.516°
+    ("hypar", 3.2e-5, 1.8e-10, 1.4e-4, 0.78),
+    // measured: 3.219e-14, 2.786e-17, 1.803e-15, 0.484° (flat molds: exact unrollings)
+    ("vault", 6.5e-14, 5.6e-17, 3.6e-15, 0.73),
+    // measured: 1.876e-6, 1.052e-12, 9.925e-16, 0.554°
+    ("sphere-piece", 2.9e-6, 2.1e-12, 2e-15, 0.84),
+    // measured: 7.633e-6, 2.070e-12, 5.240e-7, 1.049°
+    ("pseudosphere-piece", 1.2e-5, 4.2e-12, 7.9e-7, 1.58),
+    // measured: 5.665e-6, 5.913e-12, 2.820e-5, 0.234°
+    ("wave-roof", 8.5e-6, 1.2e-11, 4.3e-5, 0.35),
+];
+
 #[test]
 fn every_shipped_sample_runs_end_to_end() {
-    for name in SAMPLES {
+    for (name, (bound_name, l_err, dm, dp, kink)) in SAMPLES.into_iter().zip(SAMPLE_BOUNDS) {
+        assert_eq!(name, bound_name);
         let r = sample(name);
         assert_eq!(r.code, Some(0), "{name}: {}{}", r.stdout, r.stderr);
         check_outputs(name, r);
@@ -262,6 +283,18 @@ fn every_shipped_sample_runs_end_to_end() {
             num(s, "l_err"),
             num(s, "kink_max_deg")
         );
+        for (key, bound) in [
+            ("l_err", l_err),
+            ("delta_mold_avg_rel", dm),
+            ("delta_panel_max_rel", dp),
+            ("kink_max_deg", kink),
+        ] {
+            assert!(
+                num(s, key) <= bound,
+                "{name}: {key} {:.4e} > its regression bound {bound:e}",
+                num(s, key)
+            );
+        }
     }
 }
 
@@ -339,8 +372,9 @@ fn vault_is_flat_only_and_its_cut_outlines_are_exact_unrollings() {
             "{}: outline edge lengths off by {rel:.3e} > the panel's L-err {l_err:.3e}",
             p.id
         );
-        // And the unrolling is exact to the registration's precision.
-        assert!(l_err < 1e-5, "{}: L-err {l_err:.3e}", p.id);
+        // And the unrolling is exact to round-off (measured: every panel
+        // 3.19e-14 to 3.25e-14).
+        assert!(l_err < 6.5e-14, "{}: L-err {l_err:.3e}", p.id);
     }
     eprintln!("vault: worst outline edge-length error {worst:.3e}");
 }
@@ -366,11 +400,31 @@ fn wave_roof_meets_the_acceptance_numbers() {
         num(s, "kink_max_deg"),
         num(s, "gap_max_mm"),
     );
-    assert!(dm <= 1e-4, "normalized δ_mold,avg {dm:.3e} > 1e-4");
-    assert!(le <= 5e-4, "L-err {le:.3e} > 5e-4");
+    // The paper's figures (δ_mold,avg 2.4e-4, L-err 7.4e-4) are met by far;
+    // the bounds are 1.5–2× what this code measured on 2026-12-17 (in the
+    // comments), so that a regression shows.
+    let bounds = [
+        ("delta_mold_avg_rel", 1.2e-11), // measured 5.913e-12
+        ("delta_mold_max_rel", 4.9e-10), // measured 2.449e-10
+        ("delta_panel_avg_rel", 8.2e-7), // measured 5.452e-7
+        ("delta_panel_max_rel", 4.3e-5), // measured 2.820e-5
+        ("delta_panel_max", 0.125),      // mm; measured 0.0832
+        ("delta_mold_max", 1.1e-6),      // mm; measured 7.225e-7
+        ("l_err", 8.5e-6),               // measured 5.665e-6
+        ("kink_max_deg", 0.35),          // measured 0.2335°
+        ("gap_max_mm", 1e-12),           // measured 4.44e-13 (round-off)
+    ];
+    for (key, bound) in bounds {
+        assert!(
+            num(s, key) <= bound,
+            "wave roof: {key} {:.4e} > {bound:e}",
+            num(s, key)
+        );
+    }
     for p in panels {
         assert_eq!(p["converged"], true, "{} did not converge", p["id"]);
-        assert!(num(p, "l_err") <= 5e-4, "{p}");
+        // measured: worst panel L-err 2.512e-5
+        assert!(num(p, "l_err") <= 3.8e-5, "{p}");
     }
     assert_eq!(r.code, Some(0));
 }

@@ -1,10 +1,12 @@
 //! Helpers shared by the integration tests that call independent clients:
-//! a Python venv with ezdxf and trimesh (provisioned on first use) running
-//! `tests/external/check_{dxf,stl}.py`, and headless Chromium screenshots
-//! decoded to RGB pixels.
+//! Python with ezdxf and trimesh running `tests/external/check_{dxf,stl}.py`,
+//! headless Chromium screenshots decoded to RGB pixels, and `pdftotext`.
+//! The tests install nothing: `.ci/run` provides the tools (see
+//! `docs/testing.md`), and a missing one fails the test with the command
+//! that installs it.
 #![allow(dead_code)]
 
-use std::fs::{self, File};
+use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
@@ -55,87 +57,70 @@ pub const PANEL_KEYS: [&str; 19] = [
 
 const MANIFEST_DIR: &str = env!("CARGO_MANIFEST_DIR");
 
-static PYTHON: OnceLock<Result<PathBuf, String>> = OnceLock::new();
+/// How to make the Python venv the external checks use (what `.ci/run` does).
+pub const VENV_INSTALL: &str =
+    "python3 -m venv .venv && .venv/bin/pip install -r tests/external/requirements.txt";
+/// How to install the Debian packages the rendering and print tests use.
+pub const APT_INSTALL: &str = "apt-get install -y chromium poppler-utils";
 
-/// The venv's interpreter, provisioned once per test binary; a file lock
-/// keeps concurrent test binaries from installing into the same venv at once.
+/// The Python interpreter of the external checks: `$ISOPANEL_PYTHON` if set,
+/// else `<repo>/.venv/bin/python`. The tests install nothing: a missing
+/// interpreter, or one that lacks the checkers' modules, fails the test with
+/// the command that provides it.
 pub fn python() -> PathBuf {
-    match PYTHON.get_or_init(provision) {
-        Ok(p) => p.clone(),
-        Err(msg) => panic!("{msg}"),
+    static PYTHON: OnceLock<PathBuf> = OnceLock::new();
+    PYTHON
+        .get_or_init(|| {
+            let py = std::env::var_os("ISOPANEL_PYTHON")
+                .map(PathBuf::from)
+                .unwrap_or_else(|| Path::new(MANIFEST_DIR).join(".venv/bin/python"));
+            let help = format!(
+                "the external checks need a Python with tests/external/requirements.txt; \
+                 in {MANIFEST_DIR} run `{VENV_INSTALL}` (or set ISOPANEL_PYTHON to such an interpreter)"
+            );
+            let out = Command::new(&py)
+                .args(["-c", "import ezdxf, trimesh, numpy, shapely"])
+                .output();
+            match out {
+                Ok(o) if o.status.success() => py,
+                Ok(o) => panic!(
+                    "{} cannot import the checkers' modules: {}; {help}",
+                    py.display(),
+                    String::from_utf8_lossy(&o.stderr).trim()
+                ),
+                Err(e) => panic!("cannot run {}: {e}; {help}", py.display()),
+            }
+        })
+        .clone()
+}
+
+/// A command-line tool: `$var` if set, else `name` (found on PATH). Fails
+/// the test with `install` when it cannot be run.
+fn tool(var: &str, name: &str, probe: &str, install: &str) -> PathBuf {
+    let bin = std::env::var_os(var)
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(name));
+    match Command::new(&bin).arg(probe).output() {
+        Ok(_) => bin,
+        Err(e) => panic!(
+            "cannot run {} ({e}): install it with `{install}` (Debian, as root), or set {var} to its path",
+            bin.display()
+        ),
     }
 }
 
-fn run(cmd: &mut Command) -> Result<std::process::Output, String> {
-    cmd.output().map_err(|e| format!("cannot run {cmd:?}: {e}"))
+/// Headless Chromium: `$ISOPANEL_CHROMIUM`, else `chromium` on PATH.
+pub fn chromium() -> PathBuf {
+    static BIN: OnceLock<PathBuf> = OnceLock::new();
+    BIN.get_or_init(|| tool("ISOPANEL_CHROMIUM", "chromium", "--version", APT_INSTALL))
+        .clone()
 }
 
-fn provision() -> Result<PathBuf, String> {
-    const HELP: &str = "the external checks need Python 3 with the venv module and pip, and \
-         network access to PyPI (Debian: `apt-get install python3 python3-venv python3-pip`; \
-         or set ISOPANEL_PYTHON to a Python 3 interpreter)";
-    let target = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .parent()
-        .expect("target dir")
-        .to_path_buf();
-    fs::create_dir_all(&target).map_err(|e| format!("{}: {e}", target.display()))?;
-    let lock_path = target.join("test-venv.lock");
-    let lock = File::create(&lock_path).map_err(|e| format!("{}: {e}", lock_path.display()))?;
-    lock.lock()
-        .map_err(|e| format!("cannot lock {}: {e}", lock_path.display()))?;
-
-    let req_path = Path::new(MANIFEST_DIR).join("tests/external/requirements.txt");
-    let req = fs::read_to_string(&req_path).map_err(|e| format!("{}: {e}", req_path.display()))?;
-    let venv = target.join("test-venv");
-    let py = venv.join("bin").join("python");
-    let stamp = venv.join(".isopanel-requirements");
-    if py.exists() && fs::read_to_string(&stamp).ok().as_deref() == Some(req.as_str()) {
-        return Ok(py);
-    }
-
-    let base = std::env::var("ISOPANEL_PYTHON").unwrap_or_else(|_| "python3".into());
-    let v = run(Command::new(&base).arg("--version")).map_err(|e| format!("{e}; {HELP}"))?;
-    if !v.status.success() {
-        return Err(format!("`{base} --version` failed; {HELP}"));
-    }
-    if venv.exists() {
-        fs::remove_dir_all(&venv).map_err(|e| format!("{}: {e}", venv.display()))?;
-    }
-    let out = run(Command::new(&base).args(["-m", "venv"]).arg(&venv))?;
-    if !out.status.success() {
-        return Err(format!(
-            "`{base} -m venv {}` failed: {}; {HELP}",
-            venv.display(),
-            String::from_utf8_lossy(&out.stderr)
-        ));
-    }
-    let out = run(Command::new(&py)
-        .args([
-            "-m",
-            "pip",
-            "install",
-            "--quiet",
-            "--disable-pip-version-check",
-            "-r",
-        ])
-        .arg(&req_path))?;
-    if !out.status.success() {
-        return Err(format!(
-            "pip could not install {} into {}: {}; {HELP}",
-            req_path.display(),
-            venv.display(),
-            String::from_utf8_lossy(&out.stderr)
-        ));
-    }
-    let out = run(Command::new(&py).args(["-c", "import ezdxf, trimesh, numpy"]))?;
-    if !out.status.success() {
-        return Err(format!(
-            "the venv cannot import ezdxf/trimesh/numpy: {}; {HELP}",
-            String::from_utf8_lossy(&out.stderr)
-        ));
-    }
-    fs::write(&stamp, &req).map_err(|e| format!("{}: {e}", stamp.display()))?;
-    Ok(py)
+/// `pdftotext` from poppler-utils: `$ISOPANEL_PDFTOTEXT`, else on PATH.
+pub fn pdftotext() -> PathBuf {
+    static BIN: OnceLock<PathBuf> = OnceLock::new();
+    BIN.get_or_init(|| tool("ISOPANEL_PDFTOTEXT", "pdftotext", "-v", APT_INSTALL))
+        .clone()
 }
 
 /// Run one checker script on a manifest; returns (exit ok, stdout + stderr).
@@ -160,44 +145,6 @@ pub fn check(script: &str, manifest: &serde_json::Value, dir: &Path, name: &str)
 /// Files the checker passed.
 pub fn oks(out: &str) -> usize {
     out.lines().filter(|l| l.starts_with("ok ")).count()
-}
-
-const CHROMIUM: &str = "/usr/bin/chromium";
-
-fn is_root() -> bool {
-    Command::new("id")
-        .arg("-u")
-        .output()
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim() == "0")
-        .unwrap_or(false)
-}
-
-/// The Chromium binary; installed with apt when missing and we are root.
-pub fn chromium() -> PathBuf {
-    let bin = std::env::var_os("CHROMIUM")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(CHROMIUM));
-    if bin.exists() {
-        return bin;
-    }
-    if is_root() {
-        let ok = Command::new("sh")
-            .args([
-                "-c",
-                "apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y chromium",
-            ])
-            .status()
-            .map(|s| s.success())
-            .unwrap_or(false);
-        if ok && bin.exists() {
-            return bin;
-        }
-    }
-    panic!(
-        "headless Chromium not found at {}: install the Debian package `chromium` \
-         (as root: apt-get update && apt-get install -y chromium), or set CHROMIUM=/path/to/chromium",
-        bin.display()
-    );
 }
 
 /// Screenshot `page` (a local HTML file) in headless Chromium, offline, at
