@@ -105,7 +105,7 @@ fn numeric_keys() -> Vec<(String, String)> {
     let dir = tempfile::tempdir().unwrap();
     fs::write(dir.path().join("s.obj"), "").unwrap();
     let cfg = Config::parse(
-        "[project]\nname = \"p\"\n[surface]\npath = \"s.obj\"\n[layout]\nrows = 1\ncols = 1\n",
+        "[project]\nname = \"p\"\nunits = \"m\"\n[surface]\npath = \"s.obj\"\n[layout]\nrows = 1\ncols = 1\n",
         &dir.path().join("c.toml"),
     )
     .unwrap();
@@ -130,8 +130,13 @@ proptest! {
     fn obj_reader_never_panics_and_accepts_only_sound_meshes(
         lines in prop::collection::vec(obj_line(), 0..24),
         flip in prop::option::of((any::<prop::sample::Index>(), 1u8..=255)),
+        prefix in any::<bool>(),
     ) {
-        let mut bytes = lines.join("\n").into_bytes();
+        // Half the files start as a valid triangle, so later records are
+        // read in the context of a mesh.
+        let mut text = if prefix { "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n".to_string() } else { String::new() };
+        text += &lines.join("\n");
+        let mut bytes = text.into_bytes();
         if let (Some((at, mask)), false) = (flip, bytes.is_empty()) {
             let i = at.index(bytes.len());
             bytes[i] ^= mask;
@@ -198,7 +203,7 @@ proptest! {
         let dir = tempfile::tempdir().unwrap();
         fs::write(dir.path().join("s.obj"), "").unwrap();
         let mut sections: BTreeMap<String, Vec<String>> = BTreeMap::new();
-        sections.entry("project".into()).or_default().push("name = \"p\"".into());
+        sections.entry("project".into()).or_default().push("name = \"p\"\nunits = \"m\"".into());
         sections.entry("surface".into()).or_default().push("path = \"s.obj\"".into());
         let mut set = BTreeMap::new();
         set.insert(("layout".to_string(), "rows".to_string()), "1".to_string());
