@@ -3,7 +3,8 @@
 //! K > 0 and K < 0 regions, a finer STL reference mesh, a config with every
 //! key written) is mutated 300 times from a fixed seed: byte flips,
 //! truncations, duplicated and deleted lines (STL records in a binary file),
-//! and numbers replaced by huge, negative, NaN and infinite values. Every case
+//! and numbers replaced by huge, negative, NaN and infinite values, or by
+//! nearby ones so that a fair share runs the whole pipeline. Every case
 //! runs the real binary with a 20 s timeout and must
 //! - exit 0, 1 or 2: no panic (101, or "panicked" on stderr), no abort (134
 //!   or a signal, which is also how running out of memory ends), no exit 3
@@ -628,7 +629,7 @@ fn check_outputs(out: &Path, numeric: &BTreeSet<String>) -> Result<[usize; 4], S
 /// Run one case in `dir`; `Err` says what failed.
 fn verdict(dir: &Path, numeric: &BTreeSet<String>) -> Result<i32, String> {
     let (end, stderr) = run(dir);
-    let tail: String = stderr.chars().take(600).collect();
+    let tail: String = stderr.trim_start().chars().take(600).collect();
     let code = match end {
         End::Hang => return Err(format!("hang: killed after {} s", TIMEOUT.as_secs())),
         End::Signal(s) => return Err(format!("abort: killed by signal {s}; stderr: {tail}")),
