@@ -858,3 +858,70 @@ fn every_command_takes_dash_o_and_dash_dash_out() {
         "bend wrote the spec's output"
     );
 }
+
+#[test]
+fn command_flags_with_absurd_sizes_are_refused() {
+    let d = job(&grid_obj(9, 1.0), "m", "");
+    // A 1e300 sphere used to give δ_mold = inf in metrics.json.
+    for (args, needles) in [
+        (
+            vec![
+                "register",
+                "--panel",
+                "surface.obj",
+                "--mold",
+                "sphere:1e300",
+                "-o",
+                "r",
+            ],
+            vec!["--mold sphere:1e300", "out of range for this panel"],
+        ),
+        (
+            vec![
+                "register",
+                "--panel",
+                "surface.obj",
+                "--mold",
+                "sphere:1e-300",
+                "-o",
+                "r",
+            ],
+            vec!["--mold sphere:1e-300", "out of range for this panel"],
+        ),
+        (
+            vec![
+                "register",
+                "--panel",
+                "surface.obj",
+                "--mold",
+                "plane",
+                "--iterations",
+                "100000000",
+                "-o",
+                "r",
+            ],
+            vec!["--iterations", "1 to 1000"],
+        ),
+        (
+            vec![
+                "killing",
+                "surface.obj",
+                "--lambda-orth",
+                "1e300",
+                "-o",
+                "k",
+            ],
+            vec!["--lambda-orth", "out of range"],
+        ),
+        (
+            vec!["killing", "surface.obj", "--lambda-fair", "nan", "-o", "k"],
+            vec!["--lambda-fair", "out of range"],
+        ),
+        (
+            vec!["killing", "surface.obj", "--gap-ratio", "0.5", "-o", "k"],
+            vec!["--gap-ratio", "out of range"],
+        ),
+    ] {
+        assert_refused(d.path(), &args, &needles);
+    }
+}

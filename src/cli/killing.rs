@@ -38,11 +38,13 @@ pub struct Args {
     pub gap_ratio: Option<f64>,
 }
 
-fn positive(v: Option<f64>, flag: &str, into: &mut f64) -> Result<()> {
+/// Set `into` from a flag, refusing values outside `[min, max]` (beyond
+/// them the energies overflow or the eigenvalues are noise).
+fn in_range(v: Option<f64>, flag: &str, (min, max): (f64, f64), into: &mut f64) -> Result<()> {
     if let Some(x) = v {
-        if !(x.is_finite() && x > 0.0) {
+        if !(x >= min && x <= max) {
             return Err(Error::Usage(format!(
-                "--{flag} must be a positive number, got {x}"
+                "--{flag} {x} is out of range; use a number from {min:e} to {max:e}"
             )));
         }
         *into = x;
@@ -64,9 +66,10 @@ pub fn run(args: Args) -> Result<i32> {
     if args.vertex_normals {
         o.tangency = Tangency::Vertex;
     }
-    positive(args.lambda_orth, "lambda-orth", &mut o.lambda_orth)?;
-    positive(args.lambda_fair, "lambda-fair", &mut o.lambda_fair)?;
-    positive(args.gap_ratio, "gap-ratio", &mut o.gap_ratio)?;
+    const WEIGHT: (f64, f64) = (1e-12, 1e6);
+    in_range(args.lambda_orth, "lambda-orth", WEIGHT, &mut o.lambda_orth)?;
+    in_range(args.lambda_fair, "lambda-fair", WEIGHT, &mut o.lambda_fair)?;
+    in_range(args.gap_ratio, "gap-ratio", (1.0, 1e12), &mut o.gap_ratio)?;
     let is_obj = args
         .mesh
         .extension()

@@ -159,8 +159,11 @@ fn metrics_json(fit: &PanelFit, curvature: Option<f64>) -> serde_json::Value {
 
 pub fn run(args: Args) -> Result<i32> {
     let (kind, size) = parse_mold(&args.mold)?;
-    if args.iterations == 0 {
-        return Err(Error::Usage("--iterations must be at least 1".into()));
+    if !(1..=1000).contains(&args.iterations) {
+        return Err(Error::Usage(format!(
+            "--iterations {} is out of range; use 1 to 1000 (10 is typical)",
+            args.iterations
+        )));
     }
     if args.up_to_scale && kind == MoldKind::Plane {
         return Err(Error::Usage(
@@ -177,6 +180,25 @@ pub fn run(args: Args) -> Result<i32> {
     }
     let mesh = read_obj(&args.panel)?;
     let panel = detect_grid(&mesh, &args.panel)?;
+    if let Some(size) = size {
+        // Far outside this the mold's distances overflow or the panel
+        // cannot touch it: a mistyped size or unit, not a registration.
+        let (mut lo, mut hi) = (panel.pts[0], panel.pts[0]);
+        for p in &panel.pts {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        let d = (hi - lo).norm();
+        if !(size >= 1e-3 * d && size <= 1e6 * d) {
+            return Err(Error::Usage(format!(
+                "--mold {}: the size {size:e} is out of range for this panel (diagonal {d:.4e} in its units); \
+                 use {:.3e} to {:.3e}, in the panel's units",
+                args.mold,
+                1e-3 * d,
+                1e6 * d
+            )));
+        }
+    }
     let order = input_order(&mesh, &panel, &args.panel)?;
     let design = match &args.design {
         Some(p) => Some(SurfaceIndex::new(read_mesh(p)?)),
