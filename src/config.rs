@@ -800,8 +800,11 @@ pub fn numeric_range(key: &str) -> Option<&'static NumericRange> {
 }
 
 /// Most vertices all panels together may have (`rows × cols ×
-/// resolution²`): beyond it the analysis alone needs more memory than a
-/// workstation has.
+/// resolution²`). `run` holds about 380 bytes per panel vertex (243 MB
+/// measured for 50 × 50 panels of 16², `analyze` 430 MB for 100 × 100), so
+/// a job at the bound needs about 6 GB; room for the 120 × 120 panels of
+/// 32² a large roof has, and far from the unbounded sizes that aborted on
+/// allocation.
 pub const MAX_PANEL_VERTICES: usize = 16_000_000;
 
 /// Largest extent of a design surface (mm): 10 km.
