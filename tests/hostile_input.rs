@@ -925,3 +925,33 @@ fn command_flags_with_absurd_sizes_are_refused() {
         assert_refused(d.path(), &args, &needles);
     }
 }
+
+#[test]
+fn total_panel_vertices_are_bounded_in_groups_mode() {
+    // 245 one-quad groups at resolution 256: 245 × 256² > 16 M.
+    let mut obj = String::new();
+    for g in 0..245 {
+        let x = g as f64;
+        obj.push_str(&format!(
+            "g P{g}\nv {x} 0 0\nv {} 0 0\nv {} 1 0\nv {x} 1 0\nf -4 -3 -2 -1\n",
+            x + 1.0,
+            x + 1.0
+        ));
+    }
+    let d = tempfile::tempdir().unwrap();
+    fs::write(d.path().join("groups.obj"), obj).unwrap();
+    fs::write(
+        d.path().join("job.toml"),
+        "[project]\nunits = \"m\"\n[surface]\npath = \"groups.obj\"\n[layout]\nmode = \"groups\"\nresolution = 256\n",
+    )
+    .unwrap();
+    assert_refused(
+        d.path(),
+        &["analyze", "job.toml"],
+        &[
+            "job.toml",
+            "layout.resolution",
+            "245 OBJ groups × layout.resolution² = 245 × 256²",
+        ],
+    );
+}
