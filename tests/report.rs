@@ -804,7 +804,7 @@ fn report_of_10000_panels_stays_under_10_mb() {
     assert!(page.len() < 10_000_000, "{} bytes", page.len());
     // Every seam drawn, every id labelled.
     assert!(kinks >= r.seams.len(), "{kinks} polylines");
-    assert_eq!(page.matches("</text>").count() >= 10_000, true);
+    assert!(page.matches("</text>").count() >= 10_000);
     // The table: failing panels and the worst ones in full, the rest
     // compact, every panel once.
     let table = &page[page.find("<h2>Panels</h2>").unwrap()..];

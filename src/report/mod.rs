@@ -22,10 +22,12 @@
 //!   is the same ratio over all edges of all panels, `√(ΣΣ(L'−L)²)/√(ΣΣL²)`.
 //! - A panel passes when it converged and each of δ_panel,max, δ_mold,max,
 //!   L-err, kink and gap is within its tolerance; a NaN never passes.
-//! - The report identifies its run ([`RunId`]: project, tool version, the
-//!   sha256 of the config and of the input surface files, by file name) but
-//!   holds no date and no absolute path, so two runs of the same config give
-//!   the same report bytes; those go to `manifest.json` only.
+//! - The report identifies its run ([`RunId`], key `run`: project, tool
+//!   version, the sha256 of the config and of the input surface files, by
+//!   file name) but holds no date and no absolute path, so two runs of the
+//!   same config give the same report bytes; those go to `manifest.json` only.
+//! - Each mold row carries the worst values of its panels and its failing
+//!   count; `seams` lists every seam (panel ids, kink, gap) for the kink map.
 
 mod histogram;
 pub mod html;
