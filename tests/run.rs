@@ -722,8 +722,8 @@ fn wave_roof_report_prints_every_column_on_a3_landscape() {
         "{w} × {h} pt"
     );
     // Identification and summary, the panel map, two pages of maps, molds
-    // and histograms, 400 table rows on about 8 pages: measured 13 pages.
-    assert!((11..=15).contains(&pages), "{pages} pages");
+    // and histograms, 400 table rows on about 6 pages: measured 10 pages.
+    assert!((9..=12).contains(&pages), "{pages} pages");
     let header = print::column_headers("m").join(" ");
     assert!(text.contains(&header), "header row `{header}` not printed");
     let rep = r.report();
