@@ -213,7 +213,14 @@ fn pca_normal(p: &Vec3, nbrs: &[Vec3], hint: &Vec3) -> Vec3 {
         let d = q - c;
         cov += d * d.transpose();
     }
-    let eig = nalgebra::SymmetricEigen::new(cov);
+    // Bounded sweeps (the same epsilon as `SymmetricEigen::new`, so a
+    // converging solve gives the same bits): a non-finite covariance would
+    // otherwise loop forever.
+    let Some(eig) =
+        nalgebra::SymmetricEigen::try_new(cov, f64::EPSILON, crate::mesh::pca::MAX_SWEEPS)
+    else {
+        return *hint;
+    };
     let imin = (0..3)
         .min_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]))
         .unwrap_or(2);

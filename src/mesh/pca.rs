@@ -19,7 +19,7 @@ pub struct PrincipalAxes {
 }
 
 /// Iteration bound of the eigen-solver.
-const MAX_SWEEPS: usize = 1000;
+pub(crate) const MAX_SWEEPS: usize = 1000;
 
 /// PCA of `pts` (an empty slice gives a centroid at the origin; a
 /// non-finite covariance gives the coordinate axes).
