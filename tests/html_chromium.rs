@@ -207,3 +207,20 @@ fn report_prints_every_column_on_a3_landscape() {
         }
     }
 }
+
+#[test]
+fn a_missing_browser_fails_with_the_install_command() {
+    let (report, outlines) = synthetic();
+    let dir = tempfile::tempdir().unwrap();
+    let page = dir.path().join("report.html");
+    html::write_html(&page, &report, &outlines).unwrap();
+    let missing = dir.path().join("no-such-chromium");
+    let err = std::panic::catch_unwind(|| print::print_pdf_with(&missing, &page, dir.path()))
+        .expect_err("printing without a browser must fail");
+    let msg = err.downcast_ref::<String>().cloned().unwrap_or_default();
+    assert!(
+        msg.contains("apt-get install -y chromium poppler-utils")
+            && msg.contains("no-such-chromium"),
+        "{msg}"
+    );
+}

@@ -25,6 +25,11 @@ fn run(cmd: &mut Command, what: &str) -> std::process::Output {
 /// Print `page` to `dir/<stem>.pdf` the way a QA reviewer would (the page's
 /// own @page size, no header or footer) and return the PDF's path.
 pub fn print_pdf(page: &Path, dir: &Path) -> PathBuf {
+    print_pdf_with(&chromium(), page, dir)
+}
+
+/// [`print_pdf`] with the browser `bin`.
+pub fn print_pdf_with(bin: &Path, page: &Path, dir: &Path) -> PathBuf {
     let stem = page.file_stem().unwrap().to_string_lossy().into_owned();
     let pdf = dir.join(format!("{stem}.pdf"));
     let profile = tempfile::tempdir_in(dir).unwrap();
@@ -33,7 +38,7 @@ pub fn print_pdf(page: &Path, dir: &Path) -> PathBuf {
     let out = run(
         Command::new("timeout")
             .arg("180")
-            .arg(chromium())
+            .arg(bin)
             .args([
                 "--headless",
                 "--no-sandbox",
@@ -53,7 +58,7 @@ pub fn print_pdf(page: &Path, dir: &Path) -> PathBuf {
         out.status.code(),
         Some(127),
         "{} not found; install it with `{INSTALL}` (or set ISOPANEL_CHROMIUM)",
-        chromium().display()
+        bin.display()
     );
     assert!(
         pdf.exists(),
