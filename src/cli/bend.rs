@@ -2,8 +2,10 @@
 //! handle trajectories (paper §5.2.2); writes one OBJ per frame and
 //! `frames.json` with per-frame L-err and face-diagonal error.
 
-use crate::isometry::bending::spec::{run as run_spec, BendSpec};
+pub mod spec;
+
 use crate::Result;
+use spec::{run as run_spec, BendSpec};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]

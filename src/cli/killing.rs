@@ -2,9 +2,12 @@
 //! fields of a quad-grid OBJ (paper §3.2); prints the eigenvalues and the
 //! dimension estimate, writes `DIR/killing.json` and `DIR/killing.vtk`.
 
-use crate::isometry::killing::{killing_fields, write_outputs, KillingOptions, Tangency};
+pub mod output;
+
+use crate::isometry::killing::{killing_fields, KillingOptions, Tangency};
 use crate::mesh::io::read_obj_grid;
 use crate::{Error, Result};
+use output::write_outputs;
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
