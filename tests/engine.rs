@@ -186,9 +186,12 @@ fn residuals_only_buffers_keep_the_residuals() {
     let (mut full, mut res) = (Rows::new(), Rows::residuals_only());
     term.eval(&x, &mut full);
     term.eval(&x, &mut res);
-    assert_eq!(full.res, res.res);
-    assert!(!full.cols.is_empty());
-    assert!(res.cols.is_empty() && res.vals.is_empty());
+    assert_eq!(full.residuals(), res.residuals());
+    assert!(full.entries() > 0);
+    assert_eq!(res.entries(), 0);
+    assert!(res.row(0).0.is_empty() && res.row(0).1.is_empty());
+    assert_eq!(full.row(0).0.len(), full.row(0).1.len());
+    assert!(!full.row(0).0.is_empty());
     assert_eq!(res.len(), full.len());
 }
 

@@ -14,33 +14,36 @@
 //!
 //! | file | what it does |
 //! |---|---|
-//! | [`term`] | the contract a term fulfils: residuals and Jacobian rows ([`Rows`]) |
-//! | [`options`] | stopping rules, damping and reuse tolerance ([`Options`]) |
-//! | [`report`] | what a call did: energies, timings ([`Report`], [`Timing`]) |
-//! | [`coupling`] | where grid vertices live, which couplings the normal matrix keeps |
-//! | [`ordering`] | fill-reducing elimination orders (AMD, grid nested dissection) |
-//! | `structure` | row groups and the `JᵀJ` pattern; scatter-add assembly |
-//! | `kernel` | the dense per-group kernel `GᵀWG` |
-//! | `pattern` | one term pattern's numbering, structure and symbolic Cholesky |
-//! | [`solver`] | the solver's state and configuration |
-//! | `lm` | the LM loop and its factorization-reuse rules |
+//! | `term.rs` | the contract a term fulfils: residuals and Jacobian rows ([`Rows`]) |
+//! | `options.rs` | stopping rules, damping and reuse tolerance ([`Options`]) |
+//! | `report.rs` | what a call did: energies, timings ([`Report`], [`Timing`]) |
+//! | `coupling.rs` | where grid vertices live ([`GridVars`]), which couplings the normal matrix keeps ([`Coupling`]) |
+//! | `ordering.rs` | fill-reducing elimination orders (AMD, grid nested dissection) |
+//! | `structure.rs` | row groups and the `JᵀJ` pattern; scatter-add assembly |
+//! | `kernel.rs` | the dense per-group kernel `GᵀWG` |
+//! | `pattern.rs` | one term pattern's numbering, structure and symbolic Cholesky |
+//! | `solver.rs` | the [`Solver`]'s state and configuration |
+//! | `lm.rs` | the LM loop and its factorization-reuse rules |
 //! | [`sparse`] | sparse helpers for linear terms: `J`, `Σ λ JᵀJ`, `A x`, SPD factor |
+//!
+//! The public API is what this module re-exports, plus [`sparse::sp_mul`]
+//! and [`sparse::sp_mul_t`]; everything else is the engine's own.
 //!
 //! Factorization and solve run sequentially (`Par::Seq`): parallelism
 //! belongs across panels, and results are then independent of the thread
 //! count.
 
-pub mod coupling;
+mod coupling;
 mod kernel;
 mod lm;
-pub mod options;
-pub mod ordering;
+mod options;
+pub(crate) mod ordering;
 mod pattern;
-pub mod report;
-pub mod solver;
+mod report;
+mod solver;
 pub mod sparse;
 mod structure;
-pub mod term;
+mod term;
 
 pub use coupling::{Coupling, GridVars};
 pub use options::Options;

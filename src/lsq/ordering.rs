@@ -17,7 +17,7 @@ use crate::lsq::GridVars;
 /// Nested-dissection order of the vertices of a `rows × cols` grid: split
 /// the longer side by a separator of `width` grid lines, order both halves
 /// recursively, then the separator (George 1973).
-pub fn grid_nested_dissection(rows: usize, cols: usize, width: usize) -> Vec<usize> {
+pub(crate) fn grid_nested_dissection(rows: usize, cols: usize, width: usize) -> Vec<usize> {
     fn rec(
         i0: usize,
         i1: usize,

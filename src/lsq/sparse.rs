@@ -25,7 +25,7 @@ use crate::{Error, Result};
 
 /// The Jacobian of a term at `x = 0` as a sparse `rows × n_vars` matrix —
 /// the matrix of a linear term (duplicate entries summed).
-pub fn linear_jacobian(term: &dyn Term, n_vars: usize) -> SparseColMat<usize, f64> {
+pub(crate) fn linear_jacobian(term: &dyn Term, n_vars: usize) -> SparseColMat<usize, f64> {
     let mut rows = Rows::new();
     term.eval(&vec![0.0; n_vars], &mut rows);
     let mut t = Vec::with_capacity(rows.cols.len());
@@ -40,7 +40,7 @@ pub fn linear_jacobian(term: &dyn Term, n_vars: usize) -> SparseColMat<usize, f6
 
 /// `Σ_t λ_t J_tᵀ J_t` over linear terms (Jacobians at `x = 0`), stored with
 /// both triangles: the quadratic form of the energy `Σ λ_t ‖J_t x‖²`.
-pub fn normal_matrix(terms: &[Weighted], n_vars: usize) -> SparseColMat<usize, f64> {
+pub(crate) fn normal_matrix(terms: &[Weighted], n_vars: usize) -> SparseColMat<usize, f64> {
     // J with rows scaled by √λ, then K = JᵀJ by sparse product (cheaper than
     // expanding every row's outer product into triplets)
     let zero = vec![0.0; n_vars];
@@ -95,7 +95,7 @@ pub fn sp_mul_t(a: &SparseColMat<usize, f64>, x: &[f64]) -> Vec<f64> {
 /// matrix (lower triangle read), sequential so results do not depend on the
 /// thread count.
 #[derive(Debug)]
-pub struct SpdFactor {
+pub(crate) struct SpdFactor {
     symbolic: SymbolicCholesky<usize>,
     values: Vec<f64>,
 }
@@ -103,14 +103,17 @@ pub struct SpdFactor {
 impl SpdFactor {
     /// Factorize `a`; fails with [`Error::Numerical`] when `a` is not
     /// numerically positive definite.
-    pub fn new(a: &SparseColMat<usize, f64>) -> Result<Self> {
+    pub(crate) fn new(a: &SparseColMat<usize, f64>) -> Result<Self> {
         SpdFactor::with_order(a, None)
     }
 
     /// [`SpdFactor::new`] eliminating the variables in `order` (a
     /// permutation: `order[k]` is eliminated `k`-th) instead of AMD's —
     /// e.g. a nested dissection of a grid.
-    pub fn with_order(a: &SparseColMat<usize, f64>, order: Option<&[usize]>) -> Result<Self> {
+    pub(crate) fn with_order(
+        a: &SparseColMat<usize, f64>,
+        order: Option<&[usize]>,
+    ) -> Result<Self> {
         let inverse: Vec<usize> = match order {
             Some(o) => {
                 let mut inv = vec![usize::MAX; o.len()];
@@ -158,12 +161,12 @@ impl SpdFactor {
         Ok(SpdFactor { symbolic, values })
     }
 
-    pub fn dim(&self) -> usize {
+    pub(crate) fn dim(&self) -> usize {
         self.symbolic.nrows()
     }
 
     /// Overwrite the columns of `rhs` (`dim × k`) with `A⁻¹ rhs`.
-    pub fn solve_mat_in_place(&self, rhs: MatMut<'_, f64>) {
+    pub(crate) fn solve_mat_in_place(&self, rhs: MatMut<'_, f64>) {
         let mut mem = MemBuffer::new(
             self.symbolic
                 .solve_in_place_scratch::<f64>(rhs.ncols(), Par::Seq),
@@ -177,7 +180,7 @@ impl SpdFactor {
     }
 
     /// Overwrite `b` with `A⁻¹ b`.
-    pub fn solve_in_place(&self, b: &mut [f64]) {
+    pub(crate) fn solve_in_place(&self, b: &mut [f64]) {
         let n = b.len();
         self.solve_mat_in_place(MatMut::from_column_major_slice_mut(b, n, 1));
     }

@@ -20,16 +20,20 @@
 /// A buffer made by [`Rows::residuals_only`] keeps only the residuals
 /// (the engine's trial points need just the energy): `push` drops the
 /// entries, so `ptr`, `cols` and `vals` stay empty.
+///
+/// Terms write through [`Rows::push`] and read through [`Rows::residuals`]
+/// and [`Rows::row`]; the flat arrays are the engine's (and the crate's
+/// terms', which rewrite columns in place).
 #[derive(Default, Debug, Clone)]
 pub struct Rows {
     /// One residual per row.
-    pub res: Vec<f64>,
+    pub(crate) res: Vec<f64>,
     /// Row `k` owns `cols[ptr[k]..ptr[k+1]]` and `vals[...]` (same range).
-    pub ptr: Vec<usize>,
-    pub cols: Vec<usize>,
-    pub vals: Vec<f64>,
+    pub(crate) ptr: Vec<usize>,
+    pub(crate) cols: Vec<usize>,
+    pub(crate) vals: Vec<f64>,
     /// Residuals only (see the type's docs).
-    pub no_jacobian: bool,
+    pub(crate) no_jacobian: bool,
 }
 
 impl Rows {
@@ -72,6 +76,26 @@ impl Rows {
 
     pub fn len(&self) -> usize {
         self.res.len()
+    }
+
+    /// The residuals, one per row.
+    pub fn residuals(&self) -> &[f64] {
+        &self.res
+    }
+
+    /// Row `k`'s Jacobian entries: variables and values, as pushed (empty
+    /// in a residuals-only buffer).
+    pub fn row(&self, k: usize) -> (&[usize], &[f64]) {
+        match (self.ptr.get(k), self.ptr.get(k + 1)) {
+            (Some(&a), Some(&b)) => (&self.cols[a..b], &self.vals[a..b]),
+            _ => (&[], &[]),
+        }
+    }
+
+    /// Number of Jacobian entries over all rows (0 in a residuals-only
+    /// buffer).
+    pub fn entries(&self) -> usize {
+        self.cols.len()
     }
 
     pub fn is_empty(&self) -> bool {
