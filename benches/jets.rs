@@ -1,4 +1,4 @@
-//! Osculating jets at scale (issue 2, "Speed"): a 317×317 grid (~100k
+//! Osculating jets at scale: a 317×317 grid (~100k
 //! vertices) of a freeform roof, the same surface as a 100k point cloud, and
 //! the pipeline's shape of work — 400 panels of 32×32, parallel over panels.
 

@@ -1,5 +1,5 @@
 //! One isometric mapping of a 32×32 grid, 10 outer iterations, single
-//! threaded (issue 3's speed target: under 20 ms; the paper: 60–80 ms).
+//! threaded (the speed target: under 20 ms; the paper: 60–80 ms).
 //! `fresh` includes building the pattern and the symbolic factorization;
 //! `reused` is the per-panel cost when a solver serves panels of one size.
 

@@ -1,7 +1,7 @@
 //! `isopanel run` of the wave roof, the whole job: 20 × 20 = 400 panels of
 //! 32 × 32 vertices — layout, jets, clustering, global and local
 //! registration of every panel, mold solids, blanks, seams, report and every
-//! output file (written into a temporary directory). Target (issue 5): under
+//! output file (written into a temporary directory). Target: under
 //! 20 s wall on the 2-core development machine. The paper's figure for 408
 //! panels is 148 s on one core.
 

@@ -1,5 +1,5 @@
 //! Registering one 32×32 panel (10 iterations of Algorithm 1, the design
-//! side free to move) on one thread — issue 4's speed target (< 40 ms;
+//! side free to move) on one thread — the speed target (< 40 ms;
 //! the paper: 0.3–0.4 s). The registrar is reused across calls as the
 //! pipeline reuses one per thread, so the symbolic factorization is paid
 //! once per pattern. Prints the split into closest-point queries,

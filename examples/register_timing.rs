@@ -1,5 +1,5 @@
 //! Time split of registering one 32×32 panel (10 iterations of Algorithm 1,
-//! single threaded): the figures the README quotes for issue 4's target.
+//! single threaded): the figures the README quotes for its speed target.
 //! The panel and mold are those of `benches/register.rs` (a wave-roof bump
 //! panel onto the sphere of 1.2× its curvature, its design surface a finer
 //! mesh around it). Best of `N` runs (default 30), the registrar reused as

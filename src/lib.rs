@@ -3,7 +3,7 @@
 //! for computational design and fabrication" (ACM TOG 40(4)).
 //!
 //! The library is the product; `src/main.rs` is a thin command-line shell over
-//! it. Folders mirror the pipeline of `shared/DESIGN.md`:
+//! it. Folders mirror the pipeline (`docs/design.md`, "The pipeline"):
 //!
 //! | module | pipeline step |
 //! |---|---|

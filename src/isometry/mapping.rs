@@ -13,8 +13,7 @@
 //! round moved no vertex more than `settle_tolerance` the weights decay
 //! (×0.1 by default) and a term is dropped when its weight falls below
 //! `lambda_fair_min`; the final iterate is then isometric to working
-//! precision (`shared/DESIGN.md`, "What the paper's constant weights cannot
-//! do").
+//! precision (`docs/design.md`, "Deviations from the paper").
 //!
 //! Measured on bending a flat 32×32 grid by pulling two opposite corners
 //! 0.1 together (tests/isometry.rs): tangential fairness alone lets the net
