@@ -79,79 +79,98 @@ impl Structure {
         full: &[usize],
     ) -> Result<Structure> {
         let n_rows = rows.len();
-        // Distinct free columns per row.
-        let mut rcols: Vec<Vec<u32>> = Vec::with_capacity(n_rows);
+        // Distinct free columns per row, sorted: row `k`'s are
+        // `rc[rc_ptr[k]..rc_ptr[k + 1]]` (one flat array, no allocation per row).
+        let mut rc: Vec<u32> = Vec::with_capacity(rows.cols.len());
+        let mut rc_ptr: Vec<usize> = Vec::with_capacity(n_rows + 1);
+        rc_ptr.push(0);
         for k in 0..n_rows {
-            let mut d: Vec<u32> = rows.cols[rows.ptr[k]..rows.ptr[k + 1]]
-                .iter()
-                .map(|&c| reduced[c])
-                .filter(|&c| c != NONE)
-                .collect();
+            let start = rc.len();
+            rc.extend(
+                rows.cols[rows.ptr[k]..rows.ptr[k + 1]]
+                    .iter()
+                    .map(|&c| reduced[c])
+                    .filter(|&c| c != NONE),
+            );
+            let d = &mut rc[start..];
             d.sort_unstable();
-            d.dedup();
-            rcols.push(d);
+            let mut len = usize::from(!d.is_empty());
+            for i in 1..d.len() {
+                if d[i] != d[len - 1] {
+                    d[len] = d[i];
+                    len += 1;
+                }
+            }
+            rc.truncate(start + len);
+            rc_ptr.push(rc.len());
         }
-        // Greedy grouping of consecutive rows with a short lookahead.
+        let rcol = |k: usize| &rc[rc_ptr[k]..rc_ptr[k + 1]];
+        // Greedy grouping of consecutive rows with a short lookahead. The
+        // union's size is counted with a per-column stamp (the run's first
+        // row) instead of sorting it at every lookahead step.
         let mut runs: Vec<(usize, usize, Vec<u32>)> = Vec::new();
+        let mut stamp = vec![u32::MAX; n_free];
         let mut k = 0;
-        let mut uni: Vec<u32> = Vec::new();
         while k < n_rows {
+            let mark = k as u32;
             let mut best = k;
-            uni.clear();
-            uni.extend_from_slice(&rcols[k]);
-            let mut widest = rcols[k].len();
-            for (i, r) in rcols[k + 1..(k + GROUP_LOOKAHEAD).min(n_rows)]
-                .iter()
-                .enumerate()
-            {
-                let e = k + 1 + i;
-                uni.extend_from_slice(r);
-                uni.sort_unstable();
-                uni.dedup();
-                if uni.len() > GROUP_MAX_COLS {
+            let first = rcol(k);
+            for &c in first {
+                stamp[c as usize] = mark;
+            }
+            let mut n_uni = first.len();
+            let mut widest = first.len();
+            for e in k + 1..(k + GROUP_LOOKAHEAD).min(n_rows) {
+                let r = rcol(e);
+                for &c in r {
+                    if stamp[c as usize] != mark {
+                        stamp[c as usize] = mark;
+                        n_uni += 1;
+                    }
+                }
+                if n_uni > GROUP_MAX_COLS {
                     break;
                 }
                 widest = widest.max(r.len());
-                if widest == uni.len() {
+                if widest == n_uni {
                     best = e;
                 }
             }
-            let mut u: Vec<u32> = rcols[k..=best].concat();
+            let mut u: Vec<u32> = rc[rc_ptr[k]..rc_ptr[best + 1]].to_vec();
             u.sort_unstable();
             u.dedup();
             runs.push((k, best + 1, u));
             k = best + 1;
         }
+        drop(stamp);
         // Runs whose columns all lie in an earlier group's union join that
         // group (e.g. a face's orthogonality rows join its isometry rows,
         // a vertex triple's plain-fairness rows its tangential ones): one
         // dense block and one scatter instead of two.
-        let mut hosts_of: std::collections::HashMap<u32, Vec<usize>> =
-            std::collections::HashMap::new();
+        // Per free column, the groups whose union holds it.
+        let mut hosts_of: Vec<Vec<usize>> = vec![Vec::new(); n_free];
         let mut members: Vec<Vec<usize>> = Vec::new(); // group → its runs
         let mut unions: Vec<Vec<u32>> = Vec::new();
         for (r, (_, _, u)) in runs.iter().enumerate() {
             let host = u.first().and_then(|c| {
-                hosts_of.get(c).and_then(|hs| {
-                    hs.iter()
-                        .copied()
-                        .filter(|&h| is_subset(u, &unions[h]))
-                        .min_by_key(|&h| unions[h].len())
-                })
+                hosts_of[*c as usize]
+                    .iter()
+                    .copied()
+                    .filter(|&h| is_subset(u, &unions[h]))
+                    .min_by_key(|&h| unions[h].len())
             });
             match host {
                 Some(h) => members[h].push(r),
                 None => {
                     let g = unions.len();
                     for &c in u {
-                        hosts_of.entry(c).or_default().push(g);
+                        hosts_of[c as usize].push(g);
                     }
                     unions.push(u.clone());
                     members.push(vec![r]);
                 }
             }
         }
-        drop(hosts_of);
         let mut grp_rows: Vec<u32> = Vec::with_capacity(n_rows);
         let mut grp_row = vec![0];
         let mut grp_col = vec![0];
@@ -174,62 +193,84 @@ impl Structure {
             union_col.extend_from_slice(u);
             grp_col.push(union_col.len());
         }
-        drop(rcols);
+        drop(rc);
+        drop(rc_ptr);
         let n_groups = grp_row.len() - 1;
 
-        // Lower-triangle pattern, plus the whole diagonal (damping).
-        let mut col_rows: Vec<Vec<usize>> = (0..n_free).map(|c| vec![c]).collect();
+        // Lower-triangle pattern, plus the whole diagonal (damping), column
+        // by column from the groups holding each column (`hosts_of`): a
+        // stamp per row keeps each entry once, so only distinct rows are
+        // sorted. Then each group pair's slot is read off the column's
+        // positions, with no search.
+        let mut grp_slot = Vec::with_capacity(n_groups + 1);
+        grp_slot.push(0usize);
         for g in 0..n_groups {
-            let u = &union_col[grp_col[g]..grp_col[g + 1]];
-            for p in 0..u.len() {
-                for &q in &u[..=p] {
-                    // u is sorted: u[p] ≥ q.
-                    if layout.keeps(full[u[p] as usize], full[q as usize]) {
-                        col_rows[q as usize].push(u[p] as usize);
-                    }
-                }
-            }
+            let u = grp_col[g + 1] - grp_col[g];
+            grp_slot.push(grp_slot[g] + u * (u + 1) / 2);
         }
-        let total: usize = col_rows.iter().map(|l| l.len()).sum();
-        if total >= (i32::MAX as usize) / 2 {
-            return Err(Error::Numerical("normal-equation pattern too large".into()));
-        }
+        let mut slots = vec![NONE; grp_slot[n_groups]];
         let mut col_ptr: Vec<u32> = Vec::with_capacity(n_free + 1);
         let mut row_idx: Vec<u32> = Vec::new();
         col_ptr.push(0);
-        for list in &mut col_rows {
+        let mut stamp = vec![NONE; n_free];
+        let mut pos = vec![0u32; n_free];
+        let mut list: Vec<u32> = Vec::new();
+        for q in 0..n_free {
+            list.clear();
+            list.push(q as u32);
+            stamp[q] = q as u32;
+            for &g in &hosts_of[q] {
+                let u = &union_col[grp_col[g]..grp_col[g + 1]];
+                let pq = u.binary_search(&(q as u32)).expect("column in union");
+                for &a in &u[pq..] {
+                    // u is sorted: a ≥ q.
+                    if stamp[a as usize] != q as u32 && layout.keeps(full[a as usize], full[q]) {
+                        stamp[a as usize] = q as u32;
+                        list.push(a);
+                    }
+                }
+            }
             list.sort_unstable();
-            list.dedup();
-            row_idx.extend(list.iter().map(|&r| r as u32));
+            let base = row_idx.len();
+            if base + list.len() >= (i32::MAX as usize) / 2 {
+                return Err(Error::Numerical("normal-equation pattern too large".into()));
+            }
+            for (i, &r) in list.iter().enumerate() {
+                pos[r as usize] = (base + i) as u32;
+            }
+            row_idx.extend_from_slice(&list);
             col_ptr.push(row_idx.len() as u32);
-        }
-        drop(col_rows);
-        let find = |r: usize, c: usize| -> u32 {
-            let (a, b) = (col_ptr[c] as usize, col_ptr[c + 1] as usize);
-            (a + row_idx[a..b]
-                .binary_search(&(r as u32))
-                .expect("slot in pattern")) as u32
-        };
-        let mut grp_slot = Vec::with_capacity(n_groups + 1);
-        let mut slots = Vec::new();
-        let mut decoupled = Vec::new();
-        for g in 0..n_groups {
-            grp_slot.push(slots.len());
-            let u = &union_col[grp_col[g]..grp_col[g + 1]];
-            for p in 0..u.len() {
-                for &q in &u[..=p] {
-                    let (a, b) = (u[p] as usize, q as usize);
-                    if layout.keeps(full[a], full[b]) {
-                        slots.push(find(a, b));
-                    } else {
-                        slots.push(DECOUPLED | decoupled.len() as u32);
-                        decoupled.push((find(a, a), find(b, b)));
+            // Slot of pair (p, pq) of group g: `grp_slot[g] + p(p+1)/2 + pq`.
+            for &g in &hosts_of[q] {
+                let u = &union_col[grp_col[g]..grp_col[g + 1]];
+                let pq = u.binary_search(&(q as u32)).expect("column in union");
+                for (p, &a) in u.iter().enumerate().skip(pq) {
+                    if layout.keeps(full[a as usize], full[q]) {
+                        slots[grp_slot[g] + p * (p + 1) / 2 + pq] = pos[a as usize];
                     }
                 }
             }
         }
-        grp_slot.push(slots.len());
-        let diag_slot = (0..n_free).map(|c| find(c, c) as usize).collect();
+        drop((stamp, pos, list, hosts_of));
+        let diag_slot: Vec<usize> = (0..n_free).map(|c| col_ptr[c] as usize).collect();
+        // Decoupled pairs, numbered in group order: both diagonal slots.
+        let mut decoupled = Vec::new();
+        for g in 0..n_groups {
+            let u = &union_col[grp_col[g]..grp_col[g + 1]];
+            let mut slot = grp_slot[g];
+            for p in 0..u.len() {
+                for &q in &u[..=p] {
+                    if slots[slot] == NONE {
+                        slots[slot] = DECOUPLED | decoupled.len() as u32;
+                        decoupled.push((
+                            diag_slot[u[p] as usize] as u32,
+                            diag_slot[q as usize] as u32,
+                        ));
+                    }
+                    slot += 1;
+                }
+            }
+        }
         let ent_col = rows.cols.iter().map(|&c| reduced[c]).collect();
         Ok(Structure {
             ent_local,
