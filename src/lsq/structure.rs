@@ -156,7 +156,7 @@ impl Structure {
                 hosts_of[*c as usize]
                     .iter()
                     .copied()
-                    .filter(|&h| is_subset(u, &unions[h]))
+                    .filter(|&h| unions[h].len() >= u.len() && is_subset(u, &unions[h]))
                     .min_by_key(|&h| unions[h].len())
             });
             match host {
@@ -176,7 +176,12 @@ impl Structure {
         let mut grp_col = vec![0];
         let mut union_col: Vec<u32> = Vec::new();
         let mut ent_local = vec![NONE; rows.cols.len()];
+        // Position of each column in the current group's union.
+        let mut local = vec![NONE; n_free];
         for (u, runs_of) in unions.iter().zip(&members) {
+            for (i, &c) in u.iter().enumerate() {
+                local[c as usize] = i as u32;
+            }
             for &r in runs_of {
                 let (r0, r1, _) = runs[r];
                 for row in r0..r1 {
@@ -184,7 +189,7 @@ impl Structure {
                     for e in rows.ptr[row]..rows.ptr[row + 1] {
                         let c = reduced[rows.cols[e]];
                         if c != NONE {
-                            ent_local[e] = u.binary_search(&c).expect("column in union") as u32;
+                            ent_local[e] = local[c as usize];
                         }
                     }
                 }
@@ -193,8 +198,7 @@ impl Structure {
             union_col.extend_from_slice(u);
             grp_col.push(union_col.len());
         }
-        drop(rc);
-        drop(rc_ptr);
+        drop((rc, rc_ptr, local));
         let n_groups = grp_row.len() - 1;
 
         // Lower-triangle pattern, plus the whole diagonal (damping), column
@@ -222,11 +226,17 @@ impl Structure {
             for &g in &hosts_of[q] {
                 let u = &union_col[grp_col[g]..grp_col[g + 1]];
                 let pq = u.binary_search(&(q as u32)).expect("column in union");
-                for &a in &u[pq..] {
-                    // u is sorted: a ≥ q.
-                    if stamp[a as usize] != q as u32 && layout.keeps(full[a as usize], full[q]) {
-                        stamp[a as usize] = q as u32;
-                        list.push(a);
+                for (p, &a) in u.iter().enumerate().skip(pq) {
+                    // u is sorted: a ≥ q. A stamped row is kept (the
+                    // diagonal always is); the slot holds the row for now.
+                    let kept = stamp[a as usize] == q as u32
+                        || layout.keeps(full[a as usize], full[q]) && {
+                            stamp[a as usize] = q as u32;
+                            list.push(a);
+                            true
+                        };
+                    if kept {
+                        slots[grp_slot[g] + p * (p + 1) / 2 + pq] = a;
                     }
                 }
             }
@@ -240,13 +250,15 @@ impl Structure {
             }
             row_idx.extend_from_slice(&list);
             col_ptr.push(row_idx.len() as u32);
-            // Slot of pair (p, pq) of group g: `grp_slot[g] + p(p+1)/2 + pq`.
+            // Slot of pair (p, pq) of group g: `grp_slot[g] + p(p+1)/2 + pq`;
+            // kept ones now get their position in the column.
             for &g in &hosts_of[q] {
                 let u = &union_col[grp_col[g]..grp_col[g + 1]];
                 let pq = u.binary_search(&(q as u32)).expect("column in union");
-                for (p, &a) in u.iter().enumerate().skip(pq) {
-                    if layout.keeps(full[a as usize], full[q]) {
-                        slots[grp_slot[g] + p * (p + 1) / 2 + pq] = pos[a as usize];
+                for p in pq..u.len() {
+                    let slot = &mut slots[grp_slot[g] + p * (p + 1) / 2 + pq];
+                    if *slot != NONE {
+                        *slot = pos[*slot as usize];
                     }
                 }
             }
