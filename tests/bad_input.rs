@@ -4,8 +4,10 @@
 
 use std::collections::BTreeSet;
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::Command;
+
+mod common;
 
 const BIN: &str = env!("CARGO_BIN_EXE_isopanel");
 
@@ -43,18 +45,7 @@ impl Job {
     }
 
     fn files(&self) -> BTreeSet<String> {
-        fn walk(root: &Path, dir: &Path, out: &mut BTreeSet<String>) {
-            for e in fs::read_dir(dir).unwrap() {
-                let p = e.unwrap().path();
-                out.insert(p.strip_prefix(root).unwrap().display().to_string());
-                if p.is_dir() {
-                    walk(root, &p, out);
-                }
-            }
-        }
-        let mut s = BTreeSet::new();
-        walk(self.dir.path(), self.dir.path(), &mut s);
-        s
+        common::tree(self.dir.path())
     }
 
     /// Run `isopanel analyze job.toml`; assert status 2, a single message

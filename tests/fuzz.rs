@@ -160,6 +160,16 @@ const FLOATS: [f32; 9] = [
     1e-45,
 ];
 
+/// One of the numbers in `bytes`, drawn by `rng`: its byte range and text.
+fn pick_number(bytes: &[u8], rng: &mut ChaCha8Rng) -> Option<(usize, usize, String)> {
+    let nums = numbers(bytes);
+    if nums.is_empty() {
+        return None;
+    }
+    let (s, e) = nums[rng.random_range(0..nums.len())];
+    Some((s, e, String::from_utf8_lossy(&bytes[s..e]).into_owned()))
+}
+
 /// Byte ranges of the numbers in `text`.
 fn numbers(text: &[u8]) -> Vec<(usize, usize)> {
     let mut out = Vec::new();
@@ -282,13 +292,10 @@ fn mutate(rng: &mut ChaCha8Rng, bytes: &mut Vec<u8>, binary: bool) -> String {
         6 | 7 if !binary => {
             // A plausible value: the job stays valid more often and runs
             // on through the pipeline with changed geometry or parameters.
-            let nums = numbers(bytes);
-            if nums.is_empty() {
+            let Some((s, e, old)) = pick_number(bytes, rng) else {
                 bytes.insert(0, b'2');
                 return "no number: a digit inserted at byte 0".into();
-            }
-            let (s, e) = nums[rng.random_range(0..nums.len())];
-            let old = String::from_utf8_lossy(&bytes[s..e]).into_owned();
+            };
             let x: f64 = old.parse().unwrap_or(1.0);
             let new = if old.contains(['.', 'e', 'E']) {
                 format!("{}", x * rng.random_range(0.5..2.0))
@@ -318,13 +325,10 @@ fn mutate(rng: &mut ChaCha8Rng, bytes: &mut Vec<u8>, binary: bool) -> String {
             format!("record {r} float {slot} {old} → {new}")
         }
         _ => {
-            let nums = numbers(bytes);
-            if nums.is_empty() {
+            let Some((s, e, old)) = pick_number(bytes, rng) else {
                 bytes.insert(0, b'1');
                 return "no number: a digit inserted at byte 0".into();
-            }
-            let (s, e) = nums[rng.random_range(0..nums.len())];
-            let old = String::from_utf8_lossy(&bytes[s..e]).into_owned();
+            };
             let new = if rng.random_bool(0.15) {
                 match old.strip_prefix('-') {
                     Some(pos) => pos.to_string(),

@@ -9,6 +9,8 @@ use std::collections::BTreeSet;
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
+
+mod common;
 use std::time::{Duration, Instant};
 
 use isopanel::config::NUMERIC_RANGES;
@@ -46,26 +48,10 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-/// Every file and directory under `dir`, relative.
-fn files(dir: &Path) -> BTreeSet<String> {
-    fn walk(root: &Path, dir: &Path, out: &mut BTreeSet<String>) {
-        for e in fs::read_dir(dir).unwrap() {
-            let p = e.unwrap().path();
-            out.insert(p.strip_prefix(root).unwrap().display().to_string());
-            if p.is_dir() {
-                walk(root, &p, out);
-            }
-        }
-    }
-    let mut s = BTreeSet::new();
-    walk(dir, dir, &mut s);
-    s
-}
-
 /// Assert exit status 2, one `isopanel: ` line containing every needle,
 /// and no new file in `dir`.
 fn assert_refused(dir: &Path, args: &[&str], needles: &[&str]) -> String {
-    let before = files(dir);
+    let before = common::tree(dir);
     let out = isopanel_in(dir, args, Duration::from_secs(120));
     let msg = stderr(&out);
     assert_eq!(out.status.code(), Some(2), "{args:?}: {msg}");
@@ -75,7 +61,7 @@ fn assert_refused(dir: &Path, args: &[&str], needles: &[&str]) -> String {
     for n in needles {
         assert!(msg.contains(n), "{args:?}: `{n}` not in: {msg}");
     }
-    assert_eq!(files(dir), before, "{args:?} wrote something");
+    assert_eq!(common::tree(dir), before, "{args:?} wrote something");
     msg
 }
 

@@ -101,15 +101,25 @@ fn synthetic() -> (isopanel::report::Report, Vec<Vec<Vec3>>) {
     (report, outlines)
 }
 
-#[test]
-fn report_renders_in_headless_chromium() {
+/// The synthetic report written as `report.html` in a fresh folder.
+fn synthetic_page() -> (
+    isopanel::report::Report,
+    tempfile::TempDir,
+    std::path::PathBuf,
+) {
     let (report, outlines) = synthetic();
-    assert!(
-        report.summary.failed > 0 && report.summary.positive > 0 && report.summary.negative > 0
-    );
     let dir = tempfile::tempdir().unwrap();
     let page = dir.path().join("report.html");
     html::write_html(&page, &report, &outlines).unwrap();
+    (report, dir, page)
+}
+
+#[test]
+fn report_renders_in_headless_chromium() {
+    let (report, dir, page) = synthetic_page();
+    assert!(
+        report.summary.failed > 0 && report.summary.positive > 0 && report.summary.negative > 0
+    );
     let shot = screenshot(&page, dir.path(), 1280, 4000);
     if let Some(keep) = std::env::var_os("ISOPANEL_KEEP_SCREENSHOT") {
         std::fs::copy(&shot, keep).unwrap();
@@ -159,61 +169,21 @@ fn report_renders_in_headless_chromium() {
 
 #[test]
 fn report_prints_every_column_on_a3_landscape() {
-    let (report, outlines) = synthetic();
-    let dir = tempfile::tempdir().unwrap();
-    let page = dir.path().join("report.html");
-    html::write_html(&page, &report, &outlines).unwrap();
-    let pdf = print::print_pdf(&page, dir.path());
-    if let Some(keep) = std::env::var_os("ISOPANEL_KEEP_PDF") {
-        std::fs::copy(&pdf, keep).unwrap();
-    }
-    let (pages, w, h) = print::pdf_info(&pdf);
-    let text = print::pdf_text(&pdf);
-    eprintln!(
-        "{} panels printed on {pages} pages of {w} × {h} pt, {} characters of text",
-        report.panels.len(),
-        text.len()
-    );
-    // A3 landscape: 420 × 297 mm = 1190.55 × 841.89 pt.
-    assert!(
-        (w - 1190.55).abs() < 1.0 && (h - 841.89).abs() < 1.0,
-        "{w} × {h} pt"
-    );
+    let (report, dir, page) = synthetic_page();
+    let json = serde_json::to_value(&report).unwrap();
+    let pages = print::assert_prints_every_row(&page, dir.path(), &json);
     // Identification and summary, panel map, two pages of maps, molds and
     // histograms, the 48-row table: measured 6 pages.
     assert!((5..=7).contains(&pages), "{pages} pages");
-    // The table's header row is printed whole, in order.
-    let header = print::column_headers("m").join(" ");
     assert!(
-        text.contains(&header),
-        "header row `{header}` not in the PDF text"
+        report.panels.iter().any(|p| !p.pass),
+        "no failing row checked"
     );
-    // Every row reaches the last column (the cut file), and every failing
-    // panel shows its failed checks.
-    for p in &report.panels {
-        assert!(text.contains(&p.dxf), "{}: cut file column missing", p.id);
-    }
-    let failing: Vec<_> = report.panels.iter().filter(|p| !p.pass).collect();
-    assert!(!failing.is_empty());
-    let lines = print::pdf_lines(&pdf);
-    for p in failing {
-        let row = print::printed_row(&lines, &p.dxf);
-        assert!(row.contains("FAIL"), "`{row}`: no FAIL");
-        for c in &p.failures {
-            assert!(
-                row.contains(c.as_str()),
-                "`{row}`: failed check {c} not printed"
-            );
-        }
-    }
 }
 
 #[test]
 fn a_missing_browser_fails_with_the_install_command() {
-    let (report, outlines) = synthetic();
-    let dir = tempfile::tempdir().unwrap();
-    let page = dir.path().join("report.html");
-    html::write_html(&page, &report, &outlines).unwrap();
+    let (_, dir, page) = synthetic_page();
     let missing = dir.path().join("no-such-chromium");
     let err = std::panic::catch_unwind(|| print::print_pdf_with(&missing, &page, dir.path()))
         .expect_err("printing without a browser must fail");

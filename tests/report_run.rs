@@ -156,40 +156,12 @@ fn report_of_a_real_run_prints_every_column() {
     let out = dir.path().join("out");
     assert_eq!(run(&cfg, &out), 1, "the strict kink tolerance fails panels");
     let rep: Value = serde_json::from_slice(&fs::read(out.join("report.json")).unwrap()).unwrap();
-    let pdf = print::print_pdf(&out.join("report.html"), dir.path());
-    if let Some(keep) = std::env::var_os("ISOPANEL_KEEP_PDF") {
-        fs::copy(&pdf, keep).unwrap();
-    }
-    let (pages, w, h) = print::pdf_info(&pdf);
-    let text = print::pdf_text(&pdf);
-    let lines = print::pdf_lines(&pdf);
-    eprintln!("36-panel wave piece printed on {pages} pages of {w} × {h} pt");
-    assert!(
-        (w - 1190.55).abs() < 1.0 && (h - 841.89).abs() < 1.0,
-        "{w} × {h} pt"
-    );
+    let pages = print::assert_prints_every_row(&out.join("report.html"), dir.path(), &rep);
     assert!((3..=6).contains(&pages), "{pages} pages");
-    let header = print::column_headers("m").join(" ");
-    assert!(text.contains(&header), "header row `{header}` not printed");
-    let panels = rep["panels"].as_array().unwrap();
-    let mut failing = 0;
-    for p in panels {
-        let dxf = p["dxf"].as_str().unwrap();
-        assert!(text.contains(dxf), "{dxf}: the last column is not printed");
-        if p["pass"] == false {
-            failing += 1;
-            let checks: Vec<&str> = p["failures"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|f| f.as_str().unwrap())
-                .collect();
-            let row = print::printed_row(&lines, dxf);
-            assert!(row.contains("FAIL"), "`{row}`: no FAIL");
-            for c in checks {
-                assert!(row.contains(c), "`{row}`: failed check {c} not printed");
-            }
-        }
-    }
-    assert!(failing > 0);
+    let failing = rep["panels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| p["pass"] == false);
+    assert!(failing.count() > 0);
 }

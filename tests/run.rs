@@ -766,34 +766,8 @@ fn report_html_of_a_real_run_renders_in_headless_chromium() {
 fn wave_roof_report_prints_every_column_on_a3_landscape() {
     let r = sample("wave-roof");
     let work = tempfile::tempdir().unwrap();
-    let pdf = print::print_pdf(&r.path("report.html"), work.path());
-    let (pages, w, h) = print::pdf_info(&pdf);
-    let text = print::pdf_text(&pdf);
-    let lines = print::pdf_lines(&pdf);
-    eprintln!("wave-roof report.html printed on {pages} pages of {w} × {h} pt");
-    assert!(
-        (w - 1190.55).abs() < 1.0 && (h - 841.89).abs() < 1.0,
-        "{w} × {h} pt"
-    );
+    let pages = print::assert_prints_every_row(&r.path("report.html"), work.path(), &r.report());
     // Identification and summary, the panel map, two pages of maps, molds
     // and histograms, 400 table rows on about 6 pages: measured 10 pages.
     assert!((9..=12).contains(&pages), "{pages} pages");
-    let header = print::column_headers("m").join(" ");
-    assert!(text.contains(&header), "header row `{header}` not printed");
-    let rep = r.report();
-    for p in arr(&rep, "panels") {
-        let dxf = p["dxf"].as_str().unwrap();
-        let row = print::printed_row(&lines, dxf);
-        let id = p["id"].as_str().unwrap();
-        assert!(
-            row.starts_with(id),
-            "`{row}`: the row does not start with {id}"
-        );
-        let verdict = if p["pass"] == true { "pass" } else { "FAIL" };
-        assert!(row.contains(verdict), "`{row}`: {verdict} not printed");
-        for c in arr(p, "failures") {
-            let c = c.as_str().unwrap();
-            assert!(row.contains(c), "`{row}`: failed check {c} not printed");
-        }
-    }
 }

@@ -10,7 +10,7 @@ pub type Args = super::ProjectArgs;
 
 pub fn run(args: Args) -> Result<i32> {
     let cfg = Config::load(&args.config)?;
-    let (a, dir) = analyze_to_dir(&cfg, args.out.as_deref())?;
+    let (a, dir) = analyze_to_dir(&cfg, args.out.dir.as_deref())?;
     if !args.quiet {
         println!(
             "{}: {} panels, {} mold{}",

@@ -13,19 +13,13 @@ pub struct Args {
     /// The bend job (TOML): `mesh`, `output`, `steps`, `[[handles]]` with
     /// `vertex` (OBJ vertex number) or `ij` and a `trajectory` polyline.
     pub spec: PathBuf,
-    /// Write the frames into DIR instead of the spec's `output`.
-    #[arg(
-        short = 'o',
-        long = "out",
-        visible_alias = "output",
-        value_name = "DIR"
-    )]
-    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub out: super::OutDir,
 }
 
 pub fn run(args: Args) -> Result<i32> {
     let mut spec = BendSpec::load(&args.spec)?;
-    if let Some(out) = args.out {
+    if let Some(out) = args.out.dir {
         spec.output = out;
     }
     let (json, _) = run_spec(&spec)?;

@@ -18,15 +18,8 @@ pub struct Args {
     /// see a three-dimensional Killing space; more cost time on large grids).
     #[arg(long, default_value_t = 4)]
     pub count: usize,
-    /// Output folder for killing.json and killing.vtk.
-    #[arg(
-        short = 'o',
-        long = "out",
-        visible_alias = "output",
-        value_name = "DIR",
-        default_value = "."
-    )]
-    pub output: PathBuf,
+    #[command(flatten)]
+    pub out: super::OutDir,
     /// Tangency by vertex normals (the paper's nnᵀ) instead of the face form of Remark 4.
     #[arg(long)]
     pub vertex_normals: bool,
@@ -111,7 +104,13 @@ pub fn run(args: Args) -> Result<i32> {
         k.dimension,
         r = o.gap_ratio
     );
-    let (json, vtk) = write_outputs(&args.output, &name, &g, &o, &k)?;
+    let (json, vtk) = write_outputs(
+        args.out.dir.as_deref().unwrap_or(std::path::Path::new(".")),
+        &name,
+        &g,
+        &o,
+        &k,
+    )?;
     println!("wrote {} and {}", json.display(), vtk.display());
     Ok(0)
 }

@@ -46,17 +46,26 @@ pub enum Command {
 pub struct ProjectArgs {
     /// Project config (TOML).
     pub config: std::path::PathBuf,
-    /// Write into DIR instead of the config's `project.output`.
+    #[command(flatten)]
+    pub out: OutDir,
+    /// Print nothing but errors: no progress, no summary.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// `-o/--out DIR` (alias `--output`), the one output flag of every command
+/// that writes a folder.
+#[derive(clap::Args, Debug)]
+pub struct OutDir {
+    /// Write into DIR [default: the config's `project.output`; for `bend` the
+    /// spec's `output`; for `killing` the current folder].
     #[arg(
         short = 'o',
         long = "out",
         visible_alias = "output",
         value_name = "DIR"
     )]
-    pub out: Option<std::path::PathBuf>,
-    /// Print nothing but errors: no progress, no summary.
-    #[arg(long)]
-    pub quiet: bool,
+    pub dir: Option<std::path::PathBuf>,
 }
 
 /// Parse `std::env::args`, run, and return the exit status. Errors are

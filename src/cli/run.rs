@@ -18,7 +18,7 @@ pub fn run(args: Args) -> Result<i32> {
     let outcome = run_job(
         &cfg,
         &RunOptions {
-            out: args.out,
+            out: args.out.dir,
             progress,
         },
     )?;

@@ -80,24 +80,10 @@ fn scan_obj(path: &Path, text: &str) -> Result<ObjScan> {
                         *x /= w;
                     }
                 }
-                if let Some(k) = c.iter().position(|x| !x.is_finite()) {
+                if let Some(what) = coordinate_problem(&c) {
                     return Err(Error::input(
                         path,
-                        format!(
-                            "line {ln}: vertex {n} has a non-finite coordinate ({} = {}); every coordinate must be a finite number — repair or remove this vertex in the modelling tool",
-                            ["x", "y", "z"][k],
-                            vals[k]
-                        ),
-                    ));
-                }
-                if let Some(k) = c.iter().position(|x| x.abs() > MAX_COORDINATE) {
-                    return Err(Error::input(
-                        path,
-                        format!(
-                            "line {ln}: vertex {n} has {} = {:e}, beyond ±{MAX_COORDINATE:e}: no surface is that large in any unit; check the export (units, scale) or remove the vertex",
-                            ["x", "y", "z"][k],
-                            c[k]
-                        ),
+                        format!("line {ln}: vertex {n} has {what}, or remove this vertex"),
                     ));
                 }
                 vertices.push(Vec3::new(c[0], c[1], c[2]));
@@ -209,6 +195,25 @@ fn scan_obj(path: &Path, text: &str) -> Result<ObjScan> {
 /// far beyond any building in any unit, small enough that squared lengths
 /// and products of coordinates stay finite and precise.
 pub const MAX_COORDINATE: f64 = 1e12;
+
+/// What makes the coordinates `c` unusable, if anything: a non-finite value,
+/// or one beyond [`MAX_COORDINATE`]. Said as the rest of a sentence ending in
+/// what to do.
+fn coordinate_problem(c: &[f64]) -> Option<String> {
+    const AXES: [&str; 3] = ["x", "y", "z"];
+    if let Some(k) = c.iter().position(|x| !x.is_finite()) {
+        return Some(format!(
+            "a non-finite coordinate ({} = {}): every coordinate must be a finite number; repair it in the modelling tool",
+            AXES[k], c[k]
+        ));
+    }
+    c.iter().position(|x| x.abs() > MAX_COORDINATE).map(|k| {
+        format!(
+            "{} = {:e}, beyond ±{MAX_COORDINATE:e}: no surface is that large in any unit; check the export (units, scale)",
+            AXES[k], c[k]
+        )
+    })
+}
 
 /// The start of a line, as messages echo it.
 fn snippet(line: &str) -> String {
@@ -426,27 +431,14 @@ pub fn read_stl(path: &Path) -> Result<TriMesh> {
         .collect();
     let triangles: Vec<[usize; 3]> = m.faces.iter().map(|f| f.vertices).collect();
     for (t, tri) in triangles.iter().enumerate() {
-        if let Some(&v) = tri
+        if let Some((v, what)) = tri
             .iter()
-            .find(|&&v| !vertices[v].iter().all(|x| x.is_finite()))
+            .find_map(|&v| coordinate_problem(vertices[v].as_slice()).map(|w| (v, w)))
         {
             return Err(Error::input(
                 path,
                 format!(
-                    "triangle {} has a non-finite coordinate at its corner {}; repair the mesh",
-                    t + 1,
-                    fmt_point(&vertices[v])
-                ),
-            ));
-        }
-        if let Some(&v) = tri
-            .iter()
-            .find(|&&v| vertices[v].iter().any(|x| x.abs() > MAX_COORDINATE))
-        {
-            return Err(Error::input(
-                path,
-                format!(
-                    "triangle {} has a corner at {}, beyond ±{MAX_COORDINATE:e}: no surface is that large in any unit; check the export (units, scale)",
+                    "triangle {} has a corner at {} with {what}",
                     t + 1,
                     fmt_point(&vertices[v])
                 ),

@@ -541,42 +541,27 @@ pub fn render(report: &Report, outlines: &[Vec<Vec3>]) -> String {
 
     // Distributions.
     h.push_str("<h2>Distributions over panels</h2><div class=\"hists\">");
-    let col = |f: &dyn Fn(&PanelRow) -> f64| report.panels.iter().map(f).collect::<Vec<f64>>();
-    h.push_str(&histogram_svg(
-        "δ_panel max (mm)",
-        &col(&|p| p.delta_panel_max),
-        Some(t.delta_panel_max_mm),
-    ));
-    h.push_str(&histogram_svg(
-        "δ_mold max (mm)",
-        &col(&|p| p.delta_mold_max),
-        Some(t.delta_mold_max_mm),
-    ));
-    h.push_str(&histogram_svg(
-        "L-err",
-        &col(&|p| p.l_err),
-        Some(t.l_err_max),
-    ));
-    h.push_str(&histogram_svg(
-        "kink max (°)",
-        &col(&|p| p.kink_max_deg),
-        Some(t.kink_max_deg),
-    ));
-    h.push_str(&histogram_svg(
-        "seam gap max (mm)",
-        &col(&|p| p.gap_max_mm),
-        Some(t.gap_max_mm),
-    ));
-    h.push_str(&histogram_svg(
-        "δ_panel avg (mm)",
-        &col(&|p| p.delta_panel_avg),
-        None,
-    ));
-    h.push_str(&histogram_svg(
-        "δ_mold avg (mm)",
-        &col(&|p| p.delta_mold_avg),
-        None,
-    ));
+    let hists: [(&str, fn(&PanelRow) -> f64, Option<f64>); 7] = [
+        (
+            "δ_panel max (mm)",
+            |p| p.delta_panel_max,
+            Some(t.delta_panel_max_mm),
+        ),
+        (
+            "δ_mold max (mm)",
+            |p| p.delta_mold_max,
+            Some(t.delta_mold_max_mm),
+        ),
+        ("L-err", |p| p.l_err, Some(t.l_err_max)),
+        ("kink max (°)", |p| p.kink_max_deg, Some(t.kink_max_deg)),
+        ("seam gap max (mm)", |p| p.gap_max_mm, Some(t.gap_max_mm)),
+        ("δ_panel avg (mm)", |p| p.delta_panel_avg, None),
+        ("δ_mold avg (mm)", |p| p.delta_mold_avg, None),
+    ];
+    for (title, value, limit) in hists {
+        let values: Vec<f64> = report.panels.iter().map(value).collect();
+        h.push_str(&histogram_svg(title, &values, limit));
+    }
     h.push_str("</div>");
 
     // Panel table: failing first, then by id.

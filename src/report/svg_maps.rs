@@ -613,6 +613,21 @@ pub fn finite_max(values: impl Iterator<Item = f64>) -> f64 {
     values.filter(|v| v.is_finite()).fold(0.0, f64::max)
 }
 
+/// The axes and end of a map coloured on `scale`, then its legend;
+/// `(unit, tol, what)` as for [`legend`].
+fn close_with_legend(
+    v: &View,
+    f: &Fitted,
+    report: &Report,
+    scale: &[&'static str; 8],
+    max: f64,
+    (unit, tol, what): (&str, f64, &str),
+) -> String {
+    let mut s = axes(v, f, report.units.mm_per_unit / 1000.0);
+    s.push_str("</svg>");
+    s + &legend(f, scale, max, unit, tol, what)
+}
+
 /// The colour legend of a scale on `[0, max]` in `unit`, with the tolerance
 /// marked when it is on the scale. The largest value is also in the
 /// `data-max` attribute (shortest round-trip text) for machine checks.
@@ -700,16 +715,8 @@ pub fn deviation_map(report: &Report, v: &View) -> String {
     let mut s = svg_open(&f, "deviation", "deviation map: δ_panel max per panel (mm)");
     let fill = |i: usize| class_color(report.panels[i].delta_panel_max, max, &SCALE);
     s += &filled(&f, &fill, "#666666", 0.3, None);
-    s += &axes(v, &f, report.units.mm_per_unit / 1000.0);
-    s.push_str("</svg>");
-    s += &legend(
-        &f,
-        &SCALE,
-        max,
-        "mm",
-        report.tolerances.delta_panel_max_mm,
-        "δ_panel max",
-    );
+    let tol = report.tolerances.delta_panel_max_mm;
+    s += &close_with_legend(v, &f, report, &SCALE, max, ("mm", tol, "δ_panel max"));
     s
 }
 
@@ -810,15 +817,7 @@ pub fn kink_map(report: &Report, seams: &[SeamRow], v: &View) -> String {
             num_px(width)
         );
     }
-    s += &axes(v, &f, report.units.mm_per_unit / 1000.0);
-    s.push_str("</svg>");
-    s += &legend(
-        &f,
-        &KINK_SCALE,
-        max,
-        "°",
-        report.tolerances.kink_max_deg,
-        "seam kink max",
-    );
+    let tol = report.tolerances.kink_max_deg;
+    s += &close_with_legend(v, &f, report, &KINK_SCALE, max, ("°", tol, "seam kink max"));
     s
 }

@@ -202,3 +202,20 @@ pub fn decode_rgb(path: &Path) -> (usize, usize, Vec<[u8; 3]>) {
         .collect();
     (info.width as usize, info.height as usize, px)
 }
+
+/// Every file and directory under `dir`, as paths relative to it: what a
+/// failed command must leave unchanged.
+pub fn tree(dir: &Path) -> std::collections::BTreeSet<String> {
+    fn walk(root: &Path, dir: &Path, out: &mut std::collections::BTreeSet<String>) {
+        for e in fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            out.insert(p.strip_prefix(root).unwrap().display().to_string());
+            if p.is_dir() {
+                walk(root, &p, out);
+            }
+        }
+    }
+    let mut s = std::collections::BTreeSet::new();
+    walk(dir, dir, &mut s);
+    s
+}

@@ -139,6 +139,46 @@ pub fn printed_row(lines: &[String], dxf: &str) -> String {
     row
 }
 
+/// Print the report `page` (beside its `report`, the parsed report.json) to
+/// PDF in `dir` and check what a QA reviewer needs of the paper: A3
+/// landscape, the whole header row, and every panel's row from its id to the
+/// last column (its cut file) with its verdict and each failed check.
+/// Returns the page count.
+pub fn assert_prints_every_row(page: &Path, dir: &Path, report: &serde_json::Value) -> usize {
+    let pdf = print_pdf(page, dir);
+    if let Some(keep) = std::env::var_os("ISOPANEL_KEEP_PDF") {
+        std::fs::copy(&pdf, keep).unwrap();
+    }
+    let (pages, w, h) = pdf_info(&pdf);
+    eprintln!(
+        "{} printed on {pages} pages of {w} × {h} pt",
+        page.display()
+    );
+    assert!(
+        (w - 1190.55).abs() < 1.0 && (h - 841.89).abs() < 1.0,
+        "{w} × {h} pt"
+    );
+    let text = pdf_text(&pdf);
+    let header = column_headers("m").join(" ");
+    assert!(text.contains(&header), "header row `{header}` not printed");
+    let lines = pdf_lines(&pdf);
+    for p in report["panels"].as_array().unwrap() {
+        let row = printed_row(&lines, p["dxf"].as_str().unwrap());
+        let id = p["id"].as_str().unwrap();
+        assert!(
+            row.starts_with(id),
+            "`{row}`: the row does not start with {id}"
+        );
+        let verdict = if p["pass"] == true { "pass" } else { "FAIL" };
+        assert!(row.contains(verdict), "`{row}`: {verdict} not printed");
+        for c in p["failures"].as_array().unwrap() {
+            let c = c.as_str().unwrap();
+            assert!(row.contains(c), "`{row}`: failed check {c} not printed");
+        }
+    }
+    pages
+}
+
 /// Render `pdf`'s page `page` (1-based) to a PNG at `dpi`; returns its path.
 pub fn pdf_page_png(pdf: &Path, page: usize, dpi: u32, dir: &Path) -> PathBuf {
     let prefix = dir.join(format!("page{page}"));
