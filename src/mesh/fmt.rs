@@ -13,9 +13,15 @@ pub fn fmt_sig(x: f64, digits: usize) -> String {
     if x == 0.0 {
         return "0".into();
     }
-    let r: f64 = format!("{:.*e}", digits.saturating_sub(1), x)
-        .parse()
-        .unwrap_or(x);
+    // 17 significant digits identify every f64, so rounding to them reads
+    // back to `x` itself: skip the (slow, exact-mode) round trip.
+    let r: f64 = if digits >= 17 {
+        x
+    } else {
+        format!("{:.*e}", digits.saturating_sub(1), x)
+            .parse()
+            .unwrap_or(x)
+    };
     let a = r.abs();
     if (1e-5..1e15).contains(&a) {
         format!("{r}")
@@ -36,5 +42,23 @@ mod tests {
         assert_eq!(fmt_sig(1.0 / 3.0, 9), "0.333333333");
         assert_eq!(fmt_sig(3.2e-15, 9), "3.2e-15");
         assert_eq!(fmt_sig(0.1 + 0.2, 17), "0.30000000000000004");
+        assert_eq!(fmt_sig(-1.5e-300, 17), "-1.5e-300");
+    }
+
+    /// The 17-digit shortcut equals the round trip it skips.
+    #[test]
+    fn seventeen_digits_read_back_exactly() {
+        let mut bits = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..20_000 {
+            bits ^= bits << 13;
+            bits ^= bits >> 7;
+            bits ^= bits << 17;
+            let x = f64::from_bits(bits);
+            if !x.is_finite() {
+                continue;
+            }
+            let r: f64 = format!("{:.16e}", x).parse().unwrap();
+            assert_eq!(r.to_bits(), x.to_bits(), "{x:e}");
+        }
     }
 }
