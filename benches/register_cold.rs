@@ -6,7 +6,11 @@
 //! The panel is the 32×32 wave-roof bump of `benches/register.rs`, onto the
 //! sphere of 1.2× its mean curvature. Target: a cold `register` process
 //! costs at most 40 ms of CPU; the warm registration inside `run` 13 ms.
-//! Prints the split of one cold call.
+//! Prints the split of one cold call. The bench uses the binary's
+//! allocator (mimalloc, see `src/main.rs`), so its memory behaves as in
+//! the CLI; the first touch of fresh pages, which only a new process pays,
+//! is in the per-process figure of `docs/performance.md`, "Cold
+//! registration", not in these in-process samples.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use isopanel::curvature::jets::{jets_on_grid, JetOptions};
@@ -15,6 +19,9 @@ use isopanel::mesh::Grid;
 use isopanel::molds::Mold;
 use isopanel::registration::{place, PanelFit, Registrar, RegistrationParams};
 use std::time::Duration;
+
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 #[path = "fixtures/register_panel.rs"]
 mod fixture;
