@@ -11,13 +11,14 @@ use std::path::{Path, PathBuf};
 
 use crate::curvature::jets::{jets_on_grid, JetOptions};
 use crate::curvature::panel::panel_curvature;
-use crate::mesh::fmt::fmt_sig;
+use crate::mesh::fmt::write_sig17;
 use crate::mesh::io::{read_mesh, read_obj, write_atomic};
 use crate::mesh::layout::detect_grid;
 use crate::mesh::poly::PolyMesh;
 use crate::mesh::trimesh::SurfaceIndex;
 use crate::mesh::Grid;
 use crate::molds::{Mold, MoldKind};
+use crate::registration::global::fit_sphere;
 use crate::registration::{place, PanelFit, Registrar, RegistrationParams};
 use crate::{Error, Result};
 
@@ -111,18 +112,21 @@ fn write_like_input(path: &Path, mesh: &PolyMesh, order: &[usize], g: &Grid) -> 
     }
     write_atomic(path, |w| {
         writeln!(w, "# isopanel register")?;
+        // Straight into the buffered writer, no `String` per number: the
+        // bytes of `fmt_sig(x, 17)` and of the joined indices.
         for p in &vertices {
-            writeln!(
-                w,
-                "v {} {} {}",
-                fmt_sig(p.x, 17),
-                fmt_sig(p.y, 17),
-                fmt_sig(p.z, 17)
-            )?;
+            w.write_all(b"v")?;
+            for x in [p.x, p.y, p.z] {
+                write_sig17(w, x)?;
+            }
+            w.write_all(b"\n")?;
         }
         for f in &mesh.faces {
-            let idx: Vec<String> = f.iter().map(|v| (v + 1).to_string()).collect();
-            writeln!(w, "f {}", idx.join(" "))?;
+            w.write_all(b"f")?;
+            for v in f {
+                write!(w, " {}", v + 1)?;
+            }
+            w.write_all(b"\n")?;
         }
         Ok(())
     })
@@ -235,8 +239,16 @@ pub fn run(args: Args) -> Result<i32> {
             (MoldKind::Pseudosphere, Some(a)) => Mold::Pseudosphere { scale: a },
             _ => unreachable!("size checked above"),
         };
-        let pc = panel_curvature(&panel, &jets_on_grid(&panel, &JetOptions::default()));
-        let placed = place(&panel, &pc, &mold);
+        // The sphere's placement is a least-squares fit of the points alone:
+        // only the plane (its normal) and the pseudosphere (its curvature
+        // frame) need the panel's jets (~1.7 ms of a cold call).
+        let placed = match mold {
+            Mold::Sphere { radius } => fit_sphere(&panel, radius),
+            _ => {
+                let pc = panel_curvature(&panel, &jets_on_grid(&panel, &JetOptions::default()));
+                place(&panel, &pc, &mold)
+            }
+        };
         (
             registrar.register(&panel, &placed, design.as_ref(), &params)?,
             None,

@@ -30,6 +30,17 @@ pub fn fmt_sig(x: f64, digits: usize) -> String {
     }
 }
 
+/// A space and `fmt_sig(x, 17)`, written to `w` without a `String`.
+pub fn write_sig17(w: &mut dyn std::io::Write, x: f64) -> std::io::Result<()> {
+    if x == 0.0 {
+        w.write_all(b" 0")
+    } else if (1e-5..1e15).contains(&x.abs()) {
+        write!(w, " {x}")
+    } else {
+        write!(w, " {x:e}")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -59,6 +70,39 @@ mod tests {
             }
             let r: f64 = format!("{:.16e}", x).parse().unwrap();
             assert_eq!(r.to_bits(), x.to_bits(), "{x:e}");
+        }
+    }
+
+    /// `write_sig17` writes the bytes of `fmt_sig(x, 17)` after a space.
+    #[test]
+    fn write_sig17_matches_fmt_sig() {
+        let mut bits = 0x2545_f491_4f6c_dd1du64;
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            1.0,
+            -1e-5,
+            1e15,
+            9.99e14,
+            1e-300,
+            f64::NAN,
+            f64::INFINITY,
+        ];
+        for _ in 0..20_000 {
+            bits ^= bits << 13;
+            bits ^= bits >> 7;
+            bits ^= bits << 17;
+            xs.push(f64::from_bits(bits));
+            xs.push((bits >> 11) as f64 / (1u64 << 40) as f64 - 2048.0);
+        }
+        for x in xs {
+            let mut out = Vec::new();
+            write_sig17(&mut out, x).unwrap();
+            assert_eq!(
+                String::from_utf8(out).unwrap(),
+                format!(" {}", fmt_sig(x, 17)),
+                "{x:e}"
+            );
         }
     }
 }
