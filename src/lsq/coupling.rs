@@ -4,7 +4,7 @@
 //! In: where a driver's grid vertices live among the variables
 //! ([`GridVars`]) and a [`Coupling`] rule. Out: the rule pattern
 //! construction applies to each pair of variables a Jacobian row couples
-//! (`Layout::keeps`). Dropped pairs are majorized (see [`Coupling`]), which
+//! (`Layout::cells`, `cells_keep`). Dropped pairs are majorized (see [`Coupling`]), which
 //! keeps the gradient exact and the minimizers of the paper's energies
 //! unchanged while making the Cholesky factor of a fairness-coupled grid
 //! (§2.2.2, (3)) far sparser.
@@ -40,16 +40,6 @@ impl GridVars {
             .iter()
             .find(|&&(o, s)| v >= o && v < o + s * n)
             .map(|&(o, s)| (v - o) / s)
-    }
-
-    fn share_face(&self, a: usize, b: usize) -> bool {
-        match (self.vertex(a), self.vertex(b)) {
-            (Some(p), Some(q)) => {
-                let c = self.cols;
-                (p / c).abs_diff(q / c) <= 1 && (p % c).abs_diff(q % c) <= 1
-            }
-            _ => true,
-        }
     }
 }
 
@@ -87,11 +77,32 @@ pub(crate) struct Layout<'a> {
 }
 
 impl Layout<'_> {
-    #[inline]
-    pub(crate) fn keeps(&self, a: usize, b: usize) -> bool {
+    /// The rule as a table over the variables `full` lists: the grid cell
+    /// `(row, col)` of each one's vertex, `None` when every pair is kept.
+    /// Pattern construction asks per pair of a group's union; the table
+    /// spares it a search and four divisions per pair.
+    pub(crate) fn cells(&self, full: &[usize]) -> Option<Vec<[u32; 2]>> {
         match (self.coupling, self.grid) {
-            (Coupling::Faces, Some(g)) => g.share_face(a, b),
-            _ => true,
+            (Coupling::Faces, Some(g)) => Some(
+                full.iter()
+                    .map(|&v| match g.vertex(v) {
+                        Some(p) => [(p / g.cols) as u32, (p % g.cols) as u32],
+                        None => [OUTSIDE; 2],
+                    })
+                    .collect(),
+            ),
+            _ => None,
         }
     }
+}
+
+/// A [`Layout::cells`] entry of a variable outside the grid.
+const OUTSIDE: u32 = u32::MAX;
+
+/// Whether the pair keeps its entry, from the two variables' [`Layout::cells`]
+/// entries: yes if either lies outside the grid, else if their vertices
+/// share a face.
+#[inline]
+pub(crate) fn cells_keep(a: [u32; 2], b: [u32; 2]) -> bool {
+    a[0] == OUTSIDE || b[0] == OUTSIDE || (a[0].abs_diff(b[0]) <= 1 && a[1].abs_diff(b[1]) <= 1)
 }

@@ -13,7 +13,7 @@
 use faer::sparse::SymbolicSparseColMatRef;
 
 use crate::error::{Error, Result};
-use crate::lsq::coupling::Layout;
+use crate::lsq::coupling::{cells_keep, Layout};
 use crate::lsq::kernel::{group_kernel, GroupBlock, BLOCK_ROWS, GROUP_MAX_COLS};
 use crate::lsq::Rows;
 
@@ -219,6 +219,11 @@ impl Structure {
         let mut stamp = vec![NONE; n_free];
         let mut pos = vec![0u32; n_free];
         let mut list: Vec<u32> = Vec::new();
+        let cells = layout.cells(full);
+        let keeps = |a: usize, q: usize| match &cells {
+            Some(c) => cells_keep(c[a], c[q]),
+            None => true,
+        };
         for q in 0..n_free {
             list.clear();
             list.push(q as u32);
@@ -230,7 +235,7 @@ impl Structure {
                     // u is sorted: a ≥ q. A stamped row is kept (the
                     // diagonal always is); the slot holds the row for now.
                     let kept = stamp[a as usize] == q as u32
-                        || layout.keeps(full[a as usize], full[q]) && {
+                        || keeps(a as usize, q) && {
                             stamp[a as usize] = q as u32;
                             list.push(a);
                             true
