@@ -147,15 +147,16 @@ impl Structure {
         // group (e.g. a face's orthogonality rows join its isometry rows,
         // a vertex triple's plain-fairness rows its tangential ones): one
         // dense block and one scatter instead of two.
-        // Per free column, the groups whose union holds it.
-        let mut hosts_of: Vec<Vec<usize>> = vec![Vec::new(); n_free];
+        // Per free column, the groups whose union holds it and its position
+        // in that union.
+        let mut hosts_of: Vec<Vec<(usize, usize)>> = vec![Vec::new(); n_free];
         let mut members: Vec<Vec<usize>> = Vec::new(); // group → its runs
         let mut unions: Vec<Vec<u32>> = Vec::new();
         for (r, (_, _, u)) in runs.iter().enumerate() {
             let host = u.first().and_then(|c| {
                 hosts_of[*c as usize]
                     .iter()
-                    .copied()
+                    .map(|&(h, _)| h)
                     .filter(|&h| unions[h].len() >= u.len() && is_subset(u, &unions[h]))
                     .min_by_key(|&h| unions[h].len())
             });
@@ -163,8 +164,8 @@ impl Structure {
                 Some(h) => members[h].push(r),
                 None => {
                     let g = unions.len();
-                    for &c in u {
-                        hosts_of[c as usize].push(g);
+                    for (i, &c) in u.iter().enumerate() {
+                        hosts_of[c as usize].push((g, i));
                     }
                     unions.push(u.clone());
                     members.push(vec![r]);
@@ -228,9 +229,8 @@ impl Structure {
             list.clear();
             list.push(q as u32);
             stamp[q] = q as u32;
-            for &g in &hosts_of[q] {
+            for &(g, pq) in &hosts_of[q] {
                 let u = &union_col[grp_col[g]..grp_col[g + 1]];
-                let pq = u.binary_search(&(q as u32)).expect("column in union");
                 for (p, &a) in u.iter().enumerate().skip(pq) {
                     // u is sorted: a ≥ q. A stamped row is kept (the
                     // diagonal always is); the slot holds the row for now.
@@ -257,10 +257,9 @@ impl Structure {
             col_ptr.push(row_idx.len() as u32);
             // Slot of pair (p, pq) of group g: `grp_slot[g] + p(p+1)/2 + pq`;
             // kept ones now get their position in the column.
-            for &g in &hosts_of[q] {
-                let u = &union_col[grp_col[g]..grp_col[g + 1]];
-                let pq = u.binary_search(&(q as u32)).expect("column in union");
-                for p in pq..u.len() {
+            for &(g, pq) in &hosts_of[q] {
+                let n_u = grp_col[g + 1] - grp_col[g];
+                for p in pq..n_u {
                     let slot = &mut slots[grp_slot[g] + p * (p + 1) / 2 + pq];
                     if *slot != NONE {
                         *slot = pos[*slot as usize];
