@@ -16,6 +16,7 @@ use std::path::{Component, Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::cluster::ClusterParams;
+use crate::mesh::fmt::round_sig;
 use crate::registration::RegistrationParams;
 use crate::{Error, Result, Vec3};
 
@@ -817,13 +818,6 @@ pub const MIN_EXTENT_MM: f64 = 1.0;
 /// georeferenced models still load but squares of coordinates stay finite
 /// and precise.
 pub const MAX_COORDINATE_MM: f64 = 1e9;
-
-/// `x` rounded to `digits` significant digits.
-fn round_sig(x: f64, digits: usize) -> f64 {
-    format!("{:.*e}", digits.saturating_sub(1), x)
-        .parse()
-        .unwrap_or(x)
-}
 
 /// A number as messages and `docs/config.md` write it: whole numbers
 /// plainly, others in the shortest form (`1e-6`, `0.01`).

@@ -5,6 +5,7 @@
 //! manifest.json only; and the page prints on A3 landscape with every
 //! column of the panel table (headless Chromium, `pdftotext`).
 
+mod common;
 mod print;
 
 use serde_json::Value;

@@ -199,12 +199,7 @@ pub fn run(args: Args) -> Result<i32> {
     if let Some(size) = size {
         // Far outside this the mold's distances overflow or the panel
         // cannot touch it: a mistyped size or unit, not a registration.
-        let (mut lo, mut hi) = (panel.pts[0], panel.pts[0]);
-        for p in &panel.pts {
-            lo = lo.inf(p);
-            hi = hi.sup(p);
-        }
-        let d = (hi - lo).norm();
+        let d = panel.bbox_diagonal();
         if !(size >= 1e-3 * d && size <= 1e6 * d) {
             return Err(Error::Usage(format!(
                 "--mold {}: the size {size:e} is out of range for this panel (diagonal {d:.4e} in its units); \

@@ -685,9 +685,7 @@ fn spacing(mm: f64) -> String {
 /// [`check_size`] refuses them (NaN counts as too many).
 fn count(x: f64, min: usize) -> usize {
     let cap = (MAX_TOP_VERTICES + 1) as f64;
-    if x.is_nan() {
-        return MAX_TOP_VERTICES + 1;
-    }
+    // `f64::min` returns the other operand for NaN, so NaN gives `cap`.
     (x.ceil().min(cap) as usize).max(min)
 }
 

@@ -10,34 +10,42 @@
 /// `x` with `digits` significant digits, in the shortest form that reads
 /// back to the rounded value (like C's `%.9g` without padding zeros).
 pub fn fmt_sig(x: f64, digits: usize) -> String {
-    if x == 0.0 {
-        return "0".into();
-    }
     // 17 significant digits identify every f64, so rounding to them reads
     // back to `x` itself: skip the (slow, exact-mode) round trip.
-    let r: f64 = if digits >= 17 {
+    let r = if digits >= 17 {
         x
     } else {
-        format!("{:.*e}", digits.saturating_sub(1), x)
-            .parse()
-            .unwrap_or(x)
+        round_sig(x, digits)
     };
-    let a = r.abs();
-    if (1e-5..1e15).contains(&a) {
-        format!("{r}")
-    } else {
-        format!("{r:e}")
-    }
+    Sig(r).to_string()
+}
+
+/// `x` rounded to `digits` significant digits.
+pub fn round_sig(x: f64, digits: usize) -> f64 {
+    format!("{:.*e}", digits.saturating_sub(1), x)
+        .parse()
+        .unwrap_or(x)
 }
 
 /// A space and `fmt_sig(x, 17)`, written to `w` without a `String`.
 pub fn write_sig17(w: &mut dyn std::io::Write, x: f64) -> std::io::Result<()> {
-    if x == 0.0 {
-        w.write_all(b" 0")
-    } else if (1e-5..1e15).contains(&x.abs()) {
-        write!(w, " {x}")
-    } else {
-        write!(w, " {x:e}")
+    write!(w, " {}", Sig(x))
+}
+
+/// The one rule for how a (rounded) number is written: `0`, plain digits
+/// between 1e-5 and 1e15, exponent form beyond.
+struct Sig(f64);
+
+impl std::fmt::Display for Sig {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let r = self.0;
+        if r == 0.0 {
+            f.write_str("0")
+        } else if (1e-5..1e15).contains(&r.abs()) {
+            std::fmt::Display::fmt(&r, f)
+        } else {
+            std::fmt::LowerExp::fmt(&r, f)
+        }
     }
 }
 

@@ -129,35 +129,53 @@ fn input_files(cfg: &Config) -> Vec<(&'static str, PathBuf)> {
     inputs
 }
 
-/// sha256 of an input, or an input error naming it.
-fn input_hash(p: &Path) -> Result<(u64, String)> {
-    sha256_file(p).map_err(|_| {
-        Error::input(
-            p,
-            "cannot be read again to record its sha256 (was it moved or deleted during the run?)",
-        )
-    })
+/// One input file as this run read it.
+pub struct InputHash {
+    pub role: &'static str,
+    pub path: PathBuf,
+    pub bytes: u64,
+    pub sha256: String,
+}
+
+/// Read and hash every input once (config, surface, reference); the
+/// report's identity and the manifest both come from the result.
+pub fn input_hashes(cfg: &Config) -> Result<Vec<InputHash>> {
+    input_files(cfg)
+        .into_iter()
+        .map(|(role, path)| {
+            let (bytes, sha256) = sha256_file(&path).map_err(|_| {
+                Error::input(
+                    &path,
+                    "cannot be read again to record its sha256 (was it moved or deleted during the run?)",
+                )
+            })?;
+            Ok(InputHash {
+                role,
+                path,
+                bytes,
+                sha256,
+            })
+        })
+        .collect()
 }
 
 /// What identifies a run in its report: the project, the tool's name and
 /// version and the sha256 of the config and of each surface file, named by
 /// file name only (the absolute paths are the manifest's).
-pub fn run_id(cfg: &Config) -> Result<RunId> {
-    let inputs = input_files(cfg)
-        .into_iter()
-        .map(|(role, p)| {
-            let (_, sha256) = input_hash(&p)?;
-            Ok(InputFile {
-                role: role.into(),
-                file: p
-                    .file_name()
-                    .map(|n| n.to_string_lossy().into_owned())
-                    .unwrap_or_default(),
-                sha256,
-            })
+pub fn run_id(cfg: &Config, inputs: &[InputHash]) -> RunId {
+    let inputs = inputs
+        .iter()
+        .map(|i| InputFile {
+            role: i.role.into(),
+            file: i
+                .path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            sha256: i.sha256.clone(),
         })
-        .collect::<Result<Vec<_>>>()?;
-    Ok(RunId {
+        .collect();
+    RunId {
         project: cfg.project.name.clone(),
         tool: env!("CARGO_PKG_NAME").into(),
         version: env!("CARGO_PKG_VERSION").into(),
@@ -166,12 +184,14 @@ pub fn run_id(cfg: &Config) -> Result<RunId> {
             SurfaceSource::Sample(s) => Some(s.to_string()),
             SurfaceSource::Obj(_) => None,
         },
-    })
+    }
 }
 
 /// What goes into the manifest besides the hashes.
 pub struct RunRecord<'a> {
     pub config: &'a Config,
+    /// The inputs as hashed for the report ([`input_hashes`]).
+    pub inputs: &'a [InputHash],
     /// Where the outputs end up (the manifest is written before the move).
     pub output_dir: &'a Path,
     pub design_distance: &'a str,
@@ -180,7 +200,7 @@ pub struct RunRecord<'a> {
     pub warnings: &'a [String],
 }
 
-/// Write `dir/manifest.json`, hashing the inputs and every file already in
+/// Write `dir/manifest.json`, hashing every file already in
 /// `dir` (except the manifest itself and `skip`).
 pub fn write_manifest(dir: &Path, rec: &RunRecord, skip: &[&str]) -> Result<()> {
     let cfg = rec.config;
@@ -190,17 +210,15 @@ pub fn write_manifest(dir: &Path, rec: &RunRecord, skip: &[&str]) -> Result<()> 
             .to_string_lossy()
             .into_owned()
     };
-    let inputs = input_files(cfg)
+    let inputs = rec
+        .inputs
         .iter()
-        .map(|(_, p)| {
-            let (bytes, sha256) = input_hash(p)?;
-            Ok(FileHash {
-                path: abs(p),
-                bytes,
-                sha256,
-            })
+        .map(|i| FileHash {
+            path: abs(&i.path),
+            bytes: i.bytes,
+            sha256: i.sha256.clone(),
         })
-        .collect::<Result<Vec<_>>>()?;
+        .collect::<Vec<_>>();
     let mut all_skip = vec![MANIFEST_JSON];
     all_skip.extend_from_slice(skip);
     let m = Manifest {

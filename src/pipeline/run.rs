@@ -231,7 +231,8 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
     timings.push(("seams".into(), t.elapsed()));
 
     let mut report = build_report(cfg, &a, &molds, &registered, &fabricated, &seam);
-    report.run = crate::pipeline::manifest::run_id(cfg)?;
+    let inputs = crate::pipeline::manifest::input_hashes(cfg)?;
+    report.run = crate::pipeline::manifest::run_id(cfg, &inputs);
     let ids: Vec<String> = a.panels.iter().map(|p| p.id.clone()).collect();
     report.seams = report::seam_rows(&seam, &ids, cfg.mm_per_unit());
 
@@ -255,6 +256,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
         dir.path(),
         &RunRecord {
             config: cfg,
+            inputs: &inputs,
             output_dir: dir.target(),
             design_distance: query.method(),
             timings: &timings,

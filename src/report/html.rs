@@ -138,14 +138,6 @@ fn td_text(s: &str, bad: bool) -> String {
     )
 }
 
-/// Beyond its limit, as the pass/fail rule says: NaN is beyond any limit.
-fn over(x: f64, limit: f64) -> bool {
-    !matches!(
-        x.partial_cmp(&limit),
-        Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
-    )
-}
-
 /// One row of the panel table.
 fn panel_row(h: &mut String, p: &PanelRow) {
     let fails = |n: &str| p.failures.iter().any(|f| f == n);
@@ -505,18 +497,24 @@ pub fn render(report: &Report, outlines: &[Vec<Vec3>]) -> String {
         h.push_str(&td_num(m.failed as f64, m.failed > 0));
         h.push_str(&td_num(
             m.delta_panel_max,
-            over(m.delta_panel_max, t.delta_panel_max_mm),
+            !super::within(m.delta_panel_max, t.delta_panel_max_mm),
         ));
         h.push_str(&td_num(
             m.delta_mold_max,
-            over(m.delta_mold_max, t.delta_mold_max_mm),
+            !super::within(m.delta_mold_max, t.delta_mold_max_mm),
         ));
-        h.push_str(&td_num(m.l_err_max, over(m.l_err_max, t.l_err_max)));
+        h.push_str(&td_num(
+            m.l_err_max,
+            !super::within(m.l_err_max, t.l_err_max),
+        ));
         h.push_str(&td_num(
             m.kink_max_deg,
-            over(m.kink_max_deg, t.kink_max_deg),
+            !super::within(m.kink_max_deg, t.kink_max_deg),
         ));
-        h.push_str(&td_num(m.gap_max_mm, over(m.gap_max_mm, t.gap_max_mm)));
+        h.push_str(&td_num(
+            m.gap_max_mm,
+            !super::within(m.gap_max_mm, t.gap_max_mm),
+        ));
         h.push_str(&td_text("—", false));
         h.push_str(&td_text(m.stl.as_deref().unwrap_or("—"), false));
         h.push_str("</tr>");

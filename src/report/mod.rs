@@ -40,6 +40,11 @@ use crate::molds::MoldKind;
 use serde::{Deserialize, Serialize};
 
 /// The configured acceptance limits a panel is judged against.
+/// Whether a value is within its tolerance; NaN never is.
+pub(crate) fn within(x: f64, limit: f64) -> bool {
+    x <= limit
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Tolerances {
@@ -347,7 +352,6 @@ impl Tolerances {
     /// Names of the checks a panel with these values (mm) fails, in
     /// [`CHECKS`] order. `x <= limit` is false for NaN, so NaN fails.
     pub fn failures(&self, p: &PanelRow) -> Vec<String> {
-        let within = |x: f64, limit: f64| x <= limit;
         let ok = [
             p.converged,
             within(p.delta_panel_max, self.delta_panel_max_mm),

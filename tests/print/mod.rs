@@ -7,13 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-pub const INSTALL: &str = "apt-get install -y chromium poppler-utils";
-
-fn chromium() -> PathBuf {
-    std::env::var_os("ISOPANEL_CHROMIUM")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from("chromium"))
-}
+use crate::common::APT_INSTALL as INSTALL;
 
 fn run(cmd: &mut Command, what: &str) -> std::process::Output {
     match cmd.output() {
@@ -25,7 +19,7 @@ fn run(cmd: &mut Command, what: &str) -> std::process::Output {
 /// Print `page` to `dir/<stem>.pdf` the way a QA reviewer would (the page's
 /// own @page size, no header or footer) and return the PDF's path.
 pub fn print_pdf(page: &Path, dir: &Path) -> PathBuf {
-    print_pdf_with(&chromium(), page, dir)
+    print_pdf_with(&crate::common::chromium(), page, dir)
 }
 
 /// [`print_pdf`] with the browser `bin`.
@@ -90,29 +84,30 @@ pub fn pdf_info(pdf: &Path) -> (usize, f64, f64) {
     (pages, nums[0], nums[1])
 }
 
-/// The PDF's text in its printed layout (`pdftotext -layout`: one table
-/// row a line), every run of whitespace one space.
-pub fn pdf_text(pdf: &Path) -> String {
+/// The printed text of [`pdf_lines`] as one string, every run of
+/// whitespace one space (for finding a row that wraps).
+pub fn text_of(lines: &[String]) -> String {
+    let words: Vec<&str> = lines
+        .iter()
+        .filter(|l| !l.is_empty())
+        .map(String::as_str)
+        .collect();
+    words.join(" ")
+}
+
+/// The PDF's text lines in printed layout, whitespace runs one space.
+pub fn pdf_lines(pdf: &Path) -> Vec<String> {
     let out = run(
-        Command::new("pdftotext").arg("-layout").arg(pdf).arg("-"),
+        Command::new(crate::common::pdftotext())
+            .arg("-layout")
+            .arg(pdf)
+            .arg("-"),
         "pdftotext",
     );
     assert!(
         out.status.success(),
         "pdftotext failed on {}",
         pdf.display()
-    );
-    String::from_utf8_lossy(&out.stdout)
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ")
-}
-
-/// The PDF's text lines in printed layout, whitespace runs one space.
-pub fn pdf_lines(pdf: &Path) -> Vec<String> {
-    let out = run(
-        Command::new("pdftotext").arg("-layout").arg(pdf).arg("-"),
-        "pdftotext",
     );
     String::from_utf8_lossy(&out.stdout)
         .lines()
@@ -158,10 +153,10 @@ pub fn assert_prints_every_row(page: &Path, dir: &Path, report: &serde_json::Val
         (w - 1190.55).abs() < 1.0 && (h - 841.89).abs() < 1.0,
         "{w} × {h} pt"
     );
-    let text = pdf_text(&pdf);
+    let lines = pdf_lines(&pdf);
+    let text = text_of(&lines);
     let header = column_headers("m").join(" ");
     assert!(text.contains(&header), "header row `{header}` not printed");
-    let lines = pdf_lines(&pdf);
     for p in report["panels"].as_array().unwrap() {
         let row = printed_row(&lines, p["dxf"].as_str().unwrap());
         let id = p["id"].as_str().unwrap();
