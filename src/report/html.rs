@@ -495,26 +495,16 @@ pub fn render(report: &Report, outlines: &[Vec<Vec3>]) -> String {
         }
         h.push_str(&td_num(m.panels.len() as f64, false));
         h.push_str(&td_num(m.failed as f64, m.failed > 0));
-        h.push_str(&td_num(
-            m.delta_panel_max,
-            !super::within(m.delta_panel_max, t.delta_panel_max_mm),
-        ));
-        h.push_str(&td_num(
-            m.delta_mold_max,
-            !super::within(m.delta_mold_max, t.delta_mold_max_mm),
-        ));
-        h.push_str(&td_num(
-            m.l_err_max,
-            !super::within(m.l_err_max, t.l_err_max),
-        ));
-        h.push_str(&td_num(
-            m.kink_max_deg,
-            !super::within(m.kink_max_deg, t.kink_max_deg),
-        ));
-        h.push_str(&td_num(
-            m.gap_max_mm,
-            !super::within(m.gap_max_mm, t.gap_max_mm),
-        ));
+        let worst = [
+            (m.delta_panel_max, t.delta_panel_max_mm),
+            (m.delta_mold_max, t.delta_mold_max_mm),
+            (m.l_err_max, t.l_err_max),
+            (m.kink_max_deg, t.kink_max_deg),
+            (m.gap_max_mm, t.gap_max_mm),
+        ];
+        for (value, limit) in worst {
+            h.push_str(&td_num(value, !super::within(value, limit)));
+        }
         h.push_str(&td_text("—", false));
         h.push_str(&td_text(m.stl.as_deref().unwrap_or("—"), false));
         h.push_str("</tr>");
