@@ -39,6 +39,9 @@ pub struct Config {
     pub tolerance: Tolerance,
     #[serde(default)]
     pub fabrication: Fabrication,
+    /// `[machine]`: what the shop's milling machine can hold.
+    #[serde(default)]
+    pub machine: Machine,
     /// The config file this was read from (absolute); not part of the TOML.
     #[serde(skip)]
     pub source: PathBuf,
@@ -201,6 +204,31 @@ pub struct Fabrication {
     pub blank_margin_mm: f64,
     /// Thickness of the mold below its lowest surface point.
     pub base_thickness_mm: f64,
+    /// Locating pins: hole diameter (blank and mold) and depth in the mold.
+    pub pin_diameter_mm: f64,
+    pub pin_depth_mm: f64,
+    /// Dowels joining mold blocks: hole diameter and depth on each side.
+    pub dowel_diameter_mm: f64,
+    pub dowel_depth_mm: f64,
+}
+
+/// `[machine]`: the milling machine's travel and clearance, in mm.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Machine {
+    /// `[X, Y, Z]`: bed travel along X and Y, and the height a block may
+    /// have (base included) under the spindle. A mold larger than this is
+    /// split into blocks that fit.
+    pub envelope_mm: [f64; 3],
+}
+
+impl Default for Machine {
+    fn default() -> Self {
+        // A common 3000 × 1500 mm router with 500 mm of Z.
+        Machine {
+            envelope_mm: [3000.0, 1500.0, 500.0],
+        }
+    }
 }
 
 impl Default for Fabrication {
@@ -210,6 +238,10 @@ impl Default for Fabrication {
             mold_margin_mm: 50.0,
             blank_margin_mm: 20.0,
             base_thickness_mm: 30.0,
+            pin_diameter_mm: 8.0,
+            pin_depth_mm: 20.0,
+            dowel_diameter_mm: 10.0,
+            dowel_depth_mm: 40.0,
         }
     }
 }
@@ -270,6 +302,7 @@ impl Config {
             &self.tolerance,
             &self.fabrication,
         );
+        let e = &self.machine.envelope_mm;
         let n = |v: usize| Some(v as f64);
         vec![
             ("layout.rows", l.rows.map(|v| v as f64)),
@@ -305,6 +338,13 @@ impl Config {
             ("fabrication.mold_margin_mm", Some(f.mold_margin_mm)),
             ("fabrication.blank_margin_mm", Some(f.blank_margin_mm)),
             ("fabrication.base_thickness_mm", Some(f.base_thickness_mm)),
+            ("fabrication.pin_diameter_mm", Some(f.pin_diameter_mm)),
+            ("fabrication.pin_depth_mm", Some(f.pin_depth_mm)),
+            ("fabrication.dowel_diameter_mm", Some(f.dowel_diameter_mm)),
+            ("fabrication.dowel_depth_mm", Some(f.dowel_depth_mm)),
+            ("machine.envelope_mm[0]", Some(e[0])),
+            ("machine.envelope_mm[1]", Some(e[1])),
+            ("machine.envelope_mm[2]", Some(e[2])),
         ]
     }
 
@@ -773,6 +813,13 @@ pub const NUMERIC_RANGES: &[NumericRange] = &[
     range("fabrication.mold_margin_mm", 0.0, 1000.0, "mm"),
     range("fabrication.blank_margin_mm", 0.0, 1000.0, "mm"),
     range("fabrication.base_thickness_mm", 1.0, 1000.0, "mm"),
+    range("fabrication.pin_diameter_mm", 1.0, 100.0, "mm"),
+    range("fabrication.pin_depth_mm", 1.0, 500.0, "mm"),
+    range("fabrication.dowel_diameter_mm", 1.0, 100.0, "mm"),
+    range("fabrication.dowel_depth_mm", 1.0, 500.0, "mm"),
+    range("machine.envelope_mm[0]", 100.0, 1e5, "mm of X travel"),
+    range("machine.envelope_mm[1]", 100.0, 1e5, "mm of Y travel"),
+    range("machine.envelope_mm[2]", 10.0, 1e4, "mm of Z clearance"),
 ];
 
 const fn range(key: &'static str, min: f64, max: f64, hint: &'static str) -> NumericRange {
@@ -907,6 +954,8 @@ fn key_at(text: &str, offset: usize) -> Option<String> {
 fn key_span(text: &str, key: &str) -> Option<std::ops::Range<usize>> {
     let doc = toml::de::DeTable::parse(text).ok()?;
     let mut table = doc.get_ref();
+    // An array element (`machine.envelope_mm[2]`) is located at its array's key.
+    let key = key.split('[').next().unwrap_or(key);
     let parts: Vec<&str> = key.split('.').collect();
     for (n, part) in parts.iter().enumerate() {
         let (k, v) = table.iter().find(|(k, _)| k.get_ref() == part)?;
