@@ -107,19 +107,22 @@ impl Structure {
         let rcol = |k: usize| &rc[rc_ptr[k]..rc_ptr[k + 1]];
         // Greedy grouping of consecutive rows with a short lookahead. The
         // union's size is counted with a per-column stamp (the run's first
-        // row) instead of sorting it at every lookahead step.
-        let mut runs: Vec<(usize, usize, Vec<u32>)> = Vec::new();
+        // row) instead of sorting it at every lookahead step. A run ends
+        // where its widest row holds the whole union, so that row's sorted
+        // columns *are* the union: a run is (first row, end, that row), and
+        // no union is sorted or copied.
+        let mut runs: Vec<(u32, u32, u32)> = Vec::new();
         let mut stamp = vec![u32::MAX; n_free];
         let mut k = 0;
         while k < n_rows {
             let mark = k as u32;
-            let mut best = k;
+            let (mut best, mut best_row) = (k, k);
             let first = rcol(k);
             for &c in first {
                 stamp[c as usize] = mark;
             }
             let mut n_uni = first.len();
-            let mut widest = first.len();
+            let (mut widest, mut widest_row) = (first.len(), k);
             for e in k + 1..(k + GROUP_LOOKAHEAD).min(n_rows) {
                 let r = rcol(e);
                 for &c in r {
@@ -131,61 +134,94 @@ impl Structure {
                 if n_uni > GROUP_MAX_COLS {
                     break;
                 }
-                widest = widest.max(r.len());
+                if r.len() > widest {
+                    (widest, widest_row) = (r.len(), e);
+                }
                 if widest == n_uni {
-                    best = e;
+                    (best, best_row) = (e, widest_row);
                 }
             }
-            let mut u: Vec<u32> = rc[rc_ptr[k]..rc_ptr[best + 1]].to_vec();
-            u.sort_unstable();
-            u.dedup();
-            runs.push((k, best + 1, u));
+            runs.push((k as u32, (best + 1) as u32, best_row as u32));
             k = best + 1;
         }
         drop(stamp);
         // Runs whose columns all lie in an earlier group's union join that
         // group (e.g. a face's orthogonality rows join its isometry rows,
         // a vertex triple's plain-fairness rows its tangential ones): one
-        // dense block and one scatter instead of two.
-        // Per free column, the groups whose union holds it and its position
-        // in that union.
-        let mut hosts_of: Vec<Vec<(usize, usize)>> = vec![Vec::new(); n_free];
-        let mut members: Vec<Vec<usize>> = Vec::new(); // group → its runs
-        let mut unions: Vec<Vec<u32>> = Vec::new();
-        for (r, (_, _, u)) in runs.iter().enumerate() {
-            let host = u.first().and_then(|c| {
-                hosts_of[*c as usize]
-                    .iter()
-                    .map(|&(h, _)| h)
-                    .filter(|&h| unions[h].len() >= u.len() && is_subset(u, &unions[h]))
-                    .min_by_key(|&h| unions[h].len())
-            });
-            match host {
-                Some(h) => members[h].push(r),
-                None => {
-                    let g = unions.len();
-                    for (i, &c) in u.iter().enumerate() {
-                        hosts_of[c as usize].push((g, i));
+        // dense block and one scatter instead of two; the host is the
+        // smallest such union, the earliest group on a tie. A group's union
+        // is again one row's columns (`grp_urow`). The groups holding each
+        // column, with its position in their union, are kept as a list per
+        // column in flat arrays (newest first: `host_head`, `host_next`), so
+        // no `Vec` is allocated per column, run or group.
+        let mut grp_urow: Vec<u32> = Vec::new();
+        let mut run_grp: Vec<u32> = Vec::with_capacity(runs.len());
+        let mut host_head = vec![NONE; n_free];
+        let mut host_ent: Vec<(u32, u32, u32)> = Vec::new(); // (group, position, next)
+        for &(_, _, ur) in &runs {
+            let u = rcol(ur as usize);
+            let mut host: Option<(usize, u32)> = None; // (union size, group)
+            if let Some(&c0) = u.first() {
+                let mut e = host_head[c0 as usize];
+                while e != NONE {
+                    let (h, _, next) = host_ent[e as usize];
+                    let hu = rcol(grp_urow[h as usize] as usize);
+                    if hu.len() >= u.len()
+                        && host.is_none_or(|b| (hu.len(), h) < b)
+                        && is_subset(u, hu)
+                    {
+                        host = Some((hu.len(), h));
                     }
-                    unions.push(u.clone());
-                    members.push(vec![r]);
+                    e = next;
+                }
+            }
+            match host {
+                Some((_, h)) => run_grp.push(h),
+                None => {
+                    let g = grp_urow.len() as u32;
+                    for (i, &c) in u.iter().enumerate() {
+                        let e = host_ent.len() as u32;
+                        host_ent.push((g, i as u32, host_head[c as usize]));
+                        host_head[c as usize] = e;
+                    }
+                    grp_urow.push(ur);
+                    run_grp.push(g);
                 }
             }
         }
+        let n_groups = grp_urow.len();
+        // Each group's runs in run order (a counting sort of `run_grp`).
+        let mut member_ptr = vec![0usize; n_groups + 1];
+        for &g in &run_grp {
+            member_ptr[g as usize + 1] += 1;
+        }
+        for g in 0..n_groups {
+            member_ptr[g + 1] += member_ptr[g];
+        }
+        let mut next_member = member_ptr.clone();
+        let mut members = vec![0u32; runs.len()];
+        for (r, &g) in run_grp.iter().enumerate() {
+            members[next_member[g as usize]] = r as u32;
+            next_member[g as usize] += 1;
+        }
+        drop((run_grp, next_member));
         let mut grp_rows: Vec<u32> = Vec::with_capacity(n_rows);
-        let mut grp_row = vec![0];
-        let mut grp_col = vec![0];
+        let mut grp_row = Vec::with_capacity(n_groups + 1);
+        let mut grp_col = Vec::with_capacity(n_groups + 1);
+        grp_row.push(0);
+        grp_col.push(0);
         let mut union_col: Vec<u32> = Vec::new();
         let mut ent_local = vec![NONE; rows.cols.len()];
         // Position of each column in the current group's union.
         let mut local = vec![NONE; n_free];
-        for (u, runs_of) in unions.iter().zip(&members) {
+        for (g, &ur) in grp_urow.iter().enumerate() {
+            let u = rcol(ur as usize);
             for (i, &c) in u.iter().enumerate() {
                 local[c as usize] = i as u32;
             }
-            for &r in runs_of {
-                let (r0, r1, _) = runs[r];
-                for row in r0..r1 {
+            for &r in &members[member_ptr[g]..member_ptr[g + 1]] {
+                let (r0, r1, _) = runs[r as usize];
+                for row in r0 as usize..r1 as usize {
                     grp_rows.push(row as u32);
                     for e in rows.ptr[row]..rows.ptr[row + 1] {
                         let c = reduced[rows.cols[e]];
@@ -199,11 +235,35 @@ impl Structure {
             union_col.extend_from_slice(u);
             grp_col.push(union_col.len());
         }
-        drop((rc, rc_ptr, local));
-        let n_groups = grp_row.len() - 1;
+        // The groups holding each column in group order, flattened.
+        let mut host_ptr = vec![0usize; n_free + 1];
+        for c in 0..n_free {
+            let mut n = 0;
+            let mut e = host_head[c];
+            while e != NONE {
+                n += 1;
+                e = host_ent[e as usize].2;
+            }
+            host_ptr[c + 1] = host_ptr[c] + n;
+        }
+        let mut hosts = vec![(0u32, 0u32); host_ent.len()];
+        for c in 0..n_free {
+            // The list is newest first: fill from the end.
+            let mut at = host_ptr[c + 1];
+            let mut e = host_head[c];
+            while e != NONE {
+                let (g, i, next) = host_ent[e as usize];
+                at -= 1;
+                hosts[at] = (g, i);
+                e = next;
+            }
+        }
+        drop((
+            rc, rc_ptr, local, host_head, host_ent, members, member_ptr, runs, grp_urow,
+        ));
 
         // Lower-triangle pattern, plus the whole diagonal (damping), column
-        // by column from the groups holding each column (`hosts_of`): a
+        // by column from the groups holding each column (`hosts`): a
         // stamp per row keeps each entry once, so only distinct rows are
         // sorted. Then each group pair's slot is read off the column's
         // positions, with no search.
@@ -229,7 +289,8 @@ impl Structure {
             list.clear();
             list.push(q as u32);
             stamp[q] = q as u32;
-            for &(g, pq) in &hosts_of[q] {
+            for &(g, pq) in &hosts[host_ptr[q]..host_ptr[q + 1]] {
+                let (g, pq) = (g as usize, pq as usize);
                 let u = &union_col[grp_col[g]..grp_col[g + 1]];
                 for (p, &a) in u.iter().enumerate().skip(pq) {
                     // u is sorted: a ≥ q. A stamped row is kept (the
@@ -257,7 +318,8 @@ impl Structure {
             col_ptr.push(row_idx.len() as u32);
             // Slot of pair (p, pq) of group g: `grp_slot[g] + p(p+1)/2 + pq`;
             // kept ones now get their position in the column.
-            for &(g, pq) in &hosts_of[q] {
+            for &(g, pq) in &hosts[host_ptr[q]..host_ptr[q + 1]] {
+                let (g, pq) = (g as usize, pq as usize);
                 let n_u = grp_col[g + 1] - grp_col[g];
                 for p in pq..n_u {
                     let slot = &mut slots[grp_slot[g] + p * (p + 1) / 2 + pq];
@@ -267,7 +329,7 @@ impl Structure {
                 }
             }
         }
-        drop((stamp, pos, list, hosts_of));
+        drop((stamp, pos, list, hosts, host_ptr));
         let diag_slot: Vec<usize> = (0..n_free).map(|c| col_ptr[c] as usize).collect();
         // Decoupled pairs, numbered in group order: both diagonal slots.
         let mut decoupled = Vec::new();
