@@ -79,13 +79,19 @@ impl Solver {
     /// Evaluate all terms at `x` into one of the buffers; returns the
     /// weighted energy and per-term energies, and sets the row weights.
     fn evaluate(&mut self, terms: &[Weighted], x: &[f64], into: Buffer) -> Eval {
+        // The same terms give the current linearization's rows again: a
+        // trial buffer's first fill takes that room at once instead of
+        // doubling its way there (copies, and fresh pages, on a cold call).
+        let (n_rows, n_entries) = (self.rows.len(), self.rows.entries());
         let out = match into {
             Buffer::Current => &mut self.rows,
             Buffer::Trial => &mut self.trial,
             Buffer::TrialResiduals => &mut self.trial_res,
         };
         out.clear();
+        out.reserve(n_rows, n_entries);
         self.row_w.clear();
+        self.row_w.reserve(n_rows);
         let mut energy = 0.0;
         let mut per = Vec::with_capacity(terms.len());
         for t in terms {

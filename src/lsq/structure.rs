@@ -280,6 +280,7 @@ impl Structure {
         let mut stamp = vec![NONE; n_free];
         let mut pos = vec![0u32; n_free];
         let mut list: Vec<u32> = Vec::new();
+        let mut decoupled: Vec<(u32, u32)> = Vec::new();
         let cells = layout.cells(full);
         let keeps = |a: usize, q: usize| match &cells {
             Some(c) => cells_keep(c[a], c[q]),
@@ -317,37 +318,27 @@ impl Structure {
             row_idx.extend_from_slice(&list);
             col_ptr.push(row_idx.len() as u32);
             // Slot of pair (p, pq) of group g: `grp_slot[g] + p(p+1)/2 + pq`;
-            // kept ones now get their position in the column.
+            // kept ones now get their position in the column, decoupled
+            // ones an entry of `decoupled` (their columns for now).
             for &(g, pq) in &hosts[host_ptr[q]..host_ptr[q + 1]] {
                 let (g, pq) = (g as usize, pq as usize);
-                let n_u = grp_col[g + 1] - grp_col[g];
-                for p in pq..n_u {
+                let u = &union_col[grp_col[g]..grp_col[g + 1]];
+                for (p, &a) in u.iter().enumerate().skip(pq) {
                     let slot = &mut slots[grp_slot[g] + p * (p + 1) / 2 + pq];
                     if *slot != NONE {
                         *slot = pos[*slot as usize];
+                    } else {
+                        *slot = DECOUPLED | decoupled.len() as u32;
+                        decoupled.push((a, q as u32));
                     }
                 }
             }
         }
         drop((stamp, pos, list, hosts, host_ptr));
         let diag_slot: Vec<usize> = (0..n_free).map(|c| col_ptr[c] as usize).collect();
-        // Decoupled pairs, numbered in group order: both diagonal slots.
-        let mut decoupled = Vec::new();
-        for g in 0..n_groups {
-            let u = &union_col[grp_col[g]..grp_col[g + 1]];
-            let mut slot = grp_slot[g];
-            for p in 0..u.len() {
-                for &q in &u[..=p] {
-                    if slots[slot] == NONE {
-                        slots[slot] = DECOUPLED | decoupled.len() as u32;
-                        decoupled.push((
-                            diag_slot[u[p] as usize] as u32,
-                            diag_slot[q as usize] as u32,
-                        ));
-                    }
-                    slot += 1;
-                }
-            }
+        // A decoupled pair's two diagonal slots, now that every column is laid out.
+        for d in &mut decoupled {
+            *d = (col_ptr[d.0 as usize], col_ptr[d.1 as usize]);
         }
         let ent_col = rows.cols.iter().map(|&c| reduced[c]).collect();
         Ok(Structure {

@@ -61,6 +61,17 @@ impl Rows {
         self.ptr.push(0);
     }
 
+    /// Room for `rows` rows and `entries` Jacobian entries beyond the
+    /// current ones.
+    pub(crate) fn reserve(&mut self, rows: usize, entries: usize) {
+        self.res.reserve(rows);
+        if !self.no_jacobian {
+            self.ptr.reserve(rows);
+            self.cols.reserve(entries);
+            self.vals.reserve(entries);
+        }
+    }
+
     /// Append one residual with its Jacobian entries `(variable, ∂r/∂x)`.
     /// A variable may appear more than once in a row; entries are summed.
     #[inline]
