@@ -151,9 +151,9 @@ impl Structure {
         // dense block and one scatter instead of two; the host is the
         // smallest such union, the earliest group on a tie. A group's union
         // is again one row's columns (`grp_urow`). The groups holding each
-        // column, with its position in their union, are kept as a list per
-        // column in flat arrays (newest first: `host_head`, `host_next`), so
-        // no `Vec` is allocated per column, run or group.
+        // column, with its position in their union, are a linked list per
+        // column in flat arrays (newest first: `host_head` and the links in
+        // `host_ent`), so no `Vec` is allocated per column, run or group.
         let mut grp_urow: Vec<u32> = Vec::new();
         let mut run_grp: Vec<u32> = Vec::with_capacity(runs.len());
         let mut host_head = vec![NONE; n_free];
