@@ -8,6 +8,8 @@
 //! pseudosphere by a safeguarded 1-D Newton solve on its meridian) — the
 //! `y*`, `n*` of the paper's tangent-plane distance (8).
 
+pub mod common_piece;
+pub mod hyperbolic;
 pub mod plane;
 pub mod pseudosphere;
 pub mod sphere;

@@ -3,32 +3,35 @@
 //! "construction of molds").
 //!
 //! In: the mold's kind and size (model units), the on-mold panels `M'` of
-//! its panels with their placed molds, the `[fabrication]` sizes and the
-//! millimetres per model unit. Out: a [`MoldSolid`] (mm) and, per panel, the
-//! rigid map from model coordinates to the solid's STL coordinates, so trim
-//! lines and layout outlines can be drawn on the solid.
+//! its panels with their placed molds — already moved onto the mold's common
+//! piece ([`crate::pipeline::pieces`]): in canonical coordinates the sphere
+//! panels are centred on the pole `+z`, long axes along `x`, the
+//! pseudosphere panels centred on one point of the upper nappe — the
+//! `[fabrication]` sizes and the millimetres per model unit. Out: a
+//! [`MoldSolid`] (mm) and, per panel, the rigid map from model coordinates to
+//! the solid's STL coordinates, so trim lines and setup sheets can be drawn
+//! on the solid.
 //!
-//! Both molds are homogeneous along their symmetries, so every panel is first
-//! moved by a symmetry of its mold to a common position:
-//! - sphere: rotated about the centre so that the panel's mean direction is
-//!   the cap's pole; one convex cap (the panel on the outside) whose
-//!   half-angle is the largest panel's angular radius plus the margin;
-//! - pseudosphere: panels of the lower nappe (`y < 0`) are first turned by
-//!   the half-turn about the `x` axis (`(x,y,z) ↦ (x,−y,−z)`, a proper motion
-//!   mapping the pseudosphere onto itself, so panels keep their handedness),
-//!   then rotated about the axis to the common meridian `φ = 0`; the mold is
-//!   the band `t ∈ [t0, t1]`, `|φ| ≤ w` they need, grown by the margin along
-//!   the meridian (arc length `a ln cosh t`) and the parallel, the panel on
-//!   the outside (away from the axis).
+//! - sphere: the cap over the rectangle (seen from above) that covers the
+//!   union of the panels plus `fabrication.mold_margin_mm`, a height field
+//!   sampled finely enough for the faceting tolerance;
+//! - pseudosphere: the band `t ∈ [t0, t1]`, `|φ| ≤ w` covering the piece,
+//!   grown by the margin along the meridian (arc length `a ln cosh t`) and
+//!   the parallel, the panel on the outside (away from the axis). A panel
+//!   still on the lower nappe (`y < 0`: one the pieces stage could not move)
+//!   is turned by the half-turn about the `x` axis (`(x,y,z) ↦ (x,−y,−z)`, a
+//!   proper motion mapping the pseudosphere onto itself).
 //!
 //! The milled surface is offset by half the panel thickness away from the
 //! panel, so the panel's mid-surface lies on the mold surface.
 
-use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 use crate::config::Fabrication;
 use crate::error::{Error, Result};
-use crate::fabricate::mold_stl::{pseudosphere_mold, sphere_mold, CapSize, MoldSolid, PanelSide};
+use crate::fabricate::mold_stl::{
+    height_field_mold, pseudosphere_mold, Footprint, MoldSolid, PanelSide, DEFAULT_MAX_SAG_MM,
+};
 use crate::mesh::Grid;
 use crate::molds::{Mold, PlacedMold};
 use crate::Vec3;
@@ -83,8 +86,11 @@ pub fn build(
     }
 }
 
-fn mean(pts: &[Vec3]) -> Vec3 {
-    pts.iter().sum::<Vec3>() / pts.len().max(1) as f64
+/// The lowest meridian parameter at which the milled offset surface of a
+/// pseudosphere of scale `a_mm` (offset `offset_mm`) still exists: it folds
+/// where the meridian's radius of curvature `a sinh t` falls to the offset.
+pub fn rim_floor(a_mm: f64, offset_mm: f64) -> f64 {
+    (2.0 * offset_mm / a_mm).asinh().max(1e-3)
 }
 
 fn sphere(
@@ -94,25 +100,6 @@ fn sphere(
     offset: f64,
     mm: f64,
 ) -> Result<BuiltMold> {
-    let mut aligns = Vec::with_capacity(canon.len());
-    let mut half_angle = 0.0f64;
-    for (_, pts) in canon {
-        let c = mean(pts);
-        let c = if c.norm() > 0.0 {
-            c.normalize()
-        } else {
-            Vec3::z()
-        };
-        let align = UnitQuaternion::rotation_between(&c, &Vec3::z()).unwrap_or_else(|| {
-            // c = −z: any half-turn about a horizontal axis.
-            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
-        });
-        for p in pts {
-            let d = p.normalize();
-            half_angle = half_angle.max(d.dot(&c).clamp(-1.0, 1.0).acos());
-        }
-        aligns.push(align);
-    }
     let r_mm = radius * mm;
     if offset >= r_mm {
         return Err(Error::input(
@@ -126,30 +113,76 @@ fn sphere(
             ),
         ));
     }
-    let panels_angle = half_angle;
-    half_angle += fab.mold_margin_mm / r_mm;
-    if half_angle >= std::f64::consts::FRAC_PI_2 {
+    // The panels' footprint seen from above (mm), grown by the margin.
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for (_, pts) in canon {
+        for p in pts {
+            if p.z <= 0.0 {
+                return Err(Error::Numerical(
+                    "a sphere panel was not moved onto its mold's cap".into(),
+                ));
+            }
+            x0 = x0.min(p.x * mm);
+            x1 = x1.max(p.x * mm);
+            y0 = y0.min(p.y * mm);
+            y1 = y1.max(p.y * mm);
+        }
+    }
+    let m = fab.mold_margin_mm;
+    let (x0, x1, y0, y1) = (x0 - m, x1 + m, y0 - m, y1 + m);
+    let rm = r_mm - offset;
+    let reach = [(x0, y0), (x0, y1), (x1, y0), (x1, y1)]
+        .iter()
+        .map(|(x, y)| x.hypot(*y))
+        .fold(0.0f64, f64::max);
+    // The cap's corners must stay short of the equator, with a slope a mill can cut.
+    let max_tilt = 80f64.to_radians();
+    if !(reach < rm * max_tilt.sin()) {
         return Err(Error::input(
             "mold",
             format!(
-                "its panels reach {:.1}° from the cap's pole and fabrication.mold_margin_mm = {} mm adds {:.1}° \
-                 on a sphere of radius {:.1} mm: a cap past the equator cannot be milled from above; \
+                "its panels with fabrication.mold_margin_mm = {m} mm cover a {:.0} × {:.0} mm rectangle whose \
+                 corners lie {:.1}° from the pole of a sphere of radius {:.1} mm (at most {:.0}° can be milled from above); \
                  lower fabrication.mold_margin_mm or use smaller panels (more layout.rows and layout.cols)",
-                panels_angle.to_degrees(),
-                fab.mold_margin_mm,
-                (fab.mold_margin_mm / r_mm).to_degrees(),
-                r_mm
+                x1 - x0,
+                y1 - y0,
+                (reach / rm).min(1.0).asin().to_degrees(),
+                rm,
+                max_tilt.to_degrees()
             ),
         ));
     }
-    let solid = sphere_mold(
-        r_mm,
-        CapSize::HalfAngle(half_angle),
-        offset,
-        true,
-        fab.base_thickness_mm,
+    let z_low = (rm * rm - reach * reach).sqrt();
+    // Chord sag ρΔ²/8 within a quarter of the tolerance along the surface;
+    // a step seen from above is longer on the surface by 1/cos(tilt).
+    let spacing = (2.0 * DEFAULT_MAX_SAG_MM * rm).sqrt() * (z_low / rm);
+    let base = fab.base_thickness_mm;
+    let solid = height_field_mold(
+        &Footprint::Rect {
+            x: (x0, x1),
+            y: (y0, y1),
+        },
+        spacing,
+        |x, y| (rm * rm - x * x - y * y).sqrt() - z_low + base,
     )
     .map_err(size_hint)?;
+    let top_vertices = solid.vertices.len() / 2;
+    let cols = ((x1 - x0) / spacing).ceil().max(1.0) as usize + 1;
+    let solid = MoldSolid {
+        top_vertices,
+        resolution: (top_vertices / cols, cols),
+        solid,
+        placement: Isometry3::from_parts(
+            Translation3::new(0.0, 0.0, base - z_low),
+            UnitQuaternion::identity(),
+        ),
+    };
+    let aligns = vec![UnitQuaternion::identity(); canon.len()];
     Ok(finish(solid, canon, aligns, mm))
 }
 
@@ -164,15 +197,12 @@ fn pseudosphere(
     let mut aligns = Vec::with_capacity(canon.len());
     let (mut tmin, mut tmax, mut wmax) = (f64::INFINITY, 0.0f64, 0.0f64);
     for (_, pts) in canon {
-        let c = mean(pts);
-        let flip = if c.y < 0.0 {
+        let c = pts.iter().sum::<Vec3>();
+        let align = if c.y < 0.0 {
             half_turn
         } else {
             UnitQuaternion::identity()
         };
-        let fc = flip * c;
-        let about = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), fc.z.atan2(fc.x));
-        let align = about * flip;
         for p in pts {
             let q = align * p;
             let r = (q.x * q.x + q.z * q.z).sqrt();
@@ -190,7 +220,7 @@ fn pseudosphere(
     let from_arc = |s: f64| s.max(0.0).exp().acosh();
     // The milled offset surface folds where the meridian's radius of
     // curvature a·sinh t falls to the offset: stay clear of the rim.
-    let t_floor = (2.0 * offset / a_mm).asinh().max(1e-3);
+    let t_floor = rim_floor(a_mm, offset);
     let t0 = from_arc(arc(tmin) - m / a_mm).max(t_floor);
     let t1 = from_arc(arc(tmax) + m / a_mm);
     // The parallel's radius a·sech t is smallest at t1.

@@ -42,6 +42,7 @@ use crate::pipeline::design_surface::DesignQuery;
 use crate::pipeline::manifest::{write_manifest, RunRecord};
 use crate::pipeline::mold_solids::{self, BuiltMold, ModelToSolid};
 use crate::pipeline::output::{OutputDir, MARKER};
+use crate::pipeline::pieces;
 use crate::pipeline::progress::Progress;
 use crate::pipeline::unroll::unroll_on_plane;
 use crate::registration::global::fit_plane;
@@ -179,10 +180,6 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
         registered.iter().map(|r| r.placing.as_secs_f64()).sum(),
     ));
     details.push((
-        "flattening_sum".into(),
-        registered.iter().map(|r| r.flattening.as_secs_f64()).sum(),
-    ));
-    details.push((
         "registration_closest_point_sum".into(),
         sum(&|f| f.timing.closest.as_secs_f64()),
     ));
@@ -211,6 +208,35 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
             warnings.push(format!("panel {}: registration failed: {e}", p.id));
         }
     }
+
+    let t = Instant::now();
+    let mut registered = registered;
+    {
+        let fits: Vec<&PanelFit> = registered.iter().map(|r| &r.fit).collect();
+        let ok: Vec<bool> = registered.iter().map(|r| r.error.is_none()).collect();
+        let moved = pieces::onto_common_pieces(
+            &a,
+            &fits,
+            &ok,
+            &cfg.fabrication,
+            mm,
+            &cfg.registration_params(),
+        );
+        for ((r, m), p) in registered.iter_mut().zip(moved).zip(&a.panels) {
+            r.fit = m.fit;
+            if let Some(e) = m.error {
+                warnings.push(format!("panel {}: {e}", p.id));
+            }
+        }
+    }
+    timings.push(("common pieces".into(), t.elapsed()));
+    let t = Instant::now();
+    flatten_blanks(&a, &mut registered, mm);
+    timings.push(("blanks".into(), t.elapsed()));
+    details.push((
+        "flattening_sum".into(),
+        registered.iter().map(|r| r.flattening.as_secs_f64()).sum(),
+    ));
 
     let t = Instant::now();
     let solids = build_molds(cfg, &a, &molds, &registered, mm)?;
@@ -292,7 +318,6 @@ fn register_all(
     progress: Progress,
 ) -> Vec<Registered> {
     let params = cfg.registration_params();
-    let mm = cfg.mm_per_unit();
     let stage = progress.stage("registration", a.panels.len());
     let out = (0..a.panels.len())
         .into_par_iter()
@@ -345,21 +370,13 @@ fn register_all(
                     (p - f).dot(&n)
                 })
                 .collect();
-            // The blank of a curved panel: the least-distortion flattening
-            // of the on-mold panel (done here, in the same parallel pass).
-            let flat = (mold.kind() != MoldKind::Plane).then(|| {
-                FLATTENER
-                    .with_borrow_mut(|f| f.flatten(&fit.on_mold, &blank_flattening()))
-                    .map(|f| f.flat.map(|p| p * mm))
-                    .map_err(|e| e.to_string())
-            });
             let flattening = t_flat.elapsed();
             stage.inc();
             Registered {
                 fit,
                 deviation,
                 error,
-                flat,
+                flat: None,
                 placing,
                 flattening,
             }
@@ -367,6 +384,24 @@ fn register_all(
         .collect();
     stage.finish();
     out
+}
+
+/// The blank of every curved panel: the least-distortion flattening of its
+/// final on-mold panel (on the common piece), in parallel.
+fn flatten_blanks(a: &Analysis, registered: &mut [Registered], mm: f64) {
+    registered.par_iter_mut().enumerate().for_each(|(i, r)| {
+        if a.clustering.molds[a.clustering.panel_mold[i]].kind == MoldKind::Plane {
+            return;
+        }
+        let t = Instant::now();
+        r.flat = Some(
+            FLATTENER
+                .with_borrow_mut(|f| f.flatten(&r.fit.on_mold, &blank_flattening()))
+                .map(|f| f.flat.map(|p| p * mm))
+                .map_err(|e| e.to_string()),
+        );
+        r.flattening += t.elapsed();
+    });
 }
 
 /// The stand-in fit of a panel whose registration failed: the design panel

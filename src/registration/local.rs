@@ -453,7 +453,7 @@ impl Registrar {
             Layout::Fixed
         };
         let tol = p.delta_panel_max.map(|t| t / nz.scale);
-        let out = algorithm1(self, &m0, &mold_n, layout, &foot, tol, p)?;
+        let out = algorithm1(self, &m0, None, &mold_n, layout, &foot, tol, p)?;
         // Unmoved, the design side is the input exactly (no round trip).
         let m = match &out.m {
             Some(m) => m.map(|q| nz.inverse(q)),
@@ -472,6 +472,68 @@ impl Registrar {
         timing.total = t_all.elapsed();
         Ok(PanelFit {
             design: m,
+            on_mold: mp,
+            mold: *mold,
+            metrics,
+            energy: out.energy,
+            terms: out.terms,
+            timing,
+        })
+    }
+
+    /// Algorithm 1 with the design side `panel` fixed and `M'` starting
+    /// from `start`, an on-mold grid of the same size (e.g. a registered
+    /// panel carried by an isometry of its mold onto another part of it,
+    /// `docs/design.md`, "Registration"), instead of `v' ← v`. The same
+    /// engine and terms as [`Registrar::register_to`] in its fixed-design
+    /// layout; the start is already smooth, so fairness starts at its
+    /// floor (and so is dropped). The returned metrics' δ_panel is 0 (no
+    /// design surface is consulted): the caller keeps the one of the
+    /// registration `start` came from, whose design side this is.
+    pub fn refine_from(
+        &mut self,
+        panel: &Grid,
+        start: &Grid,
+        mold: &PlacedMold,
+        p: &RegistrationParams,
+    ) -> Result<PanelFit> {
+        let t_all = Instant::now();
+        check_params(p)?;
+        check_panel(panel)?;
+        check_panel(start)?;
+        if (start.rows, start.cols) != (panel.rows, panel.cols) {
+            return Err(Error::Usage(format!(
+                "the start of M' is a {}x{} grid, the panel {}x{}",
+                start.rows, start.cols, panel.rows, panel.cols
+            )));
+        }
+        let p = RegistrationParams {
+            move_panel: false,
+            lambda_fair: p.fair_floor,
+            ..p.clone()
+        };
+        let nz = panel.normalization();
+        let m0 = panel.normalized(&nz);
+        let s0 = start.normalized(&nz);
+        let mold_n = mold.normalized(&nz);
+        let none = |q: &Vec3| (*q, Vec3::z());
+        let out = algorithm1(
+            self,
+            &m0,
+            Some(&s0),
+            &mold_n,
+            Layout::Fixed,
+            &none,
+            None,
+            &p,
+        )?;
+        let mp = out.mp.map(|q| nz.inverse(q));
+        let zero = |_: usize, _: &Vec3| 0.0;
+        let metrics = fit_metrics(panel, &mp, mold, &zero, out.iterations, out.converged);
+        let mut timing = out.timing;
+        timing.total = t_all.elapsed();
+        Ok(PanelFit {
+            design: panel.clone(),
             on_mold: mp,
             mold: *mold,
             metrics,
@@ -547,7 +609,7 @@ impl Registrar {
         let k0 = k_start.abs() * nz.scale * nz.scale;
         let mold_n = place(&m0, &pc, &Mold::with_curvature(kind, k0));
         let none = |q: &Vec3| (*q, Vec3::z());
-        let out = algorithm1(self, &m0, &mold_n, Layout::Scale, &none, None, p)?;
+        let out = algorithm1(self, &m0, None, &mold_n, Layout::Scale, &none, None, p)?;
         let s = out.mold_scale;
         if !(s.is_finite() && s > 0.0) {
             return Err(Error::Numerical(format!(
@@ -690,7 +752,8 @@ fn at_or_below(a: f64, b: f64) -> bool {
 /// phase is below this (units of the panel diagonal).
 const RELEASE_STEP: f64 = 1e-5;
 
-/// Algorithm 1 on a normalized panel `m0` (also the start of `M'`, "v' ← v").
+/// Algorithm 1 on a normalized panel `m0`, `M'` starting from `start`
+/// (normalized, same grid size) or from `m0` itself ("v' ← v").
 ///
 /// `layout` is `Fixed`, `Scale`, or `MovePanel`; with `MovePanel` the design
 /// side is held fixed (the `Fixed` layout) until that registration has
@@ -706,6 +769,7 @@ const RELEASE_STEP: f64 = 1e-5;
 fn algorithm1(
     registrar: &mut Registrar,
     m0: &Grid,
+    start: Option<&Grid>,
     mold: &PlacedMold,
     layout: Layout,
     panel_foot: &dyn Fn(&Vec3) -> (Vec3, Vec3),
@@ -721,7 +785,7 @@ fn algorithm1(
     // x = [M'], [M' | h] or [M' | s]: M' at 0, the second block at 3n.
     // The M-terms see the full vector [M' | M] through `AlongNormals`.
     let off_m = 3 * n;
-    let mut x = m0.to_flat();
+    let mut x = start.unwrap_or(m0).to_flat();
     if layout == Layout::Scale {
         x.push(1.0);
     }
