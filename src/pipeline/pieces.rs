@@ -92,63 +92,31 @@ pub fn onto_common_pieces(
     let mut plans: Vec<Plan> = (0..fits.len()).map(|_| Plan::Keep).collect();
     for cluster in &a.clustering.molds {
         let members: Vec<usize> = cluster.panels.iter().copied().filter(|&i| ok[i]).collect();
-        if members.is_empty() {
-            continue;
-        }
-        let canonical = |i: usize| fits[i].on_mold.map(|p| fits[i].mold.to_canonical(p));
-        match cluster.kind {
-            MoldKind::Plane => {}
-            MoldKind::Sphere => {
-                let grids: Vec<Grid> = members.iter().map(|&i| canonical(i)).collect();
-                for (&i, r) in members.iter().zip(sphere_moves(&grids)) {
-                    plans[i] = Plan::Sphere(r);
-                }
-            }
-            MoldKind::Pseudosphere => {
-                let scale = fits[members[0]].mold.mold.size();
-                let upper: Vec<(bool, Grid)> = members
-                    .iter()
-                    .map(|&i| {
-                        let g = canonical(i);
-                        if g.centre().y < 0.0 {
-                            let h = half_turn();
-                            (true, g.map(|p| h * p))
-                        } else {
-                            (false, g)
-                        }
-                    })
-                    .collect();
-                let grids: Vec<Grid> = upper.iter().map(|(_, g)| g.clone()).collect();
-                let a_mm = scale * mm;
-                let clearance = PieceClearance::for_solid(
-                    scale,
-                    fab.mold_margin_mm / mm,
-                    rim_floor(a_mm, 0.5 * fab.panel_thickness_mm),
-                );
-                match pseudosphere_moves(scale, &grids, clearance) {
-                    Ok(mv) => {
-                        for (k, ((&i, (flip, g)), m)) in
-                            members.iter().zip(upper).zip(&mv.moves).enumerate()
-                        {
-                            plans[i] = Plan::Pseudosphere {
-                                scale,
-                                flip,
-                                canonical: g,
-                                mobius: *m,
-                                x_ref: mv.x_refs[k],
-                            };
-                        }
-                    }
-                    Err(e) => {
-                        for &i in &members {
-                            plans[i] =
-                                Plan::Fail(format!("mold {}: no common piece: {e}", cluster.id));
-                        }
-                    }
-                }
-            }
+        let of_mold: Vec<&PanelFit> = members.iter().map(|&i| fits[i]).collect();
+        for (&i, plan) in
+            members
+                .iter()
+                .zip(plan_mold(cluster.kind, &cluster.id, &of_mold, fab, mm))
+        {
+            plans[i] = plan;
         }
     }
+    run_plans(fits, plans, params)
+}
+
+/// The panels `fits` of one mold of kind `kind` onto its common piece:
+/// [`onto_common_pieces`] for a single mold.
+pub fn onto_piece(
+    kind: MoldKind,
+    fits: &[&PanelFit],
+    fab: &Fabrication,
+    mm: f64,
+    params: &RegistrationParams,
+) -> Vec<Moved> {
+    run_plans(fits, plan_mold(kind, "", fits, fab, mm), params)
+}
+
+fn run_plans(fits: &[&PanelFit], plans: Vec<Plan>, params: &RegistrationParams) -> Vec<Moved> {
     plans
         .into_par_iter()
         .enumerate()
@@ -162,6 +130,66 @@ pub fn onto_common_pieces(
             }
         })
         .collect()
+}
+
+/// The move of every panel of one mold: the piece is chosen from all of them.
+fn plan_mold(
+    kind: MoldKind,
+    id: &str,
+    fits: &[&PanelFit],
+    fab: &Fabrication,
+    mm: f64,
+) -> Vec<Plan> {
+    if fits.is_empty() {
+        return Vec::new();
+    }
+    let canonical = |f: &PanelFit| f.on_mold.map(|p| f.mold.to_canonical(p));
+    match kind {
+        MoldKind::Plane => fits.iter().map(|_| Plan::Keep).collect(),
+        MoldKind::Sphere => {
+            let grids: Vec<Grid> = fits.iter().map(|f| canonical(f)).collect();
+            sphere_moves(&grids).into_iter().map(Plan::Sphere).collect()
+        }
+        MoldKind::Pseudosphere => {
+            let scale = fits[0].mold.mold.size();
+            let upper: Vec<(bool, Grid)> = fits
+                .iter()
+                .map(|f| {
+                    let g = canonical(f);
+                    if g.centre().y < 0.0 {
+                        let h = half_turn();
+                        (true, g.map(|p| h * p))
+                    } else {
+                        (false, g)
+                    }
+                })
+                .collect();
+            let grids: Vec<Grid> = upper.iter().map(|(_, g)| g.clone()).collect();
+            let clearance = PieceClearance::for_solid(
+                scale,
+                fab.mold_margin_mm / mm,
+                rim_floor(scale * mm, 0.5 * fab.panel_thickness_mm),
+            );
+            match pseudosphere_moves(scale, &grids, clearance) {
+                Ok(mv) => upper
+                    .into_iter()
+                    .zip(mv.moves)
+                    .zip(mv.x_refs)
+                    .map(|(((flip, canonical), mobius), x_ref)| Plan::Pseudosphere {
+                        scale,
+                        flip,
+                        canonical,
+                        mobius,
+                        x_ref,
+                    })
+                    .collect(),
+                Err(e) => fits
+                    .iter()
+                    .map(|_| Plan::Fail(format!("mold {id}: no common piece: {e}")))
+                    .collect(),
+            }
+        }
+    }
 }
 
 /// The fit kept, marked failing.
