@@ -300,6 +300,67 @@ fn every_shipped_sample_runs_end_to_end() {
     }
 }
 
+/// The bounding box of an STL file (mm).
+fn stl_box(path: &Path) -> [f64; 3] {
+    let mut f = std::fs::File::open(path).unwrap();
+    let mesh = stl_io::read_stl(&mut f).unwrap();
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for v in &mesh.vertices {
+        for d in 0..3 {
+            lo[d] = lo[d].min(v[d] as f64);
+            hi[d] = hi[d].max(v[d] as f64);
+        }
+    }
+    [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]]
+}
+
+/// Every panel of a mold sits on one compact piece of it
+/// (`docs/design.md`, "Molds"): on the wave roof each pseudosphere mold's
+/// stock (its solid's bounding box) is at most 1.5× the largest sphere
+/// mold's. Before the common pieces N1 was a 63.8 m band (620 m³).
+#[test]
+fn wave_roof_molds_are_compact_pieces() {
+    let r = sample("wave-roof");
+    let rep = r.report();
+    let mut stock: Vec<(String, String, [f64; 3], f64)> = Vec::new();
+    for m in arr(&rep, "molds") {
+        if m["kind"] == "plane" {
+            continue;
+        }
+        let id = m["id"].as_str().unwrap().to_string();
+        let size = stl_box(&r.path(&format!("molds/{id}.stl")));
+        let m3 = size.iter().product::<f64>() * 1e-9;
+        eprintln!(
+            "{id}: {:.0} × {:.0} × {:.0} mm, {m3:.3} m³",
+            size[0], size[1], size[2]
+        );
+        stock.push((id, m["kind"].as_str().unwrap().to_string(), size, m3));
+    }
+    let sphere_max = stock
+        .iter()
+        .filter(|s| s.1 == "sphere")
+        .map(|s| s.3)
+        .fold(0.0f64, f64::max);
+    assert!(sphere_max > 0.0);
+    let mut negative = 0;
+    for (id, kind, size, m3) in &stock {
+        if kind == "pseudosphere" {
+            negative += 1;
+            assert!(
+                *m3 <= 1.5 * sphere_max,
+                "{id}: {m3:.3} m³ > 1.5 × {sphere_max:.3} m³ (largest sphere mold)"
+            );
+        }
+        // Panels are ~2 × 2 m in plan: no piece much longer (measured ≤ 2.6 m).
+        assert!(size[0].max(size[1]) < 3000.0, "{id}: {size:?} mm");
+    }
+    assert_eq!(negative, 5);
+    let s = &rep["summary"];
+    assert_eq!(s["failed"], 0);
+    assert!(num(s, "l_err") <= 1.2e-5, "{s}");
+    assert!(num(s, "delta_mold_avg_rel") <= 1e-9, "{s}");
+}
+
 #[test]
 fn dome_gets_sphere_molds_only() {
     let rep = sample("dome").report();

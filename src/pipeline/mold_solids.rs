@@ -142,7 +142,7 @@ fn sphere(
         .fold(0.0f64, f64::max);
     // The cap's corners must stay short of the equator, with a slope a mill can cut.
     let max_tilt = 80f64.to_radians();
-    if !(reach < rm * max_tilt.sin()) {
+    if reach.is_nan() || reach >= rm * max_tilt.sin() {
         return Err(Error::input(
             "mold",
             format!(
