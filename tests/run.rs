@@ -249,15 +249,16 @@ fn check_outputs(name: &str, r: &Run) {
 const SAMPLE_BOUNDS: [(&str, f64, f64, f64, f64); 6] = [
     // measured: L-err 9.053e-6, δ_mold,avg 4.711e-11, δ_panel,max 2.425e-5, kink 0.376°
     ("dome", 1.4e-5, 1e-10, 3.7e-5, 0.57),
-    // measured: 2.126e-5, 8.946e-11, 9.024e-5, 0.516°
+    // measured: 2.126e-5, 8.667e-11, 9.024e-5, 0.516°
     ("hypar", 3.2e-5, 1.8e-10, 1.4e-4, 0.78),
     // measured: 3.219e-14, 2.786e-17, 1.803e-15, 0.484° (flat molds: exact unrollings)
     ("vault", 6.5e-14, 5.6e-17, 3.6e-15, 0.73),
     // measured: 1.876e-6, 1.052e-12, 9.925e-16, 0.554°
     ("sphere-piece", 2.9e-6, 2.1e-12, 2e-15, 0.84),
-    // measured: 7.633e-6, 2.070e-12, 5.240e-7, 1.049°
+    // measured: 8.808e-6, 3.562e-12, 5.240e-7, 1.049° (on the common piece;
+    // 7.633e-6, 2.070e-12 on each panel's own placement)
     ("pseudosphere-piece", 1.2e-5, 4.2e-12, 7.9e-7, 1.58),
-    // measured: 5.665e-6, 5.913e-12, 2.820e-5, 0.234°
+    // measured: 5.665e-6, 5.597e-12, 2.820e-5, 0.234° (on the common pieces)
     ("wave-roof", 8.5e-6, 1.2e-11, 4.3e-5, 0.35),
 ];
 

@@ -15,7 +15,9 @@
 //! longer of its grid's two middle lines, in the tangent plane there) along
 //! one common direction (the parallel of the pseudosphere, `x` on the
 //! sphere), first vertex to last along `+X`. The union of the footprints is
-//! then about the largest panel's.
+//! then about the largest panel's. On the pseudosphere a quarter-turn does
+//! not keep a panel's extent in `t` and `φ` (the band's rectangle), so the
+//! mold's panels all go along the meridian instead when that band is smaller.
 //!
 //! The pseudosphere piece is centred where `sinh t = 1`: there both
 //! principal curvatures have magnitude `1/a`, the piece is the most nearly
@@ -130,38 +132,73 @@ fn chart_of(scale: f64, g: &Grid) -> (f64, Vec<ChartPoint>) {
 /// Per pseudosphere panel (canonical coordinates of the upper nappe; turn
 /// lower-nappe panels by the half-turn `(x,y,z) ↦ (x,−y,−z)` first) its move
 /// onto the common piece: centre to [`default_piece_centre`], long axis
-/// along the parallel (see module docs), then all raised together if a
-/// panel would come within `clearance` of the rim. Refuses a piece that
-/// wraps around the axis.
+/// along the parallel (see module docs) — or all along the meridian when
+/// that band is smaller — then all raised together if a panel would come
+/// within `clearance` of the rim. Refuses a piece that wraps around the axis.
 pub fn pseudosphere_moves(
     scale: f64,
     panels: &[Grid],
     clearance: PieceClearance,
 ) -> Result<PseudosphereMoves> {
     let centre = default_piece_centre();
-    let mut x_refs = Vec::with_capacity(panels.len());
-    let mut moves = Vec::with_capacity(panels.len());
-    let mut ymin = f64::INFINITY;
-    for g in panels {
-        let (x_ref, chart) = chart_of(scale, g);
-        let c = hyperbolic::to_chart(scale, &g.centre(), x_ref).z;
-        let to_centre = Mobius::moving(c, centre);
-        // Tangent-plane coordinates at the centre (the chart is conformal,
-        // scaled by a/Y there).
-        let local: Vec<[f64; 2]> = chart
+    let charts: Vec<(f64, Vec<ChartPoint>)> = panels.iter().map(|g| chart_of(scale, g)).collect();
+    // Per panel: the move of its centre to the piece's centre and its long
+    // axis's angle there.
+    let aligned: Vec<(Mobius, f64)> = panels
+        .iter()
+        .zip(&charts)
+        .map(|(g, (x_ref, chart))| {
+            let c = hyperbolic::to_chart(scale, &g.centre(), *x_ref).z;
+            let to_centre = Mobius::moving(c, centre);
+            // Tangent-plane coordinates at the centre (the chart is
+            // conformal, scaled by a/Y there).
+            let local: Vec<[f64; 2]> = chart
+                .iter()
+                .map(|p| {
+                    let w = to_centre.apply(p.z);
+                    [(w.x - centre.x) / centre.y, (w.y - centre.y) / centre.y]
+                })
+                .collect();
+            (
+                to_centre,
+                grid_axis(|i, j| local[g.idx(i, j)], g.rows, g.cols),
+            )
+        })
+        .collect();
+    // Long axes along the parallel, or all along the meridian: whichever
+    // band is smaller (the hyperbolic quarter-turn does not keep a panel's
+    // extent in t and φ, so elongated panels can differ; square ones do not).
+    let along = |turn: f64| -> (Vec<Mobius>, f64) {
+        let moves: Vec<Mobius> = aligned
             .iter()
-            .map(|p| {
-                let w = to_centre.apply(p.z);
-                [(w.x - centre.x) / centre.y, (w.y - centre.y) / centre.y]
-            })
+            .map(|(to_centre, psi)| Mobius::rotation(centre, turn - psi).then_after(to_centre))
             .collect();
-        let psi = grid_axis(|i, j| local[g.idx(i, j)], g.rows, g.cols);
-        let m = Mobius::rotation(centre, -psi).then_after(&to_centre);
-        for p in &chart {
+        let (mut x0, mut x1, mut y0, mut y1) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
+        for (m, (_, chart)) in moves.iter().zip(&charts) {
+            for p in chart {
+                let w = m.apply(p.z);
+                x0 = x0.min(w.x);
+                x1 = x1.max(w.x);
+                y0 = y0.min(w.y);
+                y1 = y1.max(w.y);
+            }
+        }
+        // Meridian arc a·ln(Y1/Y0) times the widest parallel arc a·ΔX/Y0.
+        (moves, (y1 / y0).ln() * (x1 - x0) / y0)
+    };
+    let (parallel, area_p) = along(0.0);
+    let (meridian, area_m) = along(std::f64::consts::FRAC_PI_2);
+    let mut moves = if area_m < area_p { meridian } else { parallel };
+    let mut ymin = f64::INFINITY;
+    for (m, (_, chart)) in moves.iter().zip(&charts) {
+        for p in chart {
             ymin = ymin.min(m.apply(p.z).y);
         }
-        x_refs.push(x_ref);
-        moves.push(m);
     }
     let raised_by = if ymin.is_finite() && ymin < clearance.min_y {
         clearance.min_y / ymin
@@ -176,20 +213,17 @@ pub fn pseudosphere_moves(
     }
     // The union must not wrap around the axis.
     let mut all = Vec::new();
-    for ((g, m), &x_ref) in panels.iter().zip(&moves).zip(&x_refs) {
-        all.extend(g.pts.iter().map(|q| {
-            let c = hyperbolic::to_chart(scale, q, x_ref);
-            ChartPoint {
-                z: m.apply(c.z),
-                offset: c.offset,
-            }
+    for (m, (_, chart)) in moves.iter().zip(&charts) {
+        all.extend(chart.iter().map(|c| ChartPoint {
+            z: m.apply(c.z),
+            offset: c.offset,
         }));
     }
     hyperbolic::check_image(&all)?;
     Ok(PseudosphereMoves {
         centre: HalfPlane::new(centre.x * raised_by, centre.y * raised_by),
         raised_by,
-        x_refs,
+        x_refs: charts.iter().map(|(x, _)| *x).collect(),
         moves,
     })
 }
