@@ -249,15 +249,16 @@ fn check_outputs(name: &str, r: &Run) {
 const SAMPLE_BOUNDS: [(&str, f64, f64, f64, f64); 6] = [
     // measured: L-err 9.053e-6, δ_mold,avg 4.711e-11, δ_panel,max 2.425e-5, kink 0.376°
     ("dome", 1.4e-5, 1e-10, 3.7e-5, 0.57),
-    // measured: 2.126e-5, 8.946e-11, 9.024e-5, 0.516°
+    // measured: 2.126e-5, 8.667e-11, 9.024e-5, 0.516°
     ("hypar", 3.2e-5, 1.8e-10, 1.4e-4, 0.78),
     // measured: 3.219e-14, 2.786e-17, 1.803e-15, 0.484° (flat molds: exact unrollings)
     ("vault", 6.5e-14, 5.6e-17, 3.6e-15, 0.73),
     // measured: 1.876e-6, 1.052e-12, 9.925e-16, 0.554°
     ("sphere-piece", 2.9e-6, 2.1e-12, 2e-15, 0.84),
-    // measured: 7.633e-6, 2.070e-12, 5.240e-7, 1.049°
+    // measured: 8.808e-6, 3.562e-12, 5.240e-7, 1.049° (on the common piece;
+    // 7.633e-6, 2.070e-12 on each panel's own placement)
     ("pseudosphere-piece", 1.2e-5, 4.2e-12, 7.9e-7, 1.58),
-    // measured: 5.665e-6, 5.913e-12, 2.820e-5, 0.234°
+    // measured: 5.665e-6, 5.597e-12, 2.820e-5, 0.234° (on the common pieces)
     ("wave-roof", 8.5e-6, 1.2e-11, 4.3e-5, 0.35),
 ];
 
@@ -298,6 +299,67 @@ fn every_shipped_sample_runs_end_to_end() {
             );
         }
     }
+}
+
+/// The bounding box of an STL file (mm).
+fn stl_box(path: &Path) -> [f64; 3] {
+    let mut f = std::fs::File::open(path).unwrap();
+    let mesh = stl_io::read_stl(&mut f).unwrap();
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for v in &mesh.vertices {
+        for d in 0..3 {
+            lo[d] = lo[d].min(v[d] as f64);
+            hi[d] = hi[d].max(v[d] as f64);
+        }
+    }
+    [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]]
+}
+
+/// Every panel of a mold sits on one compact piece of it
+/// (`docs/design.md`, "Molds"): on the wave roof each pseudosphere mold's
+/// stock (its solid's bounding box) is at most 1.5× the largest sphere
+/// mold's. Before the common pieces N1 was a 63.8 m band (620 m³).
+#[test]
+fn wave_roof_molds_are_compact_pieces() {
+    let r = sample("wave-roof");
+    let rep = r.report();
+    let mut stock: Vec<(String, String, [f64; 3], f64)> = Vec::new();
+    for m in arr(&rep, "molds") {
+        if m["kind"] == "plane" {
+            continue;
+        }
+        let id = m["id"].as_str().unwrap().to_string();
+        let size = stl_box(&r.path(&format!("molds/{id}.stl")));
+        let m3 = size.iter().product::<f64>() * 1e-9;
+        eprintln!(
+            "{id}: {:.0} × {:.0} × {:.0} mm, {m3:.3} m³",
+            size[0], size[1], size[2]
+        );
+        stock.push((id, m["kind"].as_str().unwrap().to_string(), size, m3));
+    }
+    let sphere_max = stock
+        .iter()
+        .filter(|s| s.1 == "sphere")
+        .map(|s| s.3)
+        .fold(0.0f64, f64::max);
+    assert!(sphere_max > 0.0);
+    let mut negative = 0;
+    for (id, kind, size, m3) in &stock {
+        if kind == "pseudosphere" {
+            negative += 1;
+            assert!(
+                *m3 <= 1.5 * sphere_max,
+                "{id}: {m3:.3} m³ > 1.5 × {sphere_max:.3} m³ (largest sphere mold)"
+            );
+        }
+        // Panels are ~2 × 2 m in plan: no piece much longer (measured ≤ 2.6 m).
+        assert!(size[0].max(size[1]) < 3000.0, "{id}: {size:?} mm");
+    }
+    assert_eq!(negative, 5);
+    let s = &rep["summary"];
+    assert_eq!(s["failed"], 0);
+    assert!(num(s, "l_err") <= 1.2e-5, "{s}");
+    assert!(num(s, "delta_mold_avg_rel") <= 1e-9, "{s}");
 }
 
 #[test]
