@@ -482,3 +482,118 @@ fn cut_dxf_roundtrips_exactly_and_is_deterministic() {
         layout_dxf_bytes("S2", &layout).unwrap()
     );
 }
+
+/// Vertices of `s` within `r + 0.01` mm of a dowel's mouth centre `c`, on its joint plane.
+fn mouth_ring(s: &Solid, c: &Vec3, axis: usize, r: f64) -> Vec<Vec3> {
+    s.vertices
+        .iter()
+        .filter(|p| (p[axis] - c[axis]).abs() < 1e-3 && (*p - c).norm() < r + 0.01)
+        .copied()
+        .collect()
+}
+
+#[test]
+fn split_molds_into_closed_blocks_that_fit_with_matching_dowels() {
+    use isopanel::fabricate::blocks::{split, DowelSpec, DOWEL_SIDES};
+    use isopanel::fabricate::mold_stl::{height_field_mold, Footprint};
+    let dowel = DowelSpec {
+        diameter_mm: 10.0,
+        depth_mm: 40.0,
+    };
+    let r = 0.5 * dowel.diameter_mm;
+    // A sphere cap (disk footprint, fan base), a pseudosphere band (grid
+    // base) and a hypar slab, each on a small machine.
+    let cap = sphere_mold(2500.0, CapSize::FootprintRadius(700.0), 2.0, true, 30.0).unwrap();
+    let band = isopanel::fabricate::mold_stl::pseudosphere_mold(
+        1500.0,
+        [0.7, 1.3],
+        0.3,
+        2.0,
+        PanelSide::Outside,
+        30.0,
+    )
+    .unwrap();
+    let hypar = height_field_mold(
+        &Footprint::Rect {
+            x: (-700.0, 500.0),
+            y: (-300.0, 350.0),
+        },
+        5.0,
+        |x, y| 80.0 + 0.0001 * (x * x - y * y),
+    )
+    .unwrap();
+    let hypar = MoldSolid {
+        top_vertices: hypar.vertices.len() / 2,
+        solid: hypar,
+        placement: nalgebra::Isometry3::identity(),
+        resolution: (0, 0),
+    };
+    let env = [600.0, 400.0, 300.0];
+    for (name, m, want) in [("cap", &cap, 12), ("band", &band, 0), ("hypar", &hypar, 6)] {
+        let whole = m.solid.signed_volume();
+        let sp = split(m, env, &dowel, &[]).unwrap();
+        assert!(sp.blocks.len() >= 2, "{name}: {} blocks", sp.blocks.len());
+        if want > 0 {
+            assert_eq!(sp.blocks.len(), want, "{name}");
+        }
+        let mut sum = 0.0;
+        for (k, b) in sp.blocks.iter().enumerate() {
+            b.solid
+                .check_closed()
+                .unwrap_or_else(|e| panic!("{name} B{}: {e}", k + 1));
+            let v = b.solid.signed_volume();
+            assert!(v > 0.0, "{name} B{}: volume {v}", k + 1);
+            sum += v;
+            let s = b.size();
+            let (lo, hi) = (s[0].min(s[1]), s[0].max(s[1]));
+            assert!(
+                lo <= 400.0 && hi <= 600.0 && s[2] <= 300.0,
+                "{name} B{}: {s:?}",
+                k + 1
+            );
+            assert_eq!(b.lo.z, 0.0, "{name} B{}: base", k + 1);
+        }
+        // Dowel holes remove a little volume: 2 · depth · polygon area each.
+        let poly =
+            0.5 * DOWEL_SIDES as f64 * r * r * (std::f64::consts::TAU / DOWEL_SIDES as f64).sin();
+        let holes = sp.dowels.len() as f64 * 2.0 * dowel.depth_mm * poly;
+        assert!(
+            ((sum + holes) - whole).abs() <= 1e-6 * whole,
+            "{name}: blocks {sum} + holes {holes} vs whole {whole}"
+        );
+        assert!(
+            (sum - whole).abs() <= 5e-3 * whole,
+            "{name}: {sum} vs {whole}"
+        );
+        // Every joint has at least two dowels, whose mouths coincide on both sides.
+        let mut per_joint = std::collections::BTreeMap::new();
+        for d in &sp.dowels {
+            assert_ne!(d.blocks[0], d.blocks[1], "{name}: dowel {d:?}");
+            *per_joint.entry(d.blocks).or_insert(0) += 1;
+            let a = mouth_ring(&sp.blocks[d.blocks[0]].solid, &d.centre, d.axis, r);
+            let b = mouth_ring(&sp.blocks[d.blocks[1]].solid, &d.centre, d.axis, r);
+            assert_eq!(a.len(), DOWEL_SIDES, "{name}: dowel {d:?}");
+            assert_eq!(b.len(), DOWEL_SIDES, "{name}: dowel {d:?}");
+            for p in &a {
+                let near = b
+                    .iter()
+                    .map(|q| (p - q).norm())
+                    .fold(f64::INFINITY, f64::min);
+                assert!(near <= 0.01, "{name}: mouths {near} mm apart");
+            }
+        }
+        assert!(!per_joint.is_empty(), "{name}: no dowels");
+        assert!(
+            per_joint.values().all(|&n| n >= 2),
+            "{name}: {per_joint:?} {:?}",
+            sp.notes
+        );
+        println!(
+            "{name}: {} blocks, {} dowels, {} joints, notes {:?}",
+            sp.blocks.len(),
+            sp.dowels.len(),
+            per_joint.len(),
+            sp.notes
+        );
+    }
+}

@@ -1,5 +1,7 @@
 //! Fabrication outputs: mold solids (STL) and cut files (DXF), in millimetres.
 
+pub mod blocks;
 pub mod dxf;
 pub mod flatten;
 pub mod mold_stl;
+pub mod top_height;
