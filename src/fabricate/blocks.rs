@@ -329,32 +329,20 @@ struct Outline {
 
 impl Outline {
     fn new(mold: &MoldSolid) -> Outline {
+        // A side wall triangle with two top vertices stands on a boundary
+        // edge of the top surface (see `mold_stl`'s extrusion): no edge map
+        // over the millions of top triangles is needed.
         let n = mold.top_vertices;
-        let tops: Vec<&[usize; 3]> = mold
-            .solid
-            .triangles
-            .iter()
-            .filter(|t| t.iter().all(|&k| k < n))
-            .collect();
-        let mut directed: HashMap<(usize, usize), ()> = HashMap::with_capacity(3 * tops.len());
-        for t in &tops {
-            for e in 0..3 {
-                directed.insert((t[e], t[(e + 1) % 3]), ());
-            }
-        }
         let v = &mold.solid.vertices;
-        let xy = |k: usize| [v[k].x, v[k].y];
         let mut segs = Vec::new();
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-        for t in &tops {
-            for e in 0..3 {
-                let (p, q) = (t[e], t[(e + 1) % 3]);
-                if !directed.contains_key(&(q, p)) {
-                    segs.push((xy(p), xy(q)));
-                    for d in 0..2 {
-                        lo[d] = lo[d].min(v[p][d]);
-                        hi[d] = hi[d].max(v[p][d]);
-                    }
+        for t in &mold.solid.triangles {
+            let top: Vec<usize> = t.iter().copied().filter(|&k| k < n).collect();
+            if let [p, q] = top[..] {
+                segs.push(([v[p].x, v[p].y], [v[q].x, v[q].y]));
+                for d in 0..2 {
+                    lo[d] = lo[d].min(v[p][d]);
+                    hi[d] = hi[d].max(v[p][d]);
                 }
             }
         }
@@ -612,8 +600,17 @@ fn locate_dowels(
         .iter()
         .map(|(c, axis)| (key(&ring(*axis, c, r, 0)), Vec::new()))
         .collect();
+    // Mouth vertices lie exactly on a cut plane: look up only those.
+    let mut planes_a: Vec<f64> = strips.to_vec();
+    planes_a.sort_by(f64::total_cmp);
+    let mut planes_b: Vec<f64> = cross.iter().flatten().copied().collect();
+    planes_b.sort_by(f64::total_cmp);
+    let on = |p: &[f64], x: f64| p.binary_search_by(|q| q.total_cmp(&x)).is_ok();
     for (k, bl) in blocks.iter().enumerate() {
         for v in &bl.solid.vertices {
+            if !(on(&planes_a, v[a]) || on(&planes_b, v[b])) {
+                continue;
+            }
             if let Some(o) = owner.get_mut(&key(v)) {
                 if o.last() != Some(&k) {
                     o.push(k);
@@ -928,22 +925,22 @@ fn components(s: &Solid) -> Vec<Solid> {
             }
         }
     }
-    let mut groups: Vec<(usize, Vec<[usize; 3]>)> = Vec::new();
-    let mut slot: HashMap<usize, usize> = HashMap::new();
+    let mut groups: Vec<Vec<[usize; 3]>> = Vec::new();
+    let mut slot = vec![usize::MAX; n];
     for t in &s.triangles {
         let r = find(&mut parent, t[0]);
-        let k = *slot.entry(r).or_insert_with(|| {
-            groups.push((r, Vec::new()));
-            groups.len() - 1
-        });
-        groups[k].1.push(*t);
+        if slot[r] == usize::MAX {
+            slot[r] = groups.len();
+            groups.push(Vec::new());
+        }
+        groups[slot[r]].push(*t);
     }
     if groups.len() == 1 {
         return vec![s.clone()];
     }
     let mut parts: Vec<Solid> = groups
         .into_iter()
-        .map(|(_, triangles)| {
+        .map(|triangles| {
             compact(Solid {
                 vertices: s.vertices.clone(),
                 triangles,

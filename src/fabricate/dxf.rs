@@ -105,7 +105,7 @@ fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
 
 /// A closed loop without a repeated last point; refuses short or non-finite input
 /// (an internal failure: the pipeline produced a bad polyline).
-fn closed_loop<const D: usize>(pts: &[[f64; D]], what: &str) -> Result<Vec<[f64; D]>> {
+pub(super) fn closed_loop<const D: usize>(pts: &[[f64; D]], what: &str) -> Result<Vec<[f64; D]>> {
     let mut v = pts.to_vec();
     if v.len() > 1 && v.first() == v.last() {
         v.pop();
@@ -123,14 +123,14 @@ fn closed_loop<const D: usize>(pts: &[[f64; D]], what: &str) -> Result<Vec<[f64;
 }
 
 /// A drawing being filled, with the running extents of its geometry.
-struct Sheet {
+pub(super) struct Sheet {
     drawing: Drawing,
     lo: [f64; 3],
     hi: [f64; 3],
 }
 
 impl Sheet {
-    fn new(identity: &str) -> Sheet {
+    pub(super) fn new(identity: &str) -> Sheet {
         let mut d = Drawing::new();
         let h = &mut d.header;
         h.version = AcadVersion::R2000;
@@ -183,7 +183,7 @@ impl Sheet {
         self.drawing.add_entity(e);
     }
 
-    fn polyline_2d(&mut self, pts: &[[f64; 2]], layer: &str) {
+    pub(super) fn polyline_2d(&mut self, pts: &[[f64; 2]], layer: &str) {
         let mut lw = LwPolyline::default();
         lw.set_is_closed(true);
         for p in pts {
@@ -195,6 +195,22 @@ impl Sheet {
             });
         }
         self.add(EntityType::LwPolyline(lw), layer);
+    }
+
+    /// A layer of its own (for drawings beyond the cut files').
+    pub(super) fn layer(&mut self, name: &str, color: u8) {
+        self.drawing.add_layer(Layer {
+            name: name.to_string(),
+            color: Color::from_index(color),
+            ..Default::default()
+        });
+    }
+
+    pub(super) fn circle(&mut self, centre: [f64; 2], radius: f64, layer: &str) {
+        self.extend([centre[0] - radius, centre[1] - radius, 0.0]);
+        self.extend([centre[0] + radius, centre[1] + radius, 0.0]);
+        let c = ::dxf::entities::Circle::new(Point::new(centre[0], centre[1], 0.0), radius);
+        self.add(EntityType::Circle(c), layer);
     }
 
     fn polyline_3d(&mut self, pts: &[[f64; 3]], layer: &str) {
@@ -210,7 +226,7 @@ impl Sheet {
 
     /// A text label centred (approximately) at the outline's area centroid,
     /// sized to the outline.
-    fn label(&mut self, outline: &[[f64; 2]], value: &str) {
+    pub(super) fn label(&mut self, outline: &[[f64; 2]], value: &str) {
         let (c, w, h) = centroid_and_size(outline);
         let height = (0.06 * w.min(h)).clamp(1.0, 100.0);
         // TEXT with left justification; shift by an estimated half width
@@ -228,7 +244,7 @@ impl Sheet {
         self.add(EntityType::Text(t), LAYER_LABEL);
     }
 
-    fn bytes(mut self) -> Result<Vec<u8>> {
+    pub(super) fn bytes(mut self) -> Result<Vec<u8>> {
         if self.lo[0].is_finite() {
             let h = &mut self.drawing.header;
             h.minimum_drawing_extents = Point::new(self.lo[0], self.lo[1], self.lo[2]);

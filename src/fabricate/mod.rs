@@ -1,5 +1,6 @@
 //! Fabrication outputs: mold solids (STL) and cut files (DXF), in millimetres.
 
+pub mod assembly;
 pub mod blocks;
 pub mod dxf;
 pub mod flatten;

@@ -2,6 +2,7 @@
 //! steps; `output` stages every job's files so nothing is left half-written.
 
 pub mod analyze;
+pub mod blocks;
 pub mod design_surface;
 pub mod manifest;
 pub mod mold_solids;

@@ -38,6 +38,7 @@ use crate::mesh::ply::{colormap_diverging, grids_to_polygons, write_ply_colored}
 use crate::mesh::Grid;
 use crate::molds::{Mold, MoldKind, PlacedMold};
 use crate::pipeline::analyze::{self, kind_color, Analysis};
+use crate::pipeline::blocks;
 use crate::pipeline::design_surface::DesignQuery;
 use crate::pipeline::manifest::{write_manifest, RunRecord};
 use crate::pipeline::mold_solids::{self, BuiltMold, ModelToSolid};
@@ -213,7 +214,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
     }
 
     let t = Instant::now();
-    let solids = build_molds(cfg, &a, &molds, &registered, mm)?;
+    let (solids, unbuilt) = build_molds(cfg, &a, &molds, &registered, mm)?;
     timings.push(("molds".into(), t.elapsed()));
 
     let t = Instant::now();
@@ -226,6 +227,11 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
     }
 
     let t = Instant::now();
+    let layouts: Vec<Option<Vec<[f64; 2]>>> = fabricated.iter().map(|f| f.layout.clone()).collect();
+    let states = blocks::split_all(cfg, &a, &solids, &unbuilt, &layouts, &[])?;
+    timings.push(("blocks".into(), t.elapsed()));
+
+    let t = Instant::now();
     let designs: Vec<Grid> = registered.iter().map(|r| r.fit.design.clone()).collect();
     let seam = seams(&designs, &SeamOptions::default());
     timings.push(("seams".into(), t.elapsed()));
@@ -235,6 +241,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
     report.run = crate::pipeline::manifest::run_id(cfg, &inputs);
     let ids: Vec<String> = a.panels.iter().map(|p| p.id.clone()).collect();
     report.seams = report::seam_rows(&seam, &ids, cfg.mm_per_unit());
+    warnings.extend(blocks::report(&mut report, &a, &states));
 
     let t = Instant::now();
     write_all(
@@ -247,6 +254,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
         &report,
         &designs,
     )?;
+    blocks::write(&dir, cfg, &a, &states, &report)?;
     timings.push(("write".into(), t.elapsed()));
 
     for w in &warnings {
@@ -387,43 +395,48 @@ fn unbent(panel: &Grid, mold: &PlacedMold, design: &dyn DesignSurface) -> PanelF
 /// Per mold cluster: the built solid of a curved mold (`None` for the flat one).
 type Solids = Vec<Option<BuiltMold>>;
 
-/// The solid of every curved mold, in parallel, in mold order.
+/// The solid of every curved mold, in parallel, in mold order, and why
+/// each mold that cannot be built was not (its panels fail; the run goes on).
 fn build_molds(
     cfg: &Config,
     a: &Analysis,
     molds: &[Mold],
     registered: &[Registered],
     mm: f64,
-) -> Result<Solids> {
-    a.clustering
+) -> Result<(Solids, Vec<Option<String>>)> {
+    let built: Vec<std::result::Result<Option<BuiltMold>, String>> = a
+        .clustering
         .molds
         .par_iter()
         .zip(molds)
         .map(|(cluster, mold)| {
             if cluster.kind == MoldKind::Plane {
-                return Ok(None);
+                return Ok(Ok(None));
             }
             let panels: Vec<(&Grid, &PlacedMold)> = cluster
                 .panels
                 .iter()
                 .map(|&i| (&registered[i].fit.on_mold, &registered[i].fit.mold))
                 .collect();
-            mold_solids::build(mold, &panels, &cfg.fabrication, mm)
-                .map(Some)
-                .map_err(|e| match e {
-                    Error::Input { msg, .. } => Error::Input {
-                        file: cfg.source.clone(),
-                        msg: format!(
-                            "mold {} ({}, {} panels): {msg}",
-                            cluster.id,
-                            cluster.kind.as_str(),
-                            cluster.panels.len()
-                        ),
-                    },
-                    other => other,
-                })
+            match mold_solids::build(mold, &panels, &cfg.fabrication, mm) {
+                Ok(b) => Ok(Ok(Some(b))),
+                Err(Error::Input { msg, .. }) => Ok(Err(format!(
+                    "mold {} ({}, {} panels) cannot be milled: {msg}",
+                    cluster.id,
+                    cluster.kind.as_str(),
+                    cluster.panels.len()
+                ))),
+                Err(other) => Err(other),
+            }
         })
-        .collect()
+        .collect::<Result<_>>()?;
+    Ok(built
+        .into_iter()
+        .map(|b| match b {
+            Ok(s) => (s, None),
+            Err(why) => (None, Some(why)),
+        })
+        .unzip())
 }
 
 /// Where panel `i` sits on its mold's solid.
@@ -457,7 +470,7 @@ fn fabricate_all(
             let mut error = None;
             let (cut, layout) = match to_solid(a, solids, i) {
                 // Flat: the on-plane panel is the exact unrolling.
-                None => {
+                None if cluster.kind == MoldKind::Plane => {
                     let outline = boundary
                         .iter()
                         .map(|&k| {
@@ -475,8 +488,9 @@ fn fabricate_all(
                     (cut, None)
                 }
                 // Curved: the flattened blank grown by the margin, and the
-                // trim line on the mold solid.
-                Some(place) => {
+                // trim line on the mold solid (none when the mold could
+                // not be built: the panel fails check `mold`).
+                place => {
                     let flat_mm = match &registered[i].flat {
                         Some(Ok(flat)) => flat.clone(),
                         Some(Err(e)) => {
@@ -494,22 +508,26 @@ fn fabricate_all(
                     };
                     let trim_2d = grid_outline_2d(&flat_mm);
                     let blank = offset_outline(&trim_2d, margin)?;
-                    let trim: Vec<[f64; 3]> = boundary
-                        .iter()
-                        .map(|&k| {
-                            let q = place.apply(&fit.on_mold.pts[k]);
-                            [q.x, q.y, q.z]
-                        })
-                        .collect();
-                    let layout = trim.iter().map(|q| [q[0], q[1]]).collect();
+                    let trim: Option<Vec<[f64; 3]>> = place.map(|place| {
+                        boundary
+                            .iter()
+                            .map(|&k| {
+                                let q = place.apply(&fit.on_mold.pts[k]);
+                                [q.x, q.y, q.z]
+                            })
+                            .collect()
+                    });
+                    let layout = trim
+                        .as_ref()
+                        .map(|t| t.iter().map(|q| [q[0], q[1]]).collect());
                     let cut = CutFile {
                         panel_id: panel.id.clone(),
                         mold_id: cluster.id.clone(),
                         outline: blank,
-                        trim_3d: Some(trim),
+                        trim_3d: trim,
                         trim_2d: Some(trim_2d),
                     };
-                    (cut, Some(layout))
+                    (cut, layout)
                 }
             };
             let dxf = cut_dxf_bytes(&cut)?;
@@ -568,7 +586,7 @@ fn build_report(
             kind: c.kind,
             curvature: c.curvature,
             radius: (c.kind != MoldKind::Plane).then(|| m.size()),
-            stl: (c.kind != MoldKind::Plane).then(|| stl_path(&c.id)),
+            stl: None,
         })
         .collect();
     let t = &cfg.tolerance;
@@ -596,11 +614,6 @@ fn units_name(cfg: &Config) -> String {
 /// `cut/<panel>.dxf`.
 pub fn cut_path(panel: &str) -> String {
     format!("cut/{panel}.dxf")
-}
-
-/// `molds/<mold>.stl`.
-pub fn stl_path(mold: &str) -> String {
-    format!("molds/{mold}.stl")
 }
 
 /// `molds/<mold>-layout.dxf`.
@@ -633,8 +646,9 @@ fn write_all(
         .zip(solids)
         .zip(molds)
         .try_for_each(|((cluster, built), _)| -> Result<()> {
-            let Some(built) = built else { return Ok(()) };
-            write_file(dir, &stl_path(&cluster.id), &built.solid.solid.stl_bytes())?;
+            if built.is_none() {
+                return Ok(());
+            }
             let outlines: Vec<(String, Vec<[f64; 2]>)> = cluster
                 .panels
                 .iter()

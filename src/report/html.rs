@@ -505,7 +505,17 @@ pub fn render(report: &Report, outlines: &[Vec<Vec3>]) -> String {
         for (value, limit) in worst {
             h.push_str(&td_num(value, !super::within(value, limit)));
         }
-        h.push_str(&td_text("—", false));
+        if m.blocks.is_empty() {
+            h.push_str(&td_text(
+                m.error.as_deref().map_or("—", |_| "cannot be milled"),
+                m.error.is_some(),
+            ));
+        } else {
+            h.push_str(&td_text(
+                &format!("{} blocks, {} m³", m.blocks.len(), num(m.stock_m3)),
+                false,
+            ));
+        }
         h.push_str(&td_text(m.stl.as_deref().unwrap_or("—"), false));
         h.push_str("</tr>");
     }
@@ -526,6 +536,8 @@ pub fn render(report: &Report, outlines: &[Vec<Vec3>]) -> String {
             r#"<p class="note">Each mold’s panel ids are in report.json (molds[].panels).</p>"#,
         );
     }
+
+    h.push_str(&super::bom::html(report));
 
     // Distributions.
     h.push_str("<h2>Distributions over panels</h2><div class=\"hists\">");

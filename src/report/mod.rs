@@ -29,6 +29,7 @@
 //! - Each mold row carries the worst values of its panels and its failing
 //!   count; `seams` lists every seam (panel ids, kink, gap) for the kink map.
 
+pub mod bom;
 mod histogram;
 pub mod html;
 pub mod json;
@@ -76,13 +77,16 @@ impl Default for Tolerances {
 }
 
 /// The tolerance names used in [`PanelRow::failures`], in check order.
-pub const CHECKS: [&str; 6] = [
+/// `mold`: the panel's mold cannot be milled (its reason is the mold row's
+/// `error`).
+pub const CHECKS: [&str; 7] = [
     "converged",
     "delta_panel_max",
     "delta_mold_max",
     "l_err",
     "kink_max_deg",
     "gap_max_mm",
+    "mold",
 ];
 
 /// Model units of the job.
@@ -307,6 +311,31 @@ pub struct MoldRow {
     pub kink_max_deg: f64,
     #[serde(default, deserialize_with = "nullable")]
     pub gap_max_mm: f64,
+    /// The blocks the mold is milled from (empty for the flat mold and for
+    /// a mold that cannot be milled).
+    #[serde(default)]
+    pub blocks: Vec<BlockRow>,
+    /// Stock of all its blocks (m³, the sum of their bounding boxes).
+    #[serde(default)]
+    pub stock_m3: f64,
+    /// Why the mold cannot be milled; its panels fail check `mold`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
+/// One block of a mold: the bill of materials.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BlockRow {
+    /// `B1`, `B2`, …
+    pub id: String,
+    /// Its solid, relative to the output directory.
+    pub stl: String,
+    /// Bounding box (mm): footprint x, y and height z, base included.
+    pub size_mm: [f64; 3],
+    /// Stock: the bounding box's volume (m³).
+    pub stock_m3: f64,
+    /// Ids of the panels whose trim outline (seen from above) overlaps it.
+    pub panels: Vec<String>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -489,6 +518,9 @@ pub fn build(
                 l_err_max: worst(&|p| p.l_err),
                 kink_max_deg: worst(&|p| p.kink_max_deg),
                 gap_max_mm: worst(&|p| p.gap_max_mm),
+                blocks: Vec::new(),
+                stock_m3: 0.0,
+                error: None,
             }
         })
         .collect();
@@ -501,6 +533,34 @@ pub fn build(
         molds: mold_rows,
         panels: rows,
         seams: Vec::new(),
+    }
+}
+
+impl Report {
+    /// Mark mold `mold` as one that cannot be milled, for `reason`: each of
+    /// its panels fails check `mold`; the failing counts follow.
+    pub fn fail_mold(&mut self, mold: &str, reason: &str) {
+        for p in self.panels.iter_mut().filter(|p| p.mold == mold) {
+            if !p.failures.iter().any(|f| f == "mold") {
+                p.failures.push("mold".into());
+            }
+            p.pass = false;
+        }
+        for m in &mut self.molds {
+            if m.id == mold {
+                m.error = Some(reason.to_string());
+                m.blocks.clear();
+                m.stock_m3 = 0.0;
+                m.stl = None;
+            }
+            m.failed = self
+                .panels
+                .iter()
+                .filter(|p| p.mold == m.id && !p.pass)
+                .count();
+        }
+        self.summary.failed = self.panels.iter().filter(|p| !p.pass).count();
+        self.summary.pass = self.summary.failed == 0;
     }
 }
 
