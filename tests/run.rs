@@ -148,6 +148,11 @@ fn sha256_hex(path: &Path) -> String {
 /// The report's documented fields, a file for every panel and mold, and a
 /// manifest that hashes every other output correctly.
 fn check_outputs(name: &str, r: &Run) {
+    check_outputs_of(name, &config(name), r)
+}
+
+/// [`check_outputs`] of a run of the config `cfg`.
+fn check_outputs_of(name: &str, cfg: &Path, r: &Run) {
     let rep = r.report();
     let s = &rep["summary"];
     for key in SUMMARY_KEYS {
@@ -168,6 +173,7 @@ fn check_outputs(name: &str, r: &Run) {
         "analysis.json",
         "analysis-curvature.ply",
         "analysis-molds.ply",
+        "molds.csv",
         ".isopanel-output",
     ]
     .iter()
@@ -190,10 +196,42 @@ fn check_outputs(name: &str, r: &Run) {
                 m["stl"].is_null() && m["radius_mm"].is_null(),
                 "{name}: {m}"
             );
+        } else if m["error"].is_string() {
+            // A mold that cannot be milled: no block, every panel failing.
+            assert!(
+                m["stl"].is_null() && arr(m, "blocks").is_empty(),
+                "{name}: {m}"
+            );
+            assert_eq!(m["failed"], json!(arr(m, "panels").len()), "{name}: {m}");
+            want.insert(format!("molds/{id}-layout.dxf"));
         } else {
-            assert_eq!(m["stl"].as_str().unwrap(), format!("molds/{id}.stl"));
+            assert_eq!(m["stl"].as_str().unwrap(), format!("molds/{id}/"));
             assert!(num(m, "radius_mm") > 0.0, "{name}: {m}");
-            want.insert(format!("molds/{id}.stl"));
+            let blocks = arr(m, "blocks");
+            assert!(!blocks.is_empty(), "{name}: {m}");
+            let mut stock = 0.0;
+            for (k, b) in blocks.iter().enumerate() {
+                assert_eq!(b["id"], format!("B{}", k + 1), "{name}: {m}");
+                let stl = format!("molds/{id}/{id}-B{}.stl", k + 1);
+                assert_eq!(b["stl"].as_str().unwrap(), stl);
+                want.insert(stl);
+                let size: Vec<f64> = arr(b, "size_mm")
+                    .iter()
+                    .map(|v| v.as_f64().unwrap())
+                    .collect();
+                let v = size[0] * size[1] * size[2] * 1e-9;
+                assert!((num(b, "stock_m3") - v).abs() <= 1e-12 * v, "{name}: {b}");
+                stock += v;
+                // Every panel a block carries is on its mold.
+                for p in arr(b, "panels") {
+                    assert!(arr(m, "panels").contains(p), "{name}: {b}");
+                }
+            }
+            assert!(
+                (num(m, "stock_m3") - stock).abs() <= 1e-9 * stock,
+                "{name}: {m}"
+            );
+            want.insert(format!("molds/{id}/assembly.dxf"));
             want.insert(format!("molds/{id}-layout.dxf"));
         }
     }
@@ -202,6 +240,25 @@ fn check_outputs(name: &str, r: &Run) {
     let csv = fs::read_to_string(r.path("report.csv")).unwrap();
     let table = csv.lines().filter(|l| !l.starts_with('#'));
     assert_eq!(table.count(), panels.len() + 1, "{name}");
+    // molds.csv: a header, a row per block, a total per split mold and one for all.
+    let csv = fs::read_to_string(r.path("molds.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().filter(|l| !l.starts_with('#')).collect();
+    assert_eq!(
+        rows[0], "mold,block,size_x_mm,size_y_mm,size_z_mm,stock_m3,panels,stl",
+        "{name}"
+    );
+    let split: Vec<&Value> = molds
+        .iter()
+        .filter(|m| !arr(m, "blocks").is_empty())
+        .collect();
+    let n_blocks: usize = split.iter().map(|m| arr(m, "blocks").len()).sum();
+    assert_eq!(rows.len(), 1 + n_blocks + split.len() + 1, "{name}");
+    assert!(
+        rows.last()
+            .unwrap()
+            .starts_with(&format!("total,{n_blocks} blocks,")),
+        "{name}"
+    );
     // The manifest hashes every other output (the marker aside) correctly.
     let man = r.manifest();
     assert_eq!(man["tool"], "isopanel");
@@ -230,7 +287,7 @@ fn check_outputs(name: &str, r: &Run) {
     expect.remove(".isopanel-output");
     assert_eq!(listed, expect, "{name}: manifest lists every output");
     // The OBJ panels are grids of the configured resolution.
-    let cfg = Config::load(&config(name)).unwrap();
+    let cfg = Config::load(cfg).unwrap();
     let id = panels[0]["id"].as_str().unwrap();
     for which in ["placed", "on-mold"] {
         let g = read_obj_grid(&r.path(&format!("panels/{id}-{which}.obj"))).unwrap();
@@ -662,8 +719,6 @@ fn independent_clients_accept_every_dxf_and_stl() {
     let mut stl_entries = Vec::new();
     for name in SAMPLES {
         let r = sample(name);
-        let cfg = Config::load(&config(name)).unwrap();
-        let half = 0.5 * cfg.fabrication.panel_thickness_mm;
         let rep = r.report();
         for p in arr(&rep, "panels") {
             let id = p["id"].as_str().unwrap();
@@ -694,14 +749,19 @@ fn independent_clients_accept_every_dxf_and_stl() {
                 "trim": panels.len(),
                 "labels": panels,
             }));
-            let mut e = json!({ "path": r.path(&format!("molds/{id}.stl")) });
-            if m["kind"] == "sphere" {
-                // A convex cap: the milled sphere lies half the panel
-                // thickness inside the panel's mid-surface.
-                e["sphere_radius"] = json!(num(m, "radius_mm") - half);
-                e["tol"] = json!(0.01);
+            let blocks = arr(m, "blocks");
+            // Blocks: each its own closed solid (cut faces and dowel holes
+            // are not on the mold surface, so no radius check here; the
+            // unsplit sphere's is in tests/external_checks.rs).
+            for b in blocks {
+                stl_entries.push(json!({ "path": r.path(b["stl"].as_str().unwrap()) }));
             }
-            stl_entries.push(e);
+            let labels: Vec<String> = (1..=blocks.len()).map(|k| format!("B{k}")).collect();
+            dxf_entries.push(json!({
+                "path": r.path(&format!("molds/{id}/assembly.dxf")),
+                "cut": 0,
+                "labels": labels,
+            }));
         }
     }
     let (ok, out) = common::check(
@@ -720,6 +780,139 @@ fn independent_clients_accept_every_dxf_and_stl() {
     );
     assert!(ok, "trimesh rejected STL files of real runs:\n{out}");
     assert_eq!(common::oks(&out), stl_entries.len());
+}
+
+/// A shipped config with `extra` TOML appended (sample paths made absolute).
+fn shipped_with(name: &str, dir: &Path, extra: &str) -> PathBuf {
+    let text = fs::read_to_string(config(name)).unwrap().replace(
+        "../samples/",
+        &format!("{}/samples/", env!("CARGO_MANIFEST_DIR")),
+    );
+    let cfg = dir.join(format!("{name}-variant.toml"));
+    fs::write(&cfg, format!("{text}\n{extra}")).unwrap();
+    cfg
+}
+
+/// The sphere piece in 10 × 10 panels on a 600 × 400 × 300 mm machine.
+fn small_machine(dir: &Path) -> PathBuf {
+    let cfg = shipped_with(
+        "sphere-piece",
+        dir,
+        "[machine]\nenvelope_mm = [600, 400, 300]\n",
+    );
+    let text = fs::read_to_string(&cfg).unwrap();
+    let text = text
+        .replace("rows = 4", "rows = 10")
+        .replace("cols = 4", "cols = 10")
+        .replace("resolution = 32", "resolution = 16");
+    fs::write(&cfg, text).unwrap();
+    cfg
+}
+
+#[test]
+fn molds_split_into_blocks_that_fit_a_small_machine() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = small_machine(dir.path());
+    let one = run_config(&cfg, Some(1), true);
+    assert_eq!(one.code, Some(0), "{}{}", one.stdout, one.stderr);
+    check_outputs_of("sphere piece on a small machine", &cfg, &one);
+    let rep = one.report();
+    let mold = &arr(&rep, "molds")[0];
+    let blocks = arr(mold, "blocks");
+    // measured: 48 blocks, 2.5 m³ of stock.
+    assert!((40..=60).contains(&blocks.len()), "{} blocks", blocks.len());
+    let mut stl = Vec::new();
+    for b in blocks {
+        let s: Vec<f64> = arr(b, "size_mm")
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        let (lo, hi) = (s[0].min(s[1]), s[0].max(s[1]));
+        assert!(lo <= 400.0 && hi <= 600.0 && s[2] <= 300.0, "{b}");
+        stl.push(json!({ "path": one.path(b["stl"].as_str().unwrap()) }));
+    }
+    // Every panel sits on the blocks at the cap's pole.
+    let carried: BTreeSet<&str> = blocks
+        .iter()
+        .flat_map(|b| arr(b, "panels"))
+        .map(|p| p.as_str().unwrap())
+        .collect();
+    assert_eq!(carried.len(), arr(mold, "panels").len());
+    let work = tempfile::tempdir().unwrap();
+    let (ok, out) = common::check(
+        "check_stl.py",
+        &json!({ "stl": stl }),
+        work.path(),
+        "stl.json",
+    );
+    assert!(ok, "trimesh rejected blocks:\n{out}");
+    assert_eq!(common::oks(&out), blocks.len(), "{out}");
+    let labels: Vec<String> = (1..=blocks.len()).map(|k| format!("B{k}")).collect();
+    let dxf = json!({ "dxf": [{
+        "path": one.path("molds/S1/assembly.dxf"), "cut": 0, "labels": labels,
+    }]});
+    let (ok, out) = common::check("check_dxf.py", &dxf, work.path(), "dxf.json");
+    assert!(ok, "ezdxf rejected the assembly drawing:\n{out}");
+    // The same bytes with two threads.
+    let two = run_config(&cfg, Some(2), true);
+    let names = files(&one.out);
+    assert_eq!(names, files(&two.out));
+    for f in names
+        .iter()
+        .filter(|f| f.starts_with("molds/") || *f == "molds.csv")
+    {
+        assert!(
+            fs::read(one.path(f)).unwrap() == fs::read(two.path(f)).unwrap(),
+            "{f} differs between RAYON_NUM_THREADS=1 and =2"
+        );
+    }
+}
+
+#[test]
+fn a_mold_the_machine_cannot_hold_fails_its_panels_and_the_rest_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    // The hypar's molds are 271–352 mm tall: N3 alone exceeds 300 mm of Z.
+    let cfg = shipped_with(
+        "hypar",
+        dir.path(),
+        "[machine]\nenvelope_mm = [3000, 1500, 300]\n",
+    );
+    let r = run_config(&cfg, None, false);
+    assert_eq!(r.code, Some(1), "{}{}", r.stdout, r.stderr);
+    check_outputs_of("hypar on a low machine", &cfg, &r);
+    let rep = r.report();
+    let mut failed_molds = Vec::new();
+    for m in arr(&rep, "molds") {
+        let id = m["id"].as_str().unwrap();
+        match m["error"].as_str() {
+            Some(why) => {
+                assert!(
+                    why.contains(&format!("mold {id}"))
+                        && why.contains("machine.envelope_mm[2] = 300 mm"),
+                    "{why}"
+                );
+                assert!(r.stderr.contains(why), "{}", r.stderr);
+                failed_molds.push(id.to_string());
+            }
+            None => assert!(r.path(&format!("molds/{id}/{id}-B1.stl")).is_file(), "{id}"),
+        }
+    }
+    assert_eq!(failed_molds, ["N3"]);
+    for p in arr(&rep, "panels") {
+        let why: Vec<&str> = arr(p, "failures")
+            .iter()
+            .map(|f| f.as_str().unwrap())
+            .collect();
+        if p["mold"] == "N3" {
+            assert_eq!(why, ["mold"], "{p}");
+            assert!(r.path(p["dxf"].as_str().unwrap()).is_file(), "{p}");
+        } else {
+            assert!(why.is_empty(), "{p}");
+        }
+    }
+    let s = &rep["summary"];
+    let n3 = arr(&rep, "molds").iter().find(|m| m["id"] == "N3").unwrap();
+    assert_eq!(s["failed"], json!(arr(n3, "panels").len()));
 }
 
 #[test]

@@ -25,6 +25,7 @@
 
 use std::collections::{HashMap, VecDeque};
 
+use rayon::prelude::*;
 use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
 
 use crate::error::{Error, Result};
@@ -40,7 +41,14 @@ pub const DOWEL_SIDES: usize = 32;
 pub const DOWEL_SPACING_MM: f64 = 500.0;
 /// Sizes are checked against the envelope less this (mm), to absorb the
 /// micrometre nudges of the cut planes.
-const FIT_MARGIN_MM: f64 = 0.5;
+const FIT_MARGIN_MM: f64 = 0.5 + HUB_CLEARANCE_MM + 2.0 * WINDOW_MM;
+/// A cut plane may move this far (mm) from where it was planned, to the
+/// widest gap between vertices.
+const WINDOW_MM: f64 = 1.0;
+/// A vertex of more triangles than this is a fan's hub; cut planes keep
+/// [`HUB_CLEARANCE_MM`] away from it.
+const HUB_VALENCE: u32 = 64;
+const HUB_CLEARANCE_MM: f64 = 1.0;
 /// No vertex closer to a cut plane than this (mm).
 const PLANE_CLEARANCE_MM: f64 = 1e-4;
 /// Step of a plane moved off a vertex (mm; not a round number, so that two
@@ -141,13 +149,14 @@ pub fn split(
     let top = TopHeight::new(mold);
     let a = plan.axis;
     let b = 1 - a;
-    // Cut planes off every vertex and clear of the pin holes.
+    // Cut planes off every vertex, clear of the pin holes and fan hubs.
+    let avoid = keep_off(solid, pins, dowel);
     let mut sorted: Vec<f64> = solid.vertices.iter().map(|v| v[a]).collect();
     sorted.sort_by(f64::total_cmp);
     let strips: Vec<f64> = plan
         .strips
         .iter()
-        .map(|&p| clear_plane(&sorted, p, a, pins, dowel))
+        .map(|&p| clear_plane(&sorted, p, &avoid[a]))
         .collect();
     let mut sorted_b: Vec<f64> = solid.vertices.iter().map(|v| v[b]).collect();
     sorted_b.sort_by(f64::total_cmp);
@@ -156,7 +165,7 @@ pub fn split(
         .iter()
         .map(|c| {
             c.iter()
-                .map(|&p| clear_plane(&sorted_b, p, b, pins, dowel))
+                .map(|&p| clear_plane(&sorted_b, p, &avoid[b]))
                 .collect()
         })
         .collect();
@@ -207,30 +216,25 @@ pub fn split(
         })
         .collect();
 
-    // Cut: strips first, then each strip across.
-    // (A clip may move its plane by micrometres off the piece's vertices.)
+    // Cut: strips first, then each strip across. (A clip may move its
+    // plane by micrometres off the piece's vertices.)
     let mut strips = strips;
     let mut cross = cross;
-    let mut rest = solid.clone();
-    let mut strip_solids = Vec::with_capacity(strips.len() + 1);
-    for (p, d) in strips.iter_mut().zip(&strip_dowels) {
-        let (left, right, used) = clip(&rest, a, *p, d, dowel)?;
-        *p = used;
-        strip_solids.push(left);
-        rest = right;
-    }
-    strip_solids.push(rest);
-    let mut blocks = Vec::new();
-    for ((s, cs), ds) in strip_solids.into_iter().zip(&mut cross).zip(&cross_dowels) {
-        let mut rest = s;
-        for (q, d) in cs.iter_mut().zip(ds) {
-            let (left, right, used) = clip(&rest, b, *q, d, dowel)?;
-            *q = used;
-            blocks.extend(components(&left));
-            rest = right;
-        }
-        blocks.extend(components(&rest));
-    }
+    let strip_solids = cut_through(
+        solid.clone(),
+        a,
+        &mut strips,
+        &strip_dowels,
+        dowel,
+        &avoid[a],
+    )?;
+    let pieces: Vec<Vec<Solid>> = strip_solids
+        .into_par_iter()
+        .zip(cross.par_iter_mut())
+        .zip(cross_dowels.par_iter())
+        .map(|((s, cs), ds)| cut_through(s, b, cs, ds, dowel, &avoid[b]))
+        .collect::<Result<_>>()?;
+    let blocks: Vec<Solid> = pieces.iter().flatten().flat_map(components).collect();
     let blocks: Vec<Block> = blocks
         .into_iter()
         .filter(|s| !s.triangles.is_empty())
@@ -294,14 +298,13 @@ fn bounds(v: &[Vec3]) -> (Vec3, Vec3) {
     )
 }
 
-/// Move a planned cut plane (coordinate `axis` = `at`) off every vertex
-/// (`sorted`: the vertices' coordinates, ascending) and clear of the pins.
-fn clear_plane(sorted: &[f64], mut at: f64, axis: usize, pins: &[PinHole], d: &DowelSpec) -> f64 {
+/// Move a planned cut plane (coordinate `at`) off every vertex (`sorted`:
+/// the vertices' coordinates, ascending) and at least `reach` away from
+/// each `(coordinate, reach)` of `keep_off` (pin holes, fan hubs).
+fn clear_plane(sorted: &[f64], mut at: f64, keep_off: &[(f64, f64)]) -> f64 {
     for _ in 0..1000 {
         let mut moved = false;
-        for p in pins {
-            let c = if axis == 0 { p.x } else { p.y };
-            let reach = 0.5 * p.diameter + wall(d);
+        for &(c, reach) in keep_off {
             if (c - at).abs() < reach {
                 at = c + reach + NUDGE_MM;
                 moved = true;
@@ -317,6 +320,33 @@ fn clear_plane(sorted: &[f64], mut at: f64, axis: usize, pins: &[PinHole], d: &D
         }
     }
     at
+}
+
+/// Where the cut planes must keep off, per axis: the pin holes (with a
+/// wall) and the hubs of triangle fans (a vertex of many triangles, like
+/// a cap's pole or its base's centre), near which a plane would make
+/// section points closer than an STL's single precision can tell apart.
+fn keep_off(solid: &Solid, pins: &[PinHole], d: &DowelSpec) -> [Vec<(f64, f64)>; 2] {
+    let mut valence = vec![0u32; solid.vertices.len()];
+    for t in &solid.triangles {
+        for &k in t {
+            valence[k] += 1;
+        }
+    }
+    let mut out: [Vec<(f64, f64)>; 2] = [Vec::new(), Vec::new()];
+    for (k, &n) in valence.iter().enumerate() {
+        if n > HUB_VALENCE {
+            let p = solid.vertices[k];
+            out[0].push((p.x, HUB_CLEARANCE_MM));
+            out[1].push((p.y, HUB_CLEARANCE_MM));
+        }
+    }
+    for p in pins {
+        let reach = 0.5 * p.diameter + wall(d);
+        out[0].push((p.x, reach));
+        out[1].push((p.y, reach));
+    }
+    out
 }
 
 /// The mold's footprint outline: the boundary edges of its top surface
@@ -504,13 +534,24 @@ impl DowelCtx<'_> {
                             lo + (hi - lo) * k as f64 / want as f64,
                             lo + (hi - lo) * (k + 1) as f64 / want as f64,
                         );
+                        // Within its share of the joint, clear of the
+                        // neighbouring shares' dowels.
                         let mid = 0.5 * (s0 + s1);
-                        let steps = ((0.5 * (s1 - s0)) / 2.0).floor() as usize;
+                        let half = 0.5 * (s1 - s0) - r - 0.5 * c;
+                        if half < 0.0 {
+                            continue;
+                        }
+                        let steps = (half / 2.0).floor() as usize;
                         for j in 0..=2 * steps {
                             let off =
                                 2.0 * j.div_ceil(2) as f64 * if j % 2 == 1 { 1.0 } else { -1.0 };
-                            if let Some(z) = self.fits(axis, at, mid + off) {
-                                got.push([mid + off, z]);
+                            let u = mid + off;
+                            let apart = |q: &[f64; 2]| (q[0] - u).abs() >= 2.0 * r + c;
+                            if !(out.iter().all(apart) && got.iter().all(apart)) {
+                                continue;
+                            }
+                            if let Some(z) = self.fits(axis, at, u) {
+                                got.push([u, z]);
                                 break;
                             }
                         }
@@ -665,22 +706,12 @@ fn clip(
     at: f64,
     dowels: &[[f64; 2]],
     spec: &DowelSpec,
+    avoid: &[(f64, f64)],
 ) -> Result<(Solid, Solid, f64)> {
     let v = &solid.vertices;
-    // Off every vertex of this piece (its earlier cuts' section points too).
-    let mut at = at;
-    for k in 1..=1000 {
-        if v.iter().all(|p| (p[axis] - at).abs() >= PLANE_CLEARANCE_MM) {
-            break;
-        }
-        if k == 1000 {
-            return Err(Error::Numerical(format!(
-                "no cut plane near {} = {at} keeps clear of the vertices",
-                ["x", "y"][axis]
-            )));
-        }
-        at += NUDGE_MM;
-    }
+    // As far from this piece's vertices (its earlier cuts' section points
+    // too) as the window allows.
+    let at = place_plane(v, axis, at, avoid)?;
     let below: Vec<bool> = v.iter().map(|p| p[axis] < at).collect();
     // Old vertices of each side first, in order.
     let mut map = [vec![usize::MAX; v.len()], vec![usize::MAX; v.len()]];
@@ -746,7 +777,14 @@ fn clip(
             edges.push([first + j, first + (j + 1) % DOWEL_SIDES]);
         }
     }
-    let cap = triangulate_section(pts.clone(), edges)?;
+    let cap = triangulate_section(pts.clone(), edges).map_err(|e| {
+        Error::Numerical(format!(
+            "cutting at {} = {at:.4} mm ({} section points, {} dowels): {e}",
+            ["x", "y"][axis],
+            xs.len(),
+            dowels.len()
+        ))
+    })?;
     let mut normal = Vec3::zeros();
     normal[axis] = 1.0;
     for s in 0..2 {
@@ -811,6 +849,68 @@ fn clip(
     ))
 }
 
+/// The plane position within [`WINDOW_MM`] of `at` that lies mid-way in the
+/// widest gap between the vertices' coordinates along `axis` (the nearest
+/// of equal gaps) and keeps the `avoid` reaches: section points then stay
+/// apart, even in an STL's single precision, and no vertex is on the plane.
+fn place_plane(v: &[Vec3], axis: usize, at: f64, avoid: &[(f64, f64)]) -> Result<f64> {
+    let mut near: Vec<f64> = v
+        .iter()
+        .map(|p| p[axis])
+        .filter(|&x| (x - at).abs() <= WINDOW_MM)
+        .collect();
+    near.push(at - WINDOW_MM);
+    near.push(at + WINDOW_MM);
+    near.sort_by(f64::total_cmp);
+    let mut best: Option<(f64, f64)> = None;
+    for w in near.windows(2) {
+        let (gap, mid) = (w[1] - w[0], 0.5 * (w[0] + w[1]));
+        if gap < 2.0 * PLANE_CLEARANCE_MM || avoid.iter().any(|&(c, r)| (c - mid).abs() < r) {
+            continue;
+        }
+        let better =
+            best.is_none_or(|(g, m)| gap > g || (gap == g && (mid - at).abs() < (m - at).abs()));
+        if better {
+            best = Some((gap, mid));
+        }
+    }
+    best.map(|(_, m)| m).ok_or_else(|| {
+        Error::Numerical(format!(
+            "no cut plane near {} = {at} keeps clear of the vertices",
+            ["x", "y"][axis]
+        ))
+    })
+}
+
+/// Cut `solid` by the planes `p[axis] = planes[k]` (ascending), each with
+/// its dowels: the pieces in order. The middle plane first, so each
+/// triangle is visited about log₂(planes) times; `planes` are updated to
+/// the positions used.
+fn cut_through(
+    solid: Solid,
+    axis: usize,
+    planes: &mut [f64],
+    dowels: &[Vec<[f64; 2]>],
+    spec: &DowelSpec,
+    avoid: &[(f64, f64)],
+) -> Result<Vec<Solid>> {
+    if planes.is_empty() {
+        return Ok(vec![solid]);
+    }
+    let m = planes.len() / 2;
+    let (left, right, used) = clip(&solid, axis, planes[m], &dowels[m], spec, avoid)?;
+    drop(solid);
+    planes[m] = used;
+    let (lo, hi) = planes.split_at_mut(m);
+    let (l, r) = rayon::join(
+        || cut_through(left, axis, lo, &dowels[..m], spec, avoid),
+        || cut_through(right, axis, &mut hi[1..], &dowels[m + 1..], spec, avoid),
+    );
+    let mut out = l?;
+    out.extend(r?);
+    Ok(out)
+}
+
 /// Add a triangle wound so that its normal points along `want`.
 fn push_facing(v: &[Vec3], tris: &mut Vec<[usize; 3]>, t: [usize; 3], want: &Vec3) {
     let n = (v[t[1]] - v[t[0]]).cross(&(v[t[2]] - v[t[0]]));
@@ -828,14 +928,23 @@ fn triangulate_section(pts: Vec<Point2<f64>>, edges: Vec<[usize; 2]>) -> Result<
         return Ok(Vec::new());
     }
     let n = pts.len();
-    let mut conflict = false;
+    let mut conflict = None;
     let cdt: ConstrainedDelaunayTriangulation<Point2<f64>> =
-        ConstrainedDelaunayTriangulation::try_bulk_load_cdt(pts, edges, |_| conflict = true)
-            .map_err(|e| Error::Numerical(format!("cross-section triangulation failed: {e}")))?;
-    if conflict || cdt.num_vertices() != n {
-        return Err(Error::Numerical(
-            "the cross-section of a cut crosses itself or repeats a point".into(),
-        ));
+        ConstrainedDelaunayTriangulation::try_bulk_load_cdt(pts.clone(), edges, |e| {
+            conflict.get_or_insert(e);
+        })
+        .map_err(|e| Error::Numerical(format!("cross-section triangulation failed: {e}")))?;
+    if cdt.num_vertices() != n {
+        return Err(Error::Numerical(format!(
+            "the cross-section of a cut repeats a point ({} of {n} points distinct)",
+            cdt.num_vertices()
+        )));
+    }
+    if let Some([i, j]) = conflict {
+        return Err(Error::Numerical(format!(
+            "the cross-section of a cut crosses itself at the edge ({:.4}, {:.4})–({:.4}, {:.4})",
+            pts[i].x, pts[i].y, pts[j].x, pts[j].y
+        )));
     }
     // Flood fill from the outside; crossing a constraint edge toggles inside.
     let mut depth: Vec<Option<u32>> = vec![None; cdt.num_all_faces()];
