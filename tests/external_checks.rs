@@ -213,9 +213,33 @@ fn stl_files_pass_trimesh() {
     )
     .unwrap();
     entries.push(json!({ "path": write(&hf, d, "hypar.stl") }));
+    // Blocks of a cap and of a band on a small machine, with dowel holes.
+    let dowel = isopanel::fabricate::blocks::DowelSpec {
+        diameter_mm: 10.0,
+        depth_mm: 40.0,
+    };
+    let mut n_blocks = 0;
+    for (name, m) in [
+        (
+            "cap",
+            sphere_mold(r, CapSize::FootprintRadius(700.0), half_t, true, 30.0).unwrap(),
+        ),
+        (
+            "band",
+            pseudosphere_mold(1500.0, [0.7, 1.3], 0.3, half_t, PanelSide::Outside, 30.0).unwrap(),
+        ),
+    ] {
+        let sp =
+            isopanel::fabricate::blocks::split(&m, [600.0, 400.0, 300.0], &dowel, &[]).unwrap();
+        assert!(!sp.dowels.is_empty(), "{name}");
+        for (k, b) in sp.blocks.iter().enumerate() {
+            entries.push(json!({ "path": write(&b.solid, d, &format!("{name}-B{}.stl", k + 1)) }));
+            n_blocks += 1;
+        }
+    }
     let (ok, out) = check("check_stl.py", &json!({ "stl": entries }), d, "stl.json");
     assert!(ok, "trimesh rejected our STL files:\n{out}");
-    assert_eq!(oks(&out), 5, "{out}");
+    assert_eq!(oks(&out), 5 + n_blocks, "{out}");
 
     // Negative controls: a hole, inward normals, and a wrong radius.
     let m = sphere_mold(r, CapSize::FootprintRadius(450.0), half_t, true, 10.0).unwrap();
