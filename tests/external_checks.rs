@@ -237,9 +237,22 @@ fn stl_files_pass_trimesh() {
             n_blocks += 1;
         }
     }
+    // A cap with two pin holes drilled into its top.
+    let cap = sphere_mold(r, CapSize::FootprintRadius(450.0), half_t, true, 10.0).unwrap();
+    let pins: Vec<_> = [[0.0, 0.0], [150.0, -80.0]]
+        .iter()
+        .map(|&[x, y]| isopanel::fabricate::blocks::PinHole {
+            x,
+            y,
+            diameter: 8.0,
+            depth: 20.0,
+        })
+        .collect();
+    let drilled = isopanel::fabricate::drill::drill(&cap, &pins).unwrap();
+    entries.push(json!({ "path": write(&drilled, d, "S-drilled.stl") }));
     let (ok, out) = check("check_stl.py", &json!({ "stl": entries }), d, "stl.json");
     assert!(ok, "trimesh rejected our STL files:\n{out}");
-    assert_eq!(oks(&out), 5 + n_blocks, "{out}");
+    assert_eq!(oks(&out), 6 + n_blocks, "{out}");
 
     // Negative controls: a hole, inward normals, and a wrong radius.
     let m = sphere_mold(r, CapSize::FootprintRadius(450.0), half_t, true, 10.0).unwrap();

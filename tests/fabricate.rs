@@ -597,3 +597,127 @@ fn split_molds_into_closed_blocks_that_fit_with_matching_dowels() {
         );
     }
 }
+
+#[test]
+fn pin_holes_drilled_in_a_cap_and_a_slab_are_closed_and_to_size() {
+    use isopanel::fabricate::blocks::{split, DowelSpec, PinHole};
+    use isopanel::fabricate::drill::{drill, PIN_SIDES};
+    use isopanel::fabricate::mold_stl::{height_field_mold, Footprint};
+    use isopanel::fabricate::top_height::TopHeight;
+    let cap = sphere_mold(2500.0, CapSize::FootprintRadius(700.0), 2.0, true, 30.0).unwrap();
+    let slab = height_field_mold(
+        &Footprint::Rect {
+            x: (0.0, 400.0),
+            y: (0.0, 300.0),
+        },
+        10.0,
+        |_, _| 50.0,
+    )
+    .unwrap();
+    let slab = MoldSolid {
+        top_vertices: slab.vertices.len() / 2,
+        solid: slab,
+        placement: nalgebra::Isometry3::identity(),
+        resolution: (0, 0),
+    };
+    let (d, depth) = (8.0, 20.0);
+    for (name, m, holes) in [
+        (
+            "cap",
+            &cap,
+            vec![[0.0, 0.0], [123.4, -56.7], [-300.0, 250.0]],
+        ),
+        ("slab", &slab, vec![[200.0, 150.0], [57.3, 81.9]]),
+    ] {
+        let top = TopHeight::new(m);
+        let pins: Vec<PinHole> = holes
+            .iter()
+            .map(|&[x, y]| PinHole {
+                x,
+                y,
+                diameter: d,
+                depth,
+            })
+            .collect();
+        let s = drill(m, &pins).unwrap();
+        s.check_closed().unwrap_or_else(|e| panic!("{name}: {e}"));
+        stl_roundtrip_valid(&s);
+        let removed = m.solid.signed_volume() - s.signed_volume();
+        let poly = 0.5
+            * PIN_SIDES as f64
+            * 0.25
+            * d
+            * d
+            * (std::f64::consts::TAU / PIN_SIDES as f64).sin();
+        let want = pins.len() as f64 * poly * depth;
+        // Flat: exact; on the cap the mouth follows the surface (±0.3 %).
+        let tol = if name == "slab" { 1e-9 } else { 3e-3 };
+        assert!(
+            (removed - want).abs() <= tol * want,
+            "{name}: removed {removed}, want {want}"
+        );
+        for p in &pins {
+            let h0 = top.at(p.x, p.y).unwrap();
+            let inside: Vec<&Vec3> = s
+                .vertices
+                .iter()
+                .filter(|v| {
+                    (v.x - p.x).hypot(v.y - p.y) <= 0.5 * d + 1e-9 && v.z > 0.0 && v.z < h0 + 1.0
+                })
+                .collect();
+            let zb = inside.iter().map(|v| v.z).fold(f64::INFINITY, f64::min);
+            assert!((h0 - zb - depth).abs() < 1e-9, "{name}: depth {}", h0 - zb);
+            let rim = inside
+                .iter()
+                .filter(|v| v.z > zb)
+                .map(|v| (v.x - p.x).hypot(v.y - p.y))
+                .fold(0.0, f64::max);
+            assert!((rim - 0.5 * d).abs() < 1e-9, "{name}: radius {rim}");
+        }
+    }
+    // A drilled cap splits with its cut planes clear of the holes.
+    let pins = [PinHole {
+        x: 0.0,
+        y: 0.0,
+        diameter: d,
+        depth,
+    }];
+    let dowel = DowelSpec {
+        diameter_mm: 10.0,
+        depth_mm: 40.0,
+    };
+    let sp = split(&cap, [600.0, 400.0, 300.0], &dowel, &pins).unwrap();
+    let mut with_hole = 0;
+    for b in &sp.blocks {
+        b.solid.check_closed().unwrap();
+        with_hole += usize::from(
+            b.lo.x < -0.5 * d && b.hi.x > 0.5 * d && b.lo.y < -0.5 * d && b.hi.y > 0.5 * d,
+        );
+    }
+    assert_eq!(with_hole, 1, "the hole lies inside exactly one block");
+    // Holes off the surface or through the base are refused by name.
+    let e = drill(
+        &slab,
+        &[PinHole {
+            x: 900.0,
+            y: 0.0,
+            diameter: d,
+            depth,
+        }],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("off the mold's top surface"), "{e}");
+    let e = drill(
+        &slab,
+        &[PinHole {
+            x: 200.0,
+            y: 150.0,
+            diameter: d,
+            depth: 60.0,
+        }],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("through the base"), "{e}");
+}

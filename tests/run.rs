@@ -749,6 +749,11 @@ fn independent_clients_accept_every_dxf_and_stl() {
                 "trim": panels.len(),
                 "labels": panels,
             }));
+            if m["error"].is_string() {
+                // Cannot be milled: no files (every_shipped_sample_runs_end_to_end
+                // requires every sample's molds to be millable).
+                continue;
+            }
             let blocks = arr(m, "blocks");
             // Blocks: each its own closed solid (cut faces and dowel holes
             // are not on the mold surface, so no radius check here; the

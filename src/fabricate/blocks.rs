@@ -110,7 +110,8 @@ pub struct Split {
     pub notes: Vec<String>,
 }
 
-/// Split `mold` into the fewest blocks that fit `envelope` (mm), with dowels.
+/// Drill `pins` into `mold` and split it into the fewest blocks that fit
+/// `envelope` (mm), with dowels.
 /// A mold taller than `envelope[2]` or needing more than [`MAX_BLOCKS`]
 /// blocks is refused (`Error::Input`, file "mold").
 pub fn split(
@@ -119,7 +120,14 @@ pub fn split(
     dowel: &DowelSpec,
     pins: &[PinHole],
 ) -> Result<Split> {
-    let solid = &mold.solid;
+    // The pin holes first; the plan and the dowels read the undrilled top.
+    let drilled;
+    let solid = if pins.is_empty() {
+        &mold.solid
+    } else {
+        drilled = crate::fabricate::drill::drill(mold, pins)?;
+        &drilled
+    };
     let (lo, hi) = bounds(&solid.vertices);
     let height = hi.z - lo.z.min(0.0);
     if height > envelope[2] {
@@ -992,7 +1000,7 @@ fn triangulate_section(pts: Vec<Point2<f64>>, edges: Vec<[usize; 2]>) -> Result<
 }
 
 /// Drop unused vertices (keeping the order of the rest).
-fn compact(s: Solid) -> Solid {
+pub(super) fn compact(s: Solid) -> Solid {
     let mut used = vec![usize::MAX; s.vertices.len()];
     let mut vertices = Vec::new();
     let triangles = s

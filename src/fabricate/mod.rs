@@ -2,6 +2,7 @@
 
 pub mod assembly;
 pub mod blocks;
+pub mod drill;
 pub mod dxf;
 pub mod flatten;
 pub mod mold_stl;
