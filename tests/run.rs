@@ -836,6 +836,12 @@ fn molds_split_into_blocks_that_fit_a_small_machine() {
         assert!(lo <= 400.0 && hi <= 600.0 && s[2] <= 300.0, "{b}");
         stl.push(json!({ "path": one.path(b["stl"].as_str().unwrap()) }));
     }
+    let html = fs::read_to_string(one.path("report.html")).unwrap();
+    assert!(
+        html.contains("<h2>Bill of materials</h2>")
+            && html.contains(&format!("{} blocks", blocks.len())),
+        "report.html lacks the bill of materials"
+    );
     // Every panel sits on the blocks at the cap's pole.
     let carried: BTreeSet<&str> = blocks
         .iter()
