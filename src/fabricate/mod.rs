@@ -1,5 +1,9 @@
 //! Fabrication outputs: mold solids (STL) and cut files (DXF), in millimetres.
 
+pub mod assembly;
+pub mod blocks;
+pub mod drill;
 pub mod dxf;
 pub mod flatten;
 pub mod mold_stl;
+pub mod top_height;
