@@ -147,7 +147,7 @@ fn sphere(
             "mold",
             format!(
                 "its panels with fabrication.mold_margin_mm = {m} mm cover a {:.0} × {:.0} mm rectangle whose \
-                 corners lie {:.1}° from the pole of a sphere of radius {:.1} mm (at most {:.0}° can be milled from above); \
+                 corners lie {:.1}° from the pole of a sphere of radius {:.1} mm (at most {:.0}°, short of the equator, can be milled from above); \
                  lower fabrication.mold_margin_mm or use smaller panels (more layout.rows and layout.cols)",
                 x1 - x0,
                 y1 - y0,

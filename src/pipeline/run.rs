@@ -222,6 +222,10 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
             mm,
             &cfg.registration_params(),
         );
+        details.push((
+            "common_pieces_sum".into(),
+            moved.iter().map(|m| m.time.as_secs_f64()).sum(),
+        ));
         for ((r, m), p) in registered.iter_mut().zip(moved).zip(&a.panels) {
             r.fit = m.fit;
             if let Some(e) = m.error {
