@@ -318,7 +318,7 @@ fn stl_box(path: &Path) -> [f64; 3] {
 /// Every panel of a mold sits on one compact piece of it
 /// (`docs/design.md`, "Molds"): on the wave roof each pseudosphere mold's
 /// stock (its solid's bounding box) is at most 1.5× the largest sphere
-/// mold's. Before the common pieces N1 was a 63.8 m band (620 m³).
+/// mold's. Before the common pieces N1 was a 63.8 m band (a 4,610 m³ box).
 #[test]
 fn wave_roof_molds_are_compact_pieces() {
     let r = sample("wave-roof");
