@@ -33,6 +33,7 @@ fn bench(c: &mut Criterion) {
         outline: offset_outline(&outline, 15.0).unwrap(),
         trim_3d: Some(g.pts.iter().map(|p| [p.x, p.y, p.z]).take(124).collect()),
         trim_2d: Some(outline.clone()),
+        drill: Vec::new(),
     };
     c.bench_function("cut dxf bytes", |b| b.iter(|| cut_dxf_bytes(&cut).unwrap()));
     let mut slow = c.benchmark_group("molds");

@@ -15,7 +15,7 @@
 
 use std::path::Path;
 
-use isopanel::fabricate::dxf::{write_cut_dxf, write_layout_dxf, CutFile};
+use isopanel::fabricate::dxf::{write_cut_dxf, write_setup_dxf, CutFile, DrillHole, SetupSheet};
 use isopanel::fabricate::flatten::{flatten, grid_outline_2d, offset_outline, FlattenOptions};
 use isopanel::fabricate::mold_stl::{
     height_field_mold, pseudosphere_mold, sphere_mold, CapSize, Footprint, PanelSide, Solid,
@@ -83,6 +83,7 @@ fn dxf_files_pass_ezdxf() {
                 outline: f.outline(),
                 trim_3d: None,
                 trim_2d: None,
+                drill: Vec::new(),
             },
         )
         .unwrap();
@@ -99,6 +100,13 @@ fn dxf_files_pass_ezdxf() {
     let mold = sphere_mold(r, CapSize::FootprintRadius(450.0), 2.0, true, 10.0).unwrap();
     let f = flatten(&g, &FlattenOptions::default()).unwrap();
     let blank = offset_outline(&f.outline(), 20.0).unwrap();
+    let pins: Vec<DrillHole> = [0, blank.len() / 2]
+        .iter()
+        .map(|&k| DrillHole {
+            at: blank[k],
+            diameter: 8.0,
+        })
+        .collect();
     let trim: Vec<[f64; 3]> = g
         .boundary_loop()
         .iter()
@@ -115,27 +123,54 @@ fn dxf_files_pass_ezdxf() {
             outline: blank,
             trim_3d: Some(trim),
             trim_2d: Some(f.outline()),
+            drill: pins.clone(),
         },
     )
     .unwrap();
     entries.push(json!({
-        "path": p(d, "R02C01.dxf"), "cut": 1, "trim": 1, "trim_3d": true,
+        "path": p(d, "R02C01.dxf"), "cut": 1, "trim": 1, "trim_3d": true, "drill": 2,
         "labels": ["R02C01 / S1"],
     }));
 
-    // A layout sheet: three panels' outlines seen from above on the mold.
-    let layout: Vec<(String, Vec<[f64; 2]>)> = (0..3)
+    // A setup sheet: one panel's trim outline seen from above on the mold,
+    // the mold's footprint and two holes.
+    let on_mold = sphere_panel(r).map(|q| (mold.placement * nalgebra::Point3::from(*q)).coords);
+    let trim = grid_outline_2d(&on_mold);
+    let footprint: Vec<[f64; 2]> = (0..64)
         .map(|k| {
-            let shift = Vec3::new(300.0 * (k as f64 - 1.0), 0.0, 0.0);
-            let on_mold = sphere_panel(r)
-                .map(|q| (mold.placement * nalgebra::Point3::from(q + shift)).coords);
-            (format!("R0{}C03", k + 1), grid_outline_2d(&on_mold))
+            let a = k as f64 * std::f64::consts::TAU / 64.0;
+            [600.0 * a.cos(), 600.0 * a.sin()]
         })
         .collect();
-    write_layout_dxf(&d.join("S1-layout.dxf"), "S1", &layout).unwrap();
+    write_setup_dxf(
+        &d.join("setup-R02C01.dxf"),
+        &SetupSheet {
+            panel_id: "R02C01".into(),
+            mold_id: "S1".into(),
+            trim,
+            mold_outline: footprint,
+            holes: vec![
+                (
+                    "H1".into(),
+                    DrillHole {
+                        at: [-500.0, 0.0],
+                        diameter: 8.0,
+                    },
+                ),
+                (
+                    "H2".into(),
+                    DrillHole {
+                        at: [500.0, 0.0],
+                        diameter: 8.0,
+                    },
+                ),
+            ],
+        },
+    )
+    .unwrap();
     entries.push(json!({
-        "path": p(d, "S1-layout.dxf"), "cut": 0, "trim": 3,
-        "labels": ["R01C03", "R02C03", "R03C03"],
+        "path": p(d, "setup-R02C01.dxf"), "cut": 0, "trim": 1, "outline": 1, "drill": 2,
+        "labels": ["R02C01 / S1", "H1", "H2"], "labels_apart": true,
     }));
 
     let (ok, out) = check("check_dxf.py", &json!({ "dxf": entries }), d, "dxf.json");
@@ -161,8 +196,15 @@ fn dxf_files_pass_ezdxf() {
     r12.save_file(d.join("r12.dxf")).unwrap();
     let mut unitless = ::dxf::Drawing::new();
     unitless.header.version = ::dxf::enums::AcadVersion::R2000;
-    unitless.add_entity(e);
+    unitless.add_entity(e.clone());
     unitless.save_file(d.join("unitless.dxf")).unwrap();
+    // The crate's own R2000 mm output: readable, but its table heads have no
+    // handles, which ezdxf repairs on load.
+    let mut raw = ::dxf::Drawing::new();
+    raw.header.version = ::dxf::enums::AcadVersion::R2000;
+    raw.header.default_drawing_units = ::dxf::enums::Units::Millimeters;
+    raw.add_entity(e);
+    raw.save_file(d.join("raw.dxf")).unwrap();
     let g = cylinder_panel();
     let wrong: Vec<f64> = boundary_edge_lengths(&g)
         .iter()
@@ -172,10 +214,14 @@ fn dxf_files_pass_ezdxf() {
         { "path": p(d, "r12.dxf"), "cut": 1 },
         { "path": p(d, "unitless.dxf"), "cut": 1 },
         { "path": p(d, "R01C02.dxf"), "cut": 1, "edge_lengths": wrong, "l_err": 1e-6 },
+        { "path": p(d, "raw.dxf"), "cut": 1 },
+        { "path": p(d, "setup-R02C01.dxf"), "cut": 0, "trim": 1, "outline": 1, "drill": 3 },
     ]});
     let (ok, out) = check("check_dxf.py", &bad, d, "bad-dxf.json");
     assert!(!ok, "the DXF checker accepted broken files:\n{out}");
-    assert_eq!(out.matches("FAIL").count(), 3, "{out}");
+    assert_eq!(out.matches("FAIL").count(), 5, "{out}");
+    assert!(out.contains("audit fixes"), "{out}");
+    assert!(out.contains("circles on DRILL"), "{out}");
     assert!(out.contains("$INSUNITS"), "{out}");
     assert!(out.contains("edge lengths differ"), "{out}");
 }
@@ -232,7 +278,9 @@ fn stl_files_pass_trimesh() {
     ]});
     let (ok, out) = check("check_stl.py", &bad, d, "bad-stl.json");
     assert!(!ok, "the STL checker accepted broken files:\n{out}");
-    assert_eq!(out.matches("FAIL").count(), 3, "{out}");
+    assert_eq!(out.matches("FAIL").count(), 5, "{out}");
+    assert!(out.contains("audit fixes"), "{out}");
+    assert!(out.contains("circles on DRILL"), "{out}");
     assert!(out.contains("not watertight"), "{out}");
     assert!(
         out.contains("volume") && out.contains("not positive"),

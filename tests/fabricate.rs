@@ -407,7 +407,9 @@ fn outline_offset_keeps_its_distance() {
 
 // ---------------------------------------------------------------- cut files
 
-use isopanel::fabricate::dxf::{cut_dxf_bytes, layout_dxf_bytes, write_cut_dxf, CutFile};
+use isopanel::fabricate::dxf::{
+    cut_dxf_bytes, setup_dxf_bytes, write_cut_dxf, CutFile, DrillHole, SetupSheet,
+};
 
 /// A cut file reads back (dxf crate) with the outline's coordinates to the
 /// 12 decimals the crate writes (1e-12 mm), in mm, R2000; and the same panel
@@ -434,6 +436,10 @@ fn cut_dxf_roundtrips_exactly_and_is_deterministic() {
                 .collect(),
         ),
         trim_2d: Some(f.outline()),
+        drill: vec![DrillHole {
+            at: [blank[0][0], blank[0][1]],
+            diameter: 8.0,
+        }],
     };
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("R03C07.dxf");
@@ -473,12 +479,32 @@ fn cut_dxf_roundtrips_exactly_and_is_deterministic() {
         }
     }
     assert_eq!((cut_lines, trim3d), (1, 1));
-    let layout = [
-        ("A".to_string(), blank.clone()),
-        ("B".to_string(), f.outline()),
-    ];
+    let circles: Vec<(f64, f64, f64)> = d
+        .entities()
+        .filter(|e| e.common.layer == "DRILL")
+        .filter_map(|e| match &e.specific {
+            dxf::entities::EntityType::Circle(c) => Some((c.center.x, c.center.y, c.radius)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(circles.len(), 1);
+    let (x, y, r) = circles[0];
+    assert!((x - blank[0][0]).abs() < 1e-9 && (y - blank[0][1]).abs() < 1e-9 && r == 4.0);
+    let sheet = SetupSheet {
+        panel_id: "R03C07".into(),
+        mold_id: "S2".into(),
+        trim: f.outline(),
+        mold_outline: blank.clone(),
+        holes: vec![(
+            "H1".into(),
+            DrillHole {
+                at: blank[0],
+                diameter: 8.0,
+            },
+        )],
+    };
     assert_eq!(
-        layout_dxf_bytes("S2", &layout).unwrap(),
-        layout_dxf_bytes("S2", &layout).unwrap()
+        setup_dxf_bytes(&sheet).unwrap(),
+        setup_dxf_bytes(&sheet).unwrap()
     );
 }

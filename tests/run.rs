@@ -194,7 +194,6 @@ fn check_outputs(name: &str, r: &Run) {
             assert_eq!(m["stl"].as_str().unwrap(), format!("molds/{id}.stl"));
             assert!(num(m, "radius_mm") > 0.0, "{name}: {m}");
             want.insert(format!("molds/{id}.stl"));
-            want.insert(format!("molds/{id}-layout.dxf"));
         }
     }
     assert_eq!(have, want, "{name}: output files");
@@ -684,16 +683,6 @@ fn independent_clients_accept_every_dxf_and_stl() {
                 continue;
             }
             let id = m["id"].as_str().unwrap();
-            let panels: Vec<&str> = arr(m, "panels")
-                .iter()
-                .map(|p| p.as_str().unwrap())
-                .collect();
-            dxf_entries.push(json!({
-                "path": r.path(&format!("molds/{id}-layout.dxf")),
-                "cut": 0,
-                "trim": panels.len(),
-                "labels": panels,
-            }));
             let mut e = json!({ "path": r.path(&format!("molds/{id}.stl")) });
             if m["kind"] == "sphere" {
                 // A convex cap: the milled sphere lies half the panel

@@ -1,24 +1,30 @@
-//! DXF cut files and mold layout sheets (`docs/design.md`, "Fabrication outputs").
+//! DXF cut files and mold setup sheets (`docs/design.md`, "Fabrication outputs").
 //!
 //! In: plain polylines in millimetres (a closed 2-D blank outline, an optional
 //! 3-D trim polyline in mold coordinates, an optional 2-D trim line inside the
-//! blank) and the panel / mold ids. Out: an ASCII DXF file.
+//! blank, drill holes) and the panel / mold ids. Out: an ASCII DXF file.
 //!
 //! Layers: `CUT` (the blank outline, closed LWPOLYLINE), `LABEL` (TEXT
-//! "panel-id / mold-id"), `TRIM` (the trim line on the mold as a closed 3-D
-//! POLYLINE; in a layout sheet the trim outlines of every panel of a mold),
-//! `TRIM_FLAT` (the trim line drawn inside the blank).
+//! "panel-id / mold-id", hole ids), `TRIM` (the trim line on the mold as a
+//! closed 3-D POLYLINE; in a setup sheet the panel's trim outline seen from
+//! above), `TRIM_FLAT` (the trim line drawn inside the blank), `DRILL` (pin
+//! holes, CIRCLE of the hole's diameter), `OUTLINE` (a setup sheet's mold
+//! footprint).
 //!
 //! Traps of the `dxf` crate handled here: `Drawing::new()` writes R12, where
 //! LWPOLYLINE is silently dropped, so the version is set to R2000; units are
 //! set to millimetres (`$INSUNITS` = 4, metric); `$EXTMIN`/`$EXTMAX` are set
 //! from the geometry; the crate stamps the current time and random GUIDs into
 //! the header, which we replace by fixed values (GUIDs derived from the file's
-//! ids) so the same input gives the same bytes.
+//! ids) so the same input gives the same bytes; it writes the TABLE heads
+//! without a handle (group 5) and owner (group 330), which readers repair on
+//! load (ezdxf's audit: "invalid table head handle", once per table), so
+//! [`Sheet::bytes`] gives each head a fresh handle past the crate's and moves
+//! `$HANDSEED` on.
 
 use std::path::Path;
 
-use ::dxf::entities::{Entity, EntityType, LwPolyline, Polyline, Text, Vertex};
+use ::dxf::entities::{Circle, Entity, EntityType, Line, LwPolyline, Polyline, Text, Vertex};
 use ::dxf::enums::{AcadVersion, DrawingUnits, Units};
 use ::dxf::tables::Layer;
 use ::dxf::{Color, Drawing, LwPolylineVertex, Point};
@@ -31,10 +37,21 @@ use crate::error::{Error, Result};
 pub const LAYER_CUT: &str = "CUT";
 /// Layer of the labels.
 pub const LAYER_LABEL: &str = "LABEL";
-/// Layer of the trim line on the mold (3-D) and of layout outlines.
+/// Layer of the trim line on the mold (3-D) and of a setup sheet's trim outline.
 pub const LAYER_TRIM: &str = "TRIM";
 /// Layer of the trim line drawn inside the blank.
 pub const LAYER_TRIM_FLAT: &str = "TRIM_FLAT";
+/// Layer of pin holes (blank: drilled through; setup sheet: the mold's holes).
+pub const LAYER_DRILL: &str = "DRILL";
+/// Layer of a setup sheet's mold outline (the solid's footprint).
+pub const LAYER_OUTLINE: &str = "OUTLINE";
+
+/// A round hole seen from above (mm).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DrillHole {
+    pub at: [f64; 2],
+    pub diameter: f64,
+}
 
 /// One panel's cut file, all lengths in millimetres.
 #[derive(Clone, Debug, PartialEq)]
@@ -47,6 +64,22 @@ pub struct CutFile {
     pub trim_3d: Option<Vec<[f64; 3]>>,
     /// The trim line inside the blank (the flattened panel boundary), closed.
     pub trim_2d: Option<Vec<[f64; 2]>>,
+    /// Locating pin holes drilled through the blank's waste (layer `DRILL`).
+    pub drill: Vec<DrillHole>,
+}
+
+/// One panel's setup sheet on its mold, in mold (STL) coordinates seen from
+/// above, mm.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SetupSheet {
+    pub panel_id: String,
+    pub mold_id: String,
+    /// The panel's trim outline, closed.
+    pub trim: Vec<[f64; 2]>,
+    /// The mold solid's footprint, closed.
+    pub mold_outline: Vec<[f64; 2]>,
+    /// The mold holes this panel's pins go into, with their ids.
+    pub holes: Vec<(String, DrillHole)>,
 }
 
 /// Write a panel's cut file.
@@ -54,14 +87,9 @@ pub fn write_cut_dxf(path: &Path, cut: &CutFile) -> Result<()> {
     write_bytes(path, &cut_dxf_bytes(cut)?)
 }
 
-/// Write a mold's layout sheet: every panel's trim outline (in mold
-/// coordinates, seen from above) on layer `TRIM`, each labelled with its id.
-pub fn write_layout_dxf(
-    path: &Path,
-    mold_id: &str,
-    panels: &[(String, Vec<[f64; 2]>)],
-) -> Result<()> {
-    write_bytes(path, &layout_dxf_bytes(mold_id, panels)?)
+/// Write a panel's setup sheet.
+pub fn write_setup_dxf(path: &Path, sheet: &SetupSheet) -> Result<()> {
+    write_bytes(path, &setup_dxf_bytes(sheet)?)
 }
 
 /// The bytes [`write_cut_dxf`] writes.
@@ -78,22 +106,59 @@ pub fn cut_dxf_bytes(cut: &CutFile) -> Result<Vec<u8>> {
         let t = closed_loop(t, &format!("3-D trim line of panel {}", cut.panel_id))?;
         sheet.polyline_3d(&t, LAYER_TRIM);
     }
+    for h in &cut.drill {
+        hole(h, &format!("a pin hole of panel {}", cut.panel_id))?;
+        sheet.circle(h.at, 0.5 * h.diameter, LAYER_DRILL);
+    }
     sheet.label(&outline, &format!("{} / {}", cut.panel_id, cut.mold_id));
     sheet.bytes()
 }
 
-/// The bytes [`write_layout_dxf`] writes.
-pub fn layout_dxf_bytes(mold_id: &str, panels: &[(String, Vec<[f64; 2]>)]) -> Result<Vec<u8>> {
-    let mut sheet = Sheet::new(&format!("layout/{mold_id}"));
-    for (id, outline) in panels {
-        let outline = closed_loop(
-            outline,
-            &format!("layout outline of panel {id} on mold {mold_id}"),
-        )?;
-        sheet.polyline_2d(&outline, LAYER_TRIM);
-        sheet.label(&outline, id);
+/// The bytes [`write_setup_dxf`] writes: the mold outline (`OUTLINE`), the
+/// panel's trim outline (`TRIM`) labelled "panel / mold" at its centroid, and
+/// each hole (`DRILL`) labelled with its id beside it, on the side away from
+/// the panel.
+pub fn setup_dxf_bytes(s: &SetupSheet) -> Result<Vec<u8>> {
+    let who = format!("panel {} on mold {}", s.panel_id, s.mold_id);
+    let trim = closed_loop(&s.trim, &format!("setup trim outline of {who}"))?;
+    let outline = closed_loop(&s.mold_outline, &format!("mold outline of {who}"))?;
+    let mut sheet = Sheet::new(&format!("setup/{}/{}", s.mold_id, s.panel_id));
+    sheet.polyline_2d(&outline, LAYER_OUTLINE);
+    sheet.polyline_2d(&trim, LAYER_TRIM);
+    let (c, _, _) = centroid_and_size(&trim);
+    sheet.label(&trim, &format!("{} / {}", s.panel_id, s.mold_id));
+    for (id, h) in &s.holes {
+        hole(h, &format!("hole {id} of {who}"))?;
+        let r = 0.5 * h.diameter;
+        sheet.circle(h.at, r, LAYER_DRILL);
+        let height = 2.0 * h.diameter;
+        let width = text_width(id, height);
+        let x = if h.at[0] >= c[0] {
+            h.at[0] + 1.5 * r
+        } else {
+            h.at[0] - 1.5 * r - width
+        };
+        sheet.text([x, h.at[1] - 0.5 * height], height, id, LAYER_LABEL);
     }
     sheet.bytes()
+}
+
+/// Estimated width of a left-justified TEXT: 0.75 · height per character,
+/// a little over the standard font's advance (ezdxf measures 0.69 for
+/// "R01C01 / S1"), so boxes and extents err on the large side.
+pub(crate) fn text_width(value: &str, height: f64) -> f64 {
+    0.75 * height * value.chars().count() as f64
+}
+
+fn hole(h: &DrillHole, what: &str) -> Result<()> {
+    if h.at.iter().chain([&h.diameter]).all(|v| v.is_finite()) && h.diameter > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::Numerical(format!(
+            "{what}: centre {:?}, diameter {} is not a finite round hole",
+            h.at, h.diameter
+        )))
+    }
 }
 
 fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
@@ -105,7 +170,7 @@ fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
 
 /// A closed loop without a repeated last point; refuses short or non-finite input
 /// (an internal failure: the pipeline produced a bad polyline).
-fn closed_loop<const D: usize>(pts: &[[f64; D]], what: &str) -> Result<Vec<[f64; D]>> {
+pub(crate) fn closed_loop<const D: usize>(pts: &[[f64; D]], what: &str) -> Result<Vec<[f64; D]>> {
     let mut v = pts.to_vec();
     if v.len() > 1 && v.first() == v.last() {
         v.pop();
@@ -122,15 +187,20 @@ fn closed_loop<const D: usize>(pts: &[[f64; D]], what: &str) -> Result<Vec<[f64;
     Ok(v)
 }
 
-/// A drawing being filled, with the running extents of its geometry.
-struct Sheet {
+/// A drawing being filled, with the running extents of its geometry: the
+/// small API every DXF of the crate is drawn with (2-D / 3-D closed
+/// polylines, circles, lines and texts on named layers).
+pub(crate) struct Sheet {
     drawing: Drawing,
+    layers: Vec<String>,
     lo: [f64; 3],
     hi: [f64; 3],
 }
 
 impl Sheet {
-    fn new(identity: &str) -> Sheet {
+    /// An empty R2000 drawing in mm with the standard layers; `identity`
+    /// (e.g. "cut/R01C01/S1") seeds its fixed GUIDs.
+    pub(crate) fn new(identity: &str) -> Sheet {
         let mut d = Drawing::new();
         let h = &mut d.header;
         h.version = AcadVersion::R2000;
@@ -151,23 +221,36 @@ impl Sheet {
         h.update_date_universal = epoch_utc + age;
         h.fingerprint_guid = guid("fingerprint", identity);
         h.version_guid = guid("version", identity);
+        let mut sheet = Sheet {
+            drawing: d,
+            layers: Vec::new(),
+            lo: [f64::INFINITY; 3],
+            hi: [f64::NEG_INFINITY; 3],
+        };
         for (name, color) in [
             (LAYER_CUT, 1u8),
             (LAYER_LABEL, 7),
             (LAYER_TRIM, 5),
             (LAYER_TRIM_FLAT, 3),
+            (LAYER_DRILL, 6),
+            (LAYER_OUTLINE, 8),
         ] {
-            d.add_layer(Layer {
-                name: name.to_string(),
-                color: Color::from_index(color),
-                ..Default::default()
-            });
+            sheet.layer(name, color);
         }
-        Sheet {
-            drawing: d,
-            lo: [f64::INFINITY; 3],
-            hi: [f64::NEG_INFINITY; 3],
+        sheet
+    }
+
+    /// Declare a layer with an ACI colour (a no-op if it exists).
+    pub(crate) fn layer(&mut self, name: &str, color: u8) {
+        if self.layers.iter().any(|l| l == name) {
+            return;
         }
+        self.layers.push(name.to_string());
+        self.drawing.add_layer(Layer {
+            name: name.to_string(),
+            color: Color::from_index(color),
+            ..Default::default()
+        });
     }
 
     fn extend(&mut self, p: [f64; 3]) {
@@ -178,12 +261,14 @@ impl Sheet {
     }
 
     fn add(&mut self, specific: EntityType, layer: &str) {
+        self.layer(layer, 7);
         let mut e = Entity::new(specific);
         e.common.layer = layer.to_string();
         self.drawing.add_entity(e);
     }
 
-    fn polyline_2d(&mut self, pts: &[[f64; 2]], layer: &str) {
+    /// A closed 2-D polyline (LWPOLYLINE); the first point is not repeated.
+    pub(crate) fn polyline_2d(&mut self, pts: &[[f64; 2]], layer: &str) {
         let mut lw = LwPolyline::default();
         lw.set_is_closed(true);
         for p in pts {
@@ -197,7 +282,8 @@ impl Sheet {
         self.add(EntityType::LwPolyline(lw), layer);
     }
 
-    fn polyline_3d(&mut self, pts: &[[f64; 3]], layer: &str) {
+    /// A closed 3-D POLYLINE; the first point is not repeated.
+    pub(crate) fn polyline_3d(&mut self, pts: &[[f64; 3]], layer: &str) {
         let mut pl = Polyline::default();
         pl.set_is_3d_polyline(true);
         pl.set_is_closed(true);
@@ -208,27 +294,52 @@ impl Sheet {
         self.add(EntityType::Polyline(pl), layer);
     }
 
-    /// A text label centred (approximately) at the outline's area centroid,
-    /// sized to the outline.
-    fn label(&mut self, outline: &[[f64; 2]], value: &str) {
-        let (c, w, h) = centroid_and_size(outline);
-        let height = (0.06 * w.min(h)).clamp(1.0, 100.0);
-        // TEXT with left justification; shift by an estimated half width
-        // (0.6 · height per character) to centre it.
-        let half = 0.3 * height * value.chars().count() as f64;
-        let at = [c[0] - half, c[1] - 0.5 * height];
+    /// A circle in the drawing plane.
+    pub(crate) fn circle(&mut self, centre: [f64; 2], radius: f64, layer: &str) {
+        self.extend([centre[0] - radius, centre[1] - radius, 0.0]);
+        self.extend([centre[0] + radius, centre[1] + radius, 0.0]);
+        let c = Circle::new(Point::new(centre[0], centre[1], 0.0), radius);
+        self.add(EntityType::Circle(c), layer);
+    }
+
+    /// A line segment in the drawing plane.
+    pub(crate) fn line(&mut self, a: [f64; 2], b: [f64; 2], layer: &str) {
+        self.extend([a[0], a[1], 0.0]);
+        self.extend([b[0], b[1], 0.0]);
+        let l = Line::new(Point::new(a[0], a[1], 0.0), Point::new(b[0], b[1], 0.0));
+        self.add(EntityType::Line(l), layer);
+    }
+
+    /// A left-justified TEXT whose lower left corner is `at`; its box is
+    /// estimated by [`text_width`] for the extents.
+    pub(crate) fn text(&mut self, at: [f64; 2], height: f64, value: &str, layer: &str) {
         self.extend([at[0], at[1], 0.0]);
-        self.extend([at[0] + 2.0 * half, at[1] + height, 0.0]);
+        self.extend([at[0] + text_width(value, height), at[1] + height, 0.0]);
         let t = Text {
             location: Point::new(at[0], at[1], 0.0),
             text_height: height,
             value: value.to_string(),
             ..Default::default()
         };
-        self.add(EntityType::Text(t), LAYER_LABEL);
+        self.add(EntityType::Text(t), layer);
     }
 
-    fn bytes(mut self) -> Result<Vec<u8>> {
+    /// A text label on `LABEL` centred (approximately) at the outline's area
+    /// centroid, sized to the outline.
+    pub(crate) fn label(&mut self, outline: &[[f64; 2]], value: &str) {
+        let (c, w, h) = centroid_and_size(outline);
+        let height = (0.06 * w.min(h)).clamp(1.0, 100.0);
+        let half = 0.5 * text_width(value, height);
+        self.text(
+            [c[0] - half, c[1] - 0.5 * height],
+            height,
+            value,
+            LAYER_LABEL,
+        );
+    }
+
+    /// The DXF bytes, with the extents set and the table heads given handles.
+    pub(crate) fn bytes(mut self) -> Result<Vec<u8>> {
         if self.lo[0].is_finite() {
             let h = &mut self.drawing.header;
             h.minimum_drawing_extents = Point::new(self.lo[0], self.lo[1], self.lo[2]);
@@ -240,8 +351,56 @@ impl Sheet {
         self.drawing
             .save(&mut buf)
             .map_err(|e| Error::Numerical(format!("DXF serialization failed: {e}")))?;
-        Ok(buf)
+        table_head_handles(&buf)
     }
+}
+
+/// Give every `0 TABLE / 2 <name>` head the handle (5) and owner (330 = 0)
+/// the crate leaves out, numbered from `$HANDSEED` on, and move `$HANDSEED`
+/// past them.
+fn table_head_handles(buf: &[u8]) -> Result<Vec<u8>> {
+    let bad = |why: &str| Error::Numerical(format!("DXF post-processing: {why}"));
+    let text = std::str::from_utf8(buf).map_err(|_| bad("the writer's output is not UTF-8"))?;
+    let eol = if text.contains("\r\n") { "\r\n" } else { "\n" };
+    let lines: Vec<&str> = text.split(eol).collect();
+    let n_pairs = lines.len() / 2;
+    let pair = |k: usize| (lines[2 * k].trim(), lines[2 * k + 1]);
+    let seed_at = (0..n_pairs)
+        .find(|&k| pair(k) == ("9", "$HANDSEED"))
+        .map(|k| k + 1)
+        .ok_or_else(|| bad("no $HANDSEED"))?;
+    let mut seed = u64::from_str_radix(pair(seed_at).1.trim(), 16)
+        .map_err(|_| bad("$HANDSEED is not hexadecimal"))?;
+    let mut out: Vec<String> = Vec::with_capacity(lines.len() + 32);
+    let mut seed_line = 0;
+    let mut k = 0;
+    while k < n_pairs {
+        let (code, value) = pair(k);
+        out.push(lines[2 * k].to_string());
+        out.push(value.to_string());
+        if k == seed_at {
+            seed_line = out.len() - 1;
+        }
+        if (code, value) == ("0", "TABLE") && k + 1 < n_pairs && pair(k + 1).0 == "2" {
+            out.push(lines[2 * (k + 1)].to_string());
+            out.push(pair(k + 1).1.to_string());
+            let has_handle = k + 2 < n_pairs && pair(k + 2).0 == "5";
+            if !has_handle {
+                out.push("  5".into());
+                out.push(format!("{seed:X}"));
+                out.push("330".into());
+                out.push("0".into());
+                seed += 1;
+            }
+            k += 2;
+            continue;
+        }
+        k += 1;
+    }
+    out[seed_line] = format!("{seed:X}");
+    // What followed the last full pair (the final line break).
+    out.extend(lines[2 * n_pairs..].iter().map(|s| s.to_string()));
+    Ok(out.join(eol).into_bytes())
 }
 
 /// A GUID that is a function of the file's identity (not random).
@@ -290,7 +449,49 @@ mod tests {
             outline: vec![[0.0, 0.0], [100.0, 0.0], [100.0, 50.0], [0.0, 50.0]],
             trim_3d: Some(vec![[0.0, 0.0, 1.0], [100.0, 0.0, 2.0], [100.0, 50.0, 3.0]]),
             trim_2d: None,
+            drill: vec![DrillHole {
+                at: [-10.0, 25.0],
+                diameter: 8.0,
+            }],
         }
+    }
+
+    /// Every TABLE head carries a handle and an owner; handles are unique and
+    /// below `$HANDSEED` (what ezdxf's audit checks on load).
+    #[test]
+    fn table_heads_have_handles() {
+        let b = String::from_utf8(cut_dxf_bytes(&square()).unwrap()).unwrap();
+        let lines: Vec<&str> = b.split("\r\n").collect();
+        let pairs: Vec<(&str, &str)> = lines.chunks_exact(2).map(|c| (c[0].trim(), c[1])).collect();
+        let mut heads = 0;
+        for k in 0..pairs.len() - 3 {
+            if pairs[k] == ("0", "TABLE") {
+                heads += 1;
+                assert_eq!(
+                    pairs[k + 2].0,
+                    "5",
+                    "table {} has no handle",
+                    pairs[k + 1].1
+                );
+                assert_eq!(pairs[k + 3], ("330", "0"));
+            }
+        }
+        assert!(heads >= 7, "{heads} tables");
+        let k = pairs.iter().position(|p| *p == ("9", "$HANDSEED")).unwrap();
+        // $HANDSEED's own value is written with group 5 too.
+        let handles: Vec<u64> = pairs
+            .iter()
+            .enumerate()
+            .filter(|&(j, p)| p.0 == "5" && j != k + 1)
+            .map(|(_, p)| u64::from_str_radix(p.1, 16).unwrap())
+            .collect();
+        let mut sorted = handles.clone();
+        sorted.sort();
+        sorted.dedup();
+        assert_eq!(sorted.len(), handles.len(), "duplicate handles");
+        let seed = u64::from_str_radix(pairs[k + 1].1, 16).unwrap();
+        assert!(sorted.last().unwrap() < &seed, "{seed:X}");
+        assert!(b.contains("CIRCLE") && b.contains("DRILL"));
     }
 
     #[test]

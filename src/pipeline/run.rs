@@ -2,7 +2,7 @@
 //! pipeline"; paper §5.1.1 and Fig. 17).
 //!
 //! In: a validated [`Config`]. Out: the output directory — mold solids
-//! (`molds/*.stl`) and their layout sheets, cut files (`cut/*.dxf`), the
+//! (`molds/*.stl`), cut files (`cut/*.dxf`), the
 //! design-side and on-mold panels (`panels/*.obj`), the paneled surface by
 //! mold kind and by deviation (`*.ply`), the tolerance report
 //! (`report.{json,csv,html}`), the analysis files and `manifest.json` — and
@@ -31,7 +31,7 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 
 use crate::config::Config;
-use crate::fabricate::dxf::{cut_dxf_bytes, layout_dxf_bytes, CutFile};
+use crate::fabricate::dxf::{cut_dxf_bytes, CutFile};
 use crate::fabricate::flatten::{grid_outline_2d, offset_outline, FlattenOptions, Flattener};
 use crate::mesh::io::write_obj_grid;
 use crate::mesh::ply::{colormap_diverging, grids_to_polygons, write_ply_colored};
@@ -471,6 +471,7 @@ fn fabricate_all(
                         outline,
                         trim_3d: None,
                         trim_2d: None,
+                        drill: Vec::new(),
                     };
                     (cut, None)
                 }
@@ -508,6 +509,7 @@ fn fabricate_all(
                         outline: blank,
                         trim_3d: Some(trim),
                         trim_2d: Some(trim_2d),
+                        drill: Vec::new(),
                     };
                     (cut, Some(layout))
                 }
@@ -603,11 +605,6 @@ pub fn stl_path(mold: &str) -> String {
     format!("molds/{mold}.stl")
 }
 
-/// `molds/<mold>-layout.dxf`.
-pub fn layout_path(mold: &str) -> String {
-    format!("molds/{mold}-layout.dxf")
-}
-
 fn write_file(dir: &OutputDir, rel: &str, bytes: &[u8]) -> Result<()> {
     let path = dir.file(rel)?;
     std::fs::write(&path, bytes).map_err(|source| Error::Output { path, source })
@@ -618,7 +615,7 @@ fn write_file(dir: &OutputDir, rel: &str, bytes: &[u8]) -> Result<()> {
 fn write_all(
     dir: &OutputDir,
     a: &Analysis,
-    molds: &[Mold],
+    _molds: &[Mold],
     registered: &[Registered],
     fabricated: &[Fabricated],
     solids: &Solids,
@@ -626,30 +623,14 @@ fn write_all(
     designs: &[Grid],
 ) -> Result<()> {
     analyze::write_outputs(a, dir)?;
-    // Mold solids and their layout sheets.
+    // Mold solids.
     a.clustering
         .molds
         .par_iter()
         .zip(solids)
-        .zip(molds)
-        .try_for_each(|((cluster, built), _)| -> Result<()> {
+        .try_for_each(|(cluster, built)| -> Result<()> {
             let Some(built) = built else { return Ok(()) };
-            write_file(dir, &stl_path(&cluster.id), &built.solid.solid.stl_bytes())?;
-            let outlines: Vec<(String, Vec<[f64; 2]>)> = cluster
-                .panels
-                .iter()
-                .filter_map(|&i| {
-                    fabricated[i]
-                        .layout
-                        .clone()
-                        .map(|o| (a.panels[i].id.clone(), o))
-                })
-                .collect();
-            write_file(
-                dir,
-                &layout_path(&cluster.id),
-                &layout_dxf_bytes(&cluster.id, &outlines)?,
-            )
+            write_file(dir, &stl_path(&cluster.id), &built.solid.solid.stl_bytes())
         })?;
     // Per panel: cut file and the two OBJ panels.
     let panels_dir = dir.path().join("panels");

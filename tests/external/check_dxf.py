@@ -7,12 +7,17 @@ The manifest is a JSON object {"dxf": [entry, ...]}; each entry:
   cut           number of closed outlines expected on layer CUT (default 1)
   trim          number of closed outlines expected on layer TRIM (2-D or 3-D, default 0)
   trim_3d       true if the TRIM outline(s) must be 3-D polylines (default false)
+  outline       number of closed outlines expected on layer OUTLINE (default 0)
+  drill         number of CIRCLEs expected on layer DRILL (default 0)
+  labels_apart  true: no two TEXT boxes on LABEL overlap (boxes measured by
+                ezdxf.bbox, compared with shapely)
   labels        texts that must appear on layer LABEL (default [])
   edge_lengths  optional: the 3-D panel boundary edge lengths in outline order
                 (the closing edge last); the CUT outline's edge lengths must match
   l_err         tolerance for edge_lengths: ||L' - L|| / ||L|| <= l_err (+1e-12)
 
-Checks every file: it opens, ezdxf's audit reports no errors, $INSUNITS is 4
+Checks every file: it opens, ezdxf's audit reports no errors and made no
+fixes on load (a file a reader has to repair is not clean), $INSUNITS is 4
 (millimetres), $EXTMIN/$EXTMAX enclose the geometry, outlines are closed.
 Prints one line per file and exits 1 if any check failed.
 """
@@ -22,6 +27,8 @@ import math
 import sys
 
 import ezdxf
+from ezdxf import bbox
+from shapely.geometry import box
 
 
 def outlines(msp, layer):
@@ -41,6 +48,8 @@ def check(entry):
     auditor = doc.audit()
     if auditor.has_errors:
         problems.append(f"audit errors: {[e.message for e in auditor.errors]}")
+    if auditor.fixes:
+        problems.append(f"{len(auditor.fixes)} audit fixes: {[e.message for e in auditor.fixes][:3]}")
     if doc.header.get("$INSUNITS") != 4:
         problems.append(f"$INSUNITS = {doc.header.get('$INSUNITS')}, want 4 (mm)")
     msp = doc.modelspace()
@@ -49,6 +58,7 @@ def check(entry):
     for layer, want, want_3d in (
         ("CUT", entry.get("cut", 1), False),
         ("TRIM", entry.get("trim", 0), entry.get("trim_3d", False)),
+        ("OUTLINE", entry.get("outline", 0), False),
     ):
         got = outlines(msp, layer)
         if len(got) != want:
@@ -65,7 +75,19 @@ def check(entry):
                     if not (lo[a] - 1e-9 <= p[a] <= hi[a] + 1e-9):
                         problems.append(f"point {p} outside $EXTMIN/$EXTMAX {lo} {hi}")
                         break
+    circles = msp.query('CIRCLE[layer=="DRILL"]')
+    if len(circles) != entry.get("drill", 0):
+        problems.append(f"{len(circles)} circles on DRILL, want {entry.get('drill', 0)}")
     texts = [t.dxf.text for t in msp.query('TEXT[layer=="LABEL"]')]
+    if entry.get("labels_apart", False):
+        boxes = []
+        for t in msp.query('TEXT[layer=="LABEL"]'):
+            e = bbox.extents([t])
+            boxes.append((t.dxf.text, box(e.extmin.x, e.extmin.y, e.extmax.x, e.extmax.y)))
+        for i in range(len(boxes)):
+            for j in range(i + 1, len(boxes)):
+                if boxes[i][1].intersects(boxes[j][1]):
+                    problems.append(f"labels {boxes[i][0]!r} and {boxes[j][0]!r} overlap")
     for label in entry.get("labels", []):
         if label not in texts:
             problems.append(f"label {label!r} missing on LABEL (have {texts})")
@@ -89,7 +111,7 @@ def check(entry):
                     problems.append(
                         f"outline edge lengths differ from the panel's: {rel:.3e} > L-err {entry['l_err']:.3e}"
                     )
-    return problems, f"{len(auditor.fixes)} load fixes" + stats
+    return problems, f"{len(auditor.fixes)} load fixes, {len(circles)} drill" + stats
 
 
 def main():
