@@ -194,6 +194,12 @@ fn check_outputs(name: &str, r: &Run) {
             assert_eq!(m["stl"].as_str().unwrap(), format!("molds/{id}.stl"));
             assert!(num(m, "radius_mm") > 0.0, "{name}: {m}");
             want.insert(format!("molds/{id}.stl"));
+            want.insert(format!("molds/{id}/holes.csv"));
+            for p in arr(m, "panels") {
+                let p = p.as_str().unwrap();
+                want.insert(format!("molds/{id}/setup/{p}.dxf"));
+                want.insert(format!("panels/{p}-flat.obj"));
+            }
         }
     }
     assert_eq!(have, want, "{name}: output files");
@@ -473,6 +479,8 @@ fn thread_count_does_not_change_a_byte() {
         compared += 1;
     }
     assert!(names.iter().any(|f| f.ends_with(".stl")));
+    assert!(names.iter().any(|f| f.ends_with("/holes.csv")));
+    assert!(names.iter().any(|f| f.contains("/setup/")));
     assert!(names.iter().filter(|f| f.ends_with(".dxf")).count() > 100);
     // The manifests differ only in timings and the thread count.
     let (m1, m2) = (one.manifest(), two.manifest());
@@ -654,6 +662,104 @@ fn groups_layout_runs_with_distances_to_the_mesh() {
     assert!(num(s, "l_err") < 1e-4, "{s}");
 }
 
+/// The rows of `molds/<mold>/holes.csv` (after its exact header) whose
+/// panels include `panel`: their hole ids.
+fn holes_of(r: &Run, mold: &str, panel: &str) -> Vec<String> {
+    let csv = fs::read_to_string(r.path(&format!("molds/{mold}/holes.csv"))).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next(),
+        Some("hole,x_mm,y_mm,z_mm,diameter_mm,depth_mm,panels")
+    );
+    lines
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .inspect(|f| assert_eq!(f.len(), 7, "{mold}: {f:?}"))
+        .filter(|f| f[6].split(';').any(|p| p == panel))
+        .map(|f| f[0].to_string())
+        .collect()
+}
+
+/// Mold kinds whose panels share one region of their mold, so that the pin
+/// acceptance holds: sphere caps (pseudosphere molds join once their panels
+/// share one compact piece).
+const PINNED_KINDS: [&str; 1] = ["sphere"];
+
+/// Locating pins, from the output files alone (tests/external/check_pins.py):
+/// every blank hole carried through an independently rebuilt flattening →
+/// on-mold map lands within 0.5 mm of a mold hole listing its panel; at most
+/// 2 + ⌈n/4⌉ holes per mold; no hole touches a panel's trim outline on the
+/// blank or under any panel of the mold.
+#[test]
+fn locating_pins_land_on_their_mold_holes() {
+    let work = tempfile::tempdir().unwrap();
+    let mut runs = Vec::new();
+    for name in ["sphere-piece", "dome", "wave-roof"] {
+        let r = sample(name);
+        let cfg = Config::load(&config(name)).unwrap();
+        let rep = r.report();
+        let molds: Vec<Value> = arr(&rep, "molds")
+            .iter()
+            .filter(|m| PINNED_KINDS.contains(&m["kind"].as_str().unwrap()))
+            .map(|m| json!({ "id": m["id"], "panels": m["panels"] }))
+            .collect();
+        assert!(!molds.is_empty(), "{name}");
+        runs.push(json!({
+            "dir": r.out.to_str().unwrap(),
+            "pin_diameter": cfg.fabrication.pin_diameter_mm,
+            "half_thickness": 0.5 * cfg.fabrication.panel_thickness_mm,
+            "tol": 0.5,
+            "molds": molds,
+        }));
+    }
+    let (ok, out) = common::check(
+        "check_pins.py",
+        &json!({ "runs": runs }),
+        work.path(),
+        "pins.json",
+    );
+    assert!(ok, "locating pins:\n{out}");
+    assert_eq!(common::oks(&out), 3, "{out}");
+    // The wave roof's sphere caps: two holes each serve all their panels.
+    for l in out.lines().filter(|l| l.starts_with("mold S")) {
+        assert!(l.contains(": 2 holes for"), "{l}");
+    }
+    // Negative control: a mold hole moved by 1 mm, and a renamed column.
+    let copy = work.path().join("moved");
+    copy_dir(&sample("sphere-piece").out, &copy);
+    let csv_path = copy.join("molds/S1/holes.csv");
+    let csv = fs::read_to_string(&csv_path).unwrap();
+    let mut lines: Vec<String> = csv.lines().map(str::to_string).collect();
+    let mut f: Vec<String> = lines[1].split(',').map(str::to_string).collect();
+    f[1] = format!("{:.3}", f[1].parse::<f64>().unwrap() + 1.0);
+    lines[1] = f.join(",");
+    fs::write(&csv_path, lines.join("\n") + "\n").unwrap();
+    let mut bad = runs[0].clone();
+    bad["dir"] = json!(copy.to_str().unwrap());
+    let (ok, out) = common::check(
+        "check_pins.py",
+        &json!({ "runs": [bad.clone()] }),
+        work.path(),
+        "bad.json",
+    );
+    assert!(!ok && out.contains("from mold hole H1"), "{out}");
+    fs::write(&csv_path, csv.replace("z_mm", "z")).unwrap();
+    let (ok, out) = common::check(
+        "check_pins.py",
+        &json!({ "runs": [bad] }),
+        work.path(),
+        "bad.json",
+    );
+    assert!(!ok && out.contains("holes.csv header"), "{out}");
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    for rel in files(from) {
+        let dst = to.join(&rel);
+        fs::create_dir_all(dst.parent().unwrap()).unwrap();
+        fs::copy(from.join(&rel), &dst).unwrap();
+    }
+}
+
 #[test]
 fn independent_clients_accept_every_dxf_and_stl() {
     let work = tempfile::tempdir().unwrap();
@@ -673,8 +779,19 @@ fn independent_clients_accept_every_dxf_and_stl() {
                 "labels": [format!("{id} / {mold}")],
             });
             if p["kind"] != "plane" {
+                let holes = holes_of(r, mold, id);
                 e["trim"] = json!(1);
                 e["trim_3d"] = json!(true);
+                e["drill"] = json!(holes.len());
+                // Its setup sheet: one trim outline, the mold outline, the
+                // holes it uses, labels apart.
+                let mut labels = vec![format!("{id} / {mold}")];
+                labels.extend(holes.iter().cloned());
+                dxf_entries.push(json!({
+                    "path": r.path(&format!("molds/{mold}/setup/{id}.dxf")),
+                    "cut": 0, "trim": 1, "outline": 1, "drill": holes.len(),
+                    "labels": labels, "labels_apart": true,
+                }));
             }
             dxf_entries.push(e);
         }

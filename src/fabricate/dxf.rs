@@ -116,8 +116,8 @@ pub fn cut_dxf_bytes(cut: &CutFile) -> Result<Vec<u8>> {
 
 /// The bytes [`write_setup_dxf`] writes: the mold outline (`OUTLINE`), the
 /// panel's trim outline (`TRIM`) labelled "panel / mold" at its centroid, and
-/// each hole (`DRILL`) labelled with its id beside it, on the side away from
-/// the panel.
+/// each hole (`DRILL`: its circle and a centre cross) labelled with its id
+/// beside it, on the side away from the panel.
 pub fn setup_dxf_bytes(s: &SetupSheet) -> Result<Vec<u8>> {
     let who = format!("panel {} on mold {}", s.panel_id, s.mold_id);
     let trim = closed_loop(&s.trim, &format!("setup trim outline of {who}"))?;
@@ -131,6 +131,18 @@ pub fn setup_dxf_bytes(s: &SetupSheet) -> Result<Vec<u8>> {
         hole(h, &format!("hole {id} of {who}"))?;
         let r = 0.5 * h.diameter;
         sheet.circle(h.at, r, LAYER_DRILL);
+        // A cross through the centre, for setting out the hole.
+        let arm = 1.5 * h.diameter;
+        sheet.line(
+            [h.at[0] - arm, h.at[1]],
+            [h.at[0] + arm, h.at[1]],
+            LAYER_DRILL,
+        );
+        sheet.line(
+            [h.at[0], h.at[1] - arm],
+            [h.at[0], h.at[1] + arm],
+            LAYER_DRILL,
+        );
         let height = 2.0 * h.diameter;
         let width = text_width(id, height);
         let x = if h.at[0] >= c[0] {

@@ -3,3 +3,4 @@
 pub mod dxf;
 pub mod flatten;
 pub mod mold_stl;
+pub mod pins;

@@ -6,6 +6,7 @@ pub mod design_surface;
 pub mod manifest;
 pub mod mold_solids;
 pub mod output;
+pub mod pins;
 pub mod progress;
 pub mod run;
 pub mod unroll;

@@ -55,6 +55,16 @@ impl ModelToSolid {
         let q = self.align * q.coords * self.mm;
         self.solid.transform_point(&Point3::from(q)).coords
     }
+
+    /// This map followed by a motion of the STL coordinates (a symmetry of
+    /// the solid's surface, e.g. a turn of a sphere cap about its vertical
+    /// axis: the locating-pin stage turns panels so they line up).
+    pub fn then(&self, motion: &Isometry3<f64>) -> ModelToSolid {
+        ModelToSolid {
+            solid: motion * self.solid,
+            ..*self
+        }
+    }
 }
 
 /// Build the solid of a curved mold from its panels `(M', placed mold)`.

@@ -33,6 +33,7 @@ use rayon::prelude::*;
 use crate::config::Config;
 use crate::fabricate::dxf::{cut_dxf_bytes, CutFile};
 use crate::fabricate::flatten::{grid_outline_2d, offset_outline, FlattenOptions, Flattener};
+use crate::fabricate::pins::tabbed_outline;
 use crate::mesh::io::write_obj_grid;
 use crate::mesh::ply::{colormap_diverging, grids_to_polygons, write_ply_colored};
 use crate::mesh::Grid;
@@ -42,6 +43,7 @@ use crate::pipeline::design_surface::DesignQuery;
 use crate::pipeline::manifest::{write_manifest, RunRecord};
 use crate::pipeline::mold_solids::{self, BuiltMold, ModelToSolid};
 use crate::pipeline::output::{OutputDir, MARKER};
+use crate::pipeline::pins::{self, MoldPins, PinPanel};
 use crate::pipeline::progress::Progress;
 use crate::pipeline::unroll::unroll_on_plane;
 use crate::registration::global::fit_plane;
@@ -128,6 +130,8 @@ struct Fabricated {
     dxf: Vec<u8>,
     /// Trim outline seen from above on its mold (mm), curved panels only.
     layout: Option<Vec<[f64; 2]>>,
+    /// How far the blank's pin tabs reach past its outline (mm).
+    tab_mm: f64,
     error: Option<String>,
 }
 
@@ -213,12 +217,31 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
     }
 
     let t = Instant::now();
-    let solids = build_molds(cfg, &a, &molds, &registered, mm)?;
+    let mut solids = build_molds(cfg, &a, &molds, &registered, mm)?;
     timings.push(("molds".into(), t.elapsed()));
 
     let t = Instant::now();
-    let fabricated = fabricate_all(cfg, &a, &registered, &solids, mm)?;
+    for (cluster, built) in a.clustering.molds.iter().zip(solids.iter_mut()) {
+        if let Some(built) = built {
+            let grids: Vec<&Grid> = cluster
+                .panels
+                .iter()
+                .map(|&i| &registered[i].fit.on_mold)
+                .collect();
+            pins::line_up_on_cap(built, &grids, cluster.kind == MoldKind::Sphere);
+        }
+    }
+    let pins = pins_all(cfg, &a, &registered, &solids);
+    timings.push(("pins".into(), t.elapsed()));
+    pin_figures(&a, &pins, &mut details, &mut warnings);
+
+    let t = Instant::now();
+    let fabricated = fabricate_all(cfg, &a, &registered, &solids, &pins, mm)?;
     timings.push(("cut files".into(), t.elapsed()));
+    details.push((
+        "pin_tab_max_mm".into(),
+        fabricated.iter().map(|f| f.tab_mm).fold(0.0, f64::max),
+    ));
     for (p, f) in a.panels.iter().zip(&fabricated) {
         if let Some(e) = &f.error {
             warnings.push(format!("panel {}: {e}", p.id));
@@ -244,6 +267,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
         &registered,
         &fabricated,
         &solids,
+        &pins,
         &report,
         &designs,
     )?;
@@ -438,12 +462,84 @@ fn to_solid<'s>(a: &Analysis, solids: &'s Solids, i: usize) -> Option<&'s ModelT
     Some(&built.to_solid[pos])
 }
 
+/// Per mold cluster: its locating pins (`None` for the flat mold).
+fn pins_all(
+    cfg: &Config,
+    a: &Analysis,
+    registered: &[Registered],
+    solids: &Solids,
+) -> Vec<Option<MoldPins>> {
+    a.clustering
+        .molds
+        .par_iter()
+        .zip(solids)
+        .map(|(cluster, built)| {
+            let built = built.as_ref()?;
+            let panels: Vec<PinPanel> = cluster
+                .panels
+                .iter()
+                .zip(&built.to_solid)
+                .map(|(&i, to_solid)| PinPanel {
+                    id: &a.panels[i].id,
+                    on_mold: &registered[i].fit.on_mold,
+                    flat: match &registered[i].flat {
+                        Some(Ok(g)) => Some(g),
+                        _ => None,
+                    },
+                    mold: &registered[i].fit.mold,
+                    to_solid,
+                })
+                .collect();
+            Some(pins::mold_pins(&panels, &built.solid, &cfg.fabrication))
+        })
+        .collect()
+}
+
+/// The pins' figures for the manifest, and a warning per panel without pins.
+fn pin_figures(
+    a: &Analysis,
+    pins: &[Option<MoldPins>],
+    details: &mut Vec<(String, f64)>,
+    warnings: &mut Vec<String>,
+) {
+    let (mut holes, mut sag, mut spread) = (0usize, 0.0f64, 0.0f64);
+    for (cluster, p) in a.clustering.molds.iter().zip(pins) {
+        let Some(p) = p else { continue };
+        holes += p.holes.len();
+        for (&i, r) in cluster.panels.iter().zip(&p.panels) {
+            match r {
+                Ok(pp) => {
+                    sag = sag.max(pp.sag_mm);
+                    spread = spread.max(pp.spread_mm);
+                }
+                Err(e) => warnings.push(format!("panel {}: no locating pins: {e}", a.panels[i].id)),
+            }
+        }
+    }
+    details.push(("pin_holes".into(), holes as f64));
+    details.push(("pin_extension_sag_max_mm".into(), sag));
+    details.push(("pin_extension_spread_max_mm".into(), spread));
+}
+
+/// Panel `i`'s pins: its mold's pins and its position on that mold.
+fn pins_of<'p>(
+    a: &Analysis,
+    pins: &'p [Option<MoldPins>],
+    i: usize,
+) -> Option<(&'p MoldPins, usize)> {
+    let m = a.clustering.panel_mold[i];
+    let p = pins[m].as_ref()?;
+    let k = a.clustering.molds[m].panels.iter().position(|&q| q == i)?;
+    Some((p, k))
+}
+
 /// Cut files (and layout outlines) of every panel, in parallel, in panel order.
 fn fabricate_all(
     cfg: &Config,
     a: &Analysis,
     registered: &[Registered],
     solids: &Solids,
+    pins: &[Option<MoldPins>],
     mm: f64,
 ) -> Result<Vec<Fabricated>> {
     let margin = cfg.fabrication.blank_margin_mm;
@@ -455,6 +551,7 @@ fn fabricate_all(
             let fit = &registered[i].fit;
             let boundary = fit.on_mold.boundary_loop();
             let mut error = None;
+            let mut tab_mm = 0.0;
             let (cut, layout) = match to_solid(a, solids, i) {
                 // Flat: the on-plane panel is the exact unrolling.
                 None => {
@@ -495,6 +592,15 @@ fn fabricate_all(
                     };
                     let trim_2d = grid_outline_2d(&flat_mm);
                     let blank = offset_outline(&trim_2d, margin)?;
+                    // Tabs of waste out to the locating pins' holes.
+                    let drill = pins_of(a, pins, i)
+                        .and_then(|(p, k)| pins::panel_holes(p, k))
+                        .map(|(blank_holes, _)| blank_holes)
+                        .unwrap_or_default();
+                    let centres: Vec<[f64; 2]> = drill.iter().map(|h| h.at).collect();
+                    let (blank, tab) =
+                        tabbed_outline(&blank, &trim_2d, &centres, cfg.fabrication.pin_diameter_mm);
+                    tab_mm = tab;
                     let trim: Vec<[f64; 3]> = boundary
                         .iter()
                         .map(|&k| {
@@ -509,13 +615,18 @@ fn fabricate_all(
                         outline: blank,
                         trim_3d: Some(trim),
                         trim_2d: Some(trim_2d),
-                        drill: Vec::new(),
+                        drill,
                     };
                     (cut, Some(layout))
                 }
             };
             let dxf = cut_dxf_bytes(&cut)?;
-            Ok(Fabricated { dxf, layout, error })
+            Ok(Fabricated {
+                dxf,
+                layout,
+                tab_mm,
+                error,
+            })
         })
         .collect()
 }
@@ -619,6 +730,7 @@ fn write_all(
     registered: &[Registered],
     fabricated: &[Fabricated],
     solids: &Solids,
+    pins: &[Option<MoldPins>],
     report: &Report,
     designs: &[Grid],
 ) -> Result<()> {
@@ -631,6 +743,28 @@ fn write_all(
         .try_for_each(|(cluster, built)| -> Result<()> {
             let Some(built) = built else { return Ok(()) };
             write_file(dir, &stl_path(&cluster.id), &built.solid.solid.stl_bytes())
+        })?;
+    // Per mold: its holes and one setup sheet per panel.
+    a.clustering
+        .molds
+        .par_iter()
+        .zip(pins)
+        .try_for_each(|(cluster, p)| -> Result<()> {
+            let Some(p) = p else { return Ok(()) };
+            write_file(
+                dir,
+                &pins::holes_path(&cluster.id),
+                pins::holes_csv(p).as_bytes(),
+            )?;
+            for (k, &i) in cluster.panels.iter().enumerate() {
+                let Some(trim) = &fabricated[i].layout else {
+                    continue;
+                };
+                let id = &a.panels[i].id;
+                let bytes = pins::setup_sheet(&cluster.id, id, trim, p, k)?;
+                write_file(dir, &pins::setup_path(&cluster.id, id), &bytes)?;
+            }
+            Ok(())
         })?;
     // Per panel: cut file and the two OBJ panels.
     let panels_dir = dir.path().join("panels");
@@ -651,7 +785,12 @@ fn write_all(
             write_obj_grid(
                 &dir.path().join(format!("panels/{}-on-mold.obj", p.id)),
                 &r.fit.on_mold,
-            )
+            )?;
+            // The blank's flat pattern (mm), same grid as the on-mold panel.
+            if let Some(Ok(flat)) = &r.flat {
+                write_obj_grid(&dir.path().join(format!("panels/{}-flat.obj", p.id)), flat)?;
+            }
+            Ok(())
         })?;
     // The paneled surface by mold kind and by signed deviation.
     let (vertices, faces) = grids_to_polygons(designs.iter());
