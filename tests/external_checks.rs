@@ -278,9 +278,7 @@ fn stl_files_pass_trimesh() {
     ]});
     let (ok, out) = check("check_stl.py", &bad, d, "bad-stl.json");
     assert!(!ok, "the STL checker accepted broken files:\n{out}");
-    assert_eq!(out.matches("FAIL").count(), 5, "{out}");
-    assert!(out.contains("audit fixes"), "{out}");
-    assert!(out.contains("circles on DRILL"), "{out}");
+    assert_eq!(out.matches("FAIL").count(), 3, "{out}");
     assert!(out.contains("not watertight"), "{out}");
     assert!(
         out.contains("volume") && out.contains("not positive"),

@@ -12,8 +12,9 @@
 //! from the trim line to each hole.
 //!
 //! Hole choice: the panels of one mold share its region (one cap, one common
-//! piece), their long axes roughly along one direction `e` (the long side of
-//! the minimum-area rectangle around all trim points). Along the line through the trim points' centre
+//! piece), their long axes roughly along one direction (the long side of
+//! the minimum-area rectangle around all trim points); `e` is that direction
+//! or the one across it, whichever puts the holes nearer to their panels. Along the line through the trim points' centre
 //! in direction `e`, every panel blocks the interval of its trim outline's
 //! extent along `e` grown by the clearance; a hole sits in each free gap
 //! (at the blocked union's end for the two end gaps, so tabs stay short; at
@@ -58,8 +59,42 @@ pub struct HoleLayout {
 pub fn choose_holes(trims: &[Vec<[f64; 2]>], footprint: &[[f64; 2]], d: f64) -> HoleLayout {
     let all: Vec<[f64; 2]> = trims.iter().flatten().copied().collect();
     let (origin, _) = principal_axis(&all);
+    // Of the common rectangle's two axes, the one whose holes lie nearer to
+    // the panels using them (shorter tabs); the long side on a tie.
     let theta = long_side_angle(&all);
-    let axis = [theta.cos(), theta.sin()];
+    let candidates = [theta, theta + std::f64::consts::FRAC_PI_2].map(|t| {
+        let mut axis = [t.cos(), t.sin()];
+        if axis[0] < -1e-12 || (axis[0].abs() <= 1e-12 && axis[1] < 0.0) {
+            axis = [-axis[0], -axis[1]];
+        }
+        let l = holes_along(trims, footprint, d, origin, axis);
+        let cost: f64 = l
+            .panels
+            .iter()
+            .zip(trims)
+            .map(|(p, t)| match p {
+                Ok(h) => h.iter().map(|&k| distance_to_polygon(&l.holes[k], t)).sum(),
+                Err(_) => 1e12,
+            })
+            .sum();
+        (cost, l)
+    });
+    let [a, b] = candidates;
+    if b.0 < a.0 * (1.0 - 1e-9) {
+        b.1
+    } else {
+        a.1
+    }
+}
+
+/// [`choose_holes`] along the line `origin + s · axis`.
+fn holes_along(
+    trims: &[Vec<[f64; 2]>],
+    footprint: &[[f64; 2]],
+    d: f64,
+    origin: [f64; 2],
+    axis: [f64; 2],
+) -> HoleLayout {
     let along = |p: &[f64; 2]| (p[0] - origin[0]) * axis[0] + (p[1] - origin[1]) * axis[1];
     let at = |s: f64| [origin[0] + s * axis[0], origin[1] + s * axis[1]];
     let clear = TRIM_CLEARANCE * d;
@@ -472,7 +507,7 @@ mod tests {
     fn overlapping_panels_share_two_holes() {
         let trims = vec![
             rect(-700.0, -300.0, 1400.0, 600.0),
-            rect(-650.0, -280.0, 1350.0, 580.0),
+            rect(-650.0, -200.0, 1350.0, 400.0),
             rect(-720.0, -310.0, 1380.0, 590.0),
         ];
         let foot = rect(-900.0, -500.0, 1800.0, 1000.0);
@@ -496,14 +531,14 @@ mod tests {
             rect(0.0, 0.0, 1000.0, 300.0),
             rect(1100.0, 0.0, 1000.0, 300.0),
         ];
-        let foot = rect(-100.0, -100.0, 2300.0, 500.0);
+        let foot = rect(-100.0, -500.0, 2300.0, 1300.0);
         let l = choose_holes(&trims, &foot, 8.0);
-        assert_eq!(l.holes.len(), 3);
+        assert_eq!(l.holes.len(), 3, "{l:?}");
         assert_eq!(l.panels[0].as_ref().unwrap(), &[0, 1]);
         assert_eq!(l.panels[1].as_ref().unwrap(), &[1, 2]);
         assert!((l.holes[1][0] - 1050.0).abs() < 1e-6);
         // No room at the edge: a named reason, not a hole outside the mold.
-        let tight = rect(-10.0, -100.0, 2120.0, 500.0);
+        let tight = rect(-10.0, -410.0, 2120.0, 1120.0);
         let l = choose_holes(&trims, &tight, 8.0);
         assert!(l.panels[0].as_ref().unwrap_err().contains("mold_margin_mm"));
     }

@@ -6,7 +6,7 @@
 //! its panels with their placed molds, the `[fabrication]` sizes and the
 //! millimetres per model unit. Out: a [`MoldSolid`] (mm) and, per panel, the
 //! rigid map from model coordinates to the solid's STL coordinates, so trim
-//! lines and layout outlines can be drawn on the solid.
+//! lines and setup sheets can be drawn on the solid.
 //!
 //! Both molds are homogeneous along their symmetries, so every panel is first
 //! moved by a symmetry of its mold to a common position:

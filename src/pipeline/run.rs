@@ -533,7 +533,7 @@ fn pins_of<'p>(
     Some((p, k))
 }
 
-/// Cut files (and layout outlines) of every panel, in parallel, in panel order.
+/// Cut files (and the trim outlines seen from above on the mold, for the setup sheets) of every panel, in parallel, in panel order.
 fn fabricate_all(
     cfg: &Config,
     a: &Analysis,
