@@ -54,9 +54,17 @@ pub struct HoleLayout {
 }
 
 /// Choose a mold's holes. `trims`: each panel's trim outline (closed, STL
-/// xy); `footprint`: the milled surface's outline (convex, STL xy); `d`: the
+/// xy); `footprint`: the milled surface's outline (convex, STL xy);
+/// `on_surface`: whether a point and its surroundings within the edge
+/// clearance lie on the milled surface (its footprint need not be convex: a
+/// band's parallels are arcs); `d`: the
 /// pin diameter.
-pub fn choose_holes(trims: &[Vec<[f64; 2]>], footprint: &[[f64; 2]], d: f64) -> HoleLayout {
+pub fn choose_holes(
+    trims: &[Vec<[f64; 2]>],
+    footprint: &[[f64; 2]],
+    on_surface: &dyn Fn([f64; 2], f64) -> bool,
+    d: f64,
+) -> HoleLayout {
     let all: Vec<[f64; 2]> = trims.iter().flatten().copied().collect();
     let (origin, _) = principal_axis(&all);
     // Of the common rectangle's two axes, the one whose holes lie nearer to
@@ -67,7 +75,7 @@ pub fn choose_holes(trims: &[Vec<[f64; 2]>], footprint: &[[f64; 2]], d: f64) -> 
         if axis[0] < -1e-12 || (axis[0].abs() <= 1e-12 && axis[1] < 0.0) {
             axis = [-axis[0], -axis[1]];
         }
-        let l = holes_along(trims, footprint, d, origin, axis);
+        let l = holes_along(trims, footprint, on_surface, d, origin, axis);
         let cost: f64 = l
             .panels
             .iter()
@@ -91,6 +99,7 @@ pub fn choose_holes(trims: &[Vec<[f64; 2]>], footprint: &[[f64; 2]], d: f64) -> 
 fn holes_along(
     trims: &[Vec<[f64; 2]>],
     footprint: &[[f64; 2]],
+    on_surface: &dyn Fn([f64; 2], f64) -> bool,
     d: f64,
     origin: [f64; 2],
     axis: [f64; 2],
@@ -126,7 +135,9 @@ fn holes_along(
     let edge = EDGE_CLEARANCE * d;
     let inside = |s: f64| {
         let p = at(s);
-        point_in_polygon(&p, footprint) && distance_to_polygon(&p, footprint) >= edge
+        point_in_polygon(&p, footprint)
+            && distance_to_polygon(&p, footprint) >= edge
+            && on_surface(p, edge)
     };
     let mut holes: Vec<Option<[f64; 2]>> = Vec::with_capacity(runs.len() + 1);
     if let Some(first) = runs.first() {
@@ -511,7 +522,7 @@ mod tests {
             rect(-720.0, -310.0, 1380.0, 590.0),
         ];
         let foot = rect(-900.0, -500.0, 1800.0, 1000.0);
-        let l = choose_holes(&trims, &foot, 8.0);
+        let l = choose_holes(&trims, &foot, &|_, _| true, 8.0);
         assert_eq!(l.holes.len(), 2, "{l:?}");
         for p in &l.panels {
             assert_eq!(p.as_ref().unwrap(), &[0, 1]);
@@ -527,19 +538,21 @@ mod tests {
 
     #[test]
     fn separate_runs_share_the_gap_between_them() {
+        // Holes across (at the gap's ends, 51 mm from each panel) would be
+        // farther than along the row (12 mm and 50 mm).
         let trims = vec![
             rect(0.0, 0.0, 1000.0, 300.0),
             rect(1100.0, 0.0, 1000.0, 300.0),
         ];
-        let foot = rect(-100.0, -500.0, 2300.0, 1300.0);
-        let l = choose_holes(&trims, &foot, 8.0);
+        let foot = rect(-100.0, -100.0, 2300.0, 500.0);
+        let l = choose_holes(&trims, &foot, &|_, _| true, 8.0);
         assert_eq!(l.holes.len(), 3, "{l:?}");
         assert_eq!(l.panels[0].as_ref().unwrap(), &[0, 1]);
         assert_eq!(l.panels[1].as_ref().unwrap(), &[1, 2]);
         assert!((l.holes[1][0] - 1050.0).abs() < 1e-6);
         // No room at the edge: a named reason, not a hole outside the mold.
-        let tight = rect(-10.0, -410.0, 2120.0, 1120.0);
-        let l = choose_holes(&trims, &tight, 8.0);
+        let tight = rect(-10.0, -20.0, 2120.0, 340.0);
+        let l = choose_holes(&trims, &tight, &|_, _| true, 8.0);
         assert!(l.panels[0].as_ref().unwrap_err().contains("mold_margin_mm"));
     }
 

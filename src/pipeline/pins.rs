@@ -132,7 +132,33 @@ pub fn mold_pins(panels: &[PinPanel], solid: &MoldSolid, fab: &Fabrication) -> M
                 .collect()
         })
         .collect();
-    let layout = choose_holes(&trims, &footprint, d);
+
+    // The milled surface's point under each hole, from the STL's top facets:
+    // the walk onto each panel's mold starts there (a hole may lie far from
+    // a panel on a long band).
+    let top_tris: Vec<[usize; 3]> = solid
+        .solid
+        .triangles
+        .iter()
+        .filter(|t| t.iter().all(|&v| v < solid.top_vertices))
+        .copied()
+        .collect();
+    // On the milled surface: the point and eight around it at the edge
+    // clearance lie on top facets.
+    let on_surface = |p: [f64; 2], r: f64| {
+        facet_point(&solid.solid.vertices, &top_tris, p).is_some()
+            && (0..8).all(|k| {
+                let a = k as f64 * std::f64::consts::FRAC_PI_4;
+                let q = [p[0] + r * a.cos(), p[1] + r * a.sin()];
+                facet_point(&solid.solid.vertices, &top_tris, q).is_some()
+            })
+    };
+    let layout = choose_holes(&trims, &footprint, &on_surface, d);
+    let under: Vec<Option<Vec3>> = layout
+        .holes
+        .iter()
+        .map(|h| facet_point(&solid.solid.vertices, &top_tris, *h))
+        .collect();
     let mut holes: Vec<MoldHole> = layout
         .holes
         .iter()
@@ -148,21 +174,6 @@ pub fn mold_pins(panels: &[PinPanel], solid: &MoldSolid, fab: &Fabrication) -> M
         })
         .collect();
     let half = 0.5 * fab.panel_thickness_mm;
-    // The milled surface's point under each hole, from the STL's top facets:
-    // the walk onto each panel's mold starts there (a hole may lie far from
-    // a panel on a long band).
-    let top_tris: Vec<[usize; 3]> = solid
-        .solid
-        .triangles
-        .iter()
-        .filter(|t| t.iter().all(|&v| v < solid.top_vertices))
-        .copied()
-        .collect();
-    let under: Vec<Option<Vec3>> = layout
-        .holes
-        .iter()
-        .map(|h| facet_point(&solid.solid.vertices, &top_tris, *h))
-        .collect();
     let per_panel: Vec<Result<PanelPins, String>> = panels
         .iter()
         .zip(&layout.panels)
