@@ -6,4 +6,5 @@ pub mod drill;
 pub mod dxf;
 pub mod flatten;
 pub mod mold_stl;
+pub mod pins;
 pub mod top_height;

@@ -8,6 +8,7 @@ pub mod manifest;
 pub mod mold_solids;
 pub mod output;
 pub mod pieces;
+pub mod pins;
 pub mod progress;
 pub mod run;
 pub mod unroll;
