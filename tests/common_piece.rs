@@ -57,9 +57,10 @@ fn own_then_piece(panel: &Grid, lambda_fair: f64) -> (PanelFit, PanelFit) {
 #[test]
 fn an_exact_pseudosphere_piece_moves_to_the_common_piece_isometrically() {
     let panel = exact_piece();
-    // The start v' = v lies on the mold already: fairness off (with the
-    // default λ_fair = 0.01 it bends M' off the isometry first, see below).
-    let (own, fit) = own_then_piece(&panel, 0.0);
+    // The pipeline's weights. Fairness bends M' off the isometry edge by edge
+    // in the own-mold registration (L-err 6.6e-6: the checkerboard energy
+    // holds only the diagonals); the refinement holds the edges as well.
+    let (own, fit) = own_then_piece(&panel, RegistrationParams::default().lambda_fair);
     let (m0, m) = (&own.metrics, &fit.metrics);
     eprintln!(
         "own mold: L-err {:.3e}, δ_mold,max {:.3e}; on the common piece: L-err {:.3e}, \
@@ -71,7 +72,7 @@ fn an_exact_pseudosphere_piece_moves_to_the_common_piece_isometrically() {
         m.delta_mold_avg_rel,
         m.iterations
     );
-    // Measured: L-err 1.68e-7, δ_mold,max 7.0e-14.
+    // Measured: L-err 1.13e-7 (own mold 6.6e-6), δ_mold,max 2e-13.
     assert!(m.l_err <= 1e-6, "L-err {:e}", m.l_err);
     assert!(
         m.delta_mold_max_rel <= 1e-6,
@@ -102,21 +103,17 @@ fn an_exact_pseudosphere_piece_moves_to_the_common_piece_isometrically() {
 }
 
 #[test]
-fn the_move_keeps_the_own_mold_quality_with_the_default_fairness() {
-    // Default λ_fair: the own-mold fit is 6.6e-6 (fairness bends M' first and
-    // its floor leaves the bend); the move and refinement keep it.
-    let (own, fit) = own_then_piece(&exact_piece(), RegistrationParams::default().lambda_fair);
+fn without_fairness_the_own_mold_fit_is_exact_and_the_move_keeps_it_isometric() {
+    let (own, fit) = own_then_piece(&exact_piece(), 0.0);
     let (m0, m) = (&own.metrics, &fit.metrics);
     eprintln!(
-        "default fairness: own mold L-err {:.3e}, on the common piece {:.3e}",
+        "fairness off: own mold L-err {:.3e}, on the common piece {:.3e}",
         m0.l_err, m.l_err
     );
-    assert!(
-        m.l_err <= 1.01 * m0.l_err,
-        "{:e} vs {:e}",
-        m.l_err,
-        m0.l_err
-    );
+    // Measured: 3.9e-15 on the own mold (v' = v is the answer), 1.11e-7
+    // after the move (the discrete chords change by ~1e-6 and are restored).
+    assert!(m0.l_err <= 1e-13, "{:e}", m0.l_err);
+    assert!(m.l_err <= 2e-7, "{:e}", m.l_err);
     assert!(m.delta_mold_max_rel <= 1e-9, "{:e}", m.delta_mold_max_rel);
 }
 

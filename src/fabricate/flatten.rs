@@ -26,6 +26,7 @@ use crate::mesh::pca::principal_axes;
 
 use crate::error::{Error, Result};
 use crate::isometry::metrics::{diag_err, l_err};
+pub use crate::isometry::terms::edge::EdgeLengthTerm;
 use crate::isometry::terms::fair::FairTerm;
 use crate::isometry::terms::iso::IsoTerm;
 use crate::lsq::{Coupling, GridVars, Options, Report, Rows, Solver, Term, Weighted};
@@ -86,55 +87,6 @@ pub fn grid_outline_2d(g: &Grid) -> Vec<[f64; 2]> {
         .into_iter()
         .map(|k| [g.pts[k].x, g.pts[k].y])
         .collect()
-}
-
-/// Squared edge lengths of a reference grid against the variable grid at
-/// `offset`: `r_e = |v_a − v_b|² − |v_a' − v_b'|²` over every grid edge
-/// (`Grid::edges` order). Only the `x`, `y` variables get Jacobian entries —
-/// the flattening holds `z` at 0.
-#[derive(Clone, Debug)]
-pub struct EdgeLengthTerm {
-    edges: Vec<(usize, usize)>,
-    squared: Vec<f64>,
-    offset: usize,
-}
-
-impl EdgeLengthTerm {
-    pub fn new(reference: &Grid, offset: usize) -> Self {
-        let edges = reference.edges();
-        let squared = edges
-            .iter()
-            .map(|&(a, b)| (reference.pts[a] - reference.pts[b]).norm_squared())
-            .collect();
-        EdgeLengthTerm {
-            edges,
-            squared,
-            offset,
-        }
-    }
-}
-
-impl Term for EdgeLengthTerm {
-    fn name(&self) -> &str {
-        "edge"
-    }
-
-    fn eval(&self, x: &[f64], out: &mut Rows) {
-        let o = self.offset;
-        for (&(a, b), &l2) in self.edges.iter().zip(&self.squared) {
-            let (ia, ib) = (o + 3 * a, o + 3 * b);
-            let (dx, dy, dz) = (x[ia] - x[ib], x[ia + 1] - x[ib + 1], x[ia + 2] - x[ib + 2]);
-            out.push(
-                l2 - (dx * dx + dy * dy + dz * dz),
-                &[
-                    (ia, -2.0 * dx),
-                    (ia + 1, -2.0 * dy),
-                    (ib, 2.0 * dx),
-                    (ib + 1, 2.0 * dy),
-                ],
-            );
-        }
-    }
 }
 
 /// Flatten a 3-D panel with the least distortion of edge lengths and face
@@ -199,7 +151,7 @@ fn flatten_with(
     let solver = &mut cache.as_mut().expect("solver just set").1;
 
     let iso = IsoTerm::to_reference(&m, 0);
-    let edge = EdgeLengthTerm::new(&m, 0);
+    let edge = EdgeLengthTerm::planar(&m, 0);
     let fair = FairTerm::new(m.rows, m.cols, 0);
     let mut report = Report::default();
     if opts.fair_iterations > 0 && opts.lambda_fair > 0.0 {
@@ -390,7 +342,7 @@ mod tests {
         let g = Grid::from_fn(4, 5, (0.0, 1.0), (0.0, 1.5), |u, v| {
             Vec3::new(u, v, 0.3 * u * v)
         });
-        let t = EdgeLengthTerm::new(&g, 0);
+        let t = EdgeLengthTerm::planar(&g, 0);
         let x: Vec<f64> = g
             .to_flat()
             .iter()

@@ -55,6 +55,7 @@ use crate::curvature::jets::{jets_on_grid, JetOptions};
 use crate::curvature::panel::panel_curvature;
 use crate::error::{Error, Result};
 use crate::isometry::terms::close::PlaneTerm;
+use crate::isometry::terms::edge::EdgeLengthTerm;
 use crate::isometry::terms::fair::FairTerm;
 use crate::isometry::terms::iso::IsoTerm;
 use crate::isometry::terms::orth::OrthTerm;
@@ -267,6 +268,9 @@ enum Layout {
     MovePanel,
     /// `x = [M' | s]`, `M` fixed, the mold's size `s` free (up to scale).
     Scale,
+    /// `x = M'`, `M` fixed, its edge lengths held as well as the
+    /// checkerboard's (the refinement on a common mold piece).
+    Refine,
 }
 
 /// Reusable engine solvers, one per grid size and variable layout. Give
@@ -363,7 +367,7 @@ impl Registrar {
                 let n = rows * cols;
                 let mut grid = GridVars::coords(rows, cols, 0);
                 let mut s = match layout {
-                    Layout::Fixed => Solver::new(3 * n, &[]),
+                    Layout::Fixed | Layout::Refine => Solver::new(3 * n, &[]),
                     Layout::Scale => Solver::new(3 * n + 1, &[]),
                     Layout::MovePanel => {
                         // [M' | h]: one normal offset per vertex of M, the
@@ -522,7 +526,7 @@ impl Registrar {
             &m0,
             Some(&s0),
             &mold_n,
-            Layout::Fixed,
+            Layout::Refine,
             &none,
             None,
             &p,
@@ -797,6 +801,7 @@ fn algorithm1(
     let interior: Vec<usize> = (0..n).filter(|&k| !m0.is_boundary(k)).collect();
 
     let iso_fixed = IsoTerm::to_reference(m0, 0);
+    let edges = EdgeLengthTerm::spatial(m0, 0);
     let iso_between = IsoTerm::between(rows, cols, off_m, 0);
     let fair_mp = FairTerm::new(rows, cols, 0);
     let fair_m_plain = FairTerm::new(rows, cols, off_m);
@@ -924,7 +929,7 @@ fn algorithm1(
             name: "fair_update".into(),
         };
         let (iso, fair_mp_term): (&dyn Term, &dyn Term) = match phase {
-            Layout::Fixed => (&iso_fixed, &fair_mp),
+            Layout::Fixed | Layout::Refine => (&iso_fixed, &fair_mp),
             Layout::MovePanel => (&iso_between_n, &fair_mp),
             Layout::Scale => (&iso_fixed, &fair_update),
         };
@@ -939,6 +944,9 @@ fn algorithm1(
         ];
         if faired {
             list.push(Weighted::new(lf, fair_mp_term));
+        }
+        if phase == Layout::Refine {
+            list.push(Weighted::new(p.lambda_iso, &edges));
         }
         let close_panel_n = AlongNormals {
             inner: &close_panel,

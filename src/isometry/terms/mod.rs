@@ -1,6 +1,7 @@
 //! The energy terms of the paper, each a [`crate::lsq::Term`].
 
 pub mod close;
+pub mod edge;
 pub mod fair;
 pub mod iso;
 pub mod orth;
