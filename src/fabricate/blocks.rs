@@ -767,8 +767,8 @@ fn clip(
         tris[os].push([base[os] + i1, map[os][n2], base[os] + i2]);
         segs.push([i1, i2]);
     }
-    for s in 0..2 {
-        verts[s].extend(&xs);
+    for side in &mut verts {
+        side.extend(&xs);
     }
     // The cross-section in plane coordinates (u, z), with the dowel rings.
     let u_of = |p: &Vec3| if axis == 0 { p.y } else { p.x };
