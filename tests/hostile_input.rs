@@ -438,7 +438,9 @@ fn huge_margins_and_thicknesses_are_refused_and_the_largest_allowed_stay_finite(
     let d = job(
         &dome,
         "mm",
-        "[fabrication]\nblank_margin_mm = 1000.0\nbase_thickness_mm = 1000.0\n",
+        // A machine with the Z clearance for the 1 m base.
+        "[fabrication]\nblank_margin_mm = 1000.0\nbase_thickness_mm = 1000.0\n\
+         [machine]\nenvelope_mm = [3000.0, 1500.0, 2000.0]\n",
     );
     let out = isopanel_in(
         d.path(),
@@ -448,8 +450,13 @@ fn huge_margins_and_thicknesses_are_refused_and_the_largest_allowed_stay_finite(
     assert!(matches!(out.status.code(), Some(0 | 1)), "{}", stderr(&out));
     let molds = d.path().join("out/job/molds");
     let mut stls = 0;
-    for e in fs::read_dir(&molds).unwrap() {
-        let p = e.unwrap().path();
+    // Each mold's blocks are in its own folder.
+    let blocks = fs::read_dir(&molds)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_dir())
+        .flat_map(|d| fs::read_dir(d).unwrap().map(|e| e.unwrap().path()));
+    for p in blocks {
         if p.extension().is_some_and(|x| x == "stl") {
             stls += 1;
             let c = stl_coordinates(&fs::read(&p).unwrap());
@@ -637,26 +644,43 @@ fn internal_errors_say_they_are_bugs_and_user_errors_are_not() {
 // ---- 9. messages name real keys, escape control bytes ----
 
 #[test]
-fn mold_problems_name_the_key_that_fixes_them() {
+fn mold_problems_fail_their_panels_naming_the_key_that_fixes_them() {
+    // A mold that cannot be made is the mold's problem, not the job's: its
+    // panels fail check `mold` with the reason on the mold row, everything
+    // else is written, exit 1.
+    let run = |d: &Path, needles: &[&str]| {
+        let out = isopanel_in(d, &["run", "--quiet", "job.toml"], Duration::from_secs(120));
+        assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+        let rep: serde_json::Value =
+            serde_json::from_slice(&fs::read(d.join("out/job/report.json")).unwrap()).unwrap();
+        let mold = &rep["molds"][0];
+        let why = mold["error"]
+            .as_str()
+            .unwrap_or_else(|| panic!("no error on {mold}"));
+        for n in needles {
+            assert!(why.contains(n), "`{n}` not in: {why}");
+        }
+        for p in rep["panels"].as_array().unwrap() {
+            assert!(
+                p["failures"].as_array().unwrap().contains(&"mold".into()),
+                "{p}"
+            );
+            assert!(d.join("out/job").join(p["dxf"].as_str().unwrap()).is_file());
+        }
+        assert!(
+            !d.join("out/job/molds/S1").exists(),
+            "blocks of an unmillable mold"
+        );
+    };
     // A 200 mm sphere: panels 500 mm thick do not fit.
     let dome = dome_obj(9, 200.0, 60.0);
     let d = job(&dome, "mm", "[fabrication]\npanel_thickness_mm = 500.0\n");
-    assert_refused(
-        d.path(),
-        &["run", "--quiet", "job.toml"],
-        &["job.toml", "mold S1", "fabrication.panel_thickness_mm"],
-    );
+    run(d.path(), &["mold S1", "fabrication.panel_thickness_mm"]);
     // A 1 m margin on it reaches past the equator.
     let d = job(&dome, "mm", "[fabrication]\nmold_margin_mm = 1000.0\n");
-    assert_refused(
+    run(
         d.path(),
-        &["run", "--quiet", "job.toml"],
-        &[
-            "job.toml",
-            "mold S1",
-            "fabrication.mold_margin_mm",
-            "equator",
-        ],
+        &["mold S1", "fabrication.mold_margin_mm", "equator"],
     );
 }
 
