@@ -14,6 +14,10 @@ use super::html::{escape, num};
 use super::json::csv_preamble;
 use super::Report;
 
+/// Above this many blocks the HTML table has one line per mold (the
+/// blocks are in `molds.csv`), so the printed report stays short.
+pub const FULL_TABLE_BLOCKS: usize = 60;
+
 /// Column names of `molds.csv`.
 pub const CSV_HEADER: [&str; 8] = [
     "mold",
@@ -79,6 +83,16 @@ pub fn to_csv(report: &Report) -> String {
     csv_preamble(report) + &table
 }
 
+/// A block's panels for the HTML table: the ids when few, else their count
+/// (the ids are in `molds.csv`), so the printed report stays short.
+fn carried(panels: &[String]) -> String {
+    if panels.len() <= 6 {
+        escape(&panels.join(" "))
+    } else {
+        format!("{} panels (ids in molds.csv)", panels.len())
+    }
+}
+
 /// The bill-of-materials section of `report.html` (empty without blocks).
 pub fn html(report: &Report) -> String {
     let mut h = String::new();
@@ -88,7 +102,27 @@ pub fn html(report: &Report) -> String {
     }
     h.push_str("<h2>Bill of materials</h2><table><thead><tr><th class=\"t\">mold</th><th class=\"t\">block</th><th>x mm</th><th>y mm</th><th>height mm</th><th>stock m³</th><th class=\"t\">panels</th></tr></thead><tbody>");
     let (mut blocks, mut stock) = (0usize, 0.0f64);
+    let total: usize = report.molds.iter().map(|m| m.blocks.len()).sum();
+    let full = total <= FULL_TABLE_BLOCKS;
     for m in report.molds.iter().filter(|m| !m.blocks.is_empty()) {
+        if !full {
+            // One line per mold: its largest footprint and height.
+            let big = |d: usize| m.blocks.iter().map(|b| b.size_mm[d]).fold(0.0, f64::max);
+            let _ = write!(
+                h,
+                r#"<tr><td class="t">{}</td><td class="t">{} blocks, largest</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td class="w">{} panels</td></tr>"#,
+                escape(&m.id),
+                m.blocks.len(),
+                num(big(0)),
+                num(big(1)),
+                num(big(2)),
+                num(m.stock_m3),
+                m.panels.len()
+            );
+            blocks += m.blocks.len();
+            stock += m.stock_m3;
+            continue;
+        }
         for b in &m.blocks {
             let _ = write!(
                 h,
@@ -99,7 +133,7 @@ pub fn html(report: &Report) -> String {
                 num(b.size_mm[1]),
                 num(b.size_mm[2]),
                 num(b.stock_m3),
-                escape(&b.panels.join(" "))
+                carried(&b.panels)
             );
         }
         let _ = write!(
@@ -118,6 +152,12 @@ pub fn html(report: &Report) -> String {
         r#"<tr><th class="t">total</th><th class="t">{blocks} blocks</th><td></td><td></td><td></td><th>{}</th><td></td></tr></tbody></table>"#,
         num(stock)
     );
+    if !full {
+        let _ = write!(
+            h,
+            r#"<p class="note">{total} blocks: each block’s size, stock and panels are in molds.csv and report.json (molds[].blocks).</p>"#
+        );
+    }
     for m in failed {
         let _ = write!(
             h,
