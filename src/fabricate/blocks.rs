@@ -128,6 +128,16 @@ pub fn split(
         drilled = crate::fabricate::drill::drill(mold, pins)?;
         &drilled
     };
+    // A fan base (a cap's) is a sheaf of slivers from its centre to the
+    // rim; cut, they would leave triangles thinner than an STL's single
+    // precision. Such a base is re-triangulated with interior points first.
+    let rebased;
+    let solid = if has_base_hub(solid) {
+        rebased = remesh_base(solid, BASE_SPACING_MM)?;
+        &rebased
+    } else {
+        solid
+    };
     let (lo, hi) = bounds(&solid.vertices);
     let height = hi.z - lo.z.min(0.0);
     if height > envelope[2] {
@@ -288,6 +298,144 @@ pub fn split(
         dowels,
         notes,
     })
+}
+
+/// Spacing of the interior points of a re-triangulated base (mm).
+const BASE_SPACING_MM: f64 = 100.0;
+
+/// Whether a base vertex (`z = 0`) is a fan's hub.
+fn has_base_hub(s: &Solid) -> bool {
+    let mut valence = vec![0u32; s.vertices.len()];
+    for t in &s.triangles {
+        for &k in t {
+            valence[k] += 1;
+        }
+    }
+    valence
+        .iter()
+        .zip(&s.vertices)
+        .any(|(&n, p)| n > HUB_VALENCE && p.z == 0.0)
+}
+
+/// `s` with its flat base (the faces at `z = 0`) re-triangulated: its
+/// outline kept, points on a grid of `spacing` inside it (at least a third
+/// of the spacing from the outline), constrained Delaunay.
+fn remesh_base(s: &Solid, spacing: f64) -> Result<Solid> {
+    let is_base = |t: &[usize; 3]| t.iter().all(|&k| s.vertices[k].z == 0.0);
+    let mut directed: HashMap<(usize, usize), ()> = HashMap::new();
+    for t in s.triangles.iter().filter(|t| is_base(t)) {
+        for e in 0..3 {
+            directed.insert((t[e], t[(e + 1) % 3]), ());
+        }
+    }
+    let mut next: HashMap<usize, usize> = HashMap::new();
+    let mut start = None;
+    for t in s.triangles.iter().filter(|t| is_base(t)) {
+        for e in 0..3 {
+            let (a, b) = (t[e], t[(e + 1) % 3]);
+            if !directed.contains_key(&(b, a)) {
+                next.insert(a, b);
+                start.get_or_insert(a);
+            }
+        }
+    }
+    let Some(start) = start else {
+        return Ok(s.clone());
+    };
+    let mut lp = vec![start];
+    let mut v = next[&start];
+    while v != start && lp.len() <= next.len() {
+        lp.push(v);
+        v = next[&v];
+    }
+    if lp.len() != next.len() {
+        // Not one simple outline: leave the base as it is.
+        return Ok(s.clone());
+    }
+    let xy = |k: usize| [s.vertices[k].x, s.vertices[k].y];
+    let m = lp.len();
+    let mut pts: Vec<Point2<f64>> = lp
+        .iter()
+        .map(|&k| Point2::new(xy(k)[0], xy(k)[1]))
+        .collect();
+    let edges: Vec<[usize; 2]> = (0..m).map(|i| [i, (i + 1) % m]).collect();
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in &pts {
+        lo = [lo[0].min(p.x), lo[1].min(p.y)];
+        hi = [hi[0].max(p.x), hi[1].max(p.y)];
+    }
+    let (nx, ny) = (
+        (((hi[0] - lo[0]) / spacing).ceil() as usize).max(1),
+        (((hi[1] - lo[1]) / spacing).ceil() as usize).max(1),
+    );
+    // The outline's segments by grid cell (boxes grown by a third of the
+    // spacing): a point whose cell holds none is far enough from it.
+    let mut cells: Vec<Vec<u32>> = vec![Vec::new(); nx * ny];
+    let cell =
+        |x: f64, d: usize, n: usize| (((x - lo[d]) / spacing).floor().max(0.0) as usize).min(n - 1);
+    let grow = spacing / 3.0;
+    for i in 0..m {
+        let (a, b) = (pts[i], pts[(i + 1) % m]);
+        let (x0, x1) = (
+            cell(a.x.min(b.x) - grow, 0, nx),
+            cell(a.x.max(b.x) + grow, 0, nx),
+        );
+        let (y0, y1) = (
+            cell(a.y.min(b.y) - grow, 1, ny),
+            cell(a.y.max(b.y) + grow, 1, ny),
+        );
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                cells[y * nx + x].push(i as u32);
+            }
+        }
+    }
+    let seg_dist = |q: [f64; 2], segs: &[u32]| {
+        segs.iter()
+            .map(|&i| {
+                let i = i as usize;
+                let (a, b) = (pts[i], pts[(i + 1) % m]);
+                let (dx, dy) = (b.x - a.x, b.y - a.y);
+                let l2 = dx * dx + dy * dy;
+                let t = if l2 > 0.0 {
+                    (((q[0] - a.x) * dx + (q[1] - a.y) * dy) / l2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                (q[0] - a.x - t * dx).hypot(q[1] - a.y - t * dy)
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let inner: Vec<[f64; 2]> = (0..nx * ny)
+        .filter_map(|c| {
+            let (i, j) = (c % nx, c / nx);
+            let q = [
+                lo[0] + (i as f64 + 0.5) * spacing,
+                lo[1] + (j as f64 + 0.5) * spacing,
+            ];
+            (seg_dist(q, &cells[c]) >= grow).then_some(q)
+        })
+        .collect();
+    pts.extend(inner.iter().map(|q| Point2::new(q[0], q[1])));
+    let faces = triangulate_section(pts.clone(), edges)?;
+    let mut vertices = s.vertices.clone();
+    let first = vertices.len();
+    vertices.extend(inner.iter().map(|q| Vec3::new(q[0], q[1], 0.0)));
+    let mut triangles: Vec<[usize; 3]> = s
+        .triangles
+        .iter()
+        .filter(|t| !is_base(t))
+        .copied()
+        .collect();
+    let down = -Vec3::z();
+    for f in faces {
+        let t = f.map(|i| if i < m { lp[i] } else { first + i - m });
+        push_facing(&vertices, &mut triangles, t, &down);
+    }
+    Ok(compact(Solid {
+        vertices,
+        triangles,
+    }))
 }
 
 /// Wall of material kept around a dowel hole (mm).
