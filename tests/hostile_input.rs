@@ -280,7 +280,22 @@ fn range_config(key: &str, value: &str) -> String {
         ),
     ];
     let (section, name) = key.split_once('.').unwrap();
-    let line = format!("{name} = {value}");
+    // An array element (`machine.envelope_mm[2]`): the array of defaults
+    // with that element set.
+    let (name, line) = match name.split_once('[') {
+        Some((array, index)) => {
+            let k: usize = index.trim_end_matches(']').parse().unwrap();
+            let mut items: Vec<String> = isopanel::config::Machine::default()
+                .envelope_mm
+                .iter()
+                .map(|v| format!("{v:?}"))
+                .collect();
+            assert_eq!(array, "envelope_mm", "an array key the walk knows");
+            items[k] = value.to_string();
+            (array, format!("{array} = [{}]", items.join(", ")))
+        }
+        None => (name, format!("{name} = {value}")),
+    };
     match sections.iter_mut().find(|(s, _)| *s == section) {
         Some((_, lines)) => {
             lines.retain(|l| !l.starts_with(&format!("{name} =")));

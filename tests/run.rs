@@ -203,6 +203,20 @@ fn check_outputs_of(name: &str, cfg: &Path, r: &Run) {
                 "{name}: {m}"
             );
             assert_eq!(m["failed"], json!(arr(m, "panels").len()), "{name}: {m}");
+            // Its blanks are still cut (flat pattern and cut file). A mold that
+            // was built but cannot be milled on this machine keeps its pins
+            // and setup sheets (a larger machine mills it): all or none.
+            let pinned = have.contains(&format!("molds/{id}/holes.csv"));
+            if pinned {
+                want.insert(format!("molds/{id}/holes.csv"));
+            }
+            for p in arr(m, "panels") {
+                let p = p.as_str().unwrap();
+                want.insert(format!("panels/{p}-flat.obj"));
+                if pinned {
+                    want.insert(format!("molds/{id}/setup/{p}.dxf"));
+                }
+            }
         } else {
             assert_eq!(m["stl"].as_str().unwrap(), format!("molds/{id}/"));
             assert!(num(m, "radius_mm") > 0.0, "{name}: {m}");
@@ -239,7 +253,12 @@ fn check_outputs_of(name: &str, cfg: &Path, r: &Run) {
             }
         }
     }
-    assert_eq!(have, want, "{name}: output files");
+    assert!(
+        have == want,
+        "{name}: output files: unexpected {:?}, missing {:?}",
+        have.difference(&want).collect::<Vec<_>>(),
+        want.difference(&have).collect::<Vec<_>>()
+    );
     // report.csv: `#` identification lines, a header and one row per panel.
     let csv = fs::read_to_string(r.path("report.csv")).unwrap();
     let table = csv.lines().filter(|l| !l.starts_with('#'));
@@ -362,15 +381,17 @@ fn every_shipped_sample_runs_end_to_end() {
     }
 }
 
-/// The bounding box of an STL file (mm).
-fn stl_box(path: &Path) -> [f64; 3] {
-    let mut f = std::fs::File::open(path).unwrap();
-    let mesh = stl_io::read_stl(&mut f).unwrap();
+/// The bounding box of a mold's blocks together (mm), from their STL files.
+fn blocks_box(r: &Run, blocks: &[Value]) -> [f64; 3] {
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-    for v in &mesh.vertices {
-        for d in 0..3 {
-            lo[d] = lo[d].min(v[d] as f64);
-            hi[d] = hi[d].max(v[d] as f64);
+    for b in blocks {
+        let mut f = std::fs::File::open(r.path(b["stl"].as_str().unwrap())).unwrap();
+        let mesh = stl_io::read_stl(&mut f).unwrap();
+        for v in &mesh.vertices {
+            for d in 0..3 {
+                lo[d] = lo[d].min(v[d] as f64);
+                hi[d] = hi[d].max(v[d] as f64);
+            }
         }
     }
     [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]]
@@ -378,8 +399,8 @@ fn stl_box(path: &Path) -> [f64; 3] {
 
 /// Every panel of a mold sits on one compact piece of it
 /// (`docs/design.md`, "Molds"): on the wave roof each pseudosphere mold's
-/// stock (its solid's bounding box) is at most 1.5× the largest sphere
-/// mold's. Before the common pieces N1 was a 63.8 m band (a 4,610 m³ box).
+/// stock (the sum of its blocks' bounding boxes) is at most 1.5× the
+/// largest sphere mold's. Before the common pieces N1 was a 63.8 m band (a 4,610 m³ box).
 #[test]
 fn wave_roof_molds_are_compact_pieces() {
     let r = sample("wave-roof");
@@ -390,8 +411,8 @@ fn wave_roof_molds_are_compact_pieces() {
             continue;
         }
         let id = m["id"].as_str().unwrap().to_string();
-        let size = stl_box(&r.path(&format!("molds/{id}.stl")));
-        let m3 = size.iter().product::<f64>() * 1e-9;
+        let size = blocks_box(&r, arr(m, "blocks"));
+        let m3 = num(m, "stock_m3");
         eprintln!(
             "{id}: {:.0} × {:.0} × {:.0} mm, {m3:.3} m³",
             size[0], size[1], size[2]
@@ -717,7 +738,9 @@ fn groups_layout_runs_with_distances_to_the_mesh() {
     let cfg = dir.path().join("roof.toml");
     fs::write(
         &cfg,
-        "[project]\nunits = \"m\"\n[surface]\npath = \"roof.obj\"\n[layout]\nmode = \"groups\"\nresolution = 32\n",
+        // Four large bays on one sphere: their common cap is taller than the
+        // default machine's 500 mm of Z, so the config names a taller one.
+        "[project]\nunits = \"m\"\n[surface]\npath = \"roof.obj\"\n[layout]\nmode = \"groups\"\nresolution = 32\n[machine]\nenvelope_mm = [3000, 1500, 2000]\n",
     )
     .unwrap();
     let r = run_config(&cfg, None, true);
@@ -995,8 +1018,8 @@ fn molds_split_into_blocks_that_fit_a_small_machine() {
     let rep = one.report();
     let mold = &arr(&rep, "molds")[0];
     let blocks = arr(mold, "blocks");
-    // measured: 48 blocks, 2.5 m³ of stock.
-    assert!((40..=60).contains(&blocks.len()), "{} blocks", blocks.len());
+    // measured: 35 blocks on the common piece (48 on the cap before it).
+    assert!((30..=40).contains(&blocks.len()), "{} blocks", blocks.len());
     let mut stl = Vec::new();
     for b in blocks {
         let s: Vec<f64> = arr(b, "size_mm")
@@ -1053,11 +1076,11 @@ fn molds_split_into_blocks_that_fit_a_small_machine() {
 #[test]
 fn a_mold_the_machine_cannot_hold_fails_its_panels_and_the_rest_is_written() {
     let dir = tempfile::tempdir().unwrap();
-    // The hypar's molds are 271–352 mm tall: N3 alone exceeds 300 mm of Z.
+    // The hypar's molds are 266–281 mm tall: N5 alone exceeds 278 mm of Z.
     let cfg = shipped_with(
         "hypar",
         dir.path(),
-        "[machine]\nenvelope_mm = [3000, 1500, 300]\n",
+        "[machine]\nenvelope_mm = [3000, 1500, 278]\n",
     );
     let r = run_config(&cfg, None, false);
     assert_eq!(r.code, Some(1), "{}{}", r.stdout, r.stderr);
@@ -1070,7 +1093,7 @@ fn a_mold_the_machine_cannot_hold_fails_its_panels_and_the_rest_is_written() {
             Some(why) => {
                 assert!(
                     why.contains(&format!("mold {id}"))
-                        && why.contains("machine.envelope_mm[2] = 300 mm"),
+                        && why.contains("machine.envelope_mm[2] = 278 mm"),
                     "{why}"
                 );
                 assert!(r.stderr.contains(why), "{}", r.stderr);
@@ -1079,13 +1102,13 @@ fn a_mold_the_machine_cannot_hold_fails_its_panels_and_the_rest_is_written() {
             None => assert!(r.path(&format!("molds/{id}/{id}-B1.stl")).is_file(), "{id}"),
         }
     }
-    assert_eq!(failed_molds, ["N3"]);
+    assert_eq!(failed_molds, ["N5"]);
     for p in arr(&rep, "panels") {
         let why: Vec<&str> = arr(p, "failures")
             .iter()
             .map(|f| f.as_str().unwrap())
             .collect();
-        if p["mold"] == "N3" {
+        if p["mold"] == "N5" {
             assert_eq!(why, ["mold"], "{p}");
             assert!(r.path(p["dxf"].as_str().unwrap()).is_file(), "{p}");
         } else {
@@ -1093,8 +1116,8 @@ fn a_mold_the_machine_cannot_hold_fails_its_panels_and_the_rest_is_written() {
         }
     }
     let s = &rep["summary"];
-    let n3 = arr(&rep, "molds").iter().find(|m| m["id"] == "N3").unwrap();
-    assert_eq!(s["failed"], json!(arr(n3, "panels").len()));
+    let n5 = arr(&rep, "molds").iter().find(|m| m["id"] == "N5").unwrap();
+    assert_eq!(s["failed"], json!(arr(n5, "panels").len()));
 }
 
 #[test]

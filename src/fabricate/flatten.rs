@@ -29,7 +29,7 @@ use crate::isometry::metrics::{diag_err, l_err};
 pub use crate::isometry::terms::edge::EdgeLengthTerm;
 use crate::isometry::terms::fair::FairTerm;
 use crate::isometry::terms::iso::IsoTerm;
-use crate::lsq::{Coupling, GridVars, Options, Report, Rows, Solver, Term, Weighted};
+use crate::lsq::{Coupling, GridVars, Options, Report, Solver, Weighted};
 use crate::mesh::Grid;
 use crate::Vec3;
 

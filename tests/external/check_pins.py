@@ -30,6 +30,7 @@ failure.
 """
 
 import csv
+import glob
 import json
 import math
 import sys
@@ -145,8 +146,16 @@ def check_run(run):
                 problems.append(f"{mid}: hole {h['id']} is not inside the mold outline")
             if h["dia"] != dia:
                 problems.append(f"{mid}: hole {h['id']} diameter {h['dia']}")
-        mesh = trimesh.load(f"{d}/molds/{mid}.stl")
-        centres = mesh.triangles_center
+        # The milled top of the mold's blocks: their upward facets (the pin
+        # holes' walls and the cut faces are vertical).
+        blocks = sorted(glob.glob(f"{d}/molds/{mid}/{mid}-B*.stl"))
+        if not blocks:
+            problems.append(f"{mid}: no block STL in molds/{mid}/")
+            continue
+        mesh = trimesh.util.concatenate([trimesh.load(b) for b in blocks])
+        up = mesh.face_normals[:, 2] > 0.5
+        tops, top_normals = mesh.triangles[up], mesh.face_normals[up]
+        centres = tops.mean(axis=1)
         for pid in panels:
             doc = ezdxf.readfile(f"{d}/cut/{pid}.dxf")
             msp = doc.modelspace()
@@ -180,10 +189,8 @@ def check_run(run):
                 # The facet nearest (by centre) and the foot on its plane:
                 # the milled surface is smooth, its facets small.
                 k = int(np.argmin(((centres - p) ** 2).sum(1)))
-                n = mesh.face_normals[k]
-                if n[2] < 0:
-                    n = -n
-                foot = p - np.dot(p - mesh.triangles[k][0], n) * n
+                n = top_normals[k]
+                foot = p - np.dot(p - tops[k][0], n) * n
                 mid_surface = foot + half * n
                 near = min(holes, key=lambda h: math.hypot(h["x"] - mid_surface[0], h["y"] - mid_surface[1]))
                 e = math.hypot(near["x"] - mid_surface[0], near["y"] - mid_surface[1])
