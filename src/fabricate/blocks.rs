@@ -23,13 +23,14 @@
 //! its mouth the same points on both joint faces. No vertex may lie on a cut
 //! plane, so planes are nudged off vertices by micrometres.
 
-use std::collections::{HashMap, VecDeque};
+use std::collections::HashMap;
 
 use rayon::prelude::*;
 use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
 
 use crate::error::{Error, Result};
 use crate::fabricate::mold_stl::{MoldSolid, Solid};
+use crate::fabricate::section::{odd_depth_triangles, push_facing};
 use crate::fabricate::top_height::TopHeight;
 use crate::Vec3;
 
@@ -1067,16 +1068,6 @@ fn cut_through(
     Ok(out)
 }
 
-/// Add a triangle wound so that its normal points along `want`.
-fn push_facing(v: &[Vec3], tris: &mut Vec<[usize; 3]>, t: [usize; 3], want: &Vec3) {
-    let n = (v[t[1]] - v[t[0]]).cross(&(v[t[2]] - v[t[0]]));
-    if n.dot(want) >= 0.0 {
-        tris.push(t);
-    } else {
-        tris.push([t[0], t[2], t[1]]);
-    }
-}
-
 /// Triangles (indices into `pts`) of the region enclosed by the closed
 /// polylines `edges`, holes included (odd nesting depth is inside).
 fn triangulate_section(pts: Vec<Point2<f64>>, edges: Vec<[usize; 2]>) -> Result<Vec<[usize; 3]>> {
@@ -1102,49 +1093,7 @@ fn triangulate_section(pts: Vec<Point2<f64>>, edges: Vec<[usize; 2]>) -> Result<
             pts[i].x, pts[i].y, pts[j].x, pts[j].y
         )));
     }
-    // Flood fill from the outside; crossing a constraint edge toggles inside.
-    let mut depth: Vec<Option<u32>> = vec![None; cdt.num_all_faces()];
-    let mut queue = VecDeque::new();
-    for f in cdt.inner_faces() {
-        for e in f.adjacent_edges() {
-            if e.rev().face().is_outer() {
-                let d = u32::from(cdt.is_constraint_edge(e.fix().as_undirected()));
-                let i = f.fix().index();
-                if depth[i].is_none_or(|o| d < o) {
-                    depth[i] = Some(d);
-                }
-            }
-        }
-    }
-    let mut seeds: Vec<usize> = (0..depth.len()).filter(|&i| depth[i].is_some()).collect();
-    seeds.sort_by_key(|&i| depth[i]);
-    queue.extend(seeds);
-    let faces: Vec<_> = cdt.inner_faces().collect();
-    let by_index: HashMap<usize, usize> = faces
-        .iter()
-        .enumerate()
-        .map(|(k, f)| (f.fix().index(), k))
-        .collect();
-    while let Some(i) = queue.pop_front() {
-        let d = depth[i].expect("queued faces have a depth");
-        let f = faces[by_index[&i]];
-        for e in f.adjacent_edges() {
-            let Some(g) = e.rev().face().as_inner() else {
-                continue;
-            };
-            let j = g.fix().index();
-            if depth[j].is_none() {
-                let c = u32::from(cdt.is_constraint_edge(e.fix().as_undirected()));
-                depth[j] = Some(d + c);
-                queue.push_back(j);
-            }
-        }
-    }
-    Ok(faces
-        .iter()
-        .filter(|f| depth[f.fix().index()].is_some_and(|d| d % 2 == 1))
-        .map(|f| f.vertices().map(|v| v.fix().index()))
-        .collect())
+    Ok(odd_depth_triangles(&cdt))
 }
 
 /// Drop unused vertices (keeping the order of the rest).

@@ -17,6 +17,7 @@ use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
 use crate::error::{Error, Result};
 use crate::fabricate::blocks::PinHole;
 use crate::fabricate::mold_stl::{MoldSolid, Solid};
+use crate::fabricate::section::{odd_depth_triangles, push_facing};
 use crate::fabricate::top_height::TopHeight;
 use crate::Vec3;
 
@@ -199,16 +200,6 @@ fn refuse(msg: String) -> Error {
     Error::input("mold", msg)
 }
 
-/// Add a triangle wound so that its normal points along `want`.
-fn push_facing(v: &[Vec3], tris: &mut Vec<[usize; 3]>, t: [usize; 3], want: &Vec3) {
-    let n = (v[t[1]] - v[t[0]]).cross(&(v[t[2]] - v[t[0]]));
-    if n.dot(want) >= 0.0 {
-        tris.push(t);
-    } else {
-        tris.push([t[0], t[2], t[1]]);
-    }
-}
-
 /// Triangles between the first closed polyline of `edges` and the second
 /// one inside it (odd nesting depth from the outside, found by flood fill
 /// across the constraint edges).
@@ -224,44 +215,5 @@ fn annulus(
     if conflict || cdt.num_vertices() != n {
         return Err("the hole's mouth meets the surface's triangulation".into());
     }
-    let mut depth: Vec<Option<u32>> = vec![None; cdt.num_all_faces()];
-    let faces: Vec<_> = cdt.inner_faces().collect();
-    let slot: HashMap<usize, usize> = faces
-        .iter()
-        .enumerate()
-        .map(|(k, f)| (f.fix().index(), k))
-        .collect();
-    let mut queue = std::collections::VecDeque::new();
-    for f in &faces {
-        for e in f.adjacent_edges() {
-            if e.rev().face().is_outer() {
-                let d = u32::from(cdt.is_constraint_edge(e.fix().as_undirected()));
-                let i = f.fix().index();
-                if depth[i].is_none_or(|o| d < o) {
-                    depth[i] = Some(d);
-                }
-            }
-        }
-    }
-    let mut seeds: Vec<usize> = (0..depth.len()).filter(|&i| depth[i].is_some()).collect();
-    seeds.sort_by_key(|&i| depth[i]);
-    queue.extend(seeds);
-    while let Some(i) = queue.pop_front() {
-        let d = depth[i].expect("queued");
-        for e in faces[slot[&i]].adjacent_edges() {
-            let Some(g) = e.rev().face().as_inner() else {
-                continue;
-            };
-            let j = g.fix().index();
-            if depth[j].is_none() {
-                depth[j] = Some(d + u32::from(cdt.is_constraint_edge(e.fix().as_undirected())));
-                queue.push_back(j);
-            }
-        }
-    }
-    Ok(faces
-        .iter()
-        .filter(|f| depth[f.fix().index()].is_some_and(|d| d % 2 == 1))
-        .map(|f| f.vertices().map(|v| v.fix().index()))
-        .collect())
+    Ok(odd_depth_triangles(&cdt))
 }

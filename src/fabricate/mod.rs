@@ -7,4 +7,5 @@ pub mod dxf;
 pub mod flatten;
 pub mod mold_stl;
 pub mod pins;
+pub mod section;
 pub mod top_height;

@@ -472,17 +472,7 @@ impl Registrar {
             None => design.distance(q),
         };
         let metrics = fit_metrics(&m, &mp, mold, &dist, out.iterations, out.converged);
-        let mut timing = out.timing;
-        timing.total = t_all.elapsed();
-        Ok(PanelFit {
-            design: m,
-            on_mold: mp,
-            mold: *mold,
-            metrics,
-            energy: out.energy,
-            terms: out.terms,
-            timing,
-        })
+        Ok(out.into_fit(m, mp, *mold, metrics, t_all))
     }
 
     /// Algorithm 1 with the design side `panel` fixed and `M'` starting
@@ -534,17 +524,7 @@ impl Registrar {
         let mp = out.mp.map(|q| nz.inverse(q));
         let zero = |_: usize, _: &Vec3| 0.0;
         let metrics = fit_metrics(panel, &mp, mold, &zero, out.iterations, out.converged);
-        let mut timing = out.timing;
-        timing.total = t_all.elapsed();
-        Ok(PanelFit {
-            design: panel.clone(),
-            on_mold: mp,
-            mold: *mold,
-            metrics,
-            energy: out.energy,
-            terms: out.terms,
-            timing,
-        })
+        Ok(out.into_fit(panel.clone(), mp, *mold, metrics, t_all))
     }
 
     /// [`register_up_to_scale`] with this registrar's solvers.
@@ -627,18 +607,8 @@ impl Registrar {
         let mp = out.mp.map(|q| nz.inverse(q));
         let zero = |_: usize, _: &Vec3| 0.0;
         let metrics = fit_metrics(panel, &mp, &mold_fit, &zero, out.iterations, out.converged);
-        let mut timing = out.timing;
-        timing.total = t_all.elapsed();
         Ok((
-            PanelFit {
-                design: panel.clone(),
-                on_mold: mp,
-                mold: mold_fit,
-                metrics,
-                energy: out.energy,
-                terms: out.terms,
-                timing,
-            },
+            out.into_fit(panel.clone(), mp, mold_fit, metrics, t_all),
             k_model,
         ))
     }
@@ -728,6 +698,31 @@ struct Alg1 {
     iterations: usize,
     converged: bool,
     timing: RegistrationTiming,
+}
+
+impl Alg1 {
+    /// The fit of `design` and `on_mold` on `mold`, with this run's energy
+    /// history and timing (total since `t_all`).
+    fn into_fit(
+        self,
+        design: Grid,
+        on_mold: Grid,
+        mold: PlacedMold,
+        metrics: FitMetrics,
+        t_all: Instant,
+    ) -> PanelFit {
+        let mut timing = self.timing;
+        timing.total = t_all.elapsed();
+        PanelFit {
+            design,
+            on_mold,
+            mold,
+            metrics,
+            energy: self.energy,
+            terms: self.terms,
+            timing,
+        }
+    }
 }
 
 /// `(vertex, foot, normal)` for a [`PlaneTerm`], all feet at the origin.
