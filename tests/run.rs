@@ -154,6 +154,9 @@ fn check_outputs(name: &str, r: &Run) {
 /// [`check_outputs`] of a run of the config `cfg`.
 fn check_outputs_of(name: &str, cfg: &Path, r: &Run) {
     let rep = r.report();
+    // The machine the config names: every block must fit it (turned 90° if need be).
+    let envelope = Config::load(cfg).unwrap().machine.envelope_mm;
+    let bed = (envelope[0].min(envelope[1]), envelope[0].max(envelope[1]));
     let s = &rep["summary"];
     for key in SUMMARY_KEYS {
         assert!(!s[key].is_null(), "{name}: summary.{key} missing");
@@ -232,6 +235,11 @@ fn check_outputs_of(name: &str, cfg: &Path, r: &Run) {
                     .iter()
                     .map(|v| v.as_f64().unwrap())
                     .collect();
+                let plan = (size[0].min(size[1]), size[0].max(size[1]));
+                assert!(
+                    plan.0 <= bed.0 && plan.1 <= bed.1 && size[2] <= envelope[2],
+                    "{name}: block {b} does not fit the machine {envelope:?}"
+                );
                 let v = size[0] * size[1] * size[2] * 1e-9;
                 assert!((num(b, "stock_m3") - v).abs() <= 1e-12 * v, "{name}: {b}");
                 stock += v;
