@@ -25,6 +25,7 @@ use crate::error;
 use crate::fabricate::dxf::{setup_dxf_bytes, DrillHole, SetupSheet};
 use crate::fabricate::mold_stl::MoldSolid;
 use crate::fabricate::pins::{blank_point, choose_holes, convex_hull};
+use crate::fabricate::top_height::TopHeight;
 use crate::mesh::Grid;
 use crate::molds::PlacedMold;
 use crate::pipeline::mold_solids::ModelToSolid;
@@ -115,29 +116,19 @@ pub fn mold_pins(panels: &[PinPanel], solid: &MoldSolid, fab: &Fabrication) -> M
     // The milled surface's point under each hole, from the STL's top facets:
     // the walk onto each panel's mold starts there (a hole may lie far from
     // a panel on a long band).
-    let top_tris: Vec<[usize; 3]> = solid
-        .solid
-        .triangles
-        .iter()
-        .filter(|t| t.iter().all(|&v| v < solid.top_vertices))
-        .copied()
-        .collect();
+    let top = TopHeight::new(solid);
+    let under_xy = |p: [f64; 2]| top.at(p[0], p[1]).map(|z| Vec3::new(p[0], p[1], z));
     // On the milled surface: the point and eight around it at the edge
     // clearance lie on top facets.
     let on_surface = |p: [f64; 2], r: f64| {
-        facet_point(&solid.solid.vertices, &top_tris, p).is_some()
+        under_xy(p).is_some()
             && (0..8).all(|k| {
                 let a = k as f64 * std::f64::consts::FRAC_PI_4;
-                let q = [p[0] + r * a.cos(), p[1] + r * a.sin()];
-                facet_point(&solid.solid.vertices, &top_tris, q).is_some()
+                under_xy([p[0] + r * a.cos(), p[1] + r * a.sin()]).is_some()
             })
     };
     let layout = choose_holes(&trims, &footprint, &on_surface, d);
-    let under: Vec<Option<Vec3>> = layout
-        .holes
-        .iter()
-        .map(|h| facet_point(&solid.solid.vertices, &top_tris, *h))
-        .collect();
+    let under: Vec<Option<Vec3>> = layout.holes.iter().map(|h| under_xy(*h)).collect();
     let mut holes: Vec<MoldHole> = layout
         .holes
         .iter()
@@ -230,20 +221,6 @@ pub fn mold_pins(panels: &[PinPanel], solid: &MoldSolid, fab: &Fabrication) -> M
         footprint,
         panels: per_panel,
     }
-}
-
-/// The point of the STL facets (seen from above) at `xy`, if one holds it.
-fn facet_point(v: &[Vec3], tris: &[[usize; 3]], xy: [f64; 2]) -> Option<Vec3> {
-    tris.iter().find_map(|t| {
-        let (a, b, c) = (v[t[0]], v[t[1]], v[t[2]]);
-        let det = (b.x - a.x) * (c.y - a.y) - (c.x - a.x) * (b.y - a.y);
-        if det.abs() < 1e-12 {
-            return None;
-        }
-        let u = ((xy[0] - a.x) * (c.y - a.y) - (c.x - a.x) * (xy[1] - a.y)) / det;
-        let w = ((b.x - a.x) * (xy[1] - a.y) - (xy[0] - a.x) * (b.y - a.y)) / det;
-        (u >= 0.0 && w >= 0.0 && u + w <= 1.0).then(|| a + u * (b - a) + w * (c - a))
-    })
 }
 
 /// `ModelToSolid` as x ↦ A x + b (a rotation times the mm scale).
