@@ -947,10 +947,6 @@ fn independent_clients_accept_every_dxf_and_stl() {
                 continue;
             }
             let id = m["id"].as_str().unwrap();
-            let panels: Vec<&str> = arr(m, "panels")
-                .iter()
-                .map(|p| p.as_str().unwrap())
-                .collect();
             if m["error"].is_string() {
                 // Cannot be milled: no files (every_shipped_sample_runs_end_to_end
                 // requires every sample's molds to be millable).
