@@ -29,6 +29,7 @@ use i_overlay::core::overlay_rule::OverlayRule;
 use i_overlay::float::single::SingleFloatOverlay;
 
 use crate::fabricate::flatten::signed_area;
+use crate::mesh::trimesh::closest_on_triangle;
 use crate::mesh::Grid;
 use crate::Vec3;
 
@@ -358,12 +359,13 @@ pub fn blank_point(flat: &Grid, on_mold: &Grid, s: &Vec3, n: &Vec3) -> BlankPoin
     let tris = on_mold.triangles();
     let mut best: [(f64, usize); 2] = [(f64::INFINITY, 0); 2];
     for (k, t) in tris.iter().enumerate() {
-        let d = point_triangle_distance(
+        let (foot, _) = closest_on_triangle(
             s,
             &on_mold.pts[t[0]],
             &on_mold.pts[t[1]],
             &on_mold.pts[t[2]],
         );
+        let d = (s - foot).norm();
         if d < best[0].0 {
             best[1] = best[0];
             best[0] = (d, k);
@@ -402,44 +404,6 @@ pub fn blank_point(flat: &Grid, on_mold: &Grid, s: &Vec3, n: &Vec3) -> BlankPoin
         0.0
     };
     BlankPoint { at, sag, spread }
-}
-
-/// Distance from a point to a triangle in 3-D.
-fn point_triangle_distance(p: &Vec3, a: &Vec3, b: &Vec3, c: &Vec3) -> f64 {
-    // Ericson, Real-Time Collision Detection, §5.1.5 (closest point).
-    let (ab, ac, ap) = (b - a, c - a, p - a);
-    let (d1, d2) = (ab.dot(&ap), ac.dot(&ap));
-    if d1 <= 0.0 && d2 <= 0.0 {
-        return ap.norm();
-    }
-    let bp = p - b;
-    let (d3, d4) = (ab.dot(&bp), ac.dot(&bp));
-    if d3 >= 0.0 && d4 <= d3 {
-        return bp.norm();
-    }
-    let vc = d1 * d4 - d3 * d2;
-    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
-        let v = d1 / (d1 - d3);
-        return (p - (a + v * ab)).norm();
-    }
-    let cp = p - c;
-    let (d5, d6) = (ab.dot(&cp), ac.dot(&cp));
-    if d6 >= 0.0 && d5 <= d6 {
-        return cp.norm();
-    }
-    let vb = d5 * d2 - d1 * d6;
-    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
-        let w = d2 / (d2 - d6);
-        return (p - (a + w * ac)).norm();
-    }
-    let va = d3 * d6 - d5 * d4;
-    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
-        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-        return (p - (b + w * (c - b))).norm();
-    }
-    let denom = 1.0 / (va + vb + vc);
-    let (v, w) = (vb * denom, vc * denom);
-    (p - (a + ab * v + ac * w)).norm()
 }
 
 /// The blank outline grown by a tab to every hole whose ring (radius
