@@ -8,7 +8,9 @@
 //!
 //! Sections: `[project]`, `[surface]`, `[layout]`, `[clustering]` (paper
 //! §5.1.1), `[registration]` (§4, Algorithm 1), `[tolerance]` (the report's
-//! pass/fail limits) and `[fabrication]` (mold and blank sizes, in mm).
+//! pass/fail limits), `[fabrication]` (mold and blank sizes, in mm),
+//! `[machine]` (the milling envelope) and, optionally, `[stock]` (the
+//! sheets blanks are nested onto).
 //! `isopanel check CONFIG` prints [`Config::to_toml`].
 
 use std::path::{Component, Path, PathBuf};
@@ -42,6 +44,10 @@ pub struct Config {
     /// `[machine]`: what the shop's milling machine can hold.
     #[serde(default)]
     pub machine: Machine,
+    /// `[stock]`: the sheets blanks are cut from. Nesting and the
+    /// `fits_sheet` check run only when a config has this section.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stock: Option<Stock>,
     /// The config file this was read from (absolute); not part of the TOML.
     #[serde(skip)]
     pub source: PathBuf,
@@ -222,6 +228,53 @@ pub struct Machine {
     pub envelope_mm: [f64; 3],
 }
 
+/// `[stock]`: the stock sheets the blanks are nested onto, in mm.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Stock {
+    /// `[W, H]` of one sheet.
+    pub sheet_mm: [f64; 2],
+    /// What the sheets are, for the labels and the report ("" = not given).
+    pub material: String,
+    /// Width of the cut; parts are at least `spacing_mm + kerf_mm` apart.
+    /// Outlines are not offset: the CAM program compensates the kerf.
+    pub kerf_mm: f64,
+    pub spacing_mm: f64,
+    /// Unused border along every sheet edge.
+    pub edge_margin_mm: f64,
+    /// The rotations a part may be placed with.
+    pub rotation: StockRotation,
+    /// Whether a part may be placed mirrored (turned over).
+    pub allow_mirror: bool,
+    /// The nesting optimiser's budget, in iterations (not seconds, so the
+    /// result is the same on every machine and run).
+    pub effort: u32,
+}
+
+/// `stock.rotation`: `"90"` (multiples of 90°) or `"free"` (any angle).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum StockRotation {
+    #[serde(rename = "90")]
+    Quarter,
+    #[serde(rename = "free")]
+    Free,
+}
+
+impl Default for Stock {
+    fn default() -> Self {
+        Stock {
+            sheet_mm: [3000.0, 1500.0],
+            material: String::new(),
+            kerf_mm: 0.2,
+            spacing_mm: 5.0,
+            edge_margin_mm: 10.0,
+            rotation: StockRotation::Quarter,
+            allow_mirror: false,
+            effort: 1000,
+        }
+    }
+}
+
 impl Default for Machine {
     fn default() -> Self {
         // A common 3000 × 1500 mm router with 500 mm of Z.
@@ -303,6 +356,7 @@ impl Config {
             &self.fabrication,
         );
         let e = &self.machine.envelope_mm;
+        let st = self.stock.as_ref();
         let n = |v: usize| Some(v as f64);
         vec![
             ("layout.rows", l.rows.map(|v| v as f64)),
@@ -345,6 +399,12 @@ impl Config {
             ("machine.envelope_mm[0]", Some(e[0])),
             ("machine.envelope_mm[1]", Some(e[1])),
             ("machine.envelope_mm[2]", Some(e[2])),
+            ("stock.sheet_mm[0]", st.map(|s| s.sheet_mm[0])),
+            ("stock.sheet_mm[1]", st.map(|s| s.sheet_mm[1])),
+            ("stock.kerf_mm", st.map(|s| s.kerf_mm)),
+            ("stock.spacing_mm", st.map(|s| s.spacing_mm)),
+            ("stock.edge_margin_mm", st.map(|s| s.edge_margin_mm)),
+            ("stock.effort", st.map(|s| s.effort as f64)),
         ]
     }
 
@@ -627,6 +687,32 @@ impl Config {
             }
         }
 
+        if let Some(st) = &self.stock {
+            if st.material.chars().count() > 40 || st.material.chars().any(char::is_control) {
+                return fail(
+                    "stock.material",
+                    "must be one line of at most 40 characters (it is engraved on every part)"
+                        .into(),
+                );
+            }
+            for (k, key) in ["stock.sheet_mm[0]", "stock.sheet_mm[1]"]
+                .iter()
+                .enumerate()
+            {
+                if st.sheet_mm[k] <= 2.0 * st.edge_margin_mm {
+                    return fail(
+                        key,
+                        format!(
+                            "the sheet ({} mm) leaves nothing inside twice stock.edge_margin_mm ({} mm); \
+                             use a larger sheet or a smaller margin",
+                            fmt_number(st.sheet_mm[k]),
+                            fmt_number(st.edge_margin_mm)
+                        ),
+                    );
+                }
+            }
+        }
+
         // The ranges above imply the registration step's own checks; this
         // keeps the two in step.
         if let Err((key, msg)) = self.registration_params().validate() {
@@ -820,6 +906,17 @@ pub const NUMERIC_RANGES: &[NumericRange] = &[
     range("machine.envelope_mm[0]", 100.0, 1e5, "mm of X travel"),
     range("machine.envelope_mm[1]", 100.0, 1e5, "mm of Y travel"),
     range("machine.envelope_mm[2]", 10.0, 1e4, "mm of Z clearance"),
+    range("stock.sheet_mm[0]", 100.0, 1e5, "mm of sheet width"),
+    range("stock.sheet_mm[1]", 100.0, 1e5, "mm of sheet height"),
+    range("stock.kerf_mm", 0.0, 50.0, "mm"),
+    range("stock.spacing_mm", 0.0, 1000.0, "mm"),
+    range("stock.edge_margin_mm", 0.0, 500.0, "mm"),
+    range_int(
+        "stock.effort",
+        0,
+        1_000_000,
+        "optimiser iterations; 1000 is typical",
+    ),
 ];
 
 const fn range(key: &'static str, min: f64, max: f64, hint: &'static str) -> NumericRange {

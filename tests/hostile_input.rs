@@ -285,12 +285,12 @@ fn range_config(key: &str, value: &str) -> String {
     let (name, line) = match name.split_once('[') {
         Some((array, index)) => {
             let k: usize = index.trim_end_matches(']').parse().unwrap();
-            let mut items: Vec<String> = isopanel::config::Machine::default()
-                .envelope_mm
-                .iter()
-                .map(|v| format!("{v:?}"))
-                .collect();
-            assert_eq!(array, "envelope_mm", "an array key the walk knows");
+            let defaults: Vec<f64> = match array {
+                "envelope_mm" => isopanel::config::Machine::default().envelope_mm.to_vec(),
+                "sheet_mm" => isopanel::config::Stock::default().sheet_mm.to_vec(),
+                other => panic!("an array key the walk does not know: {other}"),
+            };
+            let mut items: Vec<String> = defaults.iter().map(|v| format!("{v:?}")).collect();
             items[k] = value.to_string();
             (array, format!("{array} = [{}]", items.join(", ")))
         }

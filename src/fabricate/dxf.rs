@@ -246,6 +246,7 @@ impl Sheet {
             (LAYER_TRIM_FLAT, 3),
             (LAYER_DRILL, 6),
             (LAYER_OUTLINE, 8),
+            (super::part::LAYER_MARK, 4),
         ] {
             sheet.layer(name, color);
         }
@@ -294,6 +295,21 @@ impl Sheet {
         self.add(EntityType::LwPolyline(lw), layer);
     }
 
+    /// A 2-D polyline (LWPOLYLINE), closed or open.
+    pub(crate) fn polyline_open_or_closed(&mut self, pts: &[[f64; 2]], closed: bool, layer: &str) {
+        let mut lw = LwPolyline::default();
+        lw.set_is_closed(closed);
+        for p in pts {
+            self.extend([p[0], p[1], 0.0]);
+            lw.vertices.push(LwPolylineVertex {
+                x: p[0],
+                y: p[1],
+                ..Default::default()
+            });
+        }
+        self.add(EntityType::LwPolyline(lw), layer);
+    }
+
     /// A closed 3-D POLYLINE; the first point is not repeated.
     pub(crate) fn polyline_3d(&mut self, pts: &[[f64; 3]], layer: &str) {
         let mut pl = Polyline::default();
@@ -330,6 +346,31 @@ impl Sheet {
         let t = Text {
             location: Point::new(at[0], at[1], 0.0),
             text_height: height,
+            value: value.to_string(),
+            ..Default::default()
+        };
+        self.add(EntityType::Text(t), layer);
+    }
+
+    /// A left-justified TEXT from `at` (its lower left corner) along the
+    /// direction `rotation_deg`; the extents take its rotated box.
+    pub(crate) fn text_rotated(
+        &mut self,
+        at: [f64; 2],
+        height: f64,
+        rotation_deg: f64,
+        value: &str,
+        layer: &str,
+    ) {
+        let (s, c) = rotation_deg.to_radians().sin_cos();
+        let w = text_width(value, height);
+        for (u, v) in [(0.0, 0.0), (w, 0.0), (w, height), (0.0, height)] {
+            self.extend([at[0] + c * u - s * v, at[1] + s * u + c * v, 0.0]);
+        }
+        let t = Text {
+            location: Point::new(at[0], at[1], 0.0),
+            text_height: height,
+            rotation: rotation_deg,
             value: value.to_string(),
             ..Default::default()
         };

@@ -6,6 +6,7 @@ pub mod drill;
 pub mod dxf;
 pub mod flatten;
 pub mod mold_stl;
+pub mod part;
 pub mod pins;
 pub mod section;
 pub mod top_height;
