@@ -28,6 +28,7 @@ pub mod isometry;
 pub mod lsq;
 pub mod mesh;
 pub mod molds;
+pub mod nesting;
 pub mod pipeline;
 pub mod registration;
 pub mod report;
