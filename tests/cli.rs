@@ -187,7 +187,7 @@ fn ply_colors(path: &Path) -> (usize, usize, Vec<[u8; 3]>) {
 #[test]
 fn dome_gets_only_sphere_molds() {
     let r = analyze("dome");
-    assert_grid_ids(&r, 6, 6);
+    assert_grid_ids(&r, 7, 12);
     assert_eq!(r.kinds(), BTreeSet::from(["sphere".to_string()]));
     assert!(r.molds().len() <= 5);
     assert_area_covers("dome", &r);
@@ -207,10 +207,10 @@ fn hypar_gets_no_sphere_molds() {
 #[test]
 fn vault_gets_only_the_flat_mold() {
     let r = analyze("vault");
-    assert_grid_ids(&r, 4, 8);
+    assert_grid_ids(&r, 7, 11);
     assert_eq!(r.molds().len(), 1);
     assert_eq!(r.molds()[0]["id"], "F");
-    assert_eq!(r.molds()[0]["panels"].as_array().unwrap().len(), 32);
+    assert_eq!(r.molds()[0]["panels"].as_array().unwrap().len(), 77);
     // Cylinder of radius 12 m: K = 0, so |K|·R² is the estimation error.
     let worst = r
         .panels()

@@ -331,18 +331,23 @@ fn check_outputs_of(name: &str, cfg: &Path, r: &Run) {
 
 /// Regression bounds of the shipped samples: `(name, L-err, δ_mold,avg,
 /// δ_panel,max (both normalized), kink °)`, each 1.5–2× the figure measured
-/// on 2026-12-17 (in the comment; δ_mold,avg and the flat samples' figures
-/// are at round-off level and get 2×). A result beyond its bound is a change
+/// (in the comment: on 2026-12-17, the dome, hypar, vault and sphere piece on
+/// 2026-12-18 after their layouts were split for 5000 × 2500 mm sheets;
+/// δ_mold,avg and the flat samples' figures are at round-off level and get 2×). A result beyond its bound is a change
 /// of the numerics to look at, not noise: the runs are deterministic.
 const SAMPLE_BOUNDS: [(&str, f64, f64, f64, f64); 6] = [
-    // measured: L-err 9.053e-6, δ_mold,avg 4.711e-11, δ_panel,max 2.425e-5, kink 0.376°
-    ("dome", 1.4e-5, 1e-10, 3.7e-5, 0.57),
-    // measured: 2.126e-5, 8.667e-11, 9.024e-5, 0.516°
-    ("hypar", 3.2e-5, 1.8e-10, 1.4e-4, 0.78),
-    // measured: 3.219e-14, 2.786e-17, 1.803e-15, 0.484° (flat molds: exact unrollings)
-    ("vault", 6.5e-14, 5.6e-17, 3.6e-15, 0.73),
-    // measured: 1.876e-6, 1.052e-12, 9.925e-16, 0.554°
-    ("sphere-piece", 2.9e-6, 2.1e-12, 2e-15, 0.84),
+    // measured (7 × 12 panels of 20 × 20): L-err 4.349e-6, δ_mold,avg 6.245e-11,
+    // δ_panel,max 4.831e-5, kink 0.325°
+    ("dome", 6.6e-6, 1.3e-10, 7.3e-5, 0.49),
+    // measured (8 × 12 of 20 × 20): 8.021e-6, 1.961e-10, 1.270e-4, 0.567°
+    ("hypar", 1.2e-5, 4e-10, 1.9e-4, 0.86),
+    // measured (7 × 11 of 20 × 20): 4.521e-14, 5.180e-17, 3.682e-15, 0.574°
+    // (flat molds: exact unrollings)
+    ("vault", 9.1e-14, 1.1e-16, 7.4e-15, 0.87),
+    // measured (5 × 11 of 20 × 20): 3.568e-6, 1.144e-12, 6.988e-7, 0.713°
+    // (δ_panel,max is now the OBJ facets' chord error: the panels' vertices
+    // no longer fall on the sample's)
+    ("sphere-piece", 5.4e-6, 2.3e-12, 1.1e-6, 1.07),
     // measured: 8.808e-6, 3.562e-12, 5.240e-7, 1.049° (on the common piece;
     // 7.633e-6, 2.070e-12 on each panel's own placement)
     ("pseudosphere-piece", 1.2e-5, 4.2e-12, 7.9e-7, 1.58),
@@ -527,8 +532,8 @@ fn vault_is_flat_only_and_its_cut_outlines_are_exact_unrollings() {
             p.id
         );
         // And the unrolling is exact to round-off (measured: every panel
-        // 3.19e-14 to 3.25e-14).
-        assert!(l_err < 6.5e-14, "{}: L-err {l_err:.3e}", p.id);
+        // 4.49e-14 to 4.56e-14).
+        assert!(l_err < 9.2e-14, "{}: L-err {l_err:.3e}", p.id);
     }
     eprintln!("vault: worst outline edge-length error {worst:.3e}");
 }
@@ -714,7 +719,7 @@ fn a_failed_or_interrupted_run_leaves_the_previous_outputs() {
     child.wait().unwrap();
     assert!(
         still_running,
-        "the dome finished within 1.5 s; use a longer job"
+        "the wave roof finished within 1.5 s; use a longer job"
     );
     assert_eq!(files(&out), before);
     assert_eq!(fs::read(out.join("report.json")).unwrap(), report);
@@ -996,7 +1001,7 @@ fn shipped_with(name: &str, dir: &Path, extra: &str) -> PathBuf {
     cfg
 }
 
-/// The sphere piece in 10 × 10 panels on a 600 × 400 × 300 mm machine.
+/// The sphere piece in 10 × 10 panels of 16 × 16 on a 600 × 400 × 300 mm machine.
 fn small_machine(dir: &Path) -> PathBuf {
     let cfg = shipped_with(
         "sphere-piece",
@@ -1005,9 +1010,13 @@ fn small_machine(dir: &Path) -> PathBuf {
     );
     let text = fs::read_to_string(&cfg).unwrap();
     let text = text
-        .replace("rows = 4", "rows = 10")
-        .replace("cols = 4", "cols = 10")
-        .replace("resolution = 32", "resolution = 16");
+        .replace("rows = 5\n", "rows = 10\n")
+        .replace("cols = 11\n", "cols = 10\n")
+        .replace("resolution = 20\n", "resolution = 16\n");
+    assert!(
+        text.contains("rows = 10\ncols = 10\nresolution = 16\n"),
+        "{text}"
+    );
     fs::write(&cfg, text).unwrap();
     cfg
 }
@@ -1080,11 +1089,12 @@ fn molds_split_into_blocks_that_fit_a_small_machine() {
 #[test]
 fn a_mold_the_machine_cannot_hold_fails_its_panels_and_the_rest_is_written() {
     let dir = tempfile::tempdir().unwrap();
-    // The hypar's molds are 266–281 mm tall: N5 alone exceeds 278 mm of Z.
+    // The hypar's molds are 129–135 mm tall: N2 alone exceeds 133 mm of Z
+    // (measured: N2 134.5 mm, the next N5 131.5 mm).
     let cfg = shipped_with(
         "hypar",
         dir.path(),
-        "[machine]\nenvelope_mm = [3000, 1500, 278]\n",
+        "[machine]\nenvelope_mm = [3000, 1500, 133]\n",
     );
     let r = run_config(&cfg, None, false);
     assert_eq!(r.code, Some(1), "{}{}", r.stdout, r.stderr);
@@ -1097,7 +1107,7 @@ fn a_mold_the_machine_cannot_hold_fails_its_panels_and_the_rest_is_written() {
             Some(why) => {
                 assert!(
                     why.contains(&format!("mold {id}"))
-                        && why.contains("machine.envelope_mm[2] = 278 mm"),
+                        && why.contains("machine.envelope_mm[2] = 133 mm"),
                     "{why}"
                 );
                 assert!(r.stderr.contains(why), "{}", r.stderr);
@@ -1106,13 +1116,13 @@ fn a_mold_the_machine_cannot_hold_fails_its_panels_and_the_rest_is_written() {
             None => assert!(r.path(&format!("molds/{id}/{id}-B1.stl")).is_file(), "{id}"),
         }
     }
-    assert_eq!(failed_molds, ["N5"]);
+    assert_eq!(failed_molds, ["N2"]);
     for p in arr(&rep, "panels") {
         let why: Vec<&str> = arr(p, "failures")
             .iter()
             .map(|f| f.as_str().unwrap())
             .collect();
-        if p["mold"] == "N5" {
+        if p["mold"] == "N2" {
             assert_eq!(why, ["mold"], "{p}");
             assert!(r.path(p["dxf"].as_str().unwrap()).is_file(), "{p}");
         } else {
@@ -1120,8 +1130,8 @@ fn a_mold_the_machine_cannot_hold_fails_its_panels_and_the_rest_is_written() {
         }
     }
     let s = &rep["summary"];
-    let n5 = arr(&rep, "molds").iter().find(|m| m["id"] == "N5").unwrap();
-    assert_eq!(s["failed"], json!(arr(n5, "panels").len()));
+    let n2 = arr(&rep, "molds").iter().find(|m| m["id"] == "N2").unwrap();
+    assert_eq!(s["failed"], json!(arr(n2, "panels").len()));
 }
 
 #[test]
