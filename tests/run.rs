@@ -349,8 +349,9 @@ const SAMPLE_BOUNDS: [(&str, f64, f64, f64, f64); 6] = [
     // no longer fall on the sample's)
     ("sphere-piece", 5.4e-6, 2.3e-12, 1.1e-6, 1.07),
     // measured: 8.808e-6, 3.562e-12, 5.240e-7, 1.049° (on the common piece;
-    // 7.633e-6, 2.070e-12 on each panel's own placement)
-    ("pseudosphere-piece", 1.2e-5, 4.2e-12, 7.9e-7, 1.58),
+    // 7.633e-6, 2.070e-12 on each panel's own placement); on 2026-12-18
+    // (same layout): L-err 3.192e-6, δ_mold,avg 3.133e-12, the rest the same
+    ("pseudosphere-piece", 4.8e-6, 4.2e-12, 7.9e-7, 1.58),
     // measured: 5.665e-6, 5.597e-12, 2.820e-5, 0.234° (on the common pieces)
     ("wave-roof", 8.5e-6, 1.2e-11, 4.3e-5, 0.35),
 ];
