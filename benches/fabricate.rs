@@ -3,9 +3,10 @@
 //! a cut DXF, and a sphere / pseudosphere mold STL at 0.01 mm faceting.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use isopanel::fabricate::dxf::{cut_dxf_bytes, CutFile};
+use isopanel::fabricate::dxf::part_dxf_bytes;
 use isopanel::fabricate::flatten::{offset_outline, FlattenOptions, Flattener};
 use isopanel::fabricate::mold_stl::{pseudosphere_mold, sphere_mold, CapSize, PanelSide};
+use isopanel::fabricate::part::Part;
 use isopanel::mesh::Grid;
 use isopanel::Vec3;
 
@@ -27,15 +28,17 @@ fn bench(c: &mut Criterion) {
     c.bench_function("offset_outline 124 points", |b| {
         b.iter(|| offset_outline(&outline, 15.0).unwrap())
     });
-    let cut = CutFile {
+    let cut = Part {
         panel_id: "R01C01".into(),
         mold_id: "S1".into(),
         outline: offset_outline(&outline, 15.0).unwrap(),
-        trim_3d: Some(g.pts.iter().map(|p| [p.x, p.y, p.z]).take(124).collect()),
-        trim_2d: Some(outline.clone()),
         drill: Vec::new(),
+        marks: vec![(outline.clone(), true)],
+        labels: Vec::new(),
     };
-    c.bench_function("cut dxf bytes", |b| b.iter(|| cut_dxf_bytes(&cut).unwrap()));
+    c.bench_function("cut dxf bytes", |b| {
+        b.iter(|| part_dxf_bytes(&cut).unwrap())
+    });
     let mut slow = c.benchmark_group("molds");
     slow.sample_size(10);
     slow.bench_function("sphere mold R=5 m, footprint 1.2 m, to STL bytes", |b| {

@@ -15,12 +15,15 @@
 
 use std::path::Path;
 
-use isopanel::fabricate::dxf::{write_cut_dxf, write_setup_dxf, CutFile, DrillHole, SetupSheet};
+use isopanel::fabricate::dxf::{write_part_dxf, write_setup_dxf, DrillHole, SetupSheet};
 use isopanel::fabricate::flatten::{flatten, grid_outline_2d, offset_outline, FlattenOptions};
 use isopanel::fabricate::mold_stl::{
     height_field_mold, pseudosphere_mold, sphere_mold, CapSize, Footprint, PanelSide, Solid,
 };
+use isopanel::fabricate::part::{Label, Part};
+use isopanel::fabricate::pins::tabbed_outline;
 use isopanel::mesh::Grid;
+use isopanel::pipeline::cut_parts::{build_part, Blank};
 use isopanel::Vec3;
 use serde_json::json;
 
@@ -29,6 +32,14 @@ use common::{check, oks};
 
 fn p(dir: &Path, name: &str) -> String {
     dir.join(name).to_string_lossy().into_owned()
+}
+
+/// The boundary loop of a 3-D grid.
+fn grid_outline_3d(g: &Grid) -> Vec<[f64; 3]> {
+    g.boundary_loop()
+        .iter()
+        .map(|&k| [g.pts[k].x, g.pts[k].y, g.pts[k].z])
+        .collect()
 }
 
 /// Boundary edge lengths of a 3-D grid in `boundary_loop` order, closing edge last.
@@ -75,26 +86,33 @@ fn dxf_files_pass_ezdxf() {
         let f = flatten(&g, &FlattenOptions::default()).unwrap();
         assert!(f.l_err < 1e-9, "{id}: flattening L-err {}", f.l_err);
         let name = format!("{id}.dxf");
-        write_cut_dxf(
-            &d.join(&name),
-            &CutFile {
-                panel_id: id.into(),
-                mold_id: "F".into(),
-                outline: f.outline(),
-                trim_3d: None,
-                trim_2d: None,
-                drill: Vec::new(),
-            },
-        )
+        let outline = f.outline();
+        let (part, _) = build_part(&Blank {
+            panel_id: id,
+            mold_id: "F",
+            outline: outline.clone(),
+            trim: None,
+            drill: Vec::new(),
+            boundary: outline,
+            rows: g.rows,
+            cols: g.cols,
+            across: Vec::new(),
+            mirrored: false,
+            curved: false,
+            material: None,
+            thickness_mm: 4.0,
+        })
         .unwrap();
+        write_part_dxf(&d.join(&name), &part).unwrap();
         entries.push(json!({
-            "path": p(d, &name), "cut": 1, "labels": [format!("{id} / F")],
+            "path": p(d, &name), "cut": 1, "part": true, "marks": 2,
+            "labels": [format!("{id} / F"), "4 mm", "THIS SIDE UP"],
             "edge_lengths": boundary_edge_lengths(&g), "l_err": f.l_err,
         }));
     }
 
     // A curved panel: blank = flattening offset by the margin, trim line on
-    // the mold in the mold's STL coordinates.
+    // the mold on its setup sheet below.
     let r = 2500.0;
     let g = sphere_panel(r);
     let mold = sphere_mold(r, CapSize::FootprintRadius(450.0), 2.0, true, 10.0).unwrap();
@@ -107,29 +125,39 @@ fn dxf_files_pass_ezdxf() {
             diameter: 8.0,
         })
         .collect();
-    let trim: Vec<[f64; 3]> = g
-        .boundary_loop()
-        .iter()
-        .map(|&k| {
-            let q = mold.placement * nalgebra::Point3::from(g.pts[k]);
-            [q.x, q.y, q.z]
-        })
-        .collect();
-    write_cut_dxf(
-        &d.join("R02C01.dxf"),
-        &CutFile {
-            panel_id: "R02C01".into(),
-            mold_id: "S1".into(),
-            outline: blank,
-            trim_3d: Some(trim),
-            trim_2d: Some(f.outline()),
-            drill: pins.clone(),
-        },
-    )
+    // Tabs of waste out to the holes, as the pipeline grows them.
+    let centres: Vec<[f64; 2]> = pins.iter().map(|h| h.at).collect();
+    let (blank, _) = tabbed_outline(&blank, &f.outline(), &centres, 8.0);
+    let n = g.boundary_loop().len();
+    let (part, _) = build_part(&Blank {
+        panel_id: "R02C01",
+        mold_id: "S1",
+        outline: blank,
+        trim: Some(f.outline()),
+        drill: pins.clone(),
+        boundary: f.outline(),
+        rows: g.rows,
+        cols: g.cols,
+        // Neighbours across the first and the third side.
+        across: (0..n)
+            .map(|t| match t {
+                t if t < g.cols - 1 => Some("R01C01".to_string()),
+                t if t >= g.cols - 1 + g.rows - 1 && t < 2 * (g.cols - 1) + g.rows - 1 => {
+                    Some("R03C01".to_string())
+                }
+                _ => None,
+            })
+            .collect(),
+        mirrored: false,
+        curved: true,
+        material: Some("PETG"),
+        thickness_mm: 2.0,
+    })
     .unwrap();
+    write_part_dxf(&d.join("R02C01.dxf"), &part).unwrap();
     entries.push(json!({
-        "path": p(d, "R02C01.dxf"), "cut": 1, "trim": 1, "trim_3d": true, "drill": 2,
-        "labels": ["R02C01 / S1"],
+        "path": p(d, "R02C01.dxf"), "cut": 1, "part": true, "marks": 3, "drill": 2,
+        "labels": ["R02C01 / S1", "PETG, 2 mm", "UP - MOLD SIDE DOWN", "R01C01", "R03C01"],
     }));
 
     // A setup sheet: one panel's trim outline seen from above on the mold,
@@ -148,6 +176,7 @@ fn dxf_files_pass_ezdxf() {
             panel_id: "R02C01".into(),
             mold_id: "S1".into(),
             trim,
+            trim_3d: Some(grid_outline_3d(&on_mold)),
             mold_outline: footprint,
             holes: vec![
                 (
@@ -169,8 +198,8 @@ fn dxf_files_pass_ezdxf() {
     )
     .unwrap();
     entries.push(json!({
-        "path": p(d, "setup-R02C01.dxf"), "cut": 0, "trim": 1, "outline": 1, "drill": 2,
-        "labels": ["R02C01 / S1", "H1", "H2"], "labels_apart": true,
+        "path": p(d, "setup-R02C01.dxf"), "cut": 0, "trim": 1, "trim_3d": 1, "outline": 1,
+        "drill": 2, "labels": ["R02C01 / S1", "H1", "H2"], "labels_apart": true,
     }));
 
     let (ok, out) = check("check_dxf.py", &json!({ "dxf": entries }), d, "dxf.json");
@@ -205,6 +234,31 @@ fn dxf_files_pass_ezdxf() {
     raw.header.default_drawing_units = ::dxf::enums::Units::Millimeters;
     raw.add_entity(e);
     raw.save_file(d.join("raw.dxf")).unwrap();
+    // A part breaking the cut-file rules: clockwise, a 1 µm segment, long
+    // side along Y, a label over its hole and out of the outline.
+    let broken = Part {
+        panel_id: "R09C09".into(),
+        mold_id: "S9".into(),
+        outline: vec![
+            [0.0, 0.0],
+            [0.0, 500.0],
+            [100.0, 500.0],
+            [100.0, 0.001],
+            [100.0, 0.0],
+        ],
+        drill: vec![DrillHole {
+            at: [50.0, 250.0],
+            diameter: 8.0,
+        }],
+        marks: Vec::new(),
+        labels: vec![Label {
+            at: [40.0, 245.0],
+            height: 10.0,
+            rotation_deg: 0.0,
+            value: "R09C09 / S9".into(),
+        }],
+    };
+    write_part_dxf(&d.join("broken.dxf"), &broken).unwrap();
     let g = cylinder_panel();
     let wrong: Vec<f64> = boundary_edge_lengths(&g)
         .iter()
@@ -216,10 +270,32 @@ fn dxf_files_pass_ezdxf() {
         { "path": p(d, "R01C02.dxf"), "cut": 1, "edge_lengths": wrong, "l_err": 1e-6 },
         { "path": p(d, "raw.dxf"), "cut": 1 },
         { "path": p(d, "setup-R02C01.dxf"), "cut": 0, "trim": 1, "outline": 1, "drill": 3 },
+        { "path": p(d, "broken.dxf"), "cut": 1, "part": true, "drill": 1 },
+        { "path": p(d, "setup-R02C01.dxf"), "cut": 0, "trim": 1, "trim_3d": 1, "outline": 1,
+          "drill": 2, "part": true },
     ]});
     let (ok, out) = check("check_dxf.py", &bad, d, "bad-dxf.json");
     assert!(!ok, "the DXF checker accepted broken files:\n{out}");
-    assert_eq!(out.matches("FAIL").count(), 5, "{out}");
+    assert_eq!(out.matches("FAIL").count(), 7, "{out}");
+    let broken = out.lines().find(|l| l.contains("broken.dxf")).unwrap();
+    for why in [
+        "CUT runs clockwise",
+        "shorter than 0.01 mm",
+        "long side along Y",
+        "not inside CUT",
+        "over a DRILL hole",
+    ] {
+        assert!(broken.contains(why), "{why}: {broken}");
+    }
+    // A setup sheet is no cut file: layers of mold coordinates.
+    let setup = out
+        .lines()
+        .find(|l| l.contains("setup-R02C01.dxf") && l.contains("declared"))
+        .unwrap_or_else(|| panic!("{out}"));
+    assert!(
+        setup.contains("layers ['OUTLINE', 'TRIM', 'TRIM_3D'] declared in a cut file"),
+        "{setup}"
+    );
     assert!(out.contains("audit fixes"), "{out}");
     assert!(out.contains("circles on DRILL"), "{out}");
     assert!(out.contains("$INSUNITS"), "{out}");

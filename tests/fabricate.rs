@@ -408,11 +408,13 @@ fn outline_offset_keeps_its_distance() {
 // ---------------------------------------------------------------- cut files
 
 use isopanel::fabricate::dxf::{
-    cut_dxf_bytes, setup_dxf_bytes, write_cut_dxf, CutFile, DrillHole, SetupSheet,
+    part_dxf_bytes, setup_dxf_bytes, write_part_dxf, DrillHole, SetupSheet,
 };
+use isopanel::fabricate::part::Part;
 
 /// A cut file reads back (dxf crate) with the outline's coordinates to the
-/// 12 decimals the crate writes (1e-12 mm), in mm, R2000; and the same panel
+/// 12 decimals the crate writes (1e-12 mm), in mm, R2000, on the part's
+/// layers only; the setup sheet holds the 3-D trim line; and the same panel
 /// gives the same bytes.
 #[test]
 fn cut_dxf_roundtrips_exactly_and_is_deterministic() {
@@ -425,26 +427,21 @@ fn cut_dxf_roundtrips_exactly_and_is_deterministic() {
     });
     let f = flatten(&g, &FlattenOptions::default()).unwrap();
     let blank = offset_outline(&f.outline(), 15.0).unwrap();
-    let cut = CutFile {
+    let cut = Part {
         panel_id: "R03C07".into(),
         mold_id: "S2".into(),
         outline: blank.clone(),
-        trim_3d: Some(
-            g.boundary_loop()
-                .iter()
-                .map(|&k| [g.pts[k].x, g.pts[k].y, g.pts[k].z])
-                .collect(),
-        ),
-        trim_2d: Some(f.outline()),
         drill: vec![DrillHole {
             at: [blank[0][0], blank[0][1]],
             diameter: 8.0,
         }],
+        marks: vec![(f.outline(), true)],
+        labels: Vec::new(),
     };
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("R03C07.dxf");
-    write_cut_dxf(&path, &cut).unwrap();
-    assert_eq!(std::fs::read(&path).unwrap(), cut_dxf_bytes(&cut).unwrap());
+    write_part_dxf(&path, &cut).unwrap();
+    assert_eq!(std::fs::read(&path).unwrap(), part_dxf_bytes(&cut).unwrap());
     let d = dxf::Drawing::load_file(&path).unwrap();
     assert_eq!(d.header.version, dxf::enums::AcadVersion::R2000);
     assert_eq!(
@@ -452,8 +449,13 @@ fn cut_dxf_roundtrips_exactly_and_is_deterministic() {
         dxf::enums::Units::Millimeters
     );
     let mut cut_lines = 0;
-    let mut trim3d = 0;
+    let mut marks = 0;
     for e in d.entities() {
+        assert!(
+            ["CUT", "DRILL", "MARK", "LABEL"].contains(&e.common.layer.as_str()),
+            "{}",
+            e.common.layer
+        );
         match &e.specific {
             dxf::entities::EntityType::LwPolyline(lw) if e.common.layer == "CUT" => {
                 cut_lines += 1;
@@ -470,15 +472,15 @@ fn cut_dxf_roundtrips_exactly_and_is_deterministic() {
                     "outline moved {worst} mm in the text round trip"
                 );
             }
-            dxf::entities::EntityType::Polyline(pl) if e.common.layer == "TRIM" => {
-                trim3d += 1;
-                assert!(pl.is_closed() && pl.is_3d_polyline());
-                assert_eq!(pl.vertices().count(), g.boundary_loop().len());
+            dxf::entities::EntityType::LwPolyline(lw) if e.common.layer == "MARK" => {
+                marks += 1;
+                assert!(lw.is_closed());
+                assert_eq!(lw.vertices.len(), g.boundary_loop().len());
             }
             _ => {}
         }
     }
-    assert_eq!((cut_lines, trim3d), (1, 1));
+    assert_eq!((cut_lines, marks), (1, 1));
     let circles: Vec<(f64, f64, f64)> = d
         .entities()
         .filter(|e| e.common.layer == "DRILL")
@@ -490,10 +492,16 @@ fn cut_dxf_roundtrips_exactly_and_is_deterministic() {
     assert_eq!(circles.len(), 1);
     let (x, y, r) = circles[0];
     assert!((x - blank[0][0]).abs() < 1e-9 && (y - blank[0][1]).abs() < 1e-9 && r == 4.0);
+    let trim_3d: Vec<[f64; 3]> = g
+        .boundary_loop()
+        .iter()
+        .map(|&k| [g.pts[k].x, g.pts[k].y, g.pts[k].z])
+        .collect();
     let sheet = SetupSheet {
         panel_id: "R03C07".into(),
         mold_id: "S2".into(),
         trim: f.outline(),
+        trim_3d: Some(trim_3d.clone()),
         mold_outline: blank.clone(),
         holes: vec![(
             "H1".into(),
@@ -503,10 +511,33 @@ fn cut_dxf_roundtrips_exactly_and_is_deterministic() {
             },
         )],
     };
-    assert_eq!(
-        setup_dxf_bytes(&sheet).unwrap(),
-        setup_dxf_bytes(&sheet).unwrap()
-    );
+    let bytes = setup_dxf_bytes(&sheet).unwrap();
+    assert_eq!(bytes, setup_dxf_bytes(&sheet).unwrap());
+    let setup = dir.path().join("setup.dxf");
+    std::fs::write(&setup, &bytes).unwrap();
+    let d = dxf::Drawing::load_file(&setup).unwrap();
+    let lines: Vec<Vec<[f64; 3]>> = d
+        .entities()
+        .filter(|e| e.common.layer == "TRIM_3D")
+        .filter_map(|e| match &e.specific {
+            dxf::entities::EntityType::Polyline(pl) if pl.is_closed() && pl.is_3d_polyline() => {
+                Some(
+                    pl.vertices()
+                        .map(|v| [v.location.x, v.location.y, v.location.z])
+                        .collect(),
+                )
+            }
+            _ => None,
+        })
+        .collect();
+    assert_eq!(lines.len(), 1);
+    assert_eq!(lines[0].len(), trim_3d.len());
+    let worst = lines[0]
+        .iter()
+        .zip(&trim_3d)
+        .flat_map(|(a, b)| (0..3).map(move |k| (a[k] - b[k]).abs()))
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-9, "3-D trim line moved {worst} mm");
 }
 
 /// Vertices of `s` within `r + 0.01` mm of a dowel's mouth centre `c`, on its joint plane.

@@ -510,12 +510,24 @@ fn vault_is_flat_only_and_its_cut_outlines_are_exact_unrollings() {
             .collect();
         assert_eq!(pts.len(), want.len(), "{}", p.id);
         let n = pts.len();
-        let got: Vec<f64> = (0..n)
+        // Counter-clockwise (the part's rule), from the boundary's first
+        // vertex: the boundary's edges forwards, or backwards when the
+        // unrolling turned clockwise.
+        let area2: f64 = (0..n)
+            .map(|k| pts[k][0] * pts[(k + 1) % n][1] - pts[(k + 1) % n][0] * pts[k][1])
+            .sum();
+        assert!(area2 > 0.0, "{}: CUT runs clockwise", p.id);
+        let mut got: Vec<f64> = (0..n)
             .map(|k| {
                 let (a, b) = (pts[k], pts[(k + 1) % n]);
                 ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
             })
             .collect();
+        let off = |g: &[f64]| -> f64 { g.iter().zip(&want).map(|(g, w)| (g - w).powi(2)).sum() };
+        let back: Vec<f64> = got.iter().rev().copied().collect();
+        if off(&back) < off(&got) {
+            got = back;
+        }
         let num2: f64 = got.iter().zip(&want).map(|(g, w)| (g - w).powi(2)).sum();
         let den2: f64 = want.iter().map(|w| w * w).sum();
         let rel = (num2 / den2).sqrt();
@@ -914,29 +926,41 @@ fn independent_clients_accept_every_dxf_and_stl() {
     let work = tempfile::tempdir().unwrap();
     let mut dxf_entries = Vec::new();
     let mut stl_entries = Vec::new();
+    let mut cut_files = 0;
     for name in SAMPLES {
         let r = sample(name);
         let rep = r.report();
         for p in arr(&rep, "panels") {
             let id = p["id"].as_str().unwrap();
             let mold = p["mold"].as_str().unwrap();
+            // A cut file: the part's layers only, every check of "part",
+            // its labels apart; curved parts carry the trim line and the
+            // side-up mark (a circle and its dot) on MARK.
+            let side = if p["kind"] == "plane" {
+                "THIS SIDE UP"
+            } else {
+                "UP - MOLD SIDE DOWN"
+            };
             let mut e = json!({
                 "path": r.path(&format!("cut/{id}.dxf")),
                 "cut": 1,
-                "labels": [format!("{id} / {mold}")],
+                "part": true,
+                "marks": 2,
+                "labels": [format!("{id} / {mold}"), side],
             });
+            cut_files += 1;
             if p["kind"] != "plane" {
                 let holes = holes_of(r, mold, id);
-                e["trim"] = json!(1);
-                e["trim_3d"] = json!(true);
+                e["marks"] = json!(3);
                 e["drill"] = json!(holes.len());
-                // Its setup sheet: one trim outline, the mold outline, the
-                // holes it uses, labels apart.
+                // Its setup sheet: one trim outline seen from above, the
+                // trim line on the mold in 3-D, the mold outline, the holes
+                // it uses, labels apart.
                 let mut labels = vec![format!("{id} / {mold}")];
                 labels.extend(holes.iter().cloned());
                 dxf_entries.push(json!({
                     "path": r.path(&format!("molds/{mold}/setup/{id}.dxf")),
-                    "cut": 0, "trim": 1, "outline": 1, "drill": holes.len(),
+                    "cut": 0, "trim": 1, "trim_3d": 1, "outline": 1, "drill": holes.len(),
                     "labels": labels, "labels_apart": true,
                 }));
             }
@@ -975,6 +999,16 @@ fn independent_clients_accept_every_dxf_and_stl() {
     );
     assert!(ok, "ezdxf rejected DXF files of real runs:\n{out}");
     assert_eq!(common::oks(&out), dxf_entries.len());
+    // Every cut file went through the part checks.
+    let summary = out
+        .lines()
+        .find(|l| l.starts_with("cut files "))
+        .unwrap_or_else(|| panic!("no cut-file summary:\n{out}"));
+    eprintln!("{summary}");
+    assert!(
+        summary.starts_with(&format!("cut files {cut_files}: max outside bbox 0 mm")),
+        "{summary}"
+    );
     let (ok, out) = common::check(
         "check_stl.py",
         &json!({ "stl": stl_entries }),

@@ -1,15 +1,17 @@
 //! DXF cut files and mold setup sheets (`docs/design.md`, "Fabrication outputs").
 //!
-//! In: plain polylines in millimetres (a closed 2-D blank outline, an optional
-//! 3-D trim polyline in mold coordinates, an optional 2-D trim line inside the
-//! blank, drill holes) and the panel / mold ids. Out: an ASCII DXF file.
+//! In: a [`Part`] (a blank in its own frame: outline, drill holes, marks,
+//! labels), or a setup sheet (a panel's trim outline on its mold seen from
+//! above, the 3-D trim line, the mold footprint, the holes), mm. Out: an
+//! ASCII DXF file.
 //!
-//! Layers: `CUT` (the blank outline, closed LWPOLYLINE), `LABEL` (TEXT
-//! "panel-id / mold-id", hole ids), `TRIM` (the trim line on the mold as a
-//! closed 3-D POLYLINE; in a setup sheet the panel's trim outline seen from
-//! above), `TRIM_FLAT` (the trim line drawn inside the blank), `DRILL` (pin
-//! holes, CIRCLE of the hole's diameter), `OUTLINE` (a setup sheet's mold
-//! footprint).
+//! Cut files hold the layers `CUT` (the outline, one closed LWPOLYLINE,
+//! counter-clockwise), `DRILL` (pin holes, CIRCLE of the hole's diameter),
+//! `MARK` (the trim line and the side-up mark: not for cutting) and `LABEL`
+//! (TEXT) only, all inside the part's outline. Setup sheets add `TRIM` (the
+//! panel's trim outline seen from above), `TRIM_3D` (the trim line on the
+//! mold as a closed 3-D POLYLINE in the solid's STL coordinates) and
+//! `OUTLINE` (the mold footprint).
 //!
 //! Traps of the `dxf` crate handled here: `Drawing::new()` writes R12, where
 //! LWPOLYLINE is silently dropped, so the version is set to R2000; units are
@@ -31,16 +33,17 @@ use ::dxf::{Color, Drawing, LwPolylineVertex, Point};
 use chrono::{Local, TimeZone, Utc};
 use sha2::{Digest, Sha256};
 
+use super::part::{Part, Placement};
 use crate::error::{Error, Result};
 
 /// Layer of the blank outline.
 pub const LAYER_CUT: &str = "CUT";
 /// Layer of the labels.
 pub const LAYER_LABEL: &str = "LABEL";
-/// Layer of the trim line on the mold (3-D) and of a setup sheet's trim outline.
+/// Layer of a setup sheet's trim outline (seen from above).
 pub const LAYER_TRIM: &str = "TRIM";
-/// Layer of the trim line drawn inside the blank.
-pub const LAYER_TRIM_FLAT: &str = "TRIM_FLAT";
+/// Layer of a setup sheet's trim line on the mold (3-D, STL coordinates).
+pub const LAYER_TRIM_3D: &str = "TRIM_3D";
 /// Layer of pin holes (blank: drilled through; setup sheet: the mold's holes).
 pub const LAYER_DRILL: &str = "DRILL";
 /// Layer of a setup sheet's mold outline (the solid's footprint).
@@ -53,21 +56,6 @@ pub struct DrillHole {
     pub diameter: f64,
 }
 
-/// One panel's cut file, all lengths in millimetres.
-#[derive(Clone, Debug, PartialEq)]
-pub struct CutFile {
-    pub panel_id: String,
-    pub mold_id: String,
-    /// The blank outline, closed (the first point is not repeated).
-    pub outline: Vec<[f64; 2]>,
-    /// The trim line on the mold, closed, in mold coordinates.
-    pub trim_3d: Option<Vec<[f64; 3]>>,
-    /// The trim line inside the blank (the flattened panel boundary), closed.
-    pub trim_2d: Option<Vec<[f64; 2]>>,
-    /// Locating pin holes drilled through the blank's waste (layer `DRILL`).
-    pub drill: Vec<DrillHole>,
-}
-
 /// One panel's setup sheet on its mold, in mold (STL) coordinates seen from
 /// above, mm.
 #[derive(Clone, Debug, PartialEq)]
@@ -76,15 +64,17 @@ pub struct SetupSheet {
     pub mold_id: String,
     /// The panel's trim outline, closed.
     pub trim: Vec<[f64; 2]>,
+    /// The same trim line on the mold in 3-D (STL mm), closed, if known.
+    pub trim_3d: Option<Vec<[f64; 3]>>,
     /// The mold solid's footprint, closed.
     pub mold_outline: Vec<[f64; 2]>,
     /// The mold holes this panel's pins go into, with their ids.
     pub holes: Vec<(String, DrillHole)>,
 }
 
-/// Write a panel's cut file.
-pub fn write_cut_dxf(path: &Path, cut: &CutFile) -> Result<()> {
-    write_bytes(path, &cut_dxf_bytes(cut)?)
+/// Write a part's cut file.
+pub fn write_part_dxf(path: &Path, part: &Part) -> Result<()> {
+    write_bytes(path, &part_dxf_bytes(part)?)
 }
 
 /// Write a panel's setup sheet.
@@ -92,30 +82,46 @@ pub fn write_setup_dxf(path: &Path, sheet: &SetupSheet) -> Result<()> {
     write_bytes(path, &setup_dxf_bytes(sheet)?)
 }
 
-/// The bytes [`write_cut_dxf`] writes.
-pub fn cut_dxf_bytes(cut: &CutFile) -> Result<Vec<u8>> {
-    let what = format!("cut outline of panel {}", cut.panel_id);
-    let outline = closed_loop(&cut.outline, &what)?;
-    let mut sheet = Sheet::new(&format!("cut/{}/{}", cut.panel_id, cut.mold_id));
-    sheet.polyline_2d(&outline, LAYER_CUT);
-    if let Some(t) = &cut.trim_2d {
-        let t = closed_loop(t, &format!("flat trim line of panel {}", cut.panel_id))?;
-        sheet.polyline_2d(&t, LAYER_TRIM_FLAT);
+/// The bytes of a part's cut file: the part drawn with
+/// [`Placement::IDENTITY`] on layers `CUT`, `DRILL`, `MARK`, `LABEL`.
+/// Refuses (an internal failure) an outline or mark that is not a finite
+/// loop, or a hole that is not a finite round hole.
+pub fn part_dxf_bytes(part: &Part) -> Result<Vec<u8>> {
+    let who = format!("panel {}", part.panel_id);
+    let outline = closed_loop(&part.outline, &format!("cut outline of {who}"))?;
+    if outline.len() != part.outline.len() {
+        return Err(Error::Numerical(format!(
+            "cut outline of {who}: its last point repeats the first"
+        )));
     }
-    if let Some(t) = &cut.trim_3d {
-        let t = closed_loop(t, &format!("3-D trim line of panel {}", cut.panel_id))?;
-        sheet.polyline_3d(&t, LAYER_TRIM);
+    for (pts, closed) in &part.marks {
+        if *closed {
+            closed_loop(pts, &format!("a closed mark of {who}"))?;
+        } else if let Some(k) = pts.iter().position(|p| p.iter().any(|c| !c.is_finite())) {
+            return Err(Error::Numerical(format!(
+                "a mark of {who}: point {k} is not finite"
+            )));
+        }
     }
-    for h in &cut.drill {
-        hole(h, &format!("a pin hole of panel {}", cut.panel_id))?;
-        sheet.circle(h.at, 0.5 * h.diameter, LAYER_DRILL);
+    for h in &part.drill {
+        hole(h, &format!("a pin hole of {who}"))?;
     }
-    sheet.label(&outline, &format!("{} / {}", cut.panel_id, cut.mold_id));
+    for l in &part.labels {
+        if !(l.at.iter().all(|v| v.is_finite()) && l.height > 0.0 && l.rotation_deg.is_finite()) {
+            return Err(Error::Numerical(format!(
+                "label {:?} of {who} is not a finite text",
+                l.value
+            )));
+        }
+    }
+    let mut sheet = Sheet::new(&format!("cut/{}/{}", part.panel_id, part.mold_id));
+    part.draw(&mut sheet, &Placement::IDENTITY);
     sheet.bytes()
 }
 
 /// The bytes [`write_setup_dxf`] writes: the mold outline (`OUTLINE`), the
-/// panel's trim outline (`TRIM`) labelled "panel / mold" at its centroid, and
+/// panel's trim line on the mold (`TRIM_3D`, if given), its trim outline
+/// seen from above (`TRIM`) labelled "panel / mold" at its centroid, and
 /// each hole (`DRILL`: its circle and a centre cross) labelled with its id
 /// beside it, on the side away from the panel.
 pub fn setup_dxf_bytes(s: &SetupSheet) -> Result<Vec<u8>> {
@@ -123,8 +129,15 @@ pub fn setup_dxf_bytes(s: &SetupSheet) -> Result<Vec<u8>> {
     let trim = closed_loop(&s.trim, &format!("setup trim outline of {who}"))?;
     let outline = closed_loop(&s.mold_outline, &format!("mold outline of {who}"))?;
     let mut sheet = Sheet::new(&format!("setup/{}/{}", s.mold_id, s.panel_id));
+    sheet.layer(LAYER_TRIM, 5);
+    sheet.layer(LAYER_TRIM_3D, 3);
+    sheet.layer(LAYER_OUTLINE, 8);
     sheet.polyline_2d(&outline, LAYER_OUTLINE);
     sheet.polyline_2d(&trim, LAYER_TRIM);
+    if let Some(t) = &s.trim_3d {
+        let t = closed_loop(t, &format!("3-D trim line of {who}"))?;
+        sheet.polyline_3d(&t, LAYER_TRIM_3D);
+    }
     let (c, _, _) = centroid_and_size(&trim);
     sheet.label(&trim, &format!("{} / {}", s.panel_id, s.mold_id));
     for (id, h) in &s.holes {
@@ -210,7 +223,8 @@ pub(crate) struct Sheet {
 }
 
 impl Sheet {
-    /// An empty R2000 drawing in mm with the standard layers; `identity`
+    /// An empty R2000 drawing in mm with a part's layers (`CUT`, `DRILL`,
+    /// `MARK`, `LABEL`; other drawings declare theirs); `identity`
     /// (e.g. "cut/R01C01/S1") seeds its fixed GUIDs.
     pub(crate) fn new(identity: &str) -> Sheet {
         let mut d = Drawing::new();
@@ -241,12 +255,9 @@ impl Sheet {
         };
         for (name, color) in [
             (LAYER_CUT, 1u8),
-            (LAYER_LABEL, 7),
-            (LAYER_TRIM, 5),
-            (LAYER_TRIM_FLAT, 3),
             (LAYER_DRILL, 6),
-            (LAYER_OUTLINE, 8),
             (super::part::LAYER_MARK, 4),
+            (LAYER_LABEL, 7),
         ] {
             sheet.layer(name, color);
         }
@@ -495,16 +506,24 @@ fn centroid_and_size(pts: &[[f64; 2]]) -> ([f64; 2], f64, f64) {
 mod tests {
     use super::*;
 
-    fn square() -> CutFile {
-        CutFile {
+    fn square() -> Part {
+        Part {
             panel_id: "R01C01".into(),
             mold_id: "F".into(),
             outline: vec![[0.0, 0.0], [100.0, 0.0], [100.0, 50.0], [0.0, 50.0]],
-            trim_3d: Some(vec![[0.0, 0.0, 1.0], [100.0, 0.0, 2.0], [100.0, 50.0, 3.0]]),
-            trim_2d: None,
             drill: vec![DrillHole {
-                at: [-10.0, 25.0],
+                at: [10.0, 25.0],
                 diameter: 8.0,
+            }],
+            marks: vec![(
+                vec![[20.0, 10.0], [80.0, 10.0], [80.0, 40.0], [20.0, 40.0]],
+                true,
+            )],
+            labels: vec![crate::fabricate::part::Label {
+                at: [30.0, 20.0],
+                height: 5.0,
+                rotation_deg: 0.0,
+                value: "R01C01 / F".into(),
             }],
         }
     }
@@ -513,7 +532,7 @@ mod tests {
     /// below `$HANDSEED` (what ezdxf's audit checks on load).
     #[test]
     fn table_heads_have_handles() {
-        let b = String::from_utf8(cut_dxf_bytes(&square()).unwrap()).unwrap();
+        let b = String::from_utf8(part_dxf_bytes(&square()).unwrap()).unwrap();
         let lines: Vec<&str> = b.split("\r\n").collect();
         let pairs: Vec<(&str, &str)> = lines.chunks_exact(2).map(|c| (c[0].trim(), c[1])).collect();
         let mut heads = 0;
@@ -545,11 +564,17 @@ mod tests {
         let seed = u64::from_str_radix(pairs[k + 1].1, 16).unwrap();
         assert!(sorted.last().unwrap() < &seed, "{seed:X}");
         assert!(b.contains("CIRCLE") && b.contains("DRILL"));
+        // A cut file declares the part's layers only.
+        let layers: Vec<&str> = (0..pairs.len())
+            .filter(|&k| pairs[k] == ("0", "LAYER"))
+            .filter_map(|k| pairs[k..].iter().find(|p| p.0 == "2").map(|p| p.1.trim()))
+            .collect();
+        assert_eq!(layers, ["0", "CUT", "DRILL", "MARK", "LABEL"], "{layers:?}");
     }
 
     #[test]
     fn header_units_version_extents() {
-        let b = String::from_utf8(cut_dxf_bytes(&square()).unwrap()).unwrap();
+        let b = String::from_utf8(part_dxf_bytes(&square()).unwrap()).unwrap();
         let value_after = |var: &str| -> Vec<String> {
             let lines: Vec<&str> = b.lines().map(|l| l.trim()).collect();
             let k = lines
@@ -560,32 +585,40 @@ mod tests {
         };
         assert_eq!(value_after("$ACADVER")[1], "AC1015");
         assert_eq!(value_after("$INSUNITS")[1], "4");
+        // The extents are the part's outline: everything lies inside it.
+        let ext_min = value_after("$EXTMIN");
         let ext_max = value_after("$EXTMAX");
+        assert_eq!(ext_min[1].parse::<f64>().unwrap(), 0.0);
+        assert_eq!(ext_min[3].parse::<f64>().unwrap(), 0.0);
         assert_eq!(ext_max[1].parse::<f64>().unwrap(), 100.0);
-        assert_eq!(ext_max[5].parse::<f64>().unwrap(), 3.0);
+        assert_eq!(ext_max[3].parse::<f64>().unwrap(), 50.0);
+        assert_eq!(ext_max[5].parse::<f64>().unwrap(), 0.0);
         assert!(b.contains("LWPOLYLINE"));
         assert!(b.contains("R01C01 / F"));
     }
 
     #[test]
     fn same_input_same_bytes() {
-        let a = cut_dxf_bytes(&square()).unwrap();
-        let b = cut_dxf_bytes(&square()).unwrap();
+        let a = part_dxf_bytes(&square()).unwrap();
+        let b = part_dxf_bytes(&square()).unwrap();
         assert_eq!(a, b);
-        let other = CutFile {
+        let other = Part {
             panel_id: "R01C02".into(),
             ..square()
         };
-        assert_ne!(a, cut_dxf_bytes(&other).unwrap());
+        assert_ne!(a, part_dxf_bytes(&other).unwrap());
     }
 
     #[test]
     fn refuses_short_or_nan_outlines() {
         let mut c = square();
         c.outline = vec![[0.0, 0.0], [1.0, 0.0], [0.0, 0.0]];
-        assert!(cut_dxf_bytes(&c).is_err());
+        assert!(part_dxf_bytes(&c).is_err());
         c.outline = vec![[0.0, 0.0], [1.0, f64::NAN], [0.0, 1.0]];
-        let e = cut_dxf_bytes(&c).unwrap_err().to_string();
+        let e = part_dxf_bytes(&c).unwrap_err().to_string();
         assert!(e.contains("R01C01") && e.contains("point 1"), "{e}");
+        let mut c = square();
+        c.drill[0].diameter = 0.0;
+        assert!(part_dxf_bytes(&c).is_err());
     }
 }

@@ -3,6 +3,7 @@
 
 pub mod analyze;
 pub mod blocks;
+pub mod cut_parts;
 pub mod design_surface;
 pub mod manifest;
 pub mod mold_solids;

@@ -305,7 +305,7 @@ fn surface_above(
 }
 
 /// Where panel `k` of a mold finds its pins: the blank holes (for the cut
-/// file's `DRILL` layer) and the mold holes it uses (for its setup sheet).
+/// file's `DRILL` layer, in the flattening's frame) and the mold holes it uses (for its setup sheet).
 pub fn panel_holes(
     pins: &MoldPins,
     k: usize,
@@ -366,11 +366,13 @@ pub fn holes_path(mold: &str) -> String {
 }
 
 /// A panel's setup sheet: its trim outline seen from above on the mold
-/// (STL mm), the mold's footprint and the holes it uses.
+/// (STL mm), the same trim line in 3-D, the mold's footprint and the holes
+/// it uses.
 pub fn setup_sheet(
     mold_id: &str,
     panel_id: &str,
     trim: &[[f64; 2]],
+    trim_3d: Option<&[[f64; 3]]>,
     pins: &MoldPins,
     k: usize,
 ) -> error::Result<Vec<u8>> {
@@ -379,6 +381,7 @@ pub fn setup_sheet(
         panel_id: panel_id.to_string(),
         mold_id: mold_id.to_string(),
         trim: trim.to_vec(),
+        trim_3d: trim_3d.map(|t| t.to_vec()),
         mold_outline: pins.footprint.clone(),
         holes,
     })

@@ -32,8 +32,9 @@ use rayon::prelude::*;
 
 use crate::config::Config;
 use crate::fabricate::blocks::PinHole;
-use crate::fabricate::dxf::{cut_dxf_bytes, CutFile};
+use crate::fabricate::dxf::part_dxf_bytes;
 use crate::fabricate::flatten::{grid_outline_2d, offset_outline, FlattenOptions, Flattener};
+use crate::fabricate::part::{Part, Placement};
 use crate::fabricate::pins::tabbed_outline;
 use crate::mesh::io::write_obj_grid;
 use crate::mesh::ply::{colormap_diverging, grids_to_polygons, write_ply_colored};
@@ -41,6 +42,7 @@ use crate::mesh::Grid;
 use crate::molds::{Mold, MoldKind, PlacedMold};
 use crate::pipeline::analyze::{self, kind_color, Analysis};
 use crate::pipeline::blocks;
+use crate::pipeline::cut_parts::{self, Blank};
 use crate::pipeline::design_surface::DesignQuery;
 use crate::pipeline::manifest::{write_manifest, RunRecord};
 use crate::pipeline::mold_solids::{self, BuiltMold, ModelToSolid};
@@ -130,9 +132,14 @@ struct Registered {
 
 /// One panel's fabrication data.
 struct Fabricated {
-    dxf: Vec<u8>,
+    /// The blank in its own frame (what the cut file draws).
+    part: Part,
+    /// Flattening frame → part frame (the flat pattern is written moved by it).
+    placement: Placement,
     /// Trim outline seen from above on its mold (mm), curved panels only.
     layout: Option<Vec<[f64; 2]>>,
+    /// The same trim line on the mold in 3-D (STL mm), for the setup sheet.
+    trim_3d: Option<Vec<[f64; 3]>>,
     /// How far the blank's pin tabs reach past its outline (mm).
     tab_mm: f64,
     error: Option<String>,
@@ -258,7 +265,13 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
     pin_figures(&a, &pins, &mut details, &mut warnings);
 
     let t = Instant::now();
-    let fabricated = fabricate_all(cfg, &a, &registered, &solids, &pins, mm)?;
+    let designs: Vec<Grid> = registered.iter().map(|r| r.fit.design.clone()).collect();
+    let seam = seams(&designs, &SeamOptions::default());
+    timings.push(("seams".into(), t.elapsed()));
+
+    let t = Instant::now();
+    let across = cut_parts::across_edges(&designs, &seam);
+    let fabricated = fabricate_all(cfg, &a, &registered, &solids, &pins, &across, mm)?;
     timings.push(("cut files".into(), t.elapsed()));
     details.push((
         "pin_tab_max_mm".into(),
@@ -278,11 +291,6 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
         .collect();
     let states = blocks::split_all(cfg, &a, &solids, &unbuilt, &layouts, &holes)?;
     timings.push(("blocks".into(), t.elapsed()));
-
-    let t = Instant::now();
-    let designs: Vec<Grid> = registered.iter().map(|r| r.fit.design.clone()).collect();
-    let seam = seams(&designs, &SeamOptions::default());
-    timings.push(("seams".into(), t.elapsed()));
 
     let mut report = build_report(cfg, &a, &molds, &registered, &fabricated, &seam);
     let inputs = crate::pipeline::manifest::input_hashes(cfg)?;
@@ -577,6 +585,7 @@ fn fabricate_all(
     registered: &[Registered],
     solids: &Solids,
     pins: &[Option<MoldPins>],
+    across: &[Vec<Option<usize>>],
     mm: f64,
 ) -> Result<Vec<Fabricated>> {
     let margin = cfg.fabrication.blank_margin_mm;
@@ -589,25 +598,16 @@ fn fabricate_all(
             let boundary = fit.on_mold.boundary_loop();
             let mut error = None;
             let mut tab_mm = 0.0;
-            let (cut, layout) = match to_solid(a, solids, i) {
+            let (blank, layout, trim_3d) = match to_solid(a, solids, i) {
                 // Flat: the on-plane panel is the exact unrolling.
                 None if cluster.kind == MoldKind::Plane => {
-                    let outline = boundary
-                        .iter()
-                        .map(|&k| {
-                            let q = fit.mold.to_canonical(&fit.on_mold.pts[k]);
-                            [q.x * mm, q.y * mm]
-                        })
-                        .collect();
-                    let cut = CutFile {
-                        panel_id: panel.id.clone(),
-                        mold_id: cluster.id.clone(),
-                        outline,
-                        trim_3d: None,
-                        trim_2d: None,
-                        drill: Vec::new(),
-                    };
-                    (cut, None)
+                    let flat = fit.on_mold.map(|p| {
+                        let q = fit.mold.to_canonical(p);
+                        Vec3::new(q.x * mm, q.y * mm, 0.0)
+                    });
+                    let outline = grid_outline_2d(&flat);
+                    let mirrored = cut_parts::shows_mold_side(&flat, &fit.on_mold, &fit.mold);
+                    ((outline, None, Vec::new(), flat, mirrored), None, None)
                 }
                 // Curved: the flattened blank grown by the margin, and the
                 // trim line on the mold solid (none when the mold could
@@ -651,21 +651,38 @@ fn fabricate_all(
                     let layout = trim
                         .as_ref()
                         .map(|t| t.iter().map(|q| [q[0], q[1]]).collect());
-                    let cut = CutFile {
-                        panel_id: panel.id.clone(),
-                        mold_id: cluster.id.clone(),
-                        outline: blank,
-                        trim_3d: trim,
-                        trim_2d: Some(trim_2d),
-                        drill,
-                    };
-                    (cut, layout)
+                    let mirrored = cut_parts::shows_mold_side(&flat_mm, &fit.on_mold, &fit.mold);
+                    (
+                        (blank, Some(trim_2d), drill, flat_mm, mirrored),
+                        layout,
+                        trim,
+                    )
                 }
             };
-            let dxf = cut_dxf_bytes(&cut)?;
+            let (outline, trim, drill, flat, mirrored) = blank;
+            let (part, placement) = cut_parts::build_part(&Blank {
+                panel_id: &panel.id,
+                mold_id: &cluster.id,
+                outline,
+                trim,
+                drill,
+                boundary: grid_outline_2d(&flat),
+                rows: flat.rows,
+                cols: flat.cols,
+                across: across[i]
+                    .iter()
+                    .map(|b| b.map(|b| a.panels[b].id.clone()))
+                    .collect(),
+                mirrored,
+                curved: cluster.kind != MoldKind::Plane,
+                material: cfg.stock.as_ref().map(|s| s.material.as_str()),
+                thickness_mm: cfg.fabrication.panel_thickness_mm,
+            })?;
             Ok(Fabricated {
-                dxf,
+                part,
+                placement,
                 layout,
+                trim_3d,
                 tab_mm,
                 error,
             })
@@ -788,7 +805,8 @@ fn write_all(
                     continue;
                 };
                 let id = &a.panels[i].id;
-                let bytes = pins::setup_sheet(&cluster.id, id, trim, p, k)?;
+                let trim_3d = fabricated[i].trim_3d.as_deref();
+                let bytes = pins::setup_sheet(&cluster.id, id, trim, trim_3d, p, k)?;
                 write_file(dir, &pins::setup_path(&cluster.id, id), &bytes)?;
             }
             Ok(())
@@ -804,7 +822,7 @@ fn write_all(
         .zip(registered)
         .zip(fabricated)
         .try_for_each(|((p, r), f)| -> Result<()> {
-            write_file(dir, &cut_path(&p.id), &f.dxf)?;
+            write_file(dir, &cut_path(&p.id), &part_dxf_bytes(&f.part)?)?;
             write_obj_grid(
                 &dir.path().join(format!("panels/{}-placed.obj", p.id)),
                 &r.fit.design,
@@ -813,9 +831,18 @@ fn write_all(
                 &dir.path().join(format!("panels/{}-on-mold.obj", p.id)),
                 &r.fit.on_mold,
             )?;
-            // The blank's flat pattern (mm), same grid as the on-mold panel.
+            // The blank's flat pattern (mm), same grid as the on-mold panel,
+            // in the cut file's frame.
             if let Some(Ok(flat)) = &r.flat {
-                write_obj_grid(&dir.path().join(format!("panels/{}-flat.obj", p.id)), flat)?;
+                let at = &f.placement;
+                let moved = flat.map(|q| {
+                    let m = at.apply([q.x, q.y]);
+                    Vec3::new(m[0], m[1], 0.0)
+                });
+                write_obj_grid(
+                    &dir.path().join(format!("panels/{}-flat.obj", p.id)),
+                    &moved,
+                )?;
             }
             Ok(())
         })?;

@@ -15,14 +15,17 @@ holes for n panels; no hole circle touches any panel's trim outline (read
 from the setup sheets molds/<id>/setup/<panel>.dxf, layer TRIM) and every
 hole lies inside the mold outline (layer OUTLINE).
 Per panel: cut/<panel>.dxf has two DRILL circles of the pin diameter, outside
-the flat trim line (TRIM_FLAT) and inside the blank outline (CUT). Each blank
-hole is carried onto the mold independently of isopanel's own code: the
-flattening -> on-mold map is rebuilt from panels/<panel>-flat.obj and
+the trim line (the largest closed MARK polyline) and inside the blank
+outline (CUT). Each blank hole is carried onto the mold independently of
+isopanel's own code: the flattening -> on-mold map is rebuilt from
+panels/<panel>-flat.obj (in the cut file's frame) and
 panels/<panel>-on-mold.obj (barycentric in the flat grid's triangle holding
 the point, or the affine extension of the nearest triangle), the model ->
 STL motion is fitted (Umeyama, with scale) from the on-mold grid's boundary
-to the cut file's 3-D TRIM line, the point is wrapped onto the mold STL
-(the foot on the plane of the STL facet nearest to it, raised by half the
+to the setup sheet's 3-D trim line (TRIM_3D), the flat boundary must turn
+the same way as the 3-D trim line seen from above (the cut file shows the
+part from above as it lies on its mold), the point is wrapped onto the mold
+STL (the foot on the plane of the STL facet nearest to it, raised by half the
 panel thickness along that facet's normal) and its (x, y) must lie within `tol` of
 a hole of holes.csv that lists the panel.
 Prints one line per mold and per panel failing, the figures, exits 1 on any
@@ -112,7 +115,7 @@ def check_run(run):
     dia = run["pin_diameter"]
     r = 0.5 * dia
     half = run["half_thickness"]
-    worst, tabs = 0.0, []
+    worst, tabs, sides = 0.0, [], []
     for mold in run["molds"]:
         mid, panels = mold["id"], mold["panels"]
         with open(f"{d}/molds/{mid}/holes.csv", newline="") as fh:
@@ -128,7 +131,7 @@ def check_run(run):
         bound = 2 + math.ceil(len(panels) / 4)
         if len(holes) > bound:
             problems.append(f"{mid}: {len(holes)} holes for {len(panels)} panels, more than {bound}")
-        trims, outline = {}, None
+        trims, trims3, outline = {}, {}, None
         for pid in panels:
             msp = ezdxf.readfile(f"{d}/molds/{mid}/setup/{pid}.dxf").modelspace()
             t = layer_polys(msp, "TRIM")
@@ -137,6 +140,11 @@ def check_run(run):
                 continue
             trims[pid] = t[0]
             outline = layer_polys(msp, "OUTLINE")[0]
+            t3 = list(msp.query('POLYLINE[layer=="TRIM_3D"]'))
+            if len(t3) != 1 or not t3[0].is_3d_polyline or not t3[0].is_closed:
+                problems.append(f"{mid}/{pid}: {len(t3)} closed 3-D trim lines on its setup sheet")
+                continue
+            trims3[pid] = np.array([tuple(v.dxf.location) for v in t3[0].vertices])
         for h in holes:
             disc = Point(h["x"], h["y"]).buffer(h["dia"] / 2)
             for pid, t in trims.items():
@@ -163,17 +171,29 @@ def check_run(run):
             if len(circles) != 2:
                 problems.append(f"{pid}: {len(circles)} DRILL circles, want 2")
                 continue
-            trim_flat = layer_polys(msp, "TRIM_FLAT")[0]
+            marks = [p for p, e in zip(layer_polys(msp, "MARK"), msp.query('LWPOLYLINE[layer=="MARK"]')) if e.closed]
+            if not marks or pid not in trims3:
+                problems.append(f"{pid}: no trim line (closed MARK) on its cut file or no 3-D trim line")
+                continue
+            trim_flat = max(marks, key=lambda p: p.area)
             cut = layer_polys(msp, "CUT")[0]
             tabs.append(cut.area / trim_flat.buffer(0).area)
-            pl = list(msp.query('POLYLINE[layer=="TRIM"]'))[0]
-            trim3 = np.array([tuple(v.dxf.location) for v in pl.vertices])
+            trim3 = trims3[pid]
             rows_, cols_, flat, quads = read_obj_grid(f"{d}/panels/{pid}-flat.obj")
             _, _, on_mold, _ = read_obj_grid(f"{d}/panels/{pid}-on-mold.obj")
             loop = boundary_loop(rows_, cols_)
             if len(loop) != len(trim3):
                 problems.append(f"{pid}: boundary {len(loop)} points, TRIM {len(trim3)}")
                 continue
+            # The cut file shows the part as seen from above on its mold:
+            # the flat boundary and the trim line seen from above turn the
+            # same way (not mirrored).
+            def turn(xy):
+                x, y = xy[:, 0], xy[:, 1]
+                return float((x * np.roll(y, -1) - np.roll(x, -1) * y).sum())
+            if turn(flat[loop]) * turn(trim3) <= 0:
+                problems.append(f"{pid}: the cut file shows the part from its mold's side (mirrored)")
+            sides.append(turn(flat[loop]) > 0)
             s, rot, t = umeyama(on_mold[loop], trim3)
             for c in circles:
                 f = np.array([c.dxf.center.x, c.dxf.center.y])
@@ -204,6 +224,7 @@ def check_run(run):
     info = f"carried blank holes land within {worst:.4f} mm of their mold holes"
     if tabs:
         info += f"; blank area / trim area max {max(tabs):.3f}"
+    info += f"; {len(sides)} parts seen from above"
     return problems, info
 
 
