@@ -14,9 +14,10 @@
 //! Search, deterministic: the block, horizontal (the part's long side is
 //! along X), at the region's centroid or else the nearest point of a 21 × 21
 //! grid over its bounding box where it fits; each edge label parallel to its
-//! run's chord, reading left to right or upwards, its box just inside the
-//! run's middle, else slid along the run or moved inwards. Failing that,
-//! smaller (down to [`MIN_HEIGHT_MM`]); a label that fits nowhere is left out.
+//! run's chord, readable from the bottom or the right (−45° to 135°), its
+//! box just inside the run's middle, else slid along the run or moved
+//! inwards. Failing that, smaller (down to [`MIN_HEIGHT_MM`]); a label that
+//! fits nowhere is left out.
 
 use super::dxf::{text_width, DrillHole};
 use super::part::{signed_area, Label};
@@ -359,9 +360,11 @@ fn place_edge(fit: &Fit, e: &EdgeRun, height: f64) -> Option<(TextBox, f64, f64)
         -1.0
     };
     let n = [-s * d[1], s * d[0]];
-    // Reading direction: left to right, or upwards on a vertical run.
+    // Readable from the bottom or the right (the drafting rule): the
+    // direction turned into (−45°, 135°], so a near-vertical run reads
+    // upwards whichever way it leans.
     let mut deg = d[1].atan2(d[0]).to_degrees();
-    if deg <= -90.0 + 1e-9 || deg > 90.0 + 1e-9 {
+    if deg <= -45.0 + 1e-9 || deg > 135.0 + 1e-9 {
         deg = (deg + 180.0).rem_euclid(360.0);
         if deg > 180.0 {
             deg -= 360.0;
@@ -486,7 +489,7 @@ mod tests {
         for l in &p.labels {
             corners_inside(l, &region, &holes);
         }
-        // Edge labels read left to right or upwards, next to their edge.
+        // Edge labels read from the bottom or the right, next to their edge.
         let r = &p.labels[2..];
         assert_eq!(
             r.iter().map(|l| l.rotation_deg).collect::<Vec<_>>(),
@@ -494,6 +497,14 @@ mod tests {
         );
         assert!(r[0].at[1] < 60.0 && r[2].at[1] > 900.0, "{r:?}");
         assert!(r[1].at[0] > 1900.0 && r[3].at[0] < 100.0, "{r:?}");
+        // A run leaning 2° past the vertical still reads upwards.
+        let lean = EdgeRun {
+            path: vec![[30.0, 900.0], [30.0 + 800.0 * 0.035, 100.0]],
+            value: "R07C00".into(),
+        };
+        let q = place(&region, &[], &[], &[lean], 40.0, 30.0);
+        let deg = q.labels[0].rotation_deg;
+        assert!(deg > 90.0 && deg < 95.0, "{deg}");
         let m = p.side_mark.unwrap();
         assert!((m.0[0] - 1000.0).hypot(m.0[1] - 500.0) > 20.0 + m.1);
     }
