@@ -545,6 +545,58 @@ fn vault_is_flat_only_and_its_cut_outlines_are_exact_unrollings() {
     eprintln!("vault: worst outline edge-length error {worst:.3e}");
 }
 
+/// With a `[stock]` material every part's label block names it with the
+/// panel thickness; the edge labels name the grid neighbours.
+#[test]
+fn cut_file_labels_name_material_thickness_and_neighbours() {
+    let work = tempfile::tempdir().unwrap();
+    let cfg = shipped_with(
+        "vault",
+        work.path(),
+        "[fabrication]\npanel_thickness_mm = 6.5\n\n[stock]\nmaterial = \"birch ply\"\nsheet_mm = [8000, 4000]\n",
+    );
+    let r = run_config(&cfg, None, true);
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    let rep = r.report();
+    let ids: BTreeSet<String> = arr(&rep, "panels")
+        .iter()
+        .map(|p| p["id"].as_str().unwrap().to_string())
+        .collect();
+    let mut edge_labels = 0;
+    for id in &ids {
+        let d = dxf::Drawing::load_file(r.path(&format!("cut/{id}.dxf"))).unwrap();
+        let texts: Vec<String> = d
+            .entities()
+            .filter(|e| e.common.layer == "LABEL")
+            .filter_map(|e| match &e.specific {
+                dxf::entities::EntityType::Text(t) => Some(t.value.clone()),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(
+            texts[..3],
+            [
+                format!("{id} / F"),
+                "birch ply, 6.5 mm".to_string(),
+                "THIS SIDE UP".to_string()
+            ],
+            "{id}"
+        );
+        // R##C##: the neighbours one row or one column away.
+        let (row, col): (i32, i32) = (id[1..3].parse().unwrap(), id[4..6].parse().unwrap());
+        let want: BTreeSet<String> = [(1, 0), (-1, 0), (0, 1), (0, -1)]
+            .iter()
+            .map(|(dr, dc)| format!("R{:02}C{:02}", row + dr, col + dc))
+            .filter(|n| ids.contains(n))
+            .collect();
+        let got: BTreeSet<String> = texts[3..].iter().cloned().collect();
+        assert_eq!((got.len(), &got), (texts.len() - 3, &want), "{id}");
+        edge_labels += got.len();
+    }
+    // 8 × 4 panels: 2 · (7 · 4 + 8 · 3) seams sides.
+    assert_eq!(edge_labels, 104);
+}
+
 #[test]
 fn wave_roof_meets_the_acceptance_numbers() {
     let r = sample("wave-roof");
