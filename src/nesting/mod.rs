@@ -8,7 +8,18 @@
 //!
 //! Not in the paper: this is the shop's side of §5.1.1's output.
 
+pub mod check;
+pub mod facade;
+pub mod fill;
+pub mod json;
+pub mod search;
+pub mod sheet_dxf;
 pub mod shelf;
+pub mod svg;
+
+pub use json::{NestedPart, NestingJson};
+pub use sheet_dxf::{sheet_dxf_bytes, sheet_file_name, LAYER_SHEET};
+pub use svg::sheet_svg;
 
 use crate::config::{Stock, StockRotation};
 use crate::fabricate::part::Placement;
@@ -99,8 +110,110 @@ pub fn bbox(pts: &[[f64; 2]]) -> [f64; 4] {
 }
 
 /// Nest `outlines` onto sheets under `rules`; `progress` is called with the
-/// number of optimiser iterations done so far (out of `rules.effort`).
+/// number of optimiser iterations done so far (out of `rules.effort`), once
+/// per batch of [`search::PROGRESS_BATCH`].
+///
+/// The optimiser: a bottom-left fill of the parts, largest first, each on
+/// the first sheet that takes it ([`fill`], jagua-rs answering the
+/// collision queries), then `effort` ruin-and-recreate moves ([`search`]).
+/// The shelf packing of the parts' boxes ([`shelf::shelf_pack`]) is run
+/// too, and the better of the two is returned, so the result is never
+/// worse than that baseline: more parts placed, then fewer sheets, then
+/// the sheets' utilisations, fullest first, compared in turn. Our result
+/// is also checked in f64 ([`check::violations`], 0.01 mm); should it fail
+/// (it never has), the shelf packing is returned.
+///
+/// Deterministic: the moves come from a fixed-seed generator, candidates
+/// are evaluated in parallel but reduced in a fixed order, so the result is
+/// the same whatever the number of threads. A part that fits no empty sheet
+/// in any allowed orientation gets `None` and does not hold up the rest.
+/// Our sheets are numbered fullest first.
 pub fn nest(outlines: &[Vec<[f64; 2]>], rules: &Rules, progress: &dyn Fn(u64)) -> Nesting {
-    progress(rules.effort as u64);
-    shelf::shelf_pack(outlines, rules)
+    let shelf = shelf::shelf_pack(outlines, rules);
+    let ours = optimise(outlines, rules, progress);
+    if check::violations(outlines, &ours, rules, 0.01).is_empty()
+        && better(&ours, &shelf, outlines, rules)
+    {
+        ours
+    } else {
+        shelf
+    }
 }
+
+/// Whether `a` beats `b`: more parts placed, fewer sheets, then higher
+/// utilisation of the fullest sheet, the next, and so on.
+pub fn better(a: &Nesting, b: &Nesting, outlines: &[Vec<[f64; 2]>], rules: &Rules) -> bool {
+    let placed = |n: &Nesting| n.placements.iter().filter(|p| p.is_some()).count();
+    if placed(a) != placed(b) {
+        return placed(a) > placed(b);
+    }
+    if a.sheets != b.sheets {
+        return a.sheets < b.sheets;
+    }
+    let sorted = |n: &Nesting| {
+        let mut u = n.utilisation(outlines, rules);
+        u.sort_by(|x, y| y.total_cmp(x));
+        u
+    };
+    let (ua, ub) = (sorted(a), sorted(b));
+    for (x, y) in ua.iter().zip(&ub) {
+        if x != y {
+            return x > y;
+        }
+    }
+    false
+}
+
+/// Our optimiser alone (without the shelf fallback): bottom-left fill, then
+/// `rules.effort` ruin-and-recreate moves.
+pub fn optimise(outlines: &[Vec<[f64; 2]>], rules: &Rules, progress: &dyn Fn(u64)) -> Nesting {
+    let none = Nesting {
+        sheets: 0,
+        placements: vec![None; outlines.len()],
+    };
+    let Some(setup) = fill::Setup::new(rules) else {
+        progress(rules.effort as u64);
+        return none;
+    };
+    let pieces: Vec<Option<fill::Piece>> = outlines
+        .iter()
+        .enumerate()
+        .map(|(i, o)| setup.piece(i, o))
+        .collect();
+    // A piece that fits no empty sheet is left out; the others are indexed
+    // densely for the fill.
+    let empty = fill::SheetLayout::new(&setup);
+    let mut dense: Vec<fill::Piece> = Vec::new();
+    let mut of_dense: Vec<usize> = Vec::new();
+    for (i, p) in pieces.into_iter().enumerate() {
+        if let Some(p) = p {
+            if empty.best(&setup, &p).is_some() {
+                dense.push(p);
+                of_dense.push(i);
+            }
+        }
+    }
+    let mut order: Vec<usize> = (0..dense.len()).collect();
+    order.sort_by(|&a, &b| dense[b].area.total_cmp(&dense[a].area).then(a.cmp(&b)));
+    let mut sheets = Vec::new();
+    fill::first_fit(&setup, &dense, &order, &mut sheets);
+    search::improve(&setup, &dense, &mut sheets, rules.effort, progress);
+    // Fullest first; ties by the smallest part index on the sheet.
+    let key = |s: &fill::SheetLayout| s.spots.iter().map(|(p, _)| p.piece).min().unwrap_or(0);
+    sheets.sort_by(|a, b| b.area.total_cmp(&a.area).then(key(a).cmp(&key(b))));
+    debug_assert!(sheets.iter().all(|s| s.collision_free()));
+    let mut placements = none.placements;
+    for (k, s) in sheets.iter().enumerate() {
+        for (spot, _) in &s.spots {
+            let at = dense[spot.piece].placement(spot.orient, spot.pos);
+            placements[of_dense[spot.piece]] = Some(SheetPlacement { sheet: k, at });
+        }
+    }
+    Nesting {
+        sheets: sheets.len(),
+        placements,
+    }
+}
+
+#[cfg(test)]
+mod tests;
