@@ -119,9 +119,14 @@ pub fn improve(
         }
         // The weakest and one or two others.
         let k = (2 + rng.below(2)).min(sheets.len());
+        // The others from the least-filled third: weak sheets' parts are
+        // the ones that may share a sheet instead.
+        let mut by_fill: Vec<usize> = (0..sheets.len()).collect();
+        by_fill.sort_by(|&a, &b| sheets[a].area.total_cmp(&sheets[b].area).then(a.cmp(&b)));
+        let pool = sheets.len().div_ceil(3).max(k).min(sheets.len());
         let mut chosen = vec![w];
         while chosen.len() < k {
-            let c = rng.below(sheets.len());
+            let c = by_fill[rng.below(pool)];
             if !chosen.contains(&c) {
                 chosen.push(c);
             }

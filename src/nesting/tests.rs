@@ -185,3 +185,22 @@ fn never_worse_than_the_shelf_packing() {
     assert!(n == s || better(&n, &s, &parts, &r));
     assert!(n.sheets <= s.sheets);
 }
+
+#[test]
+fn a_facade_needs_at_most_92_percent_of_the_shelf_sheets() {
+    // 50 panels of irregular bays, two or three to a 3000 × 1500 sheet.
+    let parts = facade_blanks(5, 10, 11);
+    let r = rules(5.2, 10.0, StockRotation::Quarter, false, 1000);
+    let n = nest(&parts, &r, &|_| {});
+    let s = shelf::shelf_pack(&parts, &r);
+    assert!(n.placements.iter().all(|p| p.is_some()));
+    assert!(violations(&parts, &n, &r, 0.0).is_empty());
+    // Measured: 24 sheets against the shelf's 28.
+    assert!(
+        n.sheets as f64 <= 0.92 * s.sheets as f64,
+        "{} vs {}",
+        n.sheets,
+        s.sheets
+    );
+    assert!(n.sheets <= 24, "{}", n.sheets);
+}
