@@ -447,6 +447,7 @@ impl SheetLayout {
             xs.push(s.bb[2] + g);
             ys.push(s.bb[3] + g);
         }
+        let (xs, ys) = (thin(xs), thin(ys));
         let mut starts: Vec<(usize, [f64; 2])> = Vec::new();
         for o in 0..piece.orients.len() {
             let b = piece.orients[o].bb;
@@ -514,6 +515,23 @@ impl SheetLayout {
     pub fn collision_free(&self) -> bool {
         self.layout.is_collision_free()
     }
+}
+
+/// At most [`MAX_STARTS_PER_AXIS`] start coordinates per axis: sorted,
+/// those within 1 mm of the previous merged, then evenly picked, so a
+/// sheet of many small parts costs a bounded search per part.
+pub const MAX_STARTS_PER_AXIS: usize = 24;
+
+fn thin(mut v: Vec<f64>) -> Vec<f64> {
+    v.sort_by(f64::total_cmp);
+    v.dedup_by(|b, a| *b - *a < 1.0);
+    if v.len() <= MAX_STARTS_PER_AXIS {
+        return v;
+    }
+    let n = v.len();
+    (0..MAX_STARTS_PER_AXIS)
+        .map(|k| v[k * (n - 1) / (MAX_STARTS_PER_AXIS - 1)])
+        .collect()
 }
 
 /// The nearest f32 (positions are exact in jagua-rs's f32 and in our f64).

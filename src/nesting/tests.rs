@@ -204,3 +204,45 @@ fn a_facade_needs_at_most_92_percent_of_the_shelf_sheets() {
     );
     assert!(n.sheets <= 24, "{}", n.sheets);
 }
+
+#[test]
+fn many_small_parts_share_a_sheet_in_bounded_time() {
+    // 300 squares of 100 mm: 300 · 105.2² mm² is 75 % of a sheet's usable area.
+    let parts: Vec<Vec<[f64; 2]>> = (0..300)
+        .map(|_| vec![[0.0, 0.0], [100.0, 0.0], [100.0, 100.0], [0.0, 100.0]])
+        .collect();
+    let r = rules(5.2, 10.0, StockRotation::Quarter, false, 20);
+    let n = nest(&parts, &r, &|_| {});
+    // A tie with the shelf packing keeps the shelf's, exact to rounding.
+    assert!(violations(&parts, &n, &r, 1e-9).is_empty());
+    assert!(n.placements.iter().all(|p| p.is_some()));
+    assert_eq!(n.sheets, 1);
+}
+
+#[test]
+fn jagua_rs_turns_and_mirrors_parts_as_placements_do() {
+    // An L whose notch is [200, 600]²: a square fits in the notch and not on
+    // the arm, wherever the L's placement (turned, mirrored) takes them.
+    let l = vec![
+        [0.0, 0.0],
+        [600.0, 0.0],
+        [600.0, 200.0],
+        [200.0, 200.0],
+        [200.0, 600.0],
+        [0.0, 600.0],
+    ];
+    let sq = vec![[0.0, 0.0], [100.0, 0.0], [100.0, 100.0], [0.0, 100.0]];
+    let r = rules(5.2, 10.0, StockRotation::Quarter, true, 0);
+    let setup = fill::Setup::new(&r).unwrap();
+    let lp = setup.piece(0, &l).unwrap();
+    let sp = setup.piece(1, &sq).unwrap();
+    for o in 0..lp.orients.len() {
+        let mut sheet = fill::SheetLayout::new(&setup);
+        sheet.place(0, &lp, o, [1500.0, 750.0]);
+        let at = lp.placement(o, [1500.0, 750.0]);
+        let notch = at.apply([400.0, 400.0]);
+        let arm = at.apply([100.0, 100.0]);
+        assert!(sheet.feasible(&setup, &sp, 0, notch), "orientation {o}");
+        assert!(!sheet.feasible(&setup, &sp, 0, arm), "orientation {o}");
+    }
+}
