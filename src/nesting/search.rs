@@ -4,9 +4,9 @@
 //! (`effort`). Out: the sheets, never using more of them. Each iteration
 //! is one of two moves, drawn from a fixed-seed generator, so a budget is
 //! a number of moves, not a time, and the result is the same on every run:
-//! - *empty the weakest*: move every part of the least-filled sheet onto
-//!   the others (largest first, each to the first sheet that takes it);
-//!   kept only if all of them move;
+//! - *drain the weakest*: move the parts of the least-filled sheet that the
+//!   others take (largest first, each to the first sheet that takes it);
+//!   the sheet goes when all of them move;
 //! - *repack*: take the least-filled sheet and one or two others, clear
 //!   them and fill them again from their parts in a perturbed
 //!   largest-first order; kept when it needs fewer sheets, or as many with
@@ -70,9 +70,11 @@ fn by_area(pieces: &[Piece], ids: &mut [usize]) {
     ids.sort_by(|&a, &b| pieces[b].area.total_cmp(&pieces[a].area).then(a.cmp(&b)));
 }
 
-/// Move every part of sheet `w` onto the other sheets; `None` if one does
-/// not fit.
-fn empty_weakest(
+/// Move what parts of sheet `w` the other sheets take (largest first, each
+/// to the first that takes it); `None` if none moves. Moving area off the
+/// least-filled sheet always raises the sum of squared filled areas; an
+/// emptied sheet goes.
+fn drain_weakest(
     setup: &Setup,
     pieces: &[Piece],
     sheets: &[SheetLayout],
@@ -86,10 +88,23 @@ fn empty_weakest(
         .filter(|&(k, _)| k != w)
         .map(|(_, s)| s.clone())
         .collect();
+    let mut stay = Vec::new();
     for i in ids {
         if !rest.iter_mut().any(|s| s.insert(setup, i, &pieces[i])) {
+            stay.push(i);
+        }
+    }
+    if stay.len() == sheets[w].spots.len() {
+        return None;
+    }
+    if !stay.is_empty() {
+        // The parts that stay, refilled onto a fresh sheet in their order.
+        let mut left = Vec::new();
+        first_fit(setup, pieces, &stay, &mut left);
+        if left.len() != 1 {
             return None;
         }
+        rest.insert(w, left.pop().expect("one sheet"));
     }
     Some(rest)
 }
@@ -112,7 +127,7 @@ pub fn improve(
         }
         let w = weakest(sheets);
         if rng.unit() < 0.2 {
-            if let Some(rest) = empty_weakest(setup, pieces, sheets, w) {
+            if let Some(rest) = drain_weakest(setup, pieces, sheets, w) {
                 *sheets = rest;
             }
             continue;
