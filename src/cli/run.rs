@@ -50,6 +50,9 @@ pub fn run(args: Args) -> Result<i32> {
             "  L-err {:.3e}, kink {:.3}°, gap {:.3} mm",
             s.l_err, s.kink_max_deg, s.gap_max_mm
         );
+        if let Some(n) = &outcome.report.nesting {
+            println!("  {}", crate::pipeline::nesting::summary_line(n));
+        }
         for p in outcome.report.panels.iter().filter(|p| !p.pass).take(10) {
             println!("  FAIL {} ({}): {}", p.id, p.mold, p.failures.join(", "));
         }

@@ -6,6 +6,7 @@ pub mod blocks;
 pub mod design_surface;
 pub mod manifest;
 pub mod mold_solids;
+pub mod nesting;
 pub mod output;
 pub mod pieces;
 pub mod pins;

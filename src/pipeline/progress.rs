@@ -91,6 +91,24 @@ impl Stage {
         }
     }
 
+    /// `done` items done so far (a stage counting iterations of one loop
+    /// rather than finished items); never goes back.
+    pub fn set(&self, done: usize) {
+        let done = done.min(self.len);
+        let before = self.done.fetch_max(done, Ordering::Relaxed);
+        if done <= before {
+            return;
+        }
+        if let Some(b) = &self.bar {
+            b.set_position(done as u64);
+        } else if self.mode == Progress::Lines && self.len >= 20 {
+            let tenth = self.len.div_ceil(10);
+            if done / tenth > before / tenth && done < self.len {
+                eprintln!("{}: {done}/{}", self.name, self.len);
+            }
+        }
+    }
+
     /// The stage is over: clear the bar, print its time.
     pub fn finish(self) -> Duration {
         let t = self.start.elapsed();

@@ -44,6 +44,7 @@ use crate::pipeline::blocks;
 use crate::pipeline::design_surface::DesignQuery;
 use crate::pipeline::manifest::{write_manifest, RunRecord};
 use crate::pipeline::mold_solids::{self, BuiltMold, ModelToSolid};
+use crate::pipeline::nesting::{self, Nested};
 use crate::pipeline::output::{OutputDir, MARKER};
 use crate::pipeline::pieces;
 use crate::pipeline::pins::{self, MoldPins, PinPanel};
@@ -131,6 +132,8 @@ struct Registered {
 /// One panel's fabrication data.
 struct Fabricated {
     dxf: Vec<u8>,
+    /// The blank as a part in its cut file's frame (for the nesting).
+    part: crate::fabricate::part::Part,
     /// Trim outline seen from above on its mold (mm), curved panels only.
     layout: Option<Vec<[f64; 2]>>,
     /// How far the blank's pin tabs reach past its outline (mm).
@@ -270,6 +273,20 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
         }
     }
 
+    // Only with `[stock]`: every blank onto stock sheets.
+    let ids: Vec<String> = a.panels.iter().map(|p| p.id.clone()).collect();
+    let nested: Option<Nested> = match &cfg.stock {
+        Some(stock) => {
+            let t = Instant::now();
+            let parts: Vec<&crate::fabricate::part::Part> =
+                fabricated.iter().map(|f| &f.part).collect();
+            let n = nesting::nest_job(stock, &ids, &parts, progress)?;
+            timings.push(("nesting".into(), t.elapsed()));
+            Some(n)
+        }
+        None => None,
+    };
+
     let t = Instant::now();
     let layouts: Vec<Option<Vec<[f64; 2]>>> = fabricated.iter().map(|f| f.layout.clone()).collect();
     let holes: Vec<Vec<PinHole>> = pins
@@ -287,12 +304,23 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
     let mut report = build_report(cfg, &a, &molds, &registered, &fabricated, &seam);
     let inputs = crate::pipeline::manifest::input_hashes(cfg)?;
     report.run = crate::pipeline::manifest::run_id(cfg, &inputs);
-    let ids: Vec<String> = a.panels.iter().map(|p| p.id.clone()).collect();
     report.seams = report::seam_rows(&seam, &ids, cfg.mm_per_unit());
     warnings.extend(blocks::report(&mut report, &a, &states));
+    if let Some(n) = &nested {
+        nesting::report(&mut report, n, &mut warnings);
+    }
 
     let t = Instant::now();
-    write_all(&dir, &a, &registered, &fabricated, &pins, &report, &designs)?;
+    write_all(
+        &dir,
+        &a,
+        &registered,
+        &fabricated,
+        &pins,
+        &report,
+        &designs,
+        nested.as_ref(),
+    )?;
     blocks::write(&dir, cfg, &a, &states, &report)?;
     timings.push(("write".into(), t.elapsed()));
 
@@ -663,8 +691,10 @@ fn fabricate_all(
                 }
             };
             let dxf = cut_dxf_bytes(&cut)?;
+            let part = nesting::interim::part_from_cut(&cut)?;
             Ok(Fabricated {
                 dxf,
+                part,
                 layout,
                 tab_mm,
                 error,
@@ -768,8 +798,15 @@ fn write_all(
     pins: &[Option<MoldPins>],
     report: &Report,
     designs: &[Grid],
+    nested: Option<&Nested>,
 ) -> Result<()> {
     analyze::write_outputs(a, dir)?;
+    // The stock sheets and their placements.
+    if let Some(n) = nested {
+        n.files
+            .par_iter()
+            .try_for_each(|(rel, bytes)| write_file(dir, rel, bytes))?;
+    }
     // Per mold: its holes and one setup sheet per panel (the blocks are
     // written by `blocks::write`).
     a.clustering
@@ -847,7 +884,8 @@ fn write_all(
         .iter()
         .map(|g| g.boundary_loop().iter().map(|&k| g.pts[k]).collect())
         .collect();
-    html::write_html(&dir.file(REPORT_HTML)?, report, &outlines)?;
+    let thumbnails = nested.map(|n| n.thumbnails.as_slice()).unwrap_or_default();
+    html::write_html_with_sheets(&dir.file(REPORT_HTML)?, report, &outlines, thumbnails)?;
     Ok(())
 }
 

@@ -26,7 +26,7 @@
 
 use super::histogram::histogram_svg;
 use super::svg_maps::{self, mold_colors, View};
-use super::{PanelRow, Report};
+use super::{Nesting, PanelRow, Report};
 use crate::{Error, Result, Vec3};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -94,7 +94,7 @@ td.w{white-space:normal;max-width:560px;text-align:left}
 tr.failrow td{background:#fff1e0}
 td.bad{background:#ffd2cc;font-weight:700}
 .ok{color:#2e7d32;font-weight:700}.no{color:#c62828;font-weight:700}
-.maps,.hists{display:flex;flex-wrap:wrap;gap:16px}
+.maps,.hists,.sheets{display:flex;flex-wrap:wrap;gap:16px}
 figure{margin:0}figcaption{font-size:13px;margin:4px 0}
 .ht{font-size:13px;font-weight:700}.ax{font-size:11px}.tol{fill:#c00000}
 .sw{display:inline-block;width:12px;height:12px;border:1px solid #333;vertical-align:middle;margin:0 4px 0 10px}
@@ -281,6 +281,13 @@ fn head(h: &mut String, report: &Report) {
 /// The report page. `outlines[i]` is the boundary of `report.panels[i]`
 /// (model units); with a different count the maps are left out.
 pub fn render(report: &Report, outlines: &[Vec<Vec3>]) -> String {
+    render_with_sheets(report, outlines, &[])
+}
+
+/// [`render`] with a thumbnail per stock sheet (`sheets[k]`: an inline SVG
+/// of sheet k + 1) in the "Stock sheets" section, shown when the report has
+/// a nesting.
+pub fn render_with_sheets(report: &Report, outlines: &[Vec<Vec3>], sheets: &[String]) -> String {
     let s = &report.summary;
     let t = &report.tolerances;
     let u = &report.units;
@@ -540,6 +547,10 @@ pub fn render(report: &Report, outlines: &[Vec<Vec3>]) -> String {
     h.push_str(&super::bom::html(report));
 
     // Distributions.
+    if let Some(n) = &report.nesting {
+        stock_sheets(&mut h, n, sheets);
+    }
+
     h.push_str("<h2>Distributions over panels</h2><div class=\"hists\">");
     let hists: [(&str, fn(&PanelRow) -> f64, Option<f64>); 7] = [
         (
@@ -637,10 +648,73 @@ pub fn render(report: &Report, outlines: &[Vec<Vec3>]) -> String {
     h
 }
 
+/// The "Stock sheets" section: sheet size and material, per sheet its
+/// thumbnail and utilisation, and the parts that fit no sheet.
+fn stock_sheets(h: &mut String, n: &Nesting, sheets: &[String]) {
+    h.push_str("<h2>Stock sheets</h2>");
+    let material = if n.material.is_empty() {
+        String::new()
+    } else {
+        format!(" of {}", escape(&n.material))
+    };
+    let _ = write!(
+        h,
+        r#"<p class="note">{} sheets{} of {} × {} mm (usable {} × {} mm inside the edge margin); {} parts placed, utilisation {} % (parts’ area over the sheets’ area). Files: <code>sheets/sheet-NNN.dxf</code>, placements in <code>sheets/nesting.json</code>.</p>"#,
+        n.sheets,
+        material,
+        num(n.sheet_mm[0]),
+        num(n.sheet_mm[1]),
+        num(n.usable_mm[0]),
+        num(n.usable_mm[1]),
+        n.parts_placed,
+        pct(n.utilisation),
+    );
+    if !n.unfit.is_empty() {
+        let _ = write!(
+            h,
+            r#"<p class="no">{} parts fit no sheet (check <code>fits_sheet</code>):</p><ul class="unfit">"#,
+            n.unfit.len()
+        );
+        for u in &n.unfit {
+            let _ = write!(h, "<li>{}</li>", escape(&u.message));
+        }
+        h.push_str("</ul>");
+    }
+    h.push_str(r#"<div class="sheets">"#);
+    for (k, u) in n.sheet_utilisation.iter().enumerate() {
+        let _ = write!(
+            h,
+            r#"<figure class="sheet">{}<figcaption>sheet-{:03}: {} %</figcaption></figure>"#,
+            sheets.get(k).map(String::as_str).unwrap_or(""),
+            k + 1,
+            pct(*u)
+        );
+    }
+    h.push_str("</div>");
+}
+
+/// A fraction as a percentage with one decimal.
+fn pct(x: f64) -> String {
+    format!("{:.1}", 100.0 * x)
+}
+
 /// Write `report.html`.
 pub fn write_html(path: &Path, report: &Report, outlines: &[Vec<Vec3>]) -> Result<()> {
-    std::fs::write(path, render(report, outlines)).map_err(|source| Error::Output {
-        path: path.to_path_buf(),
-        source,
+    write_html_with_sheets(path, report, outlines, &[])
+}
+
+/// Write `report.html` with the stock sheets' thumbnails (see
+/// [`render_with_sheets`]).
+pub fn write_html_with_sheets(
+    path: &Path,
+    report: &Report,
+    outlines: &[Vec<Vec3>],
+    sheets: &[String],
+) -> Result<()> {
+    std::fs::write(path, render_with_sheets(report, outlines, sheets)).map_err(|source| {
+        Error::Output {
+            path: path.to_path_buf(),
+            source,
+        }
     })
 }

@@ -78,8 +78,9 @@ impl Default for Tolerances {
 
 /// The tolerance names used in [`PanelRow::failures`], in check order.
 /// `mold`: the panel's mold cannot be milled (its reason is the mold row's
-/// `error`).
-pub const CHECKS: [&str; 7] = [
+/// `error`). `fits_sheet` (only with `[stock]`): the panel's blank fits no
+/// stock sheet (its reason is in [`Nesting::unfit`]).
+pub const CHECKS: [&str; 8] = [
     "converged",
     "delta_panel_max",
     "delta_mold_max",
@@ -87,6 +88,7 @@ pub const CHECKS: [&str; 7] = [
     "kink_max_deg",
     "gap_max_mm",
     "mold",
+    "fits_sheet",
 ];
 
 /// Model units of the job.
@@ -240,6 +242,41 @@ pub struct Report {
     /// [`build`] (see [`seam_rows`]).
     #[serde(default)]
     pub seams: Vec<SeamRow>,
+    /// The stock sheets, when the config has `[stock]` (absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nesting: Option<Nesting>,
+}
+
+/// The nesting of every blank onto stock sheets (`sheets/`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Nesting {
+    /// `stock.sheet_mm`: width and height of one sheet.
+    pub sheet_mm: [f64; 2],
+    /// The sheet minus `stock.edge_margin_mm` along every edge.
+    pub usable_mm: [f64; 2],
+    /// `stock.material` ("" when not given).
+    pub material: String,
+    /// Sheets used.
+    pub sheets: usize,
+    /// Parts' area over the area of all sheets used.
+    #[serde(deserialize_with = "nullable")]
+    pub utilisation: f64,
+    /// Per sheet, in sheet order: parts' area over the sheet's area.
+    pub sheet_utilisation: Vec<f64>,
+    /// Parts placed on a sheet.
+    pub parts_placed: usize,
+    /// Parts that fit no sheet (their panels fail `fits_sheet`).
+    pub unfit: Vec<UnfitPart>,
+}
+
+/// A part that fits no sheet.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct UnfitPart {
+    pub panel: String,
+    /// Its minimum-area rectangle, long side first.
+    pub size_mm: [f64; 2],
+    /// What is wrong and what to change.
+    pub message: String,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -533,6 +570,7 @@ pub fn build(
         molds: mold_rows,
         panels: rows,
         seams: Vec::new(),
+        nesting: None,
     }
 }
 
@@ -553,6 +591,25 @@ impl Report {
                 m.stock_m3 = 0.0;
                 m.stl = None;
             }
+        }
+        self.recount();
+    }
+
+    /// Mark panel `panel` as one whose blank fits no stock sheet: it fails
+    /// check `fits_sheet`; the failing counts follow.
+    pub fn fail_fits_sheet(&mut self, panel: &str) {
+        for p in self.panels.iter_mut().filter(|p| p.id == panel) {
+            if !p.failures.iter().any(|f| f == "fits_sheet") {
+                p.failures.push("fits_sheet".into());
+            }
+            p.pass = false;
+        }
+        self.recount();
+    }
+
+    /// The failing counts of the molds and the summary, from the panels.
+    fn recount(&mut self) {
+        for m in &mut self.molds {
             m.failed = self
                 .panels
                 .iter()
