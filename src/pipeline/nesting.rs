@@ -382,3 +382,67 @@ pub mod interim {
         s
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn min_area_rectangle_of_a_turned_rectangle() {
+        // A 300 × 100 rectangle turned by 30°: its box is larger, its
+        // minimum-area rectangle is itself.
+        let (s, c) = 30f64.to_radians().sin_cos();
+        let pts: Vec<[f64; 2]> = [[0.0, 0.0], [300.0, 0.0], [300.0, 100.0], [0.0, 100.0]]
+            .iter()
+            .map(|p| [c * p[0] - s * p[1], s * p[0] + c * p[1]])
+            .collect();
+        let [w, h] = min_area_rectangle(&pts);
+        assert!(
+            (w - 300.0).abs() < 1e-9 && (h - 100.0).abs() < 1e-9,
+            "{w} {h}"
+        );
+    }
+
+    #[test]
+    fn an_oversize_part_is_named_with_both_sizes() {
+        let stock = Stock {
+            sheet_mm: [3000.0, 1500.0],
+            ..Stock::default()
+        };
+        let usable = [2980.0, 1480.0];
+        let m = unfit_message("R01C01", [7500.0, 3141.6], [7500.0, 3141.6], &stock, usable);
+        for want in [
+            "R01C01",
+            "fits_sheet",
+            "7500 × 3141.6 mm",
+            "3000 × 1500 mm",
+            "2980 × 1480 mm",
+            "stock.sheet_mm",
+            "layout.rows/cols",
+        ] {
+            assert!(m.contains(want), "{want:?} not in {m}");
+        }
+        assert!(!m.contains("cut/ frame"), "{m}");
+        // Fits when turned freely, not by quarter turns in its frame.
+        let m = unfit_message("R01C02", [2000.0, 1000.0], [2100.0, 1900.0], &stock, usable);
+        assert!(m.contains("in its cut/ frame 2100 × 1900 mm"), "{m}");
+    }
+
+    #[test]
+    fn summary_line_gives_count_size_and_utilisation_range() {
+        let n = report::Nesting {
+            sheet_mm: [5000.0, 2500.0],
+            usable_mm: [4980.0, 2480.0],
+            material: String::new(),
+            sheets: 2,
+            utilisation: 0.6,
+            sheet_utilisation: vec![0.75, 0.45],
+            parts_placed: 7,
+            unfit: Vec::new(),
+        };
+        assert_eq!(
+            summary_line(&n),
+            "nesting: 2 sheets of 5000 × 2500 mm, utilisation 60.0 % (45.0–75.0)"
+        );
+    }
+}
