@@ -248,6 +248,13 @@ fn sheets_are_byte_identical_for_1_and_2_threads_and_reruns() {
     let (_, cfg, two) = nested();
     let one = run_config(cfg, Some(1), true);
     let again = run_config(cfg, Some(2), true);
+    // --quiet: no progress bar, no summary, no warning.
+    assert!(
+        one.stdout.is_empty() && one.stderr.is_empty(),
+        "{}{}",
+        one.stdout,
+        one.stderr
+    );
     let names = files(&two.out.join("sheets"));
     assert!(names.contains("nesting.json") && names.contains("sheet-001.dxf"));
     for other in [&one, &again] {
