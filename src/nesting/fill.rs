@@ -27,6 +27,7 @@
 
 use std::sync::Arc;
 
+use crate::fabricate::pins::convex_hull;
 use jagua_rs::collision_detection::hazards::filter::NoFilter;
 use jagua_rs::collision_detection::CDEConfig;
 use jagua_rs::entities::{Container, Item, Layout, PItemKey};
@@ -50,7 +51,7 @@ pub const Y_WEIGHT: f64 = 0.25;
 fn cde_config() -> CDEConfig {
     CDEConfig {
         item_surrogate_config: SPSurrogateConfig {
-            n_pole_limits: [(64, 0.0), (16, 0.75), (8, 0.9)],
+            n_pole_limits: [(16, 0.0), (8, 0.75), (4, 0.9)],
             ff_pole_area_ratio: 0.5,
         },
     }
@@ -60,6 +61,30 @@ fn cde_config() -> CDEConfig {
 /// the sheet's size round by well under a millionth of it.
 fn f32_margin(rules: &Rules) -> f64 {
     0.01 + 1e-6 * rules.sheet[0].abs().max(rules.sheet[1].abs())
+}
+
+/// How far (mm) a collision shape's boundary may be from its outline's: the
+/// Ramer–Douglas–Peucker tolerance, made up for by inflating that much more.
+pub const SIMPLIFY_MM: f64 = 0.2;
+
+/// `outline` (closed, first point not repeated) simplified by
+/// Ramer–Douglas–Peucker within `eps`; the outline itself when that leaves
+/// fewer than 3 points.
+fn simplify(outline: &[[f64; 2]], eps: f64) -> Vec<[f64; 2]> {
+    use geo::Simplify;
+    let mut ring: Vec<geo::Coord<f64>> = outline
+        .iter()
+        .map(|p| geo::coord! { x: p[0], y: p[1] })
+        .collect();
+    ring.push(ring[0]);
+    let s = geo::LineString::new(ring).simplify(eps);
+    let mut out: Vec<[f64; 2]> = s.0.iter().map(|c| [c.x, c.y]).collect();
+    out.pop();
+    if out.len() >= 3 {
+        out
+    } else {
+        outline.to_vec()
+    }
 }
 
 /// Clear space (mm) left between a box pushed into the usable area's
@@ -176,36 +201,6 @@ fn free_angles(outline: &[[f64; 2]]) -> Vec<f64> {
     out
 }
 
-/// Andrew's monotone chain, counter-clockwise, without collinear points.
-fn convex_hull(pts: &[[f64; 2]]) -> Vec<[f64; 2]> {
-    let mut p: Vec<[f64; 2]> = pts.to_vec();
-    p.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
-    p.dedup();
-    if p.len() < 3 {
-        return p;
-    }
-    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
-        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-    };
-    let mut h: Vec<[f64; 2]> = Vec::with_capacity(2 * p.len());
-    for pass in 0..2 {
-        let start = h.len();
-        let iter: Box<dyn Iterator<Item = &[f64; 2]>> = if pass == 0 {
-            Box::new(p.iter())
-        } else {
-            Box::new(p.iter().rev())
-        };
-        for &q in iter {
-            while h.len() >= start + 2 && cross(h[h.len() - 2], h[h.len() - 1], q) <= 0.0 {
-                h.pop();
-            }
-            h.push(q);
-        }
-        h.pop();
-    }
-    h
-}
-
 /// The orientations `rules` allow for `outline` (centred at the origin).
 fn orientations(outline: &[[f64; 2]], centred: &[[f64; 2]], rules: &Rules) -> Vec<Orient> {
     let angles = match rules.rotation {
@@ -262,7 +257,7 @@ impl Setup {
         let shrink = rules.edge_margin - infl + b;
         let (x0, y0, x1, y1) = (shrink, shrink, w - shrink, h - shrink);
         let u = rules.usable();
-        let e = b + TOUCH_MM;
+        let e = b + TOUCH_MM + SIMPLIFY_MM;
         let inner = [u[0] + e, u[1] + e, u[2] - e, u[3] - e];
         if !(inner[2] > inner[0] && inner[3] > inner[1] && x1 > x0 && y1 > y0) {
             return None;
@@ -289,7 +284,7 @@ impl Setup {
             rules: rules.clone(),
             container,
             inner,
-            step_gap: 2.0 * infl + TOUCH_MM,
+            step_gap: 2.0 * (infl + SIMPLIFY_MM) + TOUCH_MM,
             infl,
         })
     }
@@ -306,7 +301,11 @@ impl Setup {
             .iter()
             .map(|p| [p[0] - centre[0], p[1] - centre[1]])
             .collect();
-        let infl = self.infl;
+        // The collision shape is the outline simplified to within
+        // SIMPLIFY_MM, inflated by that much more: it still contains the
+        // outline inflated by `infl` (import cost grows fast with vertices).
+        let infl = self.infl + SIMPLIFY_MM;
+        let simple = simplify(&centred, SIMPLIFY_MM);
         let make = |pts: &[[f64; 2]]| -> Option<Arc<Item>> {
             let poly = SPolygon::new(
                 pts.iter()
@@ -339,7 +338,7 @@ impl Setup {
         };
         // A polygon jagua-rs refuses (e.g. self-touching) is nested as its
         // box, which contains it: still safe, only looser.
-        let item = make(&centred).or_else(|| {
+        let item = make(&simple).or_else(|| {
             let e = 0.01;
             let r = [
                 [b[0] - centre[0] - e, b[1] - centre[1] - e],

@@ -21,6 +21,8 @@ pub use json::{NestedPart, NestingJson};
 pub use sheet_dxf::{sheet_dxf_bytes, sheet_file_name, LAYER_SHEET};
 pub use svg::sheet_svg;
 
+use rayon::prelude::*;
+
 use crate::config::{Stock, StockRotation};
 use crate::fabricate::part::Placement;
 
@@ -176,7 +178,7 @@ pub fn optimise(outlines: &[Vec<[f64; 2]>], rules: &Rules, progress: &dyn Fn(u64
         return none;
     };
     let pieces: Vec<Option<fill::Piece>> = outlines
-        .iter()
+        .par_iter()
         .enumerate()
         .map(|(i, o)| setup.piece(i, o))
         .collect();

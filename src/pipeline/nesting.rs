@@ -11,8 +11,8 @@
 //! Not in the paper: the shop's side of §5.1.1's output.
 
 use crate::config::{Stock, StockRotation};
+use crate::fabricate::orient::min_area_rect;
 use crate::fabricate::part::{signed_area, Part, Placement};
-use crate::fabricate::pins::long_side_angle;
 use crate::nesting::{self, Rules};
 use crate::pipeline::progress::Progress;
 use crate::report::{self, Report, UnfitPart};
@@ -25,7 +25,7 @@ pub const NESTING_JSON: &str = "sheets/nesting.json";
 
 /// `sheets/sheet-NNN.dxf` of 0-based sheet `k`.
 pub fn sheet_path(k: usize) -> String {
-    format!("{SHEETS_DIR}/sheet-{:03}.dxf", k + 1)
+    format!("{SHEETS_DIR}/{}", nesting::sheet_file_name(k))
 }
 
 /// The stage's result.
@@ -70,28 +70,14 @@ pub fn nest_job(
     let mut files = Vec::with_capacity(n.sheets + 1);
     let mut thumbnails = Vec::with_capacity(n.sheets);
     for (k, placed) in on.iter().enumerate() {
-        files.push((sheet_path(k), interim::sheet_dxf_bytes(k, placed, &rules)?));
-        thumbnails.push(interim::sheet_svg(k, placed, &rules));
-    }
-    let json = interim::NestingJson {
-        sheets: n.sheets,
-        parts: ids
+        files.push((sheet_path(k), nesting::sheet_dxf_bytes(k, placed, &rules)?));
+        let outlines: Vec<(&[[f64; 2]], Placement)> = placed
             .iter()
-            .zip(&n.placements)
-            .filter_map(|(id, p)| {
-                p.map(|p| interim::NestedPart {
-                    panel: id.clone(),
-                    sheet: p.sheet + 1,
-                    rotation_deg: p.at.rotation_deg,
-                    translate_mm: p.at.translate,
-                    mirrored: p.at.mirrored,
-                })
-            })
-            .collect(),
-    };
-    let mut bytes = serde_json::to_vec_pretty(&json)
-        .map_err(|e| Error::Numerical(format!("{NESTING_JSON}: {e}")))?;
-    bytes.push(b'\n');
+            .map(|(p, at)| (p.outline.as_slice(), *at))
+            .collect();
+        thumbnails.push(nesting::sheet_svg(&outlines, &rules));
+    }
+    let bytes = nesting::NestingJson::new(ids, &n).to_bytes();
     files.push((NESTING_JSON.to_string(), bytes));
 
     let u = rules.usable();
@@ -226,161 +212,10 @@ fn unfit_message(
 }
 
 /// Width and height (long side first) of the minimum-area rectangle
-/// around `pts` (rotating calipers, [`long_side_angle`]).
+/// around `pts`.
 pub fn min_area_rectangle(pts: &[[f64; 2]]) -> [f64; 2] {
-    if pts.len() < 3 {
-        let b = nesting::bbox(pts);
-        return [(b[2] - b[0]).max(0.0), (b[3] - b[1]).max(0.0)];
-    }
-    let t = long_side_angle(pts);
-    let (s, c) = t.sin_cos();
-    let turned: Vec<[f64; 2]> = pts
-        .iter()
-        .map(|p| [c * p[0] + s * p[1], -s * p[0] + c * p[1]])
-        .collect();
-    let b = nesting::bbox(&turned);
-    let (w, h) = (b[2] - b[0], b[3] - b[1]);
-    [w.max(h), w.min(h)]
-}
-
-/// Stand-ins until `fabricate` and `nesting` provide them: the part of a
-/// cut file, a sheet's DXF and SVG thumbnail, and `nesting.json`'s form.
-pub mod interim {
-    use serde::Serialize;
-
-    use crate::fabricate::dxf::{closed_loop, text_width, CutFile, Sheet};
-    use crate::fabricate::part::{signed_area, Label, Part, Placement};
-    use crate::nesting::Rules;
-    use crate::Result;
-
-    /// `sheets/nesting.json`.
-    #[derive(Serialize)]
-    pub struct NestingJson {
-        pub sheets: usize,
-        pub parts: Vec<NestedPart>,
-    }
-
-    /// One placed part: p′ = R(rotation_deg)·S·p + translate_mm maps its
-    /// `cut/` point p onto sheet `sheet` (1-based, the NNN of its file); S
-    /// mirrors y when `mirrored`.
-    #[derive(Serialize)]
-    pub struct NestedPart {
-        pub panel: String,
-        pub sheet: usize,
-        pub rotation_deg: f64,
-        pub translate_mm: [f64; 2],
-        pub mirrored: bool,
-    }
-
-    /// The part a cut file describes: its outline counter-clockwise, its
-    /// holes, its flat trim line as a mark, and "panel / mold" at the
-    /// outline's centroid as the cut file labels it.
-    pub fn part_from_cut(cut: &CutFile) -> Result<Part> {
-        let mut outline = closed_loop(&cut.outline, &format!("cut outline of {}", cut.panel_id))?;
-        if signed_area(&outline) < 0.0 {
-            outline.reverse();
-        }
-        let marks = match &cut.trim_2d {
-            Some(t) => vec![(closed_loop(t, "flat trim line")?, true)],
-            None => Vec::new(),
-        };
-        let value = format!("{} / {}", cut.panel_id, cut.mold_id);
-        let (c, w, h) = centroid_and_size(&outline);
-        let height = (0.06 * w.min(h)).clamp(1.0, 100.0);
-        let half = 0.5 * text_width(&value, height);
-        Ok(Part {
-            panel_id: cut.panel_id.clone(),
-            mold_id: cut.mold_id.clone(),
-            outline,
-            drill: cut.drill.clone(),
-            marks,
-            labels: vec![Label {
-                at: [c[0] - half, c[1] - 0.5 * height],
-                height,
-                rotation_deg: 0.0,
-                value,
-            }],
-        })
-    }
-
-    /// Area centroid and bounding-box size of a closed outline.
-    fn centroid_and_size(pts: &[[f64; 2]]) -> ([f64; 2], f64, f64) {
-        let (mut a, mut cx, mut cy) = (0.0, 0.0, 0.0);
-        let b = crate::nesting::bbox(pts);
-        for (k, p) in pts.iter().enumerate() {
-            let q = pts[(k + 1) % pts.len()];
-            let cross = p[0] * q[1] - q[0] * p[1];
-            a += cross;
-            cx += (p[0] + q[0]) * cross;
-            cy += (p[1] + q[1]) * cross;
-        }
-        let c = if a.abs() > 1e-12 {
-            [cx / (3.0 * a), cy / (3.0 * a)]
-        } else {
-            [0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3])]
-        };
-        (c, b[2] - b[0], b[3] - b[1])
-    }
-
-    /// Sheet `index` (0-based) with every part drawn where it is placed.
-    pub fn sheet_dxf_bytes(
-        index: usize,
-        parts: &[(&Part, Placement)],
-        _rules: &Rules,
-    ) -> Result<Vec<u8>> {
-        let mut sheet = Sheet::new(&format!("sheets/sheet-{:03}", index + 1));
-        for (p, at) in parts {
-            p.draw(&mut sheet, at);
-        }
-        sheet.bytes()
-    }
-
-    /// A thumbnail of sheet `index`: the sheet, its usable area (dashed)
-    /// and the placed outlines, 240 px wide, y up.
-    pub fn sheet_svg(index: usize, parts: &[(&Part, Placement)], rules: &Rules) -> String {
-        use std::fmt::Write as _;
-        let [w, h] = rules.sheet;
-        let px = 240.0;
-        let height_px = (px * h / w).max(1.0);
-        let mut s = String::new();
-        let _ = write!(
-            s,
-            r##"<svg xmlns="http://www.w3.org/2000/svg" width="{px}" height="{:.0}" viewBox="0 0 {w} {h}" role="img" aria-label="sheet-{:03}"><g transform="matrix(1 0 0 -1 0 {h})"><rect x="0" y="0" width="{w}" height="{h}" fill="#f4f1ea" stroke="#555" stroke-width="{:.1}"/>"##,
-            height_px,
-            index + 1,
-            w / 200.0,
-        );
-        let u = rules.usable();
-        let _ = write!(
-            s,
-            r##"<rect x="{}" y="{}" width="{}" height="{}" fill="none" stroke="#999" stroke-width="{:.1}" stroke-dasharray="{:.1}"/>"##,
-            u[0],
-            u[1],
-            u[2] - u[0],
-            u[3] - u[1],
-            w / 400.0,
-            w / 100.0
-        );
-        for (p, at) in parts {
-            let pts: Vec<String> = p
-                .outline
-                .iter()
-                .map(|&q| {
-                    let m = at.apply(q);
-                    format!("{:.1},{:.1}", m[0], m[1])
-                })
-                .collect();
-            let _ = write!(
-                s,
-                r##"<polygon points="{}" fill="#7fa7d9" stroke="#1f4e8c" stroke-width="{:.1}"><title>{}</title></polygon>"##,
-                pts.join(" "),
-                w / 300.0,
-                crate::report::html::escape(&p.panel_id)
-            );
-        }
-        s.push_str("</g></svg>");
-        s
-    }
+    let r = min_area_rect(pts);
+    [r.long, r.short]
 }
 
 #[cfg(test)]
