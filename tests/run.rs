@@ -261,6 +261,30 @@ fn check_outputs_of(name: &str, cfg: &Path, r: &Run) {
             }
         }
     }
+    // With [stock]: the nested sheets, every placed part on one of them,
+    // and no panel failing fits_sheet (every shipped config's blanks fit).
+    if Config::load(cfg).unwrap().stock.is_some() {
+        let n = &rep["nesting"];
+        let sheets = n["sheets"]
+            .as_u64()
+            .unwrap_or_else(|| panic!("{name}: {n}"));
+        assert!(sheets >= 1, "{name}: {n}");
+        for k in 1..=sheets {
+            want.insert(format!("sheets/sheet-{k:03}.dxf"));
+        }
+        want.insert("sheets/nesting.json".into());
+        let nesting: Value =
+            serde_json::from_str(&fs::read_to_string(r.path("sheets/nesting.json")).unwrap())
+                .unwrap();
+        assert_eq!(nesting["sheets"], json!(sheets), "{name}");
+        assert_eq!(
+            arr(&nesting, "parts").len() as u64,
+            n["parts_placed"].as_u64().unwrap(),
+            "{name}"
+        );
+    } else {
+        assert!(rep["nesting"].is_null(), "{name}: nesting without [stock]");
+    }
     assert!(
         have == want,
         "{name}: output files: unexpected {:?}, missing {:?}",
@@ -559,8 +583,16 @@ fn cut_file_labels_name_material_thickness_and_neighbours() {
     let cfg = shipped_with(
         "vault",
         work.path(),
-        "[fabrication]\npanel_thickness_mm = 6.5\n\n[stock]\nmaterial = \"birch ply\"\nsheet_mm = [8000, 4000]\n",
+        "[fabrication]\npanel_thickness_mm = 6.5\n",
     );
+    // The shipped vault has a [stock]; name another material in it.
+    let text = fs::read_to_string(&cfg).unwrap();
+    assert!(text.contains("material = \"aluminium 4 mm\""), "{text}");
+    fs::write(
+        &cfg,
+        text.replace("material = \"aluminium 4 mm\"", "material = \"birch ply\""),
+    )
+    .unwrap();
     let r = run_config(&cfg, None, true);
     assert_eq!(r.code, Some(0), "{}", r.stderr);
     let rep = r.report();
@@ -599,8 +631,8 @@ fn cut_file_labels_name_material_thickness_and_neighbours() {
         assert_eq!((got.len(), &got), (texts.len() - 3, &want), "{id}");
         edge_labels += got.len();
     }
-    // 8 × 4 panels: 2 · (7 · 4 + 8 · 3) seams sides.
-    assert_eq!(edge_labels, 104);
+    // 7 × 11 panels: 2 · (6 · 11 + 7 · 10) seam sides.
+    assert_eq!(edge_labels, 272);
 }
 
 #[test]
@@ -1267,6 +1299,7 @@ fn wave_roof_report_prints_every_column_on_a3_landscape() {
     let work = tempfile::tempdir().unwrap();
     let pages = print::assert_prints_every_row(&r.path("report.html"), work.path(), &r.report());
     // Identification and summary, the panel map, two pages of maps, molds
-    // and histograms, 400 table rows on about 6 pages: measured 10 pages.
-    assert!((9..=12).contains(&pages), "{pages} pages");
+    // and histograms, 400 table rows on about 6 pages, the 200 stock sheets'
+    // thumbnails on 3: measured 13 pages.
+    assert!((12..=15).contains(&pages), "{pages} pages");
 }

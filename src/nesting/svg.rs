@@ -11,7 +11,7 @@ use crate::fabricate::part::Placement;
 use std::fmt::Write;
 
 /// Width of the thumbnail in CSS pixels; its height follows the sheet.
-const THUMB_WIDTH_PX: f64 = 320.0;
+const THUMB_WIDTH_PX: f64 = 160.0;
 
 /// The SVG thumbnail of a sheet holding `parts`.
 pub fn sheet_svg(parts: &[(&[[f64; 2]], Placement)], rules: &Rules) -> String {
@@ -102,7 +102,7 @@ mod tests {
         assert_eq!(svg.matches("<polygon").count(), 1);
         // (100, 0) turned by 90° lands at (0, 100) + t.
         assert!(svg.contains("210.0,120.0"), "{svg}");
-        assert!(svg.contains("width=\"320\" height=\"160\""), "{svg}");
+        assert!(svg.contains("width=\"160\" height=\"80\""), "{svg}");
         assert_eq!(svg, sheet_svg(&[(&sq, at)], &rules));
     }
 }

@@ -94,7 +94,8 @@ td.w{white-space:normal;max-width:560px;text-align:left}
 tr.failrow td{background:#fff1e0}
 td.bad{background:#ffd2cc;font-weight:700}
 .ok{color:#2e7d32;font-weight:700}.no{color:#c62828;font-weight:700}
-.maps,.hists,.sheets{display:flex;flex-wrap:wrap;gap:16px}
+.maps,.hists{display:flex;flex-wrap:wrap;gap:16px}
+.sheets{display:flex;flex-wrap:wrap;gap:8px}.sheets figcaption{font-size:11px}
 figure{margin:0}figcaption{font-size:13px;margin:4px 0}
 .ht{font-size:13px;font-weight:700}.ax{font-size:11px}.tol{fill:#c00000}
 .sw{display:inline-block;width:12px;height:12px;border:1px solid #333;vertical-align:middle;margin:0 4px 0 10px}
@@ -684,7 +685,8 @@ fn stock_sheets(h: &mut String, n: &Nesting, sheets: &[String]) {
     for (k, u) in n.sheet_utilisation.iter().enumerate() {
         let _ = write!(
             h,
-            r#"<figure class="sheet">{}<figcaption>sheet-{:03}: {} %</figcaption></figure>"#,
+            r#"<figure class="sheet" aria-label="sheet-{:03}">{}<figcaption>sheet-{:03}: {} %</figcaption></figure>"#,
+            k + 1,
             sheets.get(k).map(String::as_str).unwrap_or(""),
             k + 1,
             pct(*u)
