@@ -22,7 +22,10 @@
 //! two parts are at least 2·infl·cos(0.06) ≥ gap + 0.015 mm apart; with a
 //! container of the sheet shrunk by edge_margin − infl + b, a part is at
 //! least edge_margin + b − infl·(1 − cos 0.06) ≥ edge_margin + 0.01 mm from
-//! the sheet's edge. a and b also cover jagua-rs's f32 arithmetic.
+//! the sheet's edge. a and b also cover jagua-rs's f32 arithmetic. The
+//! shape jagua-rs inflates is the outline simplified within [`SIMPLIFY_MM`]
+//! and inflated that much more, so it still contains the outline inflated
+//! by `infl`.
 //! Not in the paper.
 
 use std::sync::Arc;
