@@ -293,17 +293,7 @@ impl Sheet {
 
     /// A closed 2-D polyline (LWPOLYLINE); the first point is not repeated.
     pub(crate) fn polyline_2d(&mut self, pts: &[[f64; 2]], layer: &str) {
-        let mut lw = LwPolyline::default();
-        lw.set_is_closed(true);
-        for p in pts {
-            self.extend([p[0], p[1], 0.0]);
-            lw.vertices.push(LwPolylineVertex {
-                x: p[0],
-                y: p[1],
-                ..Default::default()
-            });
-        }
-        self.add(EntityType::LwPolyline(lw), layer);
+        self.polyline_open_or_closed(pts, true, layer);
     }
 
     /// A 2-D polyline (LWPOLYLINE), closed or open.

@@ -164,6 +164,7 @@ pub fn counter_clockwise(mut pts: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::nesting::bbox;
 
     fn turned_rect(turn: f64, at: [f64; 2]) -> Vec<[f64; 2]> {
         let (s, c) = turn.sin_cos();
@@ -171,25 +172,6 @@ mod tests {
             .iter()
             .map(|p| [c * p[0] - s * p[1] + at[0], s * p[0] + c * p[1] + at[1]])
             .collect()
-    }
-
-    fn bbox(pts: &[[f64; 2]]) -> [f64; 4] {
-        pts.iter().fold(
-            [
-                f64::INFINITY,
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-                f64::NEG_INFINITY,
-            ],
-            |b, p| {
-                [
-                    b[0].min(p[0]),
-                    b[1].min(p[1]),
-                    b[2].max(p[0]),
-                    b[3].max(p[1]),
-                ]
-            },
-        )
     }
 
     #[test]

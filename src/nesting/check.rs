@@ -8,6 +8,7 @@
 //! distances (segment to segment), not boxes.
 
 use super::{bbox, Nesting, Rules};
+use crate::fabricate::pins::point_in_polygon;
 
 fn point_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     let d = [b[0] - a[0], b[1] - a[1]];
@@ -43,25 +44,9 @@ fn segment_segment(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> f64 {
         .min(point_segment(d, a, b))
 }
 
-/// Even-odd point in polygon.
-fn inside(p: [f64; 2], poly: &[[f64; 2]]) -> bool {
-    let n = poly.len();
-    let mut c = false;
-    for k in 0..n {
-        let (a, b) = (poly[k], poly[(k + 1) % n]);
-        if (a[1] > p[1]) != (b[1] > p[1]) {
-            let x = a[0] + (p[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]);
-            if p[0] < x {
-                c = !c;
-            }
-        }
-    }
-    c
-}
-
 /// Distance between two closed polygons; 0 when they overlap.
 pub fn polygon_distance(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
-    if inside(a[0], b) || inside(b[0], a) {
+    if point_in_polygon(&a[0], b) || point_in_polygon(&b[0], a) {
         return 0.0;
     }
     let mut d = f64::INFINITY;

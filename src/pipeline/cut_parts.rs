@@ -106,7 +106,7 @@ pub fn across_edges(designs: &[Grid], seams: &Seams) -> Vec<Vec<Option<usize>>> 
                         let n = lb.len();
                         for s in 0..n {
                             let (u, v) = (lb[s], lb[(s + 1) % n]);
-                            let d = segment_distance(&mid, &u, &v);
+                            let d = crate::report::seams::segment_distance(&mid, &u, &v);
                             if d <= 0.25 * l.min((v - u).norm())
                                 && best.is_none_or(|(bd, _)| d < bd)
                             {
@@ -119,17 +119,6 @@ pub fn across_edges(designs: &[Grid], seams: &Seams) -> Vec<Vec<Option<usize>>> 
                 .collect()
         })
         .collect()
-}
-
-fn segment_distance(p: &Vec3, a: &Vec3, b: &Vec3) -> f64 {
-    let d = b - a;
-    let l2 = d.norm_squared();
-    let t = if l2 > 0.0 {
-        ((p - a).dot(&d) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (p - (a + d * t)).norm()
 }
 
 /// The side (0..4: along i = 0, j = cols−1, i = rows−1, j = 0) of boundary

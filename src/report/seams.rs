@@ -101,7 +101,7 @@ impl Boundary {
 }
 
 /// Distance from `p` to segment `[a, b]`.
-fn segment_distance(p: &Vec3, a: &Vec3, b: &Vec3) -> f64 {
+pub(crate) fn segment_distance(p: &Vec3, a: &Vec3, b: &Vec3) -> f64 {
     let d = b - a;
     let l2 = d.norm_squared();
     let t = if l2 > 0.0 {
