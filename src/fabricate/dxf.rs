@@ -466,7 +466,7 @@ fn guid(kind: &str, identity: &str) -> uuid::Uuid {
 }
 
 /// Area centroid (vertex mean for degenerate polygons) and bounding-box size.
-fn centroid_and_size(pts: &[[f64; 2]]) -> ([f64; 2], f64, f64) {
+pub(crate) fn centroid_and_size(pts: &[[f64; 2]]) -> ([f64; 2], f64, f64) {
     let (mut a, mut cx, mut cy) = (0.0, 0.0, 0.0);
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     for (k, p) in pts.iter().enumerate() {

@@ -19,9 +19,9 @@
 //! inwards. Failing that, smaller (down to [`MIN_HEIGHT_MM`]); a label that
 //! fits nowhere is left out.
 
-use super::dxf::{text_width, DrillHole};
-use super::part::{signed_area, Label};
-use super::pins::point_in_polygon;
+use super::dxf::{centroid_and_size, text_width, DrillHole};
+use super::part::{bbox, signed_area, Label};
+use super::pins::{nearest_on_segment, point_in_polygon};
 
 /// Smallest text height written (mm): engraved smaller it cannot be read.
 pub const MIN_HEIGHT_MM: f64 = 3.0;
@@ -97,7 +97,7 @@ impl TextBox {
         }
         let mut d = self.distance(p).min(self.distance(q));
         for c in self.corners() {
-            d = d.min(point_segment(c, p, q));
+            d = d.min(nearest_on_segment(c, p, q).0);
         }
         d
     }
@@ -159,17 +159,6 @@ fn clips(p: [f64; 2], q: [f64; 2], a: f64, b: f64) -> bool {
         }
     }
     true
-}
-
-fn point_segment(c: [f64; 2], p: [f64; 2], q: [f64; 2]) -> f64 {
-    let d = [q[0] - p[0], q[1] - p[1]];
-    let l2 = d[0] * d[0] + d[1] * d[1];
-    let t = if l2 > 0.0 {
-        (((c[0] - p[0]) * d[0] + (c[1] - p[1]) * d[1]) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (c[0] - p[0] - t * d[0]).hypot(c[1] - p[1] - t * d[1])
 }
 
 /// The labelling problem of one part.
@@ -298,8 +287,9 @@ fn block_box(lines: &[String], h: f64, c: [f64; 2]) -> TextBox {
 }
 
 fn place_block(fit: &Fit, lines: &[String], height: f64) -> Option<(TextBox, f64)> {
-    let centroid = area_centroid(fit.region);
-    let (lo, hi) = bounds(fit.region);
+    let (centroid, _, _) = centroid_and_size(fit.region);
+    let [x0, y0, x1, y1] = bbox(fit.region);
+    let (lo, hi) = ([x0, y0], [x1, y1]);
     let mut grid: Vec<[f64; 2]> = Vec::with_capacity(442);
     grid.push(centroid);
     const N: usize = 21;
@@ -391,35 +381,6 @@ fn place_edge(fit: &Fit, e: &EdgeRun, height: f64) -> Option<(TextBox, f64, f64)
         }
     }
     None
-}
-
-fn bounds(pts: &[[f64; 2]]) -> ([f64; 2], [f64; 2]) {
-    let mut lo = [f64::INFINITY; 2];
-    let mut hi = [f64::NEG_INFINITY; 2];
-    for p in pts {
-        for d in 0..2 {
-            lo[d] = lo[d].min(p[d]);
-            hi[d] = hi[d].max(p[d]);
-        }
-    }
-    (lo, hi)
-}
-
-fn area_centroid(pts: &[[f64; 2]]) -> [f64; 2] {
-    let n = pts.len();
-    let (mut a, mut cx, mut cy) = (0.0, 0.0, 0.0);
-    for k in 0..n {
-        let (p, q) = (pts[k], pts[(k + 1) % n]);
-        let cross = p[0] * q[1] - q[0] * p[1];
-        a += cross;
-        cx += (p[0] + q[0]) * cross;
-        cy += (p[1] + q[1]) * cross;
-    }
-    if a.abs() > 0.0 {
-        [cx / (3.0 * a), cy / (3.0 * a)]
-    } else {
-        pts[0]
-    }
 }
 
 /// The four corners of a label's estimated box (width [`text_width`]).

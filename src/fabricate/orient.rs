@@ -134,24 +134,6 @@ pub fn clean_loop(pts: &[[f64; 2]], min_len: f64) -> Option<Vec<[f64; 2]>> {
     (out.len() >= 3).then_some(out)
 }
 
-/// An open polyline without segments shorter than `min_len` (its ends kept).
-pub fn clean_path(pts: &[[f64; 2]], min_len: f64) -> Vec<[f64; 2]> {
-    let far = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]) >= min_len;
-    let mut out: Vec<[f64; 2]> = Vec::with_capacity(pts.len());
-    for (k, &p) in pts.iter().enumerate() {
-        match out.last() {
-            Some(&q) if !far(p, q) => {
-                if k + 1 == pts.len() && out.len() > 1 {
-                    // Keep the end: replace the near vertex before it.
-                    *out.last_mut().expect("non-empty") = p;
-                }
-            }
-            _ => out.push(p),
-        }
-    }
-    out
-}
-
 /// The loop counter-clockwise: reversed (first vertex kept first) if it runs
 /// clockwise.
 pub fn counter_clockwise(mut pts: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
@@ -233,8 +215,6 @@ mod tests {
             clean_loop(&[[0.0, 0.0], [0.001, 0.0], [0.0, 0.002]], 0.01),
             None
         );
-        let p = clean_path(&[[0.0, 0.0], [5.0, 0.0], [5.0, 0.001]], 0.01);
-        assert_eq!(p, vec![[0.0, 0.0], [5.0, 0.001]]);
     }
 
     #[test]

@@ -116,6 +116,26 @@ pub fn signed_area(pts: &[[f64; 2]]) -> f64 {
         .sum::<f64>()
 }
 
+/// Axis-aligned bounding box `[x0, y0, x1, y1]` of points.
+pub fn bbox(pts: &[[f64; 2]]) -> [f64; 4] {
+    pts.iter().fold(
+        [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ],
+        |b, p| {
+            [
+                b[0].min(p[0]),
+                b[1].min(p[1]),
+                b[2].max(p[0]),
+                b[3].max(p[1]),
+            ]
+        },
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -277,23 +277,27 @@ pub fn point_in_polygon(p: &[f64; 2], poly: &[[f64; 2]]) -> bool {
     inside
 }
 
+/// The nearest point of segment `[a, b]` to `p`, and its distance.
+pub fn nearest_on_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> (f64, [f64; 2]) {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let l2 = dx * dx + dy * dy;
+    let t = if l2 > 0.0 {
+        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let q = [a[0] + t * dx, a[1] + t * dy];
+    (((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt(), q)
+}
+
 /// Distance from a point to a closed polyline, and the nearest point on it.
 pub fn nearest_on_polygon(p: &[f64; 2], poly: &[[f64; 2]]) -> (f64, [f64; 2]) {
     let n = poly.len();
     let mut best = (f64::INFINITY, poly[0]);
     for k in 0..n {
-        let (a, b) = (poly[k], poly[(k + 1) % n]);
-        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-        let l2 = dx * dx + dy * dy;
-        let t = if l2 > 0.0 {
-            (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        let q = [a[0] + t * dx, a[1] + t * dy];
-        let dist = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt();
-        if dist < best.0 {
-            best = (dist, q);
+        let near = nearest_on_segment(*p, poly[k], poly[(k + 1) % n]);
+        if near.0 < best.0 {
+            best = near;
         }
     }
     best

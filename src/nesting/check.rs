@@ -8,18 +8,7 @@
 //! distances (segment to segment), not boxes.
 
 use super::{bbox, Nesting, Rules};
-use crate::fabricate::pins::point_in_polygon;
-
-fn point_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    let d = [b[0] - a[0], b[1] - a[1]];
-    let l2 = d[0] * d[0] + d[1] * d[1];
-    let t = if l2 > 0.0 {
-        (((p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1]) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (p[0] - a[0] - t * d[0]).hypot(p[1] - a[1] - t * d[1])
-}
+use crate::fabricate::pins::{nearest_on_segment, point_in_polygon};
 
 fn orient(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
     (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
@@ -38,10 +27,11 @@ fn segment_segment(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> f64 {
     if segments_cross(a, b, c, d) {
         return 0.0;
     }
-    point_segment(a, c, d)
-        .min(point_segment(b, c, d))
-        .min(point_segment(c, a, b))
-        .min(point_segment(d, a, b))
+    nearest_on_segment(a, c, d)
+        .0
+        .min(nearest_on_segment(b, c, d).0)
+        .min(nearest_on_segment(c, a, b).0)
+        .min(nearest_on_segment(d, a, b).0)
 }
 
 /// Distance between two closed polygons; 0 when they overlap.

@@ -163,23 +163,11 @@ fn free_angles(outline: &[[f64; 2]]) -> Vec<f64> {
             (d[0].hypot(d[1]), -d[1].atan2(d[0]).to_degrees())
         })
         .collect();
-    let area_at = |deg: f64| {
-        let at = Placement {
-            rotation_deg: deg,
-            ..Placement::IDENTITY
-        };
-        let moved: Vec<[f64; 2]> = hull.iter().map(|&p| at.apply(p)).collect();
-        let b = bbox(&moved);
-        (b[2] - b[0]) * (b[3] - b[1])
-    };
-    let mut base = vec![0.0];
-    if let Some(best) = edges
-        .iter()
-        .map(|e| e.1)
-        .min_by(|a, b| area_at(*a).total_cmp(&area_at(*b)))
-    {
-        base.push(best);
-    }
+    // The minimum-area box's turn puts its long side along x.
+    let base_turn = -crate::fabricate::orient::min_area_rect(&hull)
+        .angle
+        .to_degrees();
+    let mut base = vec![0.0, base_turn];
     edges.sort_by(|a, b| b.0.total_cmp(&a.0));
     base.extend(edges.iter().take(2).map(|e| e.1));
     let mut out: Vec<f64> = Vec::new();

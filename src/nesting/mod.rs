@@ -91,25 +91,7 @@ impl Nesting {
     }
 }
 
-/// Axis-aligned bounding box `[x0, y0, x1, y1]` of points.
-pub fn bbox(pts: &[[f64; 2]]) -> [f64; 4] {
-    pts.iter().fold(
-        [
-            f64::INFINITY,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NEG_INFINITY,
-        ],
-        |b, p| {
-            [
-                b[0].min(p[0]),
-                b[1].min(p[1]),
-                b[2].max(p[0]),
-                b[3].max(p[1]),
-            ]
-        },
-    )
-}
+pub use crate::fabricate::part::bbox;
 
 /// Nest `outlines` onto sheets under `rules`; `progress` is called with the
 /// number of optimiser iterations done so far (out of `rules.effort`), once

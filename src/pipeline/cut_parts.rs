@@ -28,7 +28,7 @@ use crate::error::{Error, Result};
 use crate::fabricate::dxf::DrillHole;
 use crate::fabricate::labels::{self, EdgeRun};
 use crate::fabricate::orient::{clean_loop, counter_clockwise, orientation, MIN_SEGMENT_MM};
-use crate::fabricate::part::{signed_area, Part, Placement};
+use crate::fabricate::part::{bbox, signed_area, Part, Placement};
 use crate::mesh::Grid;
 use crate::molds::PlacedMold;
 use crate::report::seams::Seams;
@@ -197,16 +197,8 @@ pub fn build_part(b: &Blank) -> Result<(Part, Placement)> {
     }
 
     // Heights from the part's size: 1/50 of its short side, 3 to 60 mm.
-    let (lo, hi) = outline.iter().fold(
-        ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
-        |(lo, hi), p| {
-            (
-                [lo[0].min(p[0]), lo[1].min(p[1])],
-                [hi[0].max(p[0]), hi[1].max(p[1])],
-            )
-        },
-    );
-    let short = (hi[0] - lo[0]).min(hi[1] - lo[1]);
+    let [x0, y0, x1, y1] = bbox(&outline);
+    let short = (x1 - x0).min(y1 - y0);
     let height = (short / 50.0).clamp(labels::MIN_HEIGHT_MM, 60.0);
     let edge_height = (0.75 * height).max(labels::MIN_HEIGHT_MM);
     let thickness = match b.material.filter(|m| !m.is_empty()) {

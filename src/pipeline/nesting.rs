@@ -12,7 +12,7 @@
 
 use crate::config::{Stock, StockRotation};
 use crate::fabricate::orient::min_area_rect;
-use crate::fabricate::part::{signed_area, Part, Placement};
+use crate::fabricate::part::{Part, Placement};
 use crate::nesting::{self, Rules};
 use crate::pipeline::progress::Progress;
 use crate::report::{self, Report, UnfitPart};
@@ -36,8 +36,6 @@ pub struct Nested {
     /// Per sheet, an inline SVG thumbnail.
     pub thumbnails: Vec<String>,
     pub summary: report::Nesting,
-    /// Indices of the panels whose part fits no sheet.
-    pub unfit: Vec<usize>,
 }
 
 /// Nest `parts` (`ids[i]` the panel of `parts[i]`) onto sheets of `stock`,
@@ -82,7 +80,6 @@ pub fn nest_job(
 
     let u = rules.usable();
     let usable_mm = [u[2] - u[0], u[3] - u[1]];
-    let mut unfit = Vec::new();
     let mut unfit_rows = Vec::new();
     for (i, p) in n.placements.iter().enumerate() {
         if p.is_some() {
@@ -91,7 +88,6 @@ pub fn nest_job(
         let size_mm = min_area_rectangle(&parts[i].outline);
         let b = nesting::bbox(&parts[i].outline);
         let frame = [b[2] - b[0], b[3] - b[1]];
-        unfit.push(i);
         unfit_rows.push(UnfitPart {
             panel: ids[i].clone(),
             size_mm,
@@ -99,14 +95,9 @@ pub fn nest_job(
         });
     }
     let sheet_utilisation = n.utilisation(&outlines, &rules);
-    let area: f64 = parts
-        .iter()
-        .zip(&n.placements)
-        .filter(|(_, p)| p.is_some())
-        .map(|(q, _)| signed_area(&q.outline).abs())
-        .sum();
+    // The parts' area over the sheets' area: the mean of the sheets'.
     let utilisation = if n.sheets > 0 {
-        area / (n.sheets as f64 * rules.sheet[0] * rules.sheet[1])
+        sheet_utilisation.iter().sum::<f64>() / n.sheets as f64
     } else {
         0.0
     };
@@ -120,10 +111,9 @@ pub fn nest_job(
             sheets: n.sheets,
             utilisation,
             sheet_utilisation,
-            parts_placed: parts.len() - unfit.len(),
+            parts_placed: parts.len() - unfit_rows.len(),
             unfit: unfit_rows,
         },
-        unfit,
     })
 }
 

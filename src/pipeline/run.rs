@@ -289,8 +289,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
     let nested: Option<Nested> = match &cfg.stock {
         Some(stock) => {
             let t = Instant::now();
-            let parts: Vec<&crate::fabricate::part::Part> =
-                fabricated.iter().map(|f| &f.part).collect();
+            let parts: Vec<&Part> = fabricated.iter().map(|f| &f.part).collect();
             let n = nesting::nest_job(stock, &ids, &parts, progress)?;
             timings.push(("nesting".into(), t.elapsed()));
             Some(n)
@@ -633,7 +632,12 @@ fn fabricate_all(
                     });
                     let outline = grid_outline_2d(&flat);
                     let mirrored = cut_parts::shows_mold_side(&flat, &fit.on_mold, &fit.mold);
-                    ((outline, None, Vec::new(), flat, mirrored), None, None)
+                    // The outline is the grid's boundary.
+                    (
+                        (outline.clone(), None, Vec::new(), outline, mirrored),
+                        None,
+                        None,
+                    )
                 }
                 // Curved: the flattened blank grown by the margin, and the
                 // trim line on the mold solid (none when the mold could
@@ -678,23 +682,24 @@ fn fabricate_all(
                         .as_ref()
                         .map(|t| t.iter().map(|q| [q[0], q[1]]).collect());
                     let mirrored = cut_parts::shows_mold_side(&flat_mm, &fit.on_mold, &fit.mold);
+                    // The trim line is the grid's boundary.
                     (
-                        (blank, Some(trim_2d), drill, flat_mm, mirrored),
+                        (blank, Some(trim_2d.clone()), drill, trim_2d, mirrored),
                         layout,
                         trim,
                     )
                 }
             };
-            let (outline, trim, drill, flat, mirrored) = blank;
+            let (outline, trim, drill, boundary, mirrored) = blank;
             let (part, placement) = cut_parts::build_part(&Blank {
                 panel_id: &panel.id,
                 mold_id: &cluster.id,
                 outline,
                 trim,
                 drill,
-                boundary: grid_outline_2d(&flat),
-                rows: flat.rows,
-                cols: flat.cols,
+                boundary,
+                rows: fit.on_mold.rows,
+                cols: fit.on_mold.cols,
                 across: across[i]
                     .iter()
                     .map(|b| b.map(|b| a.panels[b].id.clone()))
