@@ -145,11 +145,36 @@ pub enum LayoutMode {
     Groups,
 }
 
+/// `layout.param`: which parametrization of the design surface the grid
+/// layout cuts into `rows × cols` cells (`docs/design.md`, "The pipeline").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ParamMode {
+    /// The structured quad grid's own vertex indices.
+    Grid,
+    /// The mesh's texture coordinates (`vt` of an OBJ).
+    Uv,
+    /// A harmonic map of the disk onto the unit square, four boundary
+    /// corners to the square's corners.
+    Harmonic,
+}
+
 /// `[layout]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Layout {
     pub mode: LayoutMode,
+    /// Grid mode: the parametrization; absent means `grid` for a structured
+    /// quad grid, else `uv` when every vertex has texture coordinates, else
+    /// `harmonic`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub param: Option<ParamMode>,
+    /// Grid mode, harmonic map: the four boundary corners as 1-based vertex
+    /// indices of the file, counter-clockwise seen from the side the normals
+    /// point to; the first is the corner of panel R01C01, the second lies
+    /// along its first row. Absent: the four sharpest turns of the boundary.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub corners: Option<[usize; 4]>,
     /// Panel rows and columns (grid mode only; required there).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rows: Option<usize>,
@@ -163,6 +188,8 @@ impl Default for Layout {
     fn default() -> Self {
         Layout {
             mode: LayoutMode::Grid,
+            param: None,
+            corners: None,
             rows: None,
             cols: None,
             resolution: 32,
@@ -645,6 +672,34 @@ impl Config {
         let l = &self.layout;
         match l.mode {
             LayoutMode::Grid => {
+                if let Some(c) = l.corners {
+                    if matches!(l.param, Some(ParamMode::Grid | ParamMode::Uv)) {
+                        return fail(
+                            "layout.corners",
+                            "only used with param = \"harmonic\"; remove it or set layout.param = \"harmonic\""
+                                .into(),
+                        );
+                    }
+                    if c.contains(&0) {
+                        return fail(
+                            "layout.corners",
+                            "vertex indices are 1-based, as in the OBJ file; 0 is not a vertex"
+                                .into(),
+                        );
+                    }
+                    if (0..4).any(|i| (i + 1..4).any(|j| c[i] == c[j])) {
+                        return fail(
+                            "layout.corners",
+                            "the four corners must be four different boundary vertices".into(),
+                        );
+                    }
+                    if s.sample.is_some() {
+                        return fail(
+                            "layout.corners",
+                            "a sample has its own parametrization; remove layout.corners".into(),
+                        );
+                    }
+                }
                 for (key, v) in [("layout.rows", l.rows), ("layout.cols", l.cols)] {
                     if v.is_none() {
                         return fail(
@@ -656,6 +711,18 @@ impl Config {
                 }
             }
             LayoutMode::Groups => {
+                if l.param.is_some() || l.corners.is_some() {
+                    let key = if l.param.is_some() {
+                        "layout.param"
+                    } else {
+                        "layout.corners"
+                    };
+                    return fail(
+                        key,
+                        "only used with mode = \"grid\"; remove it (in groups mode every group is mapped onto its own square)"
+                            .into(),
+                    );
+                }
                 for (key, v) in [("layout.rows", l.rows), ("layout.cols", l.cols)] {
                     if v.is_some() {
                         return fail(

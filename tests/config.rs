@@ -359,3 +359,39 @@ fn registration_section_maps_to_the_registration_step() {
     assert_eq!(p.fair_decay, 0.3);
     assert_eq!(p.delta_panel_max, Some(0.6));
 }
+
+#[test]
+fn layout_param_and_corners() {
+    let d = dir();
+    let obj = d.path().join("s.obj");
+    fs::write(&obj, "v 0 0 0\n").unwrap();
+    let base =
+        "[project]\nunits = \"m\"\n[surface]\npath = \"s.obj\"\n[layout]\nrows = 2\ncols = 2\n";
+    let c = Config::parse(
+        &format!("{base}param = \"harmonic\"\ncorners = [1, 5, 9, 13]\n"),
+        &d.path().join("a.toml"),
+    )
+    .unwrap();
+    assert_eq!(c.layout.param, Some(isopanel::config::ParamMode::Harmonic));
+    assert_eq!(c.layout.corners, Some([1, 5, 9, 13]));
+    let c = Config::parse(base, &d.path().join("b.toml")).unwrap();
+    assert_eq!((c.layout.param, c.layout.corners), (None, None));
+
+    for (extra, key, words) in [
+        (
+            "param = \"uv\"\ncorners = [1, 2, 3, 4]\n",
+            "layout.corners",
+            "harmonic",
+        ),
+        ("corners = [0, 2, 3, 4]\n", "layout.corners", "1-based"),
+        ("corners = [1, 2, 2, 4]\n", "layout.corners", "different"),
+        ("param = \"cubic\"\n", "layout.param", "harmonic"),
+    ] {
+        let (k, _, msg) = config_err(d.path(), &format!("{base}{extra}"));
+        assert_eq!(k.as_deref(), Some(key), "{extra}: {msg}");
+        assert!(msg.contains(words), "{extra}: {msg}");
+    }
+    let groups = "[project]\nunits = \"m\"\n[surface]\npath = \"s.obj\"\n[layout]\nmode = \"groups\"\nparam = \"uv\"\n";
+    let (k, _, msg) = config_err(d.path(), groups);
+    assert_eq!(k.as_deref(), Some("layout.param"), "{msg}");
+}

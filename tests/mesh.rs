@@ -331,6 +331,7 @@ fn grid_refusals_name_file_and_element() {
         vertices: g.pts.clone(),
         faces: g.faces().iter().map(|f| f.to_vec()).collect(),
         groups: vec![],
+        uv: None,
     };
     m.faces.remove(4);
     let p = d.join("hole.obj");
@@ -390,6 +391,7 @@ fn grid_refusals_name_file_and_element() {
         vertices: g.pts.clone(),
         faces: g.faces().iter().map(|f| f.to_vec()).collect(),
         groups: vec![],
+        uv: None,
     };
     l.faces.truncate(7);
     l.faces.remove(5);
@@ -400,6 +402,7 @@ fn grid_refusals_name_file_and_element() {
         vertices: g.pts.clone(),
         faces: g.faces().iter().map(|f| f.to_vec()).collect(),
         groups: vec![],
+        uv: None,
     };
     fin.vertices.push(Vec3::new(0.0, 0.0, 5.0));
     fin.vertices.push(Vec3::new(0.0, 1.0, 5.0));

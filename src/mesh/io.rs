@@ -331,6 +331,7 @@ pub fn read_obj(path: &Path) -> Result<PolyMesh> {
         vertices,
         faces,
         groups,
+        uv: None,
     })
 }
 

@@ -9,6 +9,7 @@ pub mod pca;
 pub mod ply;
 pub mod poly;
 pub mod samples;
+pub mod topology;
 pub mod trimesh;
 pub mod vtk;
 

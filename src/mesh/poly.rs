@@ -14,7 +14,7 @@ use crate::mesh::TriMesh;
 use crate::Vec3;
 
 /// A polygon mesh as read from an OBJ file.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct PolyMesh {
     /// Every `v` record in file order (vertex `k` of the file is `vertices[k-1]`).
     pub vertices: Vec<Vec3>,
@@ -24,6 +24,9 @@ pub struct PolyMesh {
     /// OBJ groups/objects in order of first appearance with their face indices;
     /// faces outside any group are in group `default`.
     pub groups: Vec<(String, Vec<usize>)>,
+    /// Texture coordinates per vertex (`vt` of an OBJ), when every vertex
+    /// used by a face has exactly one.
+    pub uv: Option<Vec<[f64; 2]>>,
 }
 
 impl PolyMesh {
@@ -48,6 +51,7 @@ impl PolyMesh {
     pub fn submesh(&self, faces: &[usize]) -> PolyMesh {
         let mut map: HashMap<usize, usize> = HashMap::new();
         let mut vertices = Vec::new();
+        let mut old_of_new = Vec::new();
         let mut out = Vec::with_capacity(faces.len());
         for &f in faces {
             let face = self.faces[f]
@@ -55,6 +59,7 @@ impl PolyMesh {
                 .map(|&v| {
                     *map.entry(v).or_insert_with(|| {
                         vertices.push(self.vertices[v]);
+                        old_of_new.push(v);
                         vertices.len() - 1
                     })
                 })
@@ -65,6 +70,10 @@ impl PolyMesh {
             vertices,
             faces: out,
             groups: vec![("default".into(), (0..faces.len()).collect())],
+            uv: self
+                .uv
+                .as_ref()
+                .map(|uv| old_of_new.iter().map(|&v| uv[v]).collect()),
         }
     }
 }
