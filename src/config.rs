@@ -216,6 +216,9 @@ pub struct Fabrication {
     /// Dowels joining mold blocks: hole diameter and depth on each side.
     pub dowel_diameter_mm: f64,
     pub dowel_depth_mm: f64,
+    /// Largest distance between a mold's faceted STL surface and the exact
+    /// milled surface (chord sag); it sets the STL's triangle count.
+    pub faceting_tolerance_mm: f64,
 }
 
 /// `[machine]`: the milling machine's travel and clearance, in mm.
@@ -295,6 +298,7 @@ impl Default for Fabrication {
             pin_depth_mm: 20.0,
             dowel_diameter_mm: 10.0,
             dowel_depth_mm: 40.0,
+            faceting_tolerance_mm: crate::fabricate::mold_stl::DEFAULT_MAX_SAG_MM,
         }
     }
 }
@@ -396,6 +400,10 @@ impl Config {
             ("fabrication.pin_depth_mm", Some(f.pin_depth_mm)),
             ("fabrication.dowel_diameter_mm", Some(f.dowel_diameter_mm)),
             ("fabrication.dowel_depth_mm", Some(f.dowel_depth_mm)),
+            (
+                "fabrication.faceting_tolerance_mm",
+                Some(f.faceting_tolerance_mm),
+            ),
             ("machine.envelope_mm[0]", Some(e[0])),
             ("machine.envelope_mm[1]", Some(e[1])),
             ("machine.envelope_mm[2]", Some(e[2])),
@@ -903,6 +911,7 @@ pub const NUMERIC_RANGES: &[NumericRange] = &[
     range("fabrication.pin_depth_mm", 1.0, 500.0, "mm"),
     range("fabrication.dowel_diameter_mm", 1.0, 100.0, "mm"),
     range("fabrication.dowel_depth_mm", 1.0, 500.0, "mm"),
+    range("fabrication.faceting_tolerance_mm", 1e-4, 10.0, "mm"),
     range("machine.envelope_mm[0]", 100.0, 1e5, "mm of X travel"),
     range("machine.envelope_mm[1]", 100.0, 1e5, "mm of Y travel"),
     range("machine.envelope_mm[2]", 10.0, 1e4, "mm of Z clearance"),

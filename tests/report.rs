@@ -372,6 +372,8 @@ fn csv_header_and_rows() {
             "pass",
             "failures",
             "dxf",
+            "cause",
+            "suggestion",
         ];
         assert!(
             unitless.contains(&h.as_str())
@@ -479,11 +481,42 @@ fn seam_known_gap() {
     let s = seams(&[a, b], &SeamOptions::default());
     assert!((s.gap_max[0] - 0.003).abs() < 1e-12, "{}", s.gap_max[0]);
 
-    // Far apart (10 cm, more than a quarter edge): not neighbours.
+    // A joint of any width, boundary to nearest boundary: 10 cm (an edge,
+    // far more than the quarter edge within which boundaries match) and
+    // 24 cm are gaps of one seam; a kink across it is measured too.
+    for w in [0.1, 0.24] {
+        let a = planar(11, 11, Vec3::new(-1.0, 0.0, 0.0), Vec3::x(), Vec3::y(), 1.0);
+        let b = planar(11, 11, Vec3::new(w, 0.0, 0.0), Vec3::x(), Vec3::y(), 1.0);
+        let s = seams(&[a, b], &SeamOptions::default());
+        assert_eq!(s.seams.len(), 1, "{w}");
+        assert!((s.gap_max[0] - w).abs() < 1e-12, "{w}: {}", s.gap_max[0]);
+        assert!((s.gap_max[1] - w).abs() < 1e-12, "{w}: {}", s.gap_max[1]);
+        assert!(s.kink_max_deg[0] < 1e-9);
+    }
+    let a10 = 10f64.to_radians();
     let a = planar(11, 11, Vec3::new(-1.0, 0.0, 0.0), Vec3::x(), Vec3::y(), 1.0);
-    let b = planar(11, 11, Vec3::new(0.1, 0.0, 0.0), Vec3::x(), Vec3::y(), 1.0);
+    let e1 = Vec3::new(a10.cos(), 0.0, a10.sin());
+    let b = planar(11, 11, Vec3::new(0.1, 0.0, 0.0), e1, Vec3::y(), 1.0);
+    let s = seams(&[a, b], &SeamOptions::default());
+    assert!((s.gap_max[0] - 0.1).abs() < 1e-12, "{}", s.gap_max[0]);
+    assert!(
+        (s.kink_max_deg[0] - 10.0).abs() < 1e-9,
+        "{}",
+        s.kink_max_deg[0]
+    );
+    // Beyond a quarter of the panel's side (30 cm of 1 m): a hole between
+    // panels, not a joint.
+    let a = planar(11, 11, Vec3::new(-1.0, 0.0, 0.0), Vec3::x(), Vec3::y(), 1.0);
+    let b = planar(11, 11, Vec3::new(0.3, 0.0, 0.0), Vec3::x(), Vec3::y(), 1.0);
     let s = seams(&[a, b], &SeamOptions::default());
     assert!(s.seams.is_empty());
+    // Side by side along the surface's outer boundary, panels do not see
+    // each other's outer edges as a joint (they look outwards, off the panel).
+    let a = planar(11, 11, Vec3::new(-1.0, 0.0, 0.0), Vec3::x(), Vec3::y(), 1.0);
+    let b = planar(11, 11, Vec3::new(0.0, 0.0, 0.0), Vec3::x(), Vec3::y(), 1.0);
+    let s = seams(&[a, b], &SeamOptions::default());
+    assert_eq!(s.seams.len(), 1);
+    assert!(s.gap_max.iter().all(|&g| g < 1e-12), "{:?}", s.gap_max);
 }
 
 #[test]

@@ -54,10 +54,23 @@ pub fn run(args: Args) -> Result<i32> {
             println!("  {}", crate::pipeline::nesting::summary_line(n));
         }
         for p in outcome.report.panels.iter().filter(|p| !p.pass).take(10) {
-            println!("  FAIL {} ({}): {}", p.id, p.mold, p.failures.join(", "));
+            let why = match (p.cause, p.split) {
+                (Some(c), Some(k)) => format!(" — {}, split {k}×{k}", c.as_str()),
+                (Some(c), None) => format!(" — {}", c.as_str()),
+                _ => String::new(),
+            };
+            println!(
+                "  FAIL {} ({}): {}{why}",
+                p.id,
+                p.mold,
+                p.failures.join(", ")
+            );
         }
         if s.failed > 10 {
             println!("  ... and {} more (see report.html)", s.failed - 10);
+        }
+        if let Some(hint) = &s.suggestion {
+            println!("  suggestion: {hint}");
         }
         println!("written to {}", outcome.dir.display());
     }

@@ -27,8 +27,15 @@ use crate::Vec3;
 pub const DEFAULT_MAX_SAG_MM: f64 = 0.01;
 
 /// Refuse meshes beyond this many top vertices (a tolerance that cannot be met
-/// at a sane size is a configuration problem, not something to grind through).
-pub const MAX_TOP_VERTICES: usize = 4_000_000;
+/// at a sane size is a configuration problem, not something to grind through):
+/// about 100 MB of binary STL per mold (two top triangles of 50 bytes per
+/// vertex, plus walls and base). The shipped samples' largest mold needs
+/// about 230 000.
+pub const MAX_TOP_VERTICES: usize = 1_000_000;
+
+/// The key that sets the faceting tolerance, named by every refusal of a
+/// mold too finely faceted.
+pub const FACETING_KEY: &str = "fabrication.faceting_tolerance_mm";
 
 /// A triangle solid in millimetres; triangles wind counter-clockwise seen from
 /// outside.
@@ -331,12 +338,7 @@ pub fn pseudosphere_mold_with(
             "offset {d} mm exceeds the meridian radius of curvature {rho_min:.3} mm at t0 = {t0}: the offset surface folds"
         )));
     }
-    let s = 0.25 * max_sag_mm;
-    let ts = equidistributed_t(a, t0, t1, d, s);
-    // Parallel circles are largest at t0.
-    let rho_max = a / t0.cosh() + d;
-    let dphi = (8.0 * s / rho_max).sqrt();
-    let sectors = count(2.0 * half_width / dphi, 4);
+    let (ts, sectors) = pseudosphere_sampling(a, [t0, t1], half_width, d, max_sag_mm);
     check_size(ts.len() * (sectors + 1), &sag(max_sag_mm))?;
     let phis: Vec<f64> = (0..=sectors)
         .map(|j| -half_width + 2.0 * half_width * j as f64 / sectors as f64)
@@ -389,6 +391,37 @@ pub fn pseudosphere_mold_with(
         placement,
         resolution: (rows, cols),
     })
+}
+
+/// The meridian samples and the sector count of a pseudosphere band for a
+/// chord sag within `max_sag_mm` (`d` the offset's magnitude).
+fn pseudosphere_sampling(
+    a: f64,
+    [t0, t1]: [f64; 2],
+    half_width: f64,
+    d: f64,
+    max_sag_mm: f64,
+) -> (Vec<f64>, usize) {
+    let s = 0.25 * max_sag_mm;
+    let ts = equidistributed_t(a, t0, t1, d, s);
+    // Parallel circles are largest at t0.
+    let rho_max = a / t0.cosh() + d;
+    let dphi = (8.0 * s / rho_max).sqrt();
+    (ts, count(2.0 * half_width / dphi, 4))
+}
+
+/// How many top vertices [`pseudosphere_mold_with`] needs for these
+/// arguments (to refuse a mold before building it).
+pub fn pseudosphere_top_vertices(
+    scale_mm: f64,
+    t_range: [f64; 2],
+    half_width: f64,
+    offset_mm: f64,
+    max_sag_mm: f64,
+) -> usize {
+    let (ts, sectors) =
+        pseudosphere_sampling(scale_mm, t_range, half_width, offset_mm.abs(), max_sag_mm);
+    ts.len().saturating_mul(sectors + 1)
 }
 
 /// A general height-field mold: `z = h(x, y)` (mm, must be > 0: the base is at
@@ -694,7 +727,8 @@ fn count(x: f64, min: usize) -> usize {
 fn check_size(n: usize, what: &str) -> Result<()> {
     if n > MAX_TOP_VERTICES {
         return Err(config(format!(
-            "the mold is too large: its top surface needs {} vertices {what} (limit {MAX_TOP_VERTICES})",
+            "the mold is too large: its top surface needs {} vertices {what} (limit {MAX_TOP_VERTICES}, \
+             about 100 MB of STL); raise {FACETING_KEY} (a coarser faceting) or make the mold smaller",
             if n > MAX_TOP_VERTICES * 2 { format!("more than {}", MAX_TOP_VERTICES * 2) } else { n.to_string() }
         )));
     }

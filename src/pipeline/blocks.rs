@@ -21,6 +21,7 @@ use crate::molds::MoldKind;
 use crate::pipeline::analyze::Analysis;
 use crate::pipeline::mold_solids::BuiltMold;
 use crate::pipeline::output::OutputDir;
+use crate::report::cause::{Cause, MoldFailure};
 use crate::report::{bom, BlockRow, Report};
 use crate::{Error, Result};
 
@@ -30,8 +31,8 @@ pub const MOLDS_CSV: &str = "molds.csv";
 /// What became of one mold.
 pub enum MoldState {
     Flat,
-    /// It cannot be milled: why (naming the mold).
-    Failed(String),
+    /// It cannot be made: why (naming the mold) and the cause its panels get.
+    Failed(MoldFailure),
     Split(MoldBlocks),
 }
 
@@ -66,7 +67,7 @@ pub fn split_all(
     cfg: &Config,
     a: &Analysis,
     built: &[Option<BuiltMold>],
-    failed: &[Option<String>],
+    failed: &[Option<MoldFailure>],
     outlines: &[Option<Vec<[f64; 2]>>],
     pins: &[Vec<PinHole>],
 ) -> Result<Vec<MoldState>> {
@@ -106,13 +107,21 @@ pub fn split_all(
                         .collect();
                     Ok(MoldState::Split(MoldBlocks { split, carries }))
                 }
-                Err(Error::Input { msg, .. }) => Ok(MoldState::Failed(format!(
-                    "mold {} ({}, {} panels) cannot be milled: {msg}",
-                    cluster.id,
-                    cluster.kind.as_str(),
-                    cluster.panels.len()
-                ))),
-                Err(e) => Err(e),
+                // Whatever the reason, only this mold fails.
+                Err(e) => Ok(MoldState::Failed(MoldFailure {
+                    cause: Cause::MoldUnmillable,
+                    why: format!(
+                        "mold {} ({}, {} panels) cannot be milled: {}",
+                        cluster.id,
+                        cluster.kind.as_str(),
+                        cluster.panels.len(),
+                        match e {
+                            Error::Input { msg, .. } => msg,
+                            other => other.to_string(),
+                        }
+                    ),
+                    split: Some(2),
+                })),
             }
         })
         .collect()
@@ -170,9 +179,9 @@ pub fn report(report: &mut Report, a: &Analysis, states: &[MoldState]) -> Vec<St
     for (cluster, state) in a.clustering.molds.iter().zip(states) {
         match state {
             MoldState::Flat => {}
-            MoldState::Failed(why) => {
-                report.fail_mold(&cluster.id, why);
-                reasons.push(why.clone());
+            MoldState::Failed(f) => {
+                report.fail_mold(&cluster.id, f);
+                reasons.push(f.why.clone());
             }
             MoldState::Split(mb) => {
                 let Some(row) = report.molds.iter_mut().find(|m| m.id == cluster.id) else {

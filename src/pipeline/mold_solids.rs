@@ -23,17 +23,26 @@
 //!   proper motion mapping the pseudosphere onto itself).
 //!
 //! The milled surface is offset by half the panel thickness away from the
-//! panel, so the panel's mid-surface lies on the mold surface.
+//! panel, so the panel's mid-surface lies on the mold surface. The faceting
+//! follows `fabrication.faceting_tolerance_mm`.
+//!
+//! A mold that cannot be made is a [`Refused`]: too large (a cap reaching
+//! past 80° from the pole, a band of more than a turn, more top vertices than
+//! [`MAX_TOP_VERTICES`]) or not millable (an undercut, panels thicker than
+//! the sphere), with the split of its panels estimated to make it; the
+//! pipeline fails that mold's panels and goes on.
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 use crate::config::Fabrication;
-use crate::error::{Error, Result};
+use crate::error::Error;
 use crate::fabricate::mold_stl::{
-    height_field_mold, pseudosphere_mold, Footprint, MoldSolid, PanelSide, DEFAULT_MAX_SAG_MM,
+    height_field_mold, pseudosphere_mold_with, pseudosphere_top_vertices, Footprint, MoldSolid,
+    PanelSide, FACETING_KEY, MAX_TOP_VERTICES,
 };
 use crate::mesh::Grid;
 use crate::molds::{Mold, PlacedMold};
+use crate::report::cause::Cause;
 use crate::Vec3;
 
 /// A mold solid and, per panel (in the order given), its map model → STL (mm).
@@ -60,13 +69,24 @@ impl ModelToSolid {
     }
 }
 
+/// Why a mold was not built.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Refused {
+    /// [`Cause::TooLargeForMold`] or [`Cause::MoldUnmillable`].
+    pub cause: Cause,
+    /// What is wrong and what to change (without the mold's id).
+    pub msg: String,
+    /// Cut its panels `split × split` to make it smaller, when that helps.
+    pub split: Option<usize>,
+}
+
 /// Build the solid of a curved mold from its panels `(M', placed mold)`.
 pub fn build(
     mold: &Mold,
     panels: &[(&Grid, &PlacedMold)],
     fab: &Fabrication,
     mm: f64,
-) -> Result<BuiltMold> {
+) -> std::result::Result<BuiltMold, Refused> {
     // Canonical coordinates of each on-mold panel (model units).
     let canon: Vec<(Isometry3<f64>, Vec<Vec3>)> = panels
         .iter()
@@ -80,10 +100,62 @@ pub fn build(
     match *mold {
         Mold::Sphere { radius } => sphere(radius, &canon, fab, offset, mm),
         Mold::Pseudosphere { scale } => pseudosphere(scale, &canon, fab, offset, mm),
-        Mold::Plane => Err(Error::Numerical(
+        Mold::Plane => Err(refused(Error::Numerical(
             "the flat mold is virtual: it has no solid".into(),
-        )),
+        ))),
     }
+}
+
+/// A refusal of the solid builder: not millable (with the keys that make
+/// the mold smaller), or an internal error — which fails this mold only, its
+/// message saying it is a bug.
+fn refused(e: Error) -> Refused {
+    match e {
+        Error::Input { msg, .. } => Refused {
+            cause: Cause::MoldUnmillable,
+            msg: format!(
+                "{msg}; to make the mold smaller use smaller panels (more layout.rows and layout.cols) \
+                 or a smaller fabrication.mold_margin_mm"
+            ),
+            split: Some(2),
+        },
+        other => Refused {
+            cause: Cause::MoldUnmillable,
+            msg: other.to_string(),
+            split: None,
+        },
+    }
+}
+
+/// The split that makes a mold `ratio` times too large (in length) fit.
+fn split_for(ratio: f64) -> Option<usize> {
+    (ratio.is_finite() && ratio > 0.0).then(|| (ratio.ceil() as usize).clamp(2, 64))
+}
+
+/// Refuse a top surface of `n` vertices: too finely faceted. Vertices grow
+/// like 1/tolerance and like the mold's area.
+fn check_vertices(n: usize, fab: &Fabrication) -> std::result::Result<(), Refused> {
+    if n <= MAX_TOP_VERTICES {
+        return Ok(());
+    }
+    let ratio = n as f64 / MAX_TOP_VERTICES as f64;
+    let tol = fab.faceting_tolerance_mm;
+    // Rounded up to two significant digits, so it is enough.
+    let need = {
+        let x = tol * ratio * 1.05;
+        let p = 10f64.powf(x.log10().floor() - 1.0);
+        (x / p).ceil() * p
+    };
+    Err(Refused {
+        cause: Cause::TooLargeForMold,
+        msg: format!(
+            "the mold is too large to facet: within {FACETING_KEY} = {tol} mm of the exact surface its \
+             top needs {n} vertices, more than {MAX_TOP_VERTICES} (about 100 MB of STL); \
+             raise {FACETING_KEY} to {} mm or more, or use smaller panels (more layout.rows and layout.cols)",
+            crate::mesh::fmt::fmt_sig(need, 2)
+        ),
+        split: split_for(ratio.sqrt()),
+    })
 }
 
 /// The lowest meridian parameter at which the milled offset surface of a
@@ -99,19 +171,20 @@ fn sphere(
     fab: &Fabrication,
     offset: f64,
     mm: f64,
-) -> Result<BuiltMold> {
+) -> std::result::Result<BuiltMold, Refused> {
     let r_mm = radius * mm;
     if offset >= r_mm {
-        return Err(Error::input(
-            "mold",
-            format!(
+        return Err(Refused {
+            cause: Cause::MoldUnmillable,
+            split: None,
+            msg: format!(
                 "the panels are {} mm thick (fabrication.panel_thickness_mm), more than the sphere's \
                  diameter {:.4} mm: the milled surface, half a thickness inside the sphere, does not exist; \
                  use a thinner fabrication.panel_thickness_mm",
                 fab.panel_thickness_mm,
                 2.0 * r_mm
             ),
-        ));
+        });
     }
     // The panels' footprint seen from above (mm), grown by the margin.
     let (mut x0, mut x1, mut y0, mut y1) = (
@@ -123,9 +196,9 @@ fn sphere(
     for (_, pts) in canon {
         for p in pts {
             if p.z <= 0.0 {
-                return Err(Error::Numerical(
+                return Err(refused(Error::Numerical(
                     "a sphere panel was not moved onto its mold's cap".into(),
-                ));
+                )));
             }
             x0 = x0.min(p.x * mm);
             x1 = x1.max(p.x * mm);
@@ -143,9 +216,12 @@ fn sphere(
     // The cap's corners must stay short of the equator, with a slope a mill can cut.
     let max_tilt = 80f64.to_radians();
     if reach.is_nan() || reach >= rm * max_tilt.sin() {
-        return Err(Error::input(
-            "mold",
-            format!(
+        // The panels' reach shrinks with their size, the margin does not.
+        let room = rm * max_tilt.sin() - m * std::f64::consts::SQRT_2;
+        return Err(Refused {
+            cause: Cause::TooLargeForMold,
+            split: split_for((reach - m * std::f64::consts::SQRT_2) / room).filter(|_| room > 0.0),
+            msg: format!(
                 "its panels with fabrication.mold_margin_mm = {m} mm cover a {:.0} × {:.0} mm rectangle whose \
                  corners lie {:.1}° from the pole of a sphere of radius {:.1} mm (at most {:.0}°, short of the equator, can be milled from above); \
                  lower fabrication.mold_margin_mm or use smaller panels (more layout.rows and layout.cols)",
@@ -155,13 +231,16 @@ fn sphere(
                 rm,
                 max_tilt.to_degrees()
             ),
-        ));
+        });
     }
     let z_low = (rm * rm - reach * reach).sqrt();
     // Chord sag ρΔ²/8 within a quarter of the tolerance along the surface;
     // a step seen from above is longer on the surface by 1/cos(tilt).
-    let spacing = (2.0 * DEFAULT_MAX_SAG_MM * rm).sqrt() * (z_low / rm);
+    let spacing = (2.0 * fab.faceting_tolerance_mm * rm).sqrt() * (z_low / rm);
     let base = fab.base_thickness_mm;
+    // As the height field counts them.
+    let along = |len: f64| (len / spacing).ceil().min(1e12) as usize + 1;
+    check_vertices(along(x1 - x0).saturating_mul(along(y1 - y0)), fab)?;
     let solid = height_field_mold(
         &Footprint::Rect {
             x: (x0, x1),
@@ -170,7 +249,7 @@ fn sphere(
         spacing,
         |x, y| (rm * rm - x * x - y * y).sqrt() - z_low + base,
     )
-    .map_err(size_hint)?;
+    .map_err(refused)?;
     let top_vertices = solid.vertices.len() / 2;
     let cols = ((x1 - x0) / spacing).ceil().max(1.0) as usize + 1;
     let solid = MoldSolid {
@@ -192,7 +271,7 @@ fn pseudosphere(
     fab: &Fabrication,
     offset: f64,
     mm: f64,
-) -> Result<BuiltMold> {
+) -> std::result::Result<BuiltMold, Refused> {
     let half_turn = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
     let mut aligns = Vec::with_capacity(canon.len());
     let (mut tmin, mut tmax, mut wmax) = (f64::INFINITY, 0.0f64, 0.0f64);
@@ -226,42 +305,37 @@ fn pseudosphere(
     // The parallel's radius a·sech t is smallest at t1.
     let w = wmax + m / (a_mm / t1.cosh());
     if w >= std::f64::consts::PI {
-        return Err(Error::input(
-            "mold",
-            format!(
+        // The panels' width shrinks with their size, the margin's does not;
+        // aim at 330° so the band leaves room to mill.
+        let room = 330f64.to_radians() / 2.0 - (w - wmax);
+        return Err(Refused {
+            cause: Cause::TooLargeForMold,
+            split: split_for(wmax / room).filter(|_| room > 0.0),
+            msg: format!(
             "the pseudosphere band its panels need spans {:.0}° about the axis (with the margin); \
              it cannot be milled as one height field — use more negative molds \
              (clustering.negative_molds), smaller panels (more layout.rows and layout.cols) \
              or a smaller fabrication.mold_margin_mm",
             2.0 * w.to_degrees()
         ),
-        ));
+        });
     }
-    let solid = pseudosphere_mold(
+    let tol = fab.faceting_tolerance_mm;
+    check_vertices(
+        pseudosphere_top_vertices(a_mm, [t0, t1], w, offset, tol),
+        fab,
+    )?;
+    let solid = pseudosphere_mold_with(
         a_mm,
         [t0, t1],
         w,
         offset,
         PanelSide::Outside,
         fab.base_thickness_mm,
+        tol,
     )
-    .map_err(size_hint)?;
+    .map_err(refused)?;
     Ok(finish(solid, canon, aligns, mm))
-}
-
-/// A mold the builder refuses (too large to facet, an undercut) is made
-/// smaller by these keys.
-fn size_hint(e: Error) -> Error {
-    match e {
-        Error::Input { file, msg } => Error::Input {
-            file,
-            msg: format!(
-                "{msg}; to make the mold smaller use smaller panels (more layout.rows and layout.cols) \
-                 or a smaller fabrication.mold_margin_mm"
-            ),
-        },
-        other => other,
-    }
 }
 
 fn finish(

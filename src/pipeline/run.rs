@@ -55,6 +55,7 @@ use crate::pipeline::unroll::unroll_on_plane;
 use crate::registration::global::fit_plane;
 use crate::registration::metrics::fit_metrics;
 use crate::registration::{place, DesignSurface, PanelFit, Registrar};
+use crate::report::cause::{CurvatureSpan, MoldFailure};
 use crate::report::seams::{seams, SeamOptions};
 use crate::report::{self, html, json, EdgeSums, MoldMeasure, PanelMeasure, Report};
 use crate::{Error, Result, Vec3};
@@ -257,7 +258,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
     ));
 
     let t = Instant::now();
-    let (solids, unbuilt) = build_molds(cfg, &a, &molds, &registered, mm)?;
+    let (solids, unbuilt) = build_molds(cfg, &a, &molds, &registered, mm);
     timings.push(("molds".into(), t.elapsed()));
 
     let t = Instant::now();
@@ -314,6 +315,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
     if let Some(n) = &nested {
         nesting::report(&mut report, n, &mut warnings);
     }
+    report.diagnose(&curvature_spans(&a), grid_layout(cfg));
 
     let t = Instant::now();
     write_all(
@@ -477,22 +479,22 @@ fn unbent(panel: &Grid, mold: &PlacedMold, design: &dyn DesignSurface) -> PanelF
 type Solids = Vec<Option<BuiltMold>>;
 
 /// The solid of every curved mold, in parallel, in mold order, and why
-/// each mold that cannot be built was not (its panels fail; the run goes on).
+/// each mold that cannot be built was not (its panels fail with the
+/// refusal's cause; the run goes on, whatever the refusal).
 fn build_molds(
     cfg: &Config,
     a: &Analysis,
     molds: &[Mold],
     registered: &[Registered],
     mm: f64,
-) -> Result<(Solids, Vec<Option<String>>)> {
-    let built: Vec<std::result::Result<Option<BuiltMold>, String>> = a
-        .clustering
+) -> (Solids, Vec<Option<MoldFailure>>) {
+    a.clustering
         .molds
         .par_iter()
         .zip(molds)
         .map(|(cluster, mold)| {
             if cluster.kind == MoldKind::Plane {
-                return Ok(Ok(None));
+                return (None, None);
             }
             let panels: Vec<(&Grid, &PlacedMold)> = cluster
                 .panels
@@ -500,24 +502,24 @@ fn build_molds(
                 .map(|&i| (&registered[i].fit.on_mold, &registered[i].fit.mold))
                 .collect();
             match mold_solids::build(mold, &panels, &cfg.fabrication, mm) {
-                Ok(b) => Ok(Ok(Some(b))),
-                Err(Error::Input { msg, .. }) => Ok(Err(format!(
-                    "mold {} ({}, {} panels) cannot be milled: {msg}",
-                    cluster.id,
-                    cluster.kind.as_str(),
-                    cluster.panels.len()
-                ))),
-                Err(other) => Err(other),
+                Ok(b) => (Some(b), None),
+                Err(r) => (
+                    None,
+                    Some(MoldFailure {
+                        cause: r.cause,
+                        why: format!(
+                            "mold {} ({}, {} panels) cannot be milled: {}",
+                            cluster.id,
+                            cluster.kind.as_str(),
+                            cluster.panels.len(),
+                            r.msg
+                        ),
+                        split: r.split,
+                    }),
+                ),
             }
         })
-        .collect::<Result<_>>()?;
-    Ok(built
-        .into_iter()
-        .map(|b| match b {
-            Ok(s) => (s, None),
-            Err(why) => (None, Some(why)),
-        })
-        .unzip())
+        .unzip()
 }
 
 /// Where panel `i` sits on its mold's solid.
@@ -787,6 +789,33 @@ fn build_report(
         mm_per_unit: cfg.mm_per_unit(),
     };
     report::build(&panels, &mold_rows, &tolerances, &units)
+}
+
+/// Every panel's curvature against its mold's, for the failing panels' causes.
+fn curvature_spans(a: &Analysis) -> Vec<CurvatureSpan> {
+    a.panels
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let cluster = &a.clustering.molds[a.clustering.panel_mold[i]];
+            let pa = &a.per_panel[i];
+            CurvatureSpan::new(
+                &pa.vertex_k,
+                cluster.curvature,
+                pa.curvature.k1,
+                pa.curvature.k2,
+                p.grid.bbox_diagonal(),
+            )
+        })
+        .collect()
+}
+
+/// `(rows, cols)` of a grid layout (its suggestions name the whole layout).
+fn grid_layout(cfg: &Config) -> Option<(usize, usize)> {
+    match cfg.layout.mode {
+        crate::config::LayoutMode::Grid => cfg.layout.rows.zip(cfg.layout.cols),
+        _ => None,
+    }
 }
 
 fn units_name(cfg: &Config) -> String {

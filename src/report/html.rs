@@ -37,6 +37,8 @@ pub use super::svg_maps::{
 
 /// Up to this many panels the table lists every panel in full.
 pub const FULL_TABLE_PANELS: usize = 1000;
+/// Failing panels listed in "Why panels fail" (the rest are in report.json).
+pub const CAUSE_ROWS: usize = 100;
 /// Above [`FULL_TABLE_PANELS`], the worst panels per toleranced value that
 /// the table lists in full besides the failing ones.
 pub const WORST_N: usize = 25;
@@ -165,10 +167,15 @@ fn panel_row(h: &mut String, p: &PanelRow) {
         !p.converged,
     ));
     h.push_str(&td_text(if p.pass { "pass" } else { "FAIL" }, !p.pass));
+    let cause = p
+        .cause
+        .map(|c| format!(" → {}", c.as_str()))
+        .unwrap_or_default();
     let _ = write!(
         h,
-        r#"<td class="t fc">{}</td>"#,
-        escape(&p.failures.join(", "))
+        r#"<td class="t fc">{}{}</td>"#,
+        escape(&p.failures.join(", ")),
+        escape(&cause)
     );
     h.push_str(&td_text(&p.dxf, false));
     h.push_str("</tr>");
@@ -317,6 +324,8 @@ pub fn render_with_sheets(report: &Report, outlines: &[Vec<Vec3>], sheets: &[Str
             s.failed, s.panels
         );
     }
+
+    causes(&mut h, report);
 
     // Summary against the tolerances.
     let worst = |f: &dyn Fn(&PanelRow) -> f64| {
@@ -647,6 +656,50 @@ pub fn render_with_sheets(report: &Report, outlines: &[Vec<Vec3>], sheets: &[Str
     }
     let _ = writeln!(h, "<script>{SCRIPT}</script></body></html>");
     h
+}
+
+/// "Why panels fail": per failing panel (at most [`CAUSE_ROWS`]) its
+/// cause, the figures behind it and the split estimated to pass, then the
+/// layout the summary suggests. Nothing when every panel passes.
+fn causes(h: &mut String, report: &Report) {
+    let failing: Vec<&PanelRow> = report.panels.iter().filter(|p| !p.pass).collect();
+    if failing.is_empty() {
+        return;
+    }
+    h.push_str("<h2>Why panels fail</h2>");
+    let mut counts: Vec<(&str, usize)> = Vec::new();
+    for p in &failing {
+        let c = p.cause.map_or("unknown", |c| c.as_str());
+        match counts.iter_mut().find(|(n, _)| *n == c) {
+            Some((_, k)) => *k += 1,
+            None => counts.push((c, 1)),
+        }
+    }
+    let listed: Vec<String> = counts.iter().map(|(c, k)| format!("{k} {c}")).collect();
+    let _ = write!(h, r#"<p class="note">{}"#, escape(&listed.join(", ")));
+    if let Some(s) = &report.summary.suggestion {
+        let _ = write!(h, "; suggestion: {}", escape(s));
+    }
+    h.push_str(".</p>");
+    h.push_str(r#"<table class="causes"><thead><tr><th class="t">panel</th><th class="t">cause</th><th class="t">why</th><th class="t">suggestion</th></tr></thead><tbody>"#);
+    for p in failing.iter().take(CAUSE_ROWS) {
+        let _ = write!(
+            h,
+            r#"<tr><td class="t">{}</td><td class="t bad">{}</td><td class="w">{}</td><td class="t">{}</td></tr>"#,
+            escape(&p.id),
+            p.cause.map_or("—", |c| c.as_str()),
+            escape(p.cause_detail.as_deref().unwrap_or("—")),
+            escape(p.suggestion.as_deref().unwrap_or("—"))
+        );
+    }
+    h.push_str("</tbody></table>");
+    if failing.len() > CAUSE_ROWS {
+        let _ = write!(
+            h,
+            r#"<p class="note">{} more failing panels: their causes are in report.json (panels[].cause).</p>"#,
+            failing.len() - CAUSE_ROWS
+        );
+    }
 }
 
 /// The "Stock sheets" section: sheet size and material, per sheet its

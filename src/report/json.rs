@@ -35,7 +35,7 @@ pub fn from_json(text: &str, file: &Path) -> Result<Report> {
 
 /// Column names of `report.csv`, the [`PanelRow`] fields in order, each
 /// with its unit.
-pub const CSV_HEADER: [&str; 21] = [
+pub const CSV_HEADER: [&str; 23] = [
     "id",
     "mold",
     "kind",
@@ -57,6 +57,8 @@ pub const CSV_HEADER: [&str; 21] = [
     "pass",
     "failures",
     "dxf",
+    "cause",
+    "suggestion",
 ];
 
 /// One panel as CSV fields (floats via `ryu`, like serde_json); `per_m2`
@@ -91,6 +93,8 @@ fn csv_record(p: &PanelRow, per_m2: f64) -> Vec<String> {
         p.pass.to_string(),
         p.failures.join(";"),
         p.dxf.clone(),
+        p.cause.map(|c| c.as_str().to_string()).unwrap_or_default(),
+        p.suggestion.clone().unwrap_or_default(),
     ]
 }
 

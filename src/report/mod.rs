@@ -30,6 +30,7 @@
 //!   count; `seams` lists every seam (panel ids, kink, gap) for the kink map.
 
 pub mod bom;
+pub mod cause;
 mod histogram;
 pub mod html;
 pub mod json;
@@ -38,6 +39,7 @@ mod svg_maps;
 
 use crate::mesh::Grid;
 use crate::molds::MoldKind;
+use cause::{Cause, CurvatureSpan, MoldFailure};
 use serde::{Deserialize, Serialize};
 
 /// The configured acceptance limits a panel is judged against.
@@ -321,6 +323,11 @@ pub struct Summary {
     /// Mean panel bounding-box diagonal in mm: the unit of every `*_rel`.
     #[serde(deserialize_with = "nullable")]
     pub normalization_mm: f64,
+    /// When panels fail: the finer layout estimated to pass (grid mode,
+    /// `layout.rows = …, layout.cols = …`) or what to split (groups mode).
+    /// Absent when every panel passes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub suggestion: Option<String>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -412,6 +419,25 @@ pub struct PanelRow {
     /// Names from [`CHECKS`] of the tolerances this panel misses.
     pub failures: Vec<String>,
     pub dxf: String,
+    /// Why a failing panel cannot work ([`cause`]); absent when it passes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cause: Option<Cause>,
+    /// The figures behind the cause, as a sentence.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cause_detail: Option<String>,
+    /// `cause = curvature_range`: K over the panel `[min, max]` and the K
+    /// its mold tolerates over a panel this size, 1/(model unit)².
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub k_range: Option<[f64; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub k_tolerated: Option<[f64; 2]>,
+    /// Cut the panel `split × split` (estimated to pass); absent when a finer
+    /// split would not help (a kink or gap only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub split: Option<usize>,
+    /// `split 2×2`, in grid mode with the whole layout that gives it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub suggestion: Option<String>,
 }
 
 impl Tolerances {
@@ -488,6 +514,12 @@ pub fn build(
                 pass: false,
                 failures: Vec::new(),
                 dxf: p.dxf.clone(),
+                cause: None,
+                cause_detail: None,
+                k_range: None,
+                k_tolerated: None,
+                split: None,
+                suggestion: None,
             };
             row.failures = tolerances.failures(&row);
             row.pass = row.failures.is_empty();
@@ -535,6 +567,7 @@ pub fn build(
         failed,
         pass: failed == 0,
         normalization_mm: mean_diag * mm,
+        suggestion: None,
     };
 
     let mold_rows = molds
@@ -575,18 +608,24 @@ pub fn build(
 }
 
 impl Report {
-    /// Mark mold `mold` as one that cannot be milled, for `reason`: each of
-    /// its panels fails check `mold`; the failing counts follow.
-    pub fn fail_mold(&mut self, mold: &str, reason: &str) {
+    /// Mark mold `mold` as one that cannot be milled, for `failure`: each of
+    /// its panels fails check `mold` with the failure's cause; the failing
+    /// counts follow.
+    pub fn fail_mold(&mut self, mold: &str, failure: &MoldFailure) {
         for p in self.panels.iter_mut().filter(|p| p.mold == mold) {
             if !p.failures.iter().any(|f| f == "mold") {
                 p.failures.push("mold".into());
             }
             p.pass = false;
+            p.cause = Some(failure.cause);
+            p.cause_detail = Some(failure.why.clone());
+            p.split = failure.split;
+            p.k_range = None;
+            p.k_tolerated = None;
         }
         for m in &mut self.molds {
             if m.id == mold {
-                m.error = Some(reason.to_string());
+                m.error = Some(failure.why.clone());
                 m.blocks.clear();
                 m.stock_m3 = 0.0;
                 m.stl = None;
@@ -605,6 +644,41 @@ impl Report {
             p.pass = false;
         }
         self.recount();
+    }
+
+    /// Give every failing panel without a cause yet (a mold's failure sets
+    /// its own) its cause and split ([`cause::diagnose`]; `spans[i]` is panel
+    /// `i`'s curvature), each split its suggestion text, and the summary the
+    /// layout estimated to pass. `grid` is `(rows, cols)` in grid mode.
+    /// Call it last, after every check.
+    pub fn diagnose(&mut self, spans: &[CurvatureSpan], grid: Option<(usize, usize)>) {
+        let mm = self.units.mm_per_unit;
+        for (p, span) in self.panels.iter_mut().zip(spans) {
+            if p.pass {
+                continue;
+            }
+            if p.cause.is_none() {
+                let d = cause::diagnose(p, span, &self.tolerances, mm, &self.units.model);
+                p.cause = Some(d.cause);
+                p.cause_detail = Some(d.detail);
+                p.split = d.split;
+                p.k_range = d.k_range;
+                p.k_tolerated = d.k_tolerated;
+            }
+            p.suggestion = p.split.map(|s| cause::split_text(s, grid));
+        }
+        let worst = self.panels.iter().filter_map(|p| p.split).max();
+        self.summary.suggestion = match (worst, grid) {
+            (Some(s), Some((r, c))) => Some(format!(
+                "layout.rows = {}, layout.cols = {} (each panel split {s}×{s})",
+                r * s,
+                c * s
+            )),
+            (Some(s), None) => Some(format!(
+                "split each failing panel's group as its suggestion says (up to {s}×{s})"
+            )),
+            (None, _) => None,
+        };
     }
 
     /// The failing counts of the molds and the summary, from the panels.

@@ -17,6 +17,15 @@
 //!
 //! - gap of a seam = the largest distance of a seam vertex of either side to
 //!   the other side's boundary polyline;
+//! - joints wider than the matching distance: a boundary edge of A that is
+//!   on no seam looks outwards (in its boundary face's plane, away from the
+//!   face) for the nearest boundary of another panel B, up to
+//!   [`SeamOptions::gap_reach_rel`] × A's mean side length. When B's nearest
+//!   point lies ahead (within 60° of the outward direction), A and B are
+//!   neighbours across an open joint: the distance — boundary to nearest
+//!   boundary — is a gap of their seam and the angle between the two
+//!   boundary faces' normals a kink. An opening wider than that reach is a
+//!   hole between panels, not a joint;
 //! - kink of a seam = the largest angle between the normal of the boundary
 //!   face of A at a seam edge and the normal of the boundary face of B at the
 //!   point of B's boundary closest to that edge's midpoint. Normals are the
@@ -37,12 +46,17 @@ use std::collections::BTreeMap;
 pub struct SeamOptions {
     /// Matching distance as a fraction of the local boundary edge length.
     pub tolerance_rel: f64,
+    /// How far an unmatched boundary edge looks for a panel across an open
+    /// joint, as a fraction of its panel's mean side (a quarter of the
+    /// boundary's length).
+    pub gap_reach_rel: f64,
 }
 
 impl Default for SeamOptions {
     fn default() -> Self {
         SeamOptions {
             tolerance_rel: 0.25,
+            gap_reach_rel: 0.25,
         }
     }
 }
@@ -100,6 +114,11 @@ impl Boundary {
     }
 }
 
+/// Mean boundary segment length.
+fn mean_edge(b: &Boundary) -> f64 {
+    (0..b.len()).map(|s| b.segment_length(s)).sum::<f64>() / b.len().max(1) as f64
+}
+
 /// Distance from `p` to segment `[a, b]`.
 pub(crate) fn segment_distance(p: &Vec3, a: &Vec3, b: &Vec3) -> f64 {
     let d = b - a;
@@ -139,6 +158,9 @@ struct Index {
     /// Tree item → (panel, loop vertex).
     owner: Vec<(usize, usize)>,
     radius: f64,
+    /// The longest boundary segment (a segment within `d` of a point has an
+    /// end within `d + longest / 2`).
+    longest: f64,
 }
 
 impl Index {
@@ -162,16 +184,28 @@ impl Index {
             tree,
             owner,
             radius,
+            longest,
         }
     }
 
     /// For each other panel near `p`: (panel, closest segment, distance,
     /// segment length), in panel order.
     fn near(&self, bounds: &[Boundary], p: &Vec3, not: usize) -> Vec<(usize, usize, f64, f64)> {
+        self.near_within(bounds, p, not, self.radius)
+    }
+
+    /// [`Index::near`] for segments with an end within `radius` of `p`.
+    fn near_within(
+        &self,
+        bounds: &[Boundary],
+        p: &Vec3,
+        not: usize,
+        radius: f64,
+    ) -> Vec<(usize, usize, f64, f64)> {
         let mut hits: Vec<(usize, usize)> = self
             .tree
             .query(&[p.x, p.y, p.z])
-            .within::<SquaredEuclidean<f64>>(self.radius * self.radius)
+            .within::<SquaredEuclidean<f64>>(radius * radius)
             .execute()
             .into_iter()
             .map(|r| self.owner[r.item as usize])
@@ -205,6 +239,18 @@ struct Side {
     edges: Vec<usize>,
     gap: f64,
     kink: f64,
+}
+
+/// The closest point to `p` on segment `[a, b]`.
+fn segment_foot(p: &Vec3, a: &Vec3, b: &Vec3) -> Vec3 {
+    let d = b - a;
+    let l2 = d.norm_squared();
+    let t = if l2 > 0.0 {
+        ((p - a).dot(&d) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    a + d * t
 }
 
 /// Kink angle and gap of every seam between `panels`, and per panel.
@@ -261,6 +307,45 @@ pub fn seams(panels: &[Grid], opts: &SeamOptions) -> Seams {
                     let side = out.entry(b).or_default();
                     side.edges.push(t);
                     side.gap = side.gap.max(d0).max(d1);
+                    side.kink = side.kink.max(kink);
+                }
+            }
+            // Edges on no seam: a panel ahead across an open joint.
+            let reach = opts.gap_reach_rel * bd.pts.len() as f64 * mean_edge(bd) / 4.0;
+            for t in 0..m {
+                let t1 = (t + 1) % m;
+                let on_seam = matched[t]
+                    .iter()
+                    .any(|(b, _)| matched[t1].iter().any(|(c, _)| c == b));
+                if on_seam || !(reach > 0.0) {
+                    continue;
+                }
+                let (p0, p1) = (bd.pts[t], bd.pts[t1]);
+                let mid = (p0 + p1) * 0.5;
+                let e = p1 - p0;
+                let fa = boundary_face(&panels[a], bd.loop_idx[t], bd.loop_idx[t1]);
+                let centre = fa.iter().map(|&k| panels[a].pts[k]).sum::<Vec3>() / 4.0;
+                let w = mid - centre;
+                let out_dir = w - e * (w.dot(&e) / e.norm_squared().max(f64::MIN_POSITIVE));
+                let Some(out_dir) = out_dir.try_normalize(0.0) else {
+                    continue;
+                };
+                for (b, s, d, _) in index.near_within(&bounds, &mid, a, reach + index.longest) {
+                    if d > reach || d <= 0.0 {
+                        continue;
+                    }
+                    let bb = &bounds[b];
+                    let (q0, q1) = bb.segment(s);
+                    let q = segment_foot(&mid, &q0, &q1);
+                    if (q - mid).dot(&out_dir) < 0.5 * d {
+                        continue;
+                    }
+                    let fb =
+                        boundary_face(&panels[b], bb.loop_idx[s], bb.loop_idx[(s + 1) % bb.len()]);
+                    let kink = line_angle_deg(&normal(a, fa), &normal(b, fb));
+                    let side = out.entry(b).or_default();
+                    side.edges.push(t);
+                    side.gap = side.gap.max(d);
                     side.kink = side.kink.max(kink);
                 }
             }
