@@ -855,3 +855,114 @@ fn report_of_10000_panels_stays_under_10_mb() {
         assert!(table.contains(&format!("<td class=\"t\">{}</td>", p.id)));
     }
 }
+
+#[test]
+fn failing_panels_get_a_cause_and_a_split() {
+    use isopanel::report::cause::{Cause, CurvatureSpan, MoldFailure};
+    let (mut p, _) = sample();
+    // R01C01: a kink only (a finer split does not cure it).
+    p[0].kink_max_deg = 3.0;
+    let mut r = build(&p, &molds(), &tol(), &metres());
+    // Every panel's K within ±1e-4 of its mold's, but R02C01's spans
+    // −0.2 … 0.1 around the mold's −0.04.
+    let mold_k = [0.0, 0.01, 0.01, -0.04, -0.04];
+    let mut spans: Vec<CurvatureSpan> = mold_k
+        .iter()
+        .zip(&p)
+        .map(|(&k, pm)| CurvatureSpan {
+            k_min: k - 1e-4,
+            k_max: k + 1e-4,
+            k_mold: k,
+            kappa: 0.2,
+            diagonal: pm.bbox_diagonal,
+        })
+        .collect();
+    spans[3].k_min = -0.2;
+    spans[3].k_max = 0.1;
+    spans[3].kappa = 0.4;
+    // The mold S1 is refused as too large: its panels fail with that cause.
+    let why = "mold S1 (sphere, 2 panels) cannot be milled: its cap reaches 85° from the pole";
+    r.fail_mold(
+        "S1",
+        &MoldFailure {
+            cause: Cause::TooLargeForMold,
+            why: why.into(),
+            split: Some(4),
+        },
+    );
+    r.diagnose(&spans, Some((2, 3)));
+    let got: Vec<(Option<Cause>, Option<usize>)> =
+        r.panels.iter().map(|p| (p.cause, p.split)).collect();
+    assert_eq!(
+        got,
+        [
+            (Some(Cause::Tolerance), None),
+            (Some(Cause::TooLargeForMold), Some(4)),
+            (Some(Cause::TooLargeForMold), Some(4)),
+            // Tolerated over 2 m: 24e-3/4 + 0.4·8·0.005/4 + (0.01)² = 0.0101;
+            // half its spread 0.15 is 14.9 times that: ⌈∛14.9⌉ = 3.
+            (Some(Cause::CurvatureRange), Some(3)),
+            // A NaN δ_panel and a gap: the worst finite ratio 0.4 → at least 2.
+            (Some(Cause::Tolerance), Some(2)),
+        ]
+    );
+    assert_eq!(r.panels[1].cause_detail.as_deref(), Some(why));
+    let c = &r.panels[3];
+    assert_eq!(c.k_range, Some([-0.2, 0.1]));
+    let t = c.k_tolerated.unwrap();
+    assert!(
+        (t[0] + 0.0501).abs() < 1e-12 && (t[1] + 0.0299).abs() < 1e-12,
+        "{t:?}"
+    );
+    assert!(
+        c.cause_detail.as_ref().unwrap().contains("-0.2 … 0.1"),
+        "{c:?}"
+    );
+    assert_eq!(
+        c.suggestion.as_deref(),
+        Some("split 3×3 (layout.rows = 6, layout.cols = 9)")
+    );
+    assert_eq!(r.panels[0].suggestion, None);
+    assert_eq!(
+        r.summary.suggestion.as_deref(),
+        Some("layout.rows = 8, layout.cols = 12 (each panel split 4×4)")
+    );
+    // JSON: snake_case causes; the text round-trips (a NaN in it: compare bytes).
+    let text = to_json(&r);
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["panels"][3]["cause"], "curvature_range");
+    assert_eq!(v["panels"][1]["cause"], "too_large_for_mold");
+    assert_eq!(
+        to_json(&from_json(&text, Path::new("report.json")).unwrap()),
+        text
+    );
+    // A passing panel has no cause key at all, nor does a passing summary.
+    let ok = build(
+        &[good("A", "F", MoldKind::Plane, 4, 1.0)],
+        &molds(),
+        &tol(),
+        &metres(),
+    );
+    let mut ok2 = ok.clone();
+    ok2.diagnose(&spans[..1], Some((1, 1)));
+    assert_eq!(ok2, ok);
+    let v: serde_json::Value = serde_json::from_str(&to_json(&ok)).unwrap();
+    for k in [
+        "cause",
+        "cause_detail",
+        "k_range",
+        "k_tolerated",
+        "split",
+        "suggestion",
+    ] {
+        assert!(v["panels"][0].get(k).is_none(), "{k}");
+    }
+    assert!(v["summary"].get("suggestion").is_none());
+    // CSV: the cause and suggestion columns (the text quoted: it has a comma).
+    let csv = to_csv(&r);
+    assert!(
+        csv.contains(",curvature_range,\"split 3×3 (layout.rows = 6, layout.cols = 9)\"\n")
+            && csv.contains(",cut/R01C01.dxf,tolerance,\n"),
+        "{csv}"
+    );
+}
