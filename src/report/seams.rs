@@ -317,7 +317,7 @@ pub fn seams(panels: &[Grid], opts: &SeamOptions) -> Seams {
                 let on_seam = matched[t]
                     .iter()
                     .any(|(b, _)| matched[t1].iter().any(|(c, _)| c == b));
-                if on_seam || !(reach > 0.0) {
+                if on_seam || !reach.is_finite() || reach <= 0.0 {
                     continue;
                 }
                 let (p0, p1) = (bd.pts[t], bd.pts[t1]);
