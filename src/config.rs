@@ -91,6 +91,28 @@ impl Units {
         }
     }
 
+    /// Every unit, in the order the config reference lists them.
+    pub const ALL: [Units; 5] = [Units::M, Units::Cm, Units::Mm, Units::In, Units::Ft];
+
+    /// The unit a surface `diagonal` model units across was most likely
+    /// drawn in, if not `self`: of the units that make it a building's size
+    /// ([`PLAUSIBLE_EXTENT_M`]), the one nearest (by ratio) to 30 m across.
+    /// `None` when `self` is plausible or no unit is.
+    pub fn likely_intended(self, diagonal: f64) -> Option<Units> {
+        let plausible = |u: Units| {
+            let m = diagonal * u.to_mm() / 1000.0;
+            (PLAUSIBLE_EXTENT_M.0..=PLAUSIBLE_EXTENT_M.1).contains(&m)
+        };
+        if !diagonal.is_finite() || diagonal <= 0.0 || plausible(self) {
+            return None;
+        }
+        let off = |u: Units| (diagonal * u.to_mm() / 1000.0 / 30.0).ln().abs();
+        Units::ALL
+            .into_iter()
+            .filter(|&u| plausible(u))
+            .min_by(|&a, &b| off(a).total_cmp(&off(b)))
+    }
+
     /// Millimetres per model unit (fabrication files are in mm).
     pub fn to_mm(self) -> f64 {
         match self {
@@ -112,7 +134,7 @@ pub struct Surface {
     pub path: Option<PathBuf>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sample: Option<String>,
-    /// OBJ or STL of the same surface, finer than `path`.
+    /// OBJ, STL or PLY of the same surface, finer than `path`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reference: Option<PathBuf>,
 }
@@ -495,6 +517,10 @@ impl Config {
             hi = hi.sup(p);
         }
         let extent = (hi - lo).norm() * mm;
+        let hint = match self.project.units.likely_intended((hi - lo).norm()) {
+            Some(u) => format!("; is it in {0}? then set project.units = \"{0}\"", u.name()),
+            None => String::new(),
+        };
         if !(extent <= MAX_EXTENT_MM) {
             let far = vertices
                 .iter()
@@ -506,7 +532,7 @@ impl Config {
                 file,
                 format!(
                     "the surface is {} km across (bounding-box diagonal), more than the {} km a design surface may span{far}; \
-                     check project.units (\"{units}\") and the export",
+                     check project.units (\"{units}\") and the export{hint}",
                     g(extent / 1e6),
                     MAX_EXTENT_MM / 1e6
                 ),
@@ -517,7 +543,7 @@ impl Config {
                 file,
                 format!(
                     "the surface is {} mm across (bounding-box diagonal), less than {MIN_EXTENT_MM} mm; \
-                     check project.units (\"{units}\") and the export",
+                     check project.units (\"{units}\") and the export{hint}",
                     g(extent)
                 ),
             ));
@@ -634,10 +660,23 @@ impl Config {
                         ),
                     );
                 }
-                if !has_extension(path, &["obj"]) {
+                if !has_extension(path, &crate::mesh::io::SURFACE_EXTENSIONS) {
                     return fail(
                         "surface.path",
-                        format!("{} is not an .obj file; export the design surface as OBJ", path.display()),
+                        format!(
+                            "{} is not an .obj, .stl or .ply file; export the design surface as OBJ, STL or PLY",
+                            path.display()
+                        ),
+                    );
+                }
+                if self.layout.mode == LayoutMode::Groups && !has_extension(path, &["obj"]) {
+                    return fail(
+                        "layout.mode",
+                        format!(
+                            "groups mode takes one panel per OBJ group (`g` or `o`), and {} is not an OBJ file, so it has no groups; \
+                             export the surface as OBJ with one group per panel, or use mode = \"grid\"",
+                            path.display()
+                        ),
                     );
                 }
             }
@@ -661,10 +700,10 @@ impl Config {
                     ),
                 );
             }
-            if !has_extension(r, &["obj", "stl"]) {
+            if !has_extension(r, &crate::mesh::io::SURFACE_EXTENSIONS) {
                 return fail(
                     "surface.reference",
-                    format!("{} is neither .obj nor .stl", r.display()),
+                    format!("{} is not an .obj, .stl or .ply file", r.display()),
                 );
             }
         }
@@ -1018,6 +1057,10 @@ pub fn numeric_range(key: &str) -> Option<&'static NumericRange> {
 /// 32² a large roof has, and far from the unbounded sizes that aborted on
 /// allocation.
 pub const MAX_PANEL_VERTICES: usize = 16_000_000;
+
+/// The bounding-box diagonals (m) a building's skin plausibly has: `check`
+/// warns outside, with the unit the model was likely drawn in.
+pub const PLAUSIBLE_EXTENT_M: (f64, f64) = (0.2, 2000.0);
 
 /// Largest extent of a design surface (mm): 10 km.
 pub const MAX_EXTENT_MM: f64 = 1e7;

@@ -1,8 +1,10 @@
-//! Reading design surfaces (OBJ via tobj, STL via stl_io) and writing OBJ grids,
-//! with input validation.
+//! Reading design surfaces (OBJ via tobj, STL via stl_io, PLY in
+//! [`crate::mesh::ply`]) and writing OBJ grids, with input validation.
 //!
-//! In: a path. Out: a [`PolyMesh`] (OBJ: polygons and groups, connectivity
-//! recovered), a [`TriMesh`] (STL, or any mesh triangulated), or a [`Grid`].
+//! In: a path. Out: a [`PolyMesh`] (OBJ: polygons, groups and `vt` texture
+//! coordinates, connectivity recovered; STL and PLY: one `default` group), a
+//! [`TriMesh`] (any mesh triangulated), or a [`Grid`]. [`read_surface`]
+//! chooses the reader by extension and says what it found ([`SurfaceFile`]).
 //! Every refusal is an [`Error::Input`] naming the file, the element (vertex,
 //! face or triangle number, 1-based as in the file, and the line for OBJ) and
 //! what to fix: missing, empty or non-OBJ/STL files, no faces, faces of
@@ -21,7 +23,7 @@ use std::collections::HashMap;
 use std::io::Write;
 use std::path::Path;
 
-fn read_bytes(path: &Path, what: &str) -> Result<Vec<u8>> {
+pub(crate) fn read_bytes(path: &Path, what: &str) -> Result<Vec<u8>> {
     match std::fs::read(path) {
         Ok(b) => Ok(b),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Err(Error::input(
@@ -37,11 +39,19 @@ fn read_bytes(path: &Path, what: &str) -> Result<Vec<u8>> {
 struct ObjScan {
     vertices: Vec<Vec3>,
     face_lines: Vec<usize>,
+    /// Every `vt` record (u, v) in file order.
+    texcoords: Vec<[f64; 2]>,
+    /// Per face (file order), per corner: the 0-based `vt` index, if given.
+    face_vt: Vec<Vec<Option<usize>>>,
 }
 
 fn scan_obj(path: &Path, text: &str) -> Result<ObjScan> {
     let mut vertices = Vec::new();
     let mut face_lines = Vec::new();
+    let mut texcoords: Vec<[f64; 2]> = Vec::new();
+    let mut face_vt: Vec<Vec<Option<usize>>> = Vec::new();
+    // a `vt` index that is 0 or refers before the first record (line, face, token)
+    let mut bad_vt: Option<(usize, usize, String)> = None;
     // (face number, line, index as written, resolved 0-based index or None)
     let mut out_of_range: Option<(usize, usize, String)> = None;
     let mut faces_seen = 0usize;
@@ -88,6 +98,31 @@ fn scan_obj(path: &Path, text: &str) -> Result<ObjScan> {
                 }
                 vertices.push(Vec3::new(c[0], c[1], c[2]));
             }
+            "vt" => {
+                let n = texcoords.len() + 1;
+                let vals: Vec<&str> = words.collect();
+                let bad = || {
+                    Error::input(
+                        path,
+                        format!("line {ln}: texture coordinate {n} cannot be read: `{}`; it is `vt u v` with two finite numbers", snippet(line)),
+                    )
+                };
+                if vals.is_empty() {
+                    return Err(bad());
+                }
+                let u: f64 = vals[0].parse().map_err(|_| bad())?;
+                let v: f64 = match vals.get(1) {
+                    Some(t) => t.parse().map_err(|_| bad())?,
+                    None => 0.0,
+                };
+                if !(u.is_finite() && v.is_finite())
+                    || u.abs() > MAX_COORDINATE
+                    || v.abs() > MAX_COORDINATE
+                {
+                    return Err(bad());
+                }
+                texcoords.push([u, v]);
+            }
             "f" => {
                 let toks: Vec<&str> = words.collect();
                 faces_seen += 1;
@@ -103,7 +138,23 @@ fn scan_obj(path: &Path, text: &str) -> Result<ObjScan> {
                     ));
                 }
                 face_lines.push(ln);
+                let mut corner_vt = Vec::with_capacity(toks.len());
                 for t in &toks {
+                    // `v`, `v/vt`, `v/vt/vn` or `v//vn`
+                    let vt = t.split('/').nth(1).filter(|s| !s.is_empty());
+                    corner_vt.push(match vt.map(str::parse::<i64>) {
+                        None => None,
+                        Some(Ok(i)) if i > 0 => Some(i as usize - 1),
+                        Some(Ok(i)) if i < 0 && texcoords.len() as i64 + i >= 0 => {
+                            Some((texcoords.len() as i64 + i) as usize)
+                        }
+                        Some(_) => {
+                            if bad_vt.is_none() {
+                                bad_vt = Some((ln, faces_seen, t.to_string()));
+                            }
+                            None
+                        }
+                    });
                     let first = t.split('/').next().unwrap_or("");
                     let Ok(i) = first.parse::<i64>() else {
                         return Err(Error::input(
@@ -131,9 +182,38 @@ fn scan_obj(path: &Path, text: &str) -> Result<ObjScan> {
                         }
                     }
                 }
+                face_vt.push(corner_vt);
             }
             _ => {}
         }
+    }
+    if bad_vt.is_none() {
+        // positive `vt` indices may refer to records defined later
+        'faces: for (f, corners) in face_vt.iter().enumerate() {
+            for (k, t) in corners.iter().enumerate() {
+                if t.is_some_and(|t| t >= texcoords.len()) {
+                    let ln = face_lines[f];
+                    let tok = text
+                        .lines()
+                        .nth(ln - 1)
+                        .and_then(|l| l.split_whitespace().nth(k + 1))
+                        .unwrap_or("")
+                        .to_string();
+                    bad_vt = Some((ln, f + 1, tok));
+                    break 'faces;
+                }
+            }
+        }
+    }
+    if let Some((ln, f, t)) = bad_vt {
+        return Err(Error::input(
+            path,
+            format!(
+                "line {ln}: face {f} refers to texture coordinate `{t}`, but the file defines texture coordinates (`vt`) 1..{} only; \
+                 the file is truncated or its indices are wrong",
+                texcoords.len()
+            ),
+        ));
     }
     if first_content.is_none() {
         return Err(Error::input(
@@ -188,6 +268,8 @@ fn scan_obj(path: &Path, text: &str) -> Result<ObjScan> {
     Ok(ObjScan {
         vertices,
         face_lines,
+        texcoords,
+        face_vt,
     })
 }
 
@@ -199,7 +281,7 @@ pub const MAX_COORDINATE: f64 = 1e12;
 /// What makes the coordinates `c` unusable, if anything: a non-finite value,
 /// or one beyond [`MAX_COORDINATE`]. Said as the rest of a sentence ending in
 /// what to do.
-fn coordinate_problem(c: &[f64]) -> Option<String> {
+pub(crate) fn coordinate_problem(c: &[f64]) -> Option<String> {
     const AXES: [&str; 3] = ["x", "y", "z"];
     if let Some(k) = c.iter().position(|x| !x.is_finite()) {
         return Some(format!(
@@ -225,14 +307,111 @@ fn snippet(line: &str) -> String {
     s
 }
 
-fn position_key(p: &Vec3) -> [u64; 3] {
+pub(crate) fn position_key(p: &Vec3) -> [u64; 3] {
     // +0.0 and -0.0 are the same point
     [p.x + 0.0, p.y + 0.0, p.z + 0.0].map(f64::to_bits)
 }
 
+/// What a surface file holds, as [`read_surface`] found it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SurfaceFile {
+    pub mesh: PolyMesh,
+    /// "OBJ", "STL (ASCII)", "STL (binary)", "PLY (ASCII)", "PLY (binary, little-endian)", …
+    pub format: String,
+    /// Whether `mesh.uv` is set, and why not.
+    pub uv: UvStatus,
+}
+
+/// What the texture coordinates of a surface file give ([`PolyMesh::uv`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum UvStatus {
+    /// The file has none.
+    Absent,
+    /// Every vertex used by a face has exactly one: `uv` is set.
+    Complete,
+    /// `corners` face corners have none, the first at `vertex` (0-based): `uv` is not set.
+    Missing { vertex: usize, corners: usize },
+    /// `vertices` vertices carry several different ones (a UV seam), the
+    /// first `vertex` (0-based): `uv` is not set.
+    Seam { vertex: usize, vertices: usize },
+}
+
+impl UvStatus {
+    /// One phrase for `check`.
+    pub fn describe(&self) -> String {
+        match *self {
+            UvStatus::Absent => "none".into(),
+            UvStatus::Complete => "one (u, v) per vertex".into(),
+            UvStatus::Missing { vertex, corners } => format!(
+                "incomplete, not used: {corners} face corner{} have none (the first at vertex {})",
+                if corners == 1 { "" } else { "s" },
+                vertex + 1
+            ),
+            UvStatus::Seam { vertex, vertices } => format!(
+                "not used: {vertices} vertex{} carry several different ones (a UV seam, the first at vertex {}); \
+                 a single (u, v) chart of the whole surface is needed",
+                if vertices == 1 { "" } else { "es" },
+                vertex + 1
+            ),
+        }
+    }
+}
+
+/// Texture coordinates per vertex from those per face corner (`corner_uv(face,
+/// corner)`), when every vertex used by a face gets exactly one value;
+/// vertices no face uses get (0, 0). `any`: whether the file has any at all.
+pub(crate) fn uv_per_vertex(
+    vertex_count: usize,
+    faces: &[Vec<usize>],
+    any: bool,
+    corner_uv: impl Fn(usize, usize) -> Option<[f64; 2]>,
+) -> (Option<Vec<[f64; 2]>>, UvStatus) {
+    if !any {
+        return (None, UvStatus::Absent);
+    }
+    let mut uv: Vec<Option<[f64; 2]>> = vec![None; vertex_count];
+    let mut seam = vec![false; vertex_count];
+    let mut missing: Option<(usize, usize)> = None;
+    for (f, face) in faces.iter().enumerate() {
+        for (k, &v) in face.iter().enumerate() {
+            match corner_uv(f, k) {
+                None => {
+                    let m = missing.get_or_insert((v, 0));
+                    m.1 += 1;
+                }
+                Some(t) => {
+                    // +0.0: -0 and 0 are the same coordinate
+                    let t = [t[0] + 0.0, t[1] + 0.0];
+                    match uv[v] {
+                        None => uv[v] = Some(t),
+                        Some(s) if s != t => seam[v] = true,
+                        Some(_) => {}
+                    }
+                }
+            }
+        }
+    }
+    if let Some((vertex, corners)) = missing {
+        return (None, UvStatus::Missing { vertex, corners });
+    }
+    if let Some(vertex) = seam.iter().position(|&s| s) {
+        let vertices = seam.iter().filter(|&&s| s).count();
+        return (None, UvStatus::Seam { vertex, vertices });
+    }
+    (
+        Some(uv.into_iter().map(|t| t.unwrap_or([0.0, 0.0])).collect()),
+        UvStatus::Complete,
+    )
+}
+
 /// Read an OBJ file: polygons (not triangulated), groups, vertices welded by
-/// exact position. Refuses bad input with [`Error::Input`] (see module doc).
+/// exact position, `vt` texture coordinates when they give one per vertex.
+/// Refuses bad input with [`Error::Input`] (see module doc).
 pub fn read_obj(path: &Path) -> Result<PolyMesh> {
+    read_obj_file(path).map(|f| f.mesh)
+}
+
+fn read_obj_file(path: &Path) -> Result<SurfaceFile> {
     let bytes = read_bytes(path, "OBJ")?;
     let text = std::str::from_utf8(&bytes).map_err(|e| {
         Error::input(
@@ -327,17 +506,28 @@ pub fn read_obj(path: &Path) -> Result<PolyMesh> {
             )
         })?;
     }
-    Ok(PolyMesh {
-        vertices,
-        faces,
-        groups,
-        uv: None,
+    // tobj keeps faces in file order (models in order, faces within each),
+    // so face f is the f-th `f` record
+    let aligned = scan.face_vt.len() == faces.len();
+    let any = aligned && scan.face_vt.iter().flatten().any(Option::is_some);
+    let (uv, uv_status) = uv_per_vertex(vertices.len(), &faces, any, |f, k| {
+        scan.face_vt[f][k].map(|t| scan.texcoords[t])
+    });
+    Ok(SurfaceFile {
+        mesh: PolyMesh {
+            vertices,
+            faces,
+            groups,
+            uv,
+        },
+        format: "OBJ".into(),
+        uv: uv_status,
     })
 }
 
 /// Why a polygon is degenerate: a repeated corner or zero area (relative to
 /// its longest edge, so scale does not matter).
-fn check_polygon(vertices: &[Vec3], face: &[usize]) -> std::result::Result<(), String> {
+pub(crate) fn check_polygon(vertices: &[Vec3], face: &[usize]) -> std::result::Result<(), String> {
     for a in 0..face.len() {
         for b in a + 1..face.len() {
             if face[a] == face[b] {
@@ -370,7 +560,7 @@ fn check_polygon(vertices: &[Vec3], face: &[usize]) -> std::result::Result<(), S
     Ok(())
 }
 
-fn fmt_point(p: &Vec3) -> String {
+pub(crate) fn fmt_point(p: &Vec3) -> String {
     format!(
         "({}, {}, {})",
         fmt_sig(p.x, 9),
@@ -381,7 +571,13 @@ fn fmt_point(p: &Vec3) -> String {
 
 /// Read an STL file (ASCII or binary; stl_io merges duplicate vertices).
 pub fn read_stl(path: &Path) -> Result<TriMesh> {
+    read_stl_ascii(path).map(|(m, _)| m)
+}
+
+/// [`read_stl`] and whether the file was ASCII.
+fn read_stl_ascii(path: &Path) -> Result<(TriMesh, bool)> {
     let bytes = read_bytes(path, "STL")?;
+    let mut ascii = false;
     if bytes.iter().all(|b| b.is_ascii_whitespace()) {
         return Err(Error::input(
             path,
@@ -396,7 +592,10 @@ pub fn read_stl(path: &Path) -> Result<TriMesh> {
     };
     let parsed = if bytes.starts_with(b"solid ") {
         match stl_io::read_stl(&mut std::io::Cursor::new(&bytes)) {
-            Ok(m) => Ok(m),
+            Ok(m) => {
+                ascii = true;
+                Ok(m)
+            }
             // Some exporters start binary files with "solid" too.
             Err(e) if binary_size_ok(&bytes) => {
                 let mut b = bytes.clone();
@@ -455,25 +654,81 @@ pub fn read_stl(path: &Path) -> Result<TriMesh> {
             )
         })?;
     }
-    Ok(TriMesh {
-        vertices,
-        triangles,
+    Ok((
+        TriMesh {
+            vertices,
+            triangles,
+        },
+        ascii,
+    ))
+}
+
+/// Read an STL file as a polygon mesh: its triangles, coincident corners
+/// welded by exact position (vertices in order of first use), one
+/// `default` group.
+pub fn read_stl_poly(path: &Path) -> Result<SurfaceFile> {
+    let (m, ascii) = read_stl_ascii(path)?;
+    // stl_io welds by bit pattern; weld -0 and +0 too
+    let mut at: HashMap<[u64; 3], usize> = HashMap::with_capacity(m.vertices.len());
+    let mut vertices = Vec::with_capacity(m.vertices.len());
+    let new_of: Vec<usize> = m
+        .vertices
+        .iter()
+        .map(|p| {
+            *at.entry(position_key(p)).or_insert_with(|| {
+                vertices.push(*p);
+                vertices.len() - 1
+            })
+        })
+        .collect();
+    let faces: Vec<Vec<usize>> = m
+        .triangles
+        .iter()
+        .map(|t| t.iter().map(|&v| new_of[v]).collect())
+        .collect();
+    Ok(SurfaceFile {
+        mesh: PolyMesh {
+            vertices,
+            groups: vec![("default".into(), (0..faces.len()).collect())],
+            faces,
+            uv: None,
+        },
+        format: if ascii { "STL (ASCII)" } else { "STL (binary)" }.into(),
+        uv: UvStatus::Absent,
     })
 }
 
-/// Read an OBJ or STL file (by extension) as a triangle mesh.
+/// The surface formats [`read_surface`] reads, by extension.
+pub const SURFACE_EXTENSIONS: [&str; 3] = ["obj", "stl", "ply"];
+
+/// Read a design surface by its extension: `.obj` ([`read_obj`]), `.stl`
+/// ([`read_stl_poly`]) or `.ply` ([`crate::mesh::ply::read_ply`]).
+pub fn read_surface(path: &Path) -> Result<SurfaceFile> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase());
+    match ext.as_deref() {
+        Some("obj") => read_obj_file(path),
+        Some("stl") => read_stl_poly(path),
+        Some("ply") => crate::mesh::ply::read_ply(path),
+        _ => Err(Error::input(
+            path,
+            "unsupported mesh format: give an `.obj`, `.stl` or `.ply` file",
+        )),
+    }
+}
+
+/// Read an OBJ, STL or PLY file (by extension) as a triangle mesh.
 pub fn read_mesh(path: &Path) -> Result<TriMesh> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase());
     match ext.as_deref() {
-        Some("obj") => Ok(read_obj(path)?.triangulated()),
+        // stl_io's welding as before
         Some("stl") => read_stl(path),
-        _ => Err(Error::input(
-            path,
-            "unsupported mesh format: give an `.obj` or `.stl` file",
-        )),
+        _ => Ok(read_surface(path)?.mesh.triangulated()),
     }
 }
 

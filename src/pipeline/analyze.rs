@@ -23,10 +23,11 @@ use crate::cluster::{self, Clustering};
 use crate::config::{Config, LayoutMode, SurfaceSource};
 use crate::curvature::jets::{jets_on_grid, JetOptions, PointCurvature};
 use crate::curvature::panel::{panel_curvature, PanelCurvature};
-use crate::mesh::io::{read_mesh, read_obj};
+use crate::mesh::io::{read_mesh, read_surface};
 use crate::mesh::layout::{detect_grid, split_grid, split_groups, GridSurface, Panel};
 use crate::mesh::ply::{colormap_diverging, grids_to_polygons, write_ply_colored};
 use crate::mesh::poly::PolyMesh;
+use crate::mesh::topology::topology_of;
 use crate::mesh::trimesh::TriMesh;
 use crate::mesh::{samples, Grid};
 use crate::molds::MoldKind;
@@ -40,7 +41,8 @@ pub const MOLDS_PLY: &str = "analysis-molds.ply";
 
 /// The design surface as read from the config.
 pub enum Design {
-    /// An OBJ file: its polygons (and, in grid mode, the detected grid).
+    /// A mesh file (OBJ, STL or PLY): its polygons (and, in grid mode, the
+    /// detected grid when it is a structured quad grid).
     Obj {
         path: PathBuf,
         mesh: PolyMesh,
@@ -152,13 +154,25 @@ pub fn write_outputs(a: &Analysis, dir: &OutputDir) -> Result<()> {
     Ok(())
 }
 
+/// Read the design surface a config names: a mesh file (OBJ, STL or PLY, by
+/// extension) or a built-in sample. In grid mode a mesh that is not a
+/// structured quad grid must be a topological disk (refused otherwise,
+/// naming the file and what to do).
 pub fn read_design(cfg: &Config) -> Result<Design> {
     match cfg.surface.source() {
         SurfaceSource::Obj(path) => {
-            let mesh = read_obj(path)?;
+            let mesh = read_surface(path)?.mesh;
             cfg.check_surface_extent(path, &mesh.vertices)?;
             let grid = match cfg.layout.mode {
-                LayoutMode::Grid => Some(detect_grid(&mesh, path)?),
+                // a structured quad grid keeps its own indices; any other
+                // mesh must be one disk for the square's parametrization
+                LayoutMode::Grid => match detect_grid(&mesh, path) {
+                    Ok(g) => Some(g),
+                    Err(_) => {
+                        topology_of(path, mesh.vertices.len(), &mesh.faces)?.require_disk(path)?;
+                        None
+                    }
+                },
                 LayoutMode::Groups => None,
             };
             Ok(Design::Obj {

@@ -13,4 +13,5 @@ pub mod pieces;
 pub mod pins;
 pub mod progress;
 pub mod run;
+pub mod survey;
 pub mod unroll;
