@@ -96,7 +96,9 @@ impl Units {
 
     /// The unit a surface `diagonal` model units across was most likely
     /// drawn in, if not `self`: of the units that make it a building's size
-    /// ([`PLAUSIBLE_EXTENT_M`]), the one nearest (by ratio) to 30 m across.
+    /// ([`PLAUSIBLE_EXTENT_M`]), those of `self`'s system (metric or
+    /// imperial) first — a slip of a factor 10 or 1000 is likelier than one
+    /// of 0.3048 — and of those the one nearest (by ratio) to 30 m across.
     /// `None` when `self` is plausible or no unit is.
     pub fn likely_intended(self, diagonal: f64) -> Option<Units> {
         let plausible = |u: Units| {
@@ -106,11 +108,16 @@ impl Units {
         if !diagonal.is_finite() || diagonal <= 0.0 || plausible(self) {
             return None;
         }
+        let metric = |u: Units| matches!(u, Units::M | Units::Cm | Units::Mm);
         let off = |u: Units| (diagonal * u.to_mm() / 1000.0 / 30.0).ln().abs();
+        let rank = |u: Units| (metric(u) != metric(self), off(u));
         Units::ALL
             .into_iter()
             .filter(|&u| plausible(u))
-            .min_by(|&a, &b| off(a).total_cmp(&off(b)))
+            .min_by(|&a, &b| {
+                let (ra, rb) = (rank(a), rank(b));
+                ra.0.cmp(&rb.0).then(ra.1.total_cmp(&rb.1))
+            })
     }
 
     /// Millimetres per model unit (fabrication files are in mm).

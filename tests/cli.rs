@@ -381,6 +381,280 @@ fn check_prints_the_resolved_config() {
         String::from_utf8_lossy(&o2.stderr)
     );
     assert_eq!(String::from_utf8(o2.stdout).unwrap(), text);
+    // After the config, what the surface is and what the layout makes of it.
+    let report: Vec<&str> = text.lines().filter(|l| l.starts_with("# ")).collect();
+    let surface = format!(
+        "# surface: {} (OBJ)",
+        root.join("samples/wave-roof.obj").display()
+    );
+    for want in [
+        surface.as_str(),
+        "# mesh: 25921 vertices, 25600 faces (0 triangles, 25600 quads, 0 larger polygons)",
+        "# irregular vertices: 0 (interior vertices not on 4 quads or 6 triangles)",
+        "# topology: disk: 25921 vertices, 51520 edges, 25600 faces, 1 boundary loop",
+        "# structured quad grid: yes, 161 × 161 vertices",
+        "# texture coordinates: none",
+        "# parametrization: grid (layout.param unset: a structured quad grid keeps its own indices)",
+        "# corners: the grid's four corners",
+        "# size: 40 × 40 × 7.84 m (bounding box; diagonal 57.1 m)",
+        "# layout: 20 × 20 = 400 panels of about 2.08 × 2.02 m, 32 × 32 vertices each",
+    ] {
+        assert!(report.contains(&want), "`{want}` not in:\n{}", report.join("\n"));
+    }
+    assert!(
+        o.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// A job folder: `surface.obj` holding `obj`, `job.toml` in `units` with
+/// `layout` lines.
+fn check_job(obj: &str, units: &str, layout: &str) -> (tempfile::TempDir, std::process::Output) {
+    let d = tempfile::tempdir().unwrap();
+    fs::write(d.path().join("surface.obj"), obj).unwrap();
+    let cfg = d.path().join("job.toml");
+    fs::write(
+        &cfg,
+        format!(
+            "[project]\nunits = \"{units}\"\n[surface]\npath = \"surface.obj\"\n[layout]\n{layout}"
+        ),
+    )
+    .unwrap();
+    let o = isopanel(&["check", cfg.to_str().unwrap()], None);
+    (d, o)
+}
+
+/// An `n × n` vertex grid over [0, 8] m², flat, each quad split into two
+/// triangles along alternating diagonals (a valence-8 vertex next to a
+/// valence-4 one), optionally with `vt` = (x, y) / 8.
+fn triangulated_square(n: usize, vt: bool) -> String {
+    let mut s = String::new();
+    let h = 8.0 / (n - 1) as f64;
+    for i in 0..n {
+        for j in 0..n {
+            s += &format!("v {} {} 0\n", j as f64 * h, i as f64 * h);
+            if vt {
+                s += &format!("vt {} {}\n", j as f64 * h / 8.0, i as f64 * h / 8.0);
+            }
+        }
+    }
+    let c = |v: usize| {
+        if vt {
+            format!("{v}/{v}")
+        } else {
+            v.to_string()
+        }
+    };
+    for i in 0..n - 1 {
+        for j in 0..n - 1 {
+            let a = i * n + j + 1;
+            let (b, cc, d) = (a + 1, a + n + 1, a + n);
+            let t = if (i + j) % 2 == 0 {
+                [[a, b, cc], [a, cc, d]]
+            } else {
+                [[a, b, d], [b, cc, d]]
+            };
+            for t in t {
+                s += &format!("f {} {} {}\n", c(t[0]), c(t[1]), c(t[2]));
+            }
+        }
+    }
+    s
+}
+
+#[test]
+fn check_reports_a_triangle_mesh_and_the_panels_it_will_make() {
+    let (_d, o) = check_job(&triangulated_square(17, false), "m", "rows = 2\ncols = 2\n");
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let text = String::from_utf8(o.stdout).unwrap();
+    for want in [
+        "# mesh: 289 vertices, 512 faces (512 triangles, 0 quads, 0 larger polygons)",
+        "# irregular vertices: 225 (interior vertices not on 4 quads or 6 triangles)",
+        "# topology: disk: 289 vertices, 800 edges, 512 faces, 1 boundary loop",
+        "# structured quad grid: no (face 1 has 3 corners;",
+        "# texture coordinates: none",
+        "# parametrization: harmonic (layout.param unset: not a structured grid, no complete texture coordinates)",
+        "# corners: found automatically (the four sharpest turns of the boundary)",
+        "# size: 8 × 8 × 0 m (bounding box; diagonal 11.3 m)",
+        "# layout: 2 × 2 = 4 panels of about 16 m² each, 32 × 32 vertices each",
+    ] {
+        assert!(text.contains(want), "`{want}` not in:\n{text}");
+    }
+    // with texture coordinates `auto` picks them
+    let (_d, o) = check_job(&triangulated_square(17, true), "m", "rows = 2\ncols = 2\n");
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        text.contains("# texture coordinates: one (u, v) per vertex"),
+        "{text}"
+    );
+    assert!(
+        text.contains(
+            "# parametrization: uv (layout.param unset: every vertex has texture coordinates)"
+        ),
+        "{text}"
+    );
+    // given corners are reported, and must lie on the boundary
+    let (_d, o) = check_job(
+        &triangulated_square(17, false),
+        "m",
+        "rows = 2\ncols = 2\nparam = \"harmonic\"\ncorners = [1, 17, 289, 273]\n",
+    );
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        text.contains("# corners: vertices 1, 17, 289, 273 (layout.corners)"),
+        "{text}"
+    );
+    let (_d, o) = check_job(
+        &triangulated_square(17, false),
+        "m",
+        "rows = 2\ncols = 2\ncorners = [1, 17, 289, 20]\n",
+    );
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{msg}");
+    assert!(
+        msg.contains("layout.corners")
+            && msg.contains("vertex 20 of")
+            && msg.contains("not on the surface's boundary"),
+        "{msg}"
+    );
+    // "grid" and "uv" that the surface cannot give
+    for (param, needle) in [
+        ("grid", "needs a structured quad grid"),
+        ("uv", "needs one texture coordinate per vertex, and"),
+    ] {
+        let (_d, o) = check_job(
+            &triangulated_square(9, false),
+            "m",
+            &format!("rows = 2\ncols = 2\nparam = \"{param}\"\n"),
+        );
+        let msg = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{msg}");
+        assert!(
+            msg.contains("layout.param") && msg.contains(needle),
+            "{msg}"
+        );
+    }
+}
+
+#[test]
+fn check_refuses_a_closed_tube_in_grid_mode() {
+    // a cylinder of radius 3 m, 24 quads around, 6 along: closed around, open at both ends
+    let (n, m) = (24, 7);
+    let mut obj = String::new();
+    for i in 0..m {
+        for k in 0..n {
+            let a = k as f64 * std::f64::consts::TAU / n as f64;
+            obj += &format!("v {} {} {}\n", 3.0 * a.cos(), 3.0 * a.sin(), i as f64);
+        }
+    }
+    for i in 0..m - 1 {
+        for k in 0..n {
+            let v = |i: usize, k: usize| i * n + k % n + 1;
+            obj += &format!(
+                "f {} {} {} {}\n",
+                v(i, k),
+                v(i, k + 1),
+                v(i + 1, k + 1),
+                v(i + 1, k)
+            );
+        }
+    }
+    let (d, o) = check_job(&obj, "m", "rows = 2\ncols = 2\n");
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{msg}");
+    assert!(o.stdout.is_empty());
+    assert_eq!(msg.lines().count(), 1, "{msg}");
+    let file = d.path().join("surface.obj").display().to_string();
+    for want in [
+        file.as_str(),
+        "has 2 boundary loops",
+        "tube open at both ends",
+        "cut a tube open along a seam",
+        "layout.mode = \"groups\"",
+    ] {
+        assert!(msg.contains(want), "`{want}` not in {msg}");
+    }
+    // in groups mode holes are fine: it reports the topology
+    let (_d, o) = check_job(&obj, "m", "mode = \"groups\"\n");
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(text.contains("# topology: annulus (a disk with a hole, or an open tube): 168 vertices, 312 edges, 144 faces, 2 boundary loops"), "{text}");
+    assert!(
+        text.contains("# layout: 1 panel (one per OBJ group), 32 × 32 vertices each"),
+        "{text}"
+    );
+}
+
+/// The wave roof's OBJ with every coordinate times `scale`.
+fn scaled_wave_roof(scale: f64) -> String {
+    let m = isopanel::mesh::read_obj(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/wave-roof.obj"),
+    )
+    .unwrap();
+    let mut s = String::new();
+    for p in &m.vertices {
+        s += &format!("v {} {} {}\n", p.x * scale, p.y * scale, p.z * scale);
+    }
+    for f in &m.faces {
+        s += &format!("f {} {} {} {}\n", f[0] + 1, f[1] + 1, f[2] + 1, f[3] + 1);
+    }
+    s
+}
+
+#[test]
+fn check_says_which_units_an_implausible_size_was_drawn_in() {
+    // in mm but declared in m: 57 km across, beyond what any job may span
+    let (_d, o) = check_job(&scaled_wave_roof(1000.0), "m", "rows = 20\ncols = 20\n");
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{msg}");
+    for want in [
+        "surface.obj",
+        "57.11 km across",
+        "is it in mm? then set project.units = \"mm\"",
+    ] {
+        assert!(msg.contains(want), "`{want}` not in {msg}");
+    }
+    // in cm but declared in m: 5.7 km, a warning naming cm
+    let (_d, o) = check_job(&scaled_wave_roof(100.0), "m", "rows = 20\ncols = 20\n");
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{msg}");
+    let want = "the surface is 5710 m across, implausible for a building's skin (between 0.2 m and 2000 m): \
+                is it in cm? set project.units = \"cm\"";
+    assert!(
+        msg.starts_with("isopanel: warning: ") && msg.contains(want),
+        "{msg}"
+    );
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("# warning: ") && text.contains(want),
+        "{text}"
+    );
+    // the same file declared in cm: no warning, sizes in cm and m
+    let (_d, o) = check_job(&scaled_wave_roof(100.0), "cm", "rows = 20\ncols = 20\n");
+    assert!(
+        o.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains(
+            "# size: 4000 × 4000 × 784 cm (bounding box; diagonal 5710 cm) = 40 × 40 × 7.84 m"
+        ),
+        "{text}"
+    );
+    assert!(text.contains("panels of about 2.08 × 2.02 m"), "{text}");
 }
 
 #[test]
@@ -440,4 +714,19 @@ fn groups_mode_uses_one_panel_per_obj_group() {
     assert!((k - want_k).abs() / want_k < 0.005, "K = {k}");
     let (nv, _, _) = ply_colors(&dir.path().join("out/roof/analysis-molds.ply"));
     assert_eq!(nv, 6 * 24 * 24);
+}
+
+#[test]
+fn check_warns_on_a_tiny_surface_naming_the_unit_it_was_likely_drawn_in() {
+    // a 40 m square written in m but declared in mm: 56.6 mm across; of the
+    // metric units m makes it a building (cm a 0.57 m model), ft would too but
+    // a metric slip is likelier
+    let obj = "v 0 0 0\nv 40 0 0\nv 40 40 0\nv 0 40 0\nf 1 2 3 4\n";
+    let (_d, o) = check_job(obj, "mm", "rows = 1\ncols = 1\n");
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{msg}");
+    assert!(
+        msg.contains("the surface is 56.6 mm across (0.0566 m), implausible for a building's skin (between 0.2 m and 2000 m): is it in m? set project.units = \"m\""),
+        "{msg}"
+    );
 }

@@ -980,3 +980,274 @@ fn total_panel_vertices_are_bounded_in_groups_mode() {
         ],
     );
 }
+
+// ---- 12. STL, PLY and OBJ texture coordinates as design surfaces ----
+
+/// A job directory whose `surface.path` is `name` holding `bytes`, 2 × 2
+/// panels at resolution 8 in metres, plus `extra` TOML in `[layout]`.
+fn job_file(name: &str, bytes: &[u8], extra: &str) -> tempfile::TempDir {
+    let d = tempfile::tempdir().unwrap();
+    fs::write(d.path().join(name), bytes).unwrap();
+    fs::write(
+        d.path().join("job.toml"),
+        format!(
+            "[project]\nunits = \"m\"\noutput = \"out/job\"\n\n[surface]\npath = \"{name}\"\n\n\
+             [layout]\nrows = 2\ncols = 2\nresolution = 8\n{extra}"
+        ),
+    )
+    .unwrap();
+    d
+}
+
+/// The `grid_obj(n, 1)` wave as PLY: `double` coordinates, `list uchar
+/// int` quads; `format` is "ascii" or "binary_little_endian".
+fn grid_ply(n: usize, format: &str) -> Vec<u8> {
+    let mut out = format!(
+        "ply\nformat {format} 1.0\nelement vertex {}\nproperty double x\nproperty double y\nproperty double z\n\
+         element face {}\nproperty list uchar int vertex_indices\nend_header\n",
+        n * n,
+        (n - 1) * (n - 1)
+    )
+    .into_bytes();
+    let mut ascii = String::new();
+    for i in 0..n {
+        for j in 0..n {
+            let (x, y) = (0.5 * i as f64, 0.5 * j as f64);
+            let p = [x, y, 0.1 * x.sin() * y.cos()];
+            if format == "ascii" {
+                ascii += &format!("{} {} {}\n", p[0], p[1], p[2]);
+            } else {
+                p.iter()
+                    .for_each(|c| out.extend_from_slice(&c.to_le_bytes()));
+            }
+        }
+    }
+    for i in 0..n - 1 {
+        for j in 0..n - 1 {
+            let a = i * n + j;
+            let q = [a, a + n, a + n + 1, a + 1];
+            if format == "ascii" {
+                ascii += &format!("4 {} {} {} {}\n", q[0], q[1], q[2], q[3]);
+            } else {
+                out.push(4);
+                q.iter()
+                    .for_each(|&v| out.extend_from_slice(&(v as i32).to_le_bytes()));
+            }
+        }
+    }
+    out.extend_from_slice(ascii.as_bytes());
+    out
+}
+
+#[test]
+fn hostile_ply_files_are_refused_naming_the_file() {
+    // the good files pass `check`, so every refusal below is the damage's
+    for format in ["ascii", "binary_little_endian"] {
+        let d = job_file("surface.ply", &grid_ply(9, format), "");
+        let o = isopanel_in(d.path(), &["check", "job.toml"], Duration::from_secs(60));
+        assert_eq!(o.status.code(), Some(0), "{format}: {}", stderr(&o));
+    }
+    let binary = grid_ply(9, "binary_little_endian");
+    let ascii = String::from_utf8(grid_ply(9, "ascii")).unwrap();
+    let cases: Vec<(&str, Vec<u8>, Vec<&str>)> = vec![
+        (
+            "truncated binary",
+            binary[..binary.len() * 2 / 3].to_vec(),
+            vec!["surface.ply", "announces 64 `face` elements", "truncated"],
+        ),
+        (
+            "binary cut in the last face",
+            binary[..binary.len() - 7].to_vec(),
+            vec!["surface.ply", "in face 64 of 64", "truncated"],
+        ),
+        (
+            "truncated ascii",
+            ascii.as_bytes()[..ascii.len() / 3].to_vec(),
+            vec!["surface.ply", "in vertex ", "of 81", "truncated"],
+        ),
+        (
+            "huge vertex count",
+            {
+                let at = binary
+                    .windows(17)
+                    .position(|w| w == b"element vertex 81")
+                    .unwrap();
+                [
+                    &binary[..at],
+                    b"element vertex 4000000000",
+                    &binary[at + 17..],
+                ]
+                .concat()
+            },
+            vec![
+                "surface.ply",
+                "announces 4000000000 `vertex` elements",
+                "header is wrong",
+            ],
+        ),
+        (
+            "huge face count",
+            ascii
+                .replacen("element face 64", "element face 18446744073709551615", 1)
+                .into_bytes(),
+            vec![
+                "surface.ply",
+                "announces 18446744073709551615 `face` elements",
+            ],
+        ),
+        (
+            "huge list length",
+            ascii
+                .replacen("\n4 0 9 10 1\n", "\n2000000000 0 9 10 1\n", 1)
+                .into_bytes(),
+            vec!["surface.ply", "in face 1 of 64", "truncated"],
+        ),
+        (
+            "NaN coordinate",
+            ascii.replacen("\n0 0.5 0\n", "\n0 nan 0\n", 1).into_bytes(),
+            vec![
+                "surface.ply",
+                "vertex 2 has a non-finite coordinate (y = NaN)",
+            ],
+        ),
+        (
+            "index out of range",
+            ascii
+                .replacen("\n4 0 9 10 1\n", "\n4 0 9 10 99\n", 1)
+                .into_bytes(),
+            vec![
+                "surface.ply",
+                "face 1 refers to vertex index 99",
+                "81 vertices",
+            ],
+        ),
+        (
+            "two-corner face",
+            ascii
+                .replacen("\n4 0 9 10 1\n", "\n2 0 9\n", 1)
+                .into_bytes(),
+            vec!["surface.ply", "face 1 has 2 corners"],
+        ),
+        (
+            "no end_header",
+            b"ply\nformat ascii 1.0\nelement vertex 3\n".to_vec(),
+            vec!["surface.ply", "no `end_header`"],
+        ),
+        (
+            "not PLY",
+            b"solid x\n".to_vec(),
+            vec!["surface.ply", "not a PLY file"],
+        ),
+    ];
+    for (what, bytes, needles) in cases {
+        assert_ne!(bytes, binary, "{what}: the damage did not apply");
+        let d = job_file("surface.ply", &bytes, "");
+        let msg = assert_refused(d.path(), &["check", "job.toml"], &needles);
+        assert!(!msg.contains("internal error"), "{what}: {msg}");
+    }
+    // an element of no properties and a count of 2^64 - 1 is read in no time
+    let empty = ascii.replacen(
+        "end_header",
+        "element junk 18446744073709551615\nend_header",
+        1,
+    );
+    let d = job_file("surface.ply", empty.as_bytes(), "");
+    let o = isopanel_in(d.path(), &["check", "job.toml"], Duration::from_secs(30));
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    // and `run` refuses as `check` does
+    let d = job_file("surface.ply", &binary[..binary.len() - 7], "");
+    assert_refused(
+        d.path(),
+        &["run", "job.toml"],
+        &["surface.ply", "truncated"],
+    );
+}
+
+#[test]
+fn hostile_stl_and_obj_texture_coordinates_are_refused_naming_the_file() {
+    let mut stl = String::from("solid s\n");
+    for (a, b, c) in [((0, 0), (1, 0), (1, 1)), ((0, 0), (1, 1), (0, 1))] {
+        stl += "facet normal 0 0 1\nouter loop\n";
+        for (x, y) in [a, b, c] {
+            stl += &format!("vertex {x} {y} 0\n");
+        }
+        stl += "endloop\nendfacet\n";
+    }
+    stl += "endsolid s\n";
+    let d = job_file("surface.stl", stl.as_bytes(), "rows = 1\ncols = 1\n");
+    let toml = fs::read_to_string(d.path().join("job.toml")).unwrap();
+    fs::write(
+        d.path().join("job.toml"),
+        toml.replace("rows = 2\ncols = 2\n", ""),
+    )
+    .unwrap();
+    let o = isopanel_in(d.path(), &["check", "job.toml"], Duration::from_secs(60));
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let mut binary = vec![0u8; 80];
+    binary.extend_from_slice(&u32::MAX.to_le_bytes());
+    binary.extend_from_slice(&[0u8; 100]);
+    let cases: Vec<(&str, &str, Vec<u8>, Vec<&str>)> = vec![
+        (
+            "surface.stl",
+            "truncated ascii",
+            stl.as_bytes()[..stl.len() / 2].to_vec(),
+            vec!["surface.stl", "not a readable STL file"],
+        ),
+        (
+            "surface.stl",
+            "huge triangle count",
+            binary,
+            vec!["surface.stl", "do not hold the triangles"],
+        ),
+        (
+            "surface.stl",
+            "NaN",
+            stl.replacen("vertex 1 0 0", "vertex NaN 0 0", 1)
+                .into_bytes(),
+            vec!["surface.stl", "not a readable STL file", "NaN"],
+        ),
+        (
+            "surface.obj",
+            "vt NaN",
+            (grid_obj(3, 1.0) + "vt nan 0\n").into_bytes(),
+            vec![
+                "surface.obj",
+                "line 14: texture coordinate 1 cannot be read",
+            ],
+        ),
+        (
+            "surface.obj",
+            "vt out of range",
+            grid_obj(3, 1.0)
+                .replacen("f 1 4 5 2", "f 1/1 4/2 5/3 2/7", 1)
+                .replacen("v 0e0 0e0 0e0", "v 0e0 0e0 0e0\nvt 0 0\nvt 1 0\nvt 1 1", 1)
+                .into_bytes(),
+            vec![
+                "surface.obj",
+                "face 1 refers to texture coordinate `2/7`",
+                "1..3 only",
+            ],
+        ),
+    ];
+    for (name, what, bytes, needles) in cases {
+        let d = job_file(name, &bytes, "");
+        let msg = assert_refused(d.path(), &["check", "job.toml"], &needles);
+        assert!(!msg.contains("internal error"), "{what}: {msg}");
+    }
+    // groups come from OBJ groups only
+    let d = job_file("surface.stl", stl.as_bytes(), "");
+    let toml = fs::read_to_string(d.path().join("job.toml")).unwrap();
+    fs::write(
+        d.path().join("job.toml"),
+        toml.replace("rows = 2\ncols = 2\n", "mode = \"groups\"\n"),
+    )
+    .unwrap();
+    assert_refused(
+        d.path(),
+        &["check", "job.toml"],
+        &[
+            "layout.mode",
+            "surface.stl is not an OBJ file, so it has no groups",
+        ],
+    );
+}

@@ -181,12 +181,16 @@ pub fn survey(cfg: &Config) -> Result<Survey> {
                 units.name()
             ),
         };
+        let in_m = if units.name() == "m" {
+            String::new()
+        } else {
+            format!(" ({} m)", g3(diag_m))
+        };
         s.warnings.push(format!(
-            "{}: the surface is {} {} across ({} m), implausible for a building's skin (between {} m and {} m){guess}",
+            "{}: the surface is {} {} across{in_m}, implausible for a building's skin (between {} m and {} m){guess}",
             file.display(),
             g3(diag),
             units.name(),
-            g3(diag_m),
             PLAUSIBLE_EXTENT_M.0,
             PLAUSIBLE_EXTENT_M.1
         ));
