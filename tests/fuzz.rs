@@ -858,3 +858,161 @@ fn cases_are_reproducible_and_varied() {
         assert!(a.iter().any(|d| d.contains(kind)), "no case of {kind:?}");
     }
 }
+
+/// The fuzz job's surface as the other formats `surface.path` reads: OBJ
+/// with `vt`, PLY (ASCII and binary little-endian, with `s`/`t`), STL
+/// (ASCII and binary), each named as it is written.
+fn surface_formats(obj: &[u8]) -> Vec<(&'static str, Vec<u8>, bool)> {
+    let m = {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("s.obj");
+        fs::write(&p, obj).unwrap();
+        isopanel::mesh::read_obj(&p).unwrap()
+    };
+    let (lo, hi) = m.vertices.iter().fold(
+        (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY)),
+        |(lo, hi), p| (lo.inf(p), hi.sup(p)),
+    );
+    let uv: Vec<[f64; 2]> = m
+        .vertices
+        .iter()
+        .map(|p| [(p.x - lo.x) / (hi.x - lo.x), (p.y - lo.y) / (hi.y - lo.y)])
+        .collect();
+    let mut with_vt = String::new();
+    for (p, t) in m.vertices.iter().zip(&uv) {
+        with_vt += &format!("v {} {} {}\nvt {} {}\n", p.x, p.y, p.z, t[0], t[1]);
+    }
+    for f in &m.faces {
+        let c: Vec<String> = f.iter().map(|v| format!("{0}/{0}", v + 1)).collect();
+        with_vt += &format!("f {}\n", c.join(" "));
+    }
+    let ply = |binary: bool| {
+        let mut out = format!(
+            "ply\nformat {} 1.0\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\n\
+             property float s\nproperty float t\nelement face {}\nproperty list uchar int vertex_indices\nend_header\n",
+            if binary { "binary_little_endian" } else { "ascii" },
+            m.vertices.len(),
+            m.faces.len()
+        )
+        .into_bytes();
+        let mut text = String::new();
+        for (p, t) in m.vertices.iter().zip(&uv) {
+            let vals = [p.x, p.y, p.z, t[0], t[1]].map(|x| x as f32);
+            if binary {
+                vals.iter()
+                    .for_each(|x| out.extend_from_slice(&x.to_le_bytes()));
+            } else {
+                text += &format!(
+                    "{} {} {} {} {}\n",
+                    vals[0], vals[1], vals[2], vals[3], vals[4]
+                );
+            }
+        }
+        for f in &m.faces {
+            if binary {
+                out.push(f.len() as u8);
+                f.iter()
+                    .for_each(|&v| out.extend_from_slice(&(v as i32).to_le_bytes()));
+            } else {
+                let c: Vec<String> = f.iter().map(|v| v.to_string()).collect();
+                text += &format!("{} {}\n", f.len(), c.join(" "));
+            }
+        }
+        out.extend_from_slice(text.as_bytes());
+        out
+    };
+    let t = m.triangulated();
+    let tris: Vec<stl_io::Triangle> = t
+        .triangles
+        .iter()
+        .map(|tr| stl_io::Triangle {
+            normal: stl_io::Normal::new([0.0, 0.0, 1.0]),
+            vertices: tr.map(|k| {
+                let p = t.vertices[k];
+                stl_io::Vertex::new([p.x as f32, p.y as f32, p.z as f32])
+            }),
+        })
+        .collect();
+    let mut stl_binary = Vec::new();
+    stl_io::write_stl(&mut stl_binary, tris.iter()).unwrap();
+    let mut stl_ascii = String::from("solid s\n");
+    for tr in &tris {
+        stl_ascii += "facet normal 0 0 1\nouter loop\n";
+        for c in &tr.vertices {
+            stl_ascii += &format!("vertex {} {} {}\n", c[0], c[1], c[2]);
+        }
+        stl_ascii += "endloop\nendfacet\n";
+    }
+    stl_ascii += "endsolid s\n";
+    vec![
+        ("surface.obj", with_vt.into_bytes(), false),
+        ("surface.ply", ply(false), false),
+        ("surface.ply", ply(true), true),
+        ("surface.stl", stl_ascii.into_bytes(), false),
+        ("surface.stl", stl_binary, true),
+    ]
+}
+
+#[test]
+fn mutated_obj_vt_ply_and_stl_surfaces_are_read_or_refused_cleanly() {
+    use isopanel::mesh::io::{read_surface, UvStatus};
+    use isopanel::pipeline::survey::survey;
+    let job = job();
+    let formats = surface_formats(&job.obj);
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(SEED ^ 0x9e);
+    let (mut read, mut refused) = (0usize, 0usize);
+    for (fi, (name, good, binary)) in formats.iter().enumerate() {
+        // the unmutated files read, with their texture coordinates
+        let p = dir.path().join(name);
+        fs::write(&p, good).unwrap();
+        let f = read_surface(&p).unwrap_or_else(|e| panic!("{name} #{fi}: {e}"));
+        let want_uv = if name.ends_with(".stl") {
+            UvStatus::Absent
+        } else {
+            UvStatus::Complete
+        };
+        assert_eq!(f.uv, want_uv, "{name} #{fi}");
+        assert_eq!(
+            f.mesh.faces.len(),
+            if name.ends_with(".stl") { 512 } else { 256 }
+        );
+        for n in 0..100 {
+            let mut bytes = good.clone();
+            let what: Vec<String> = (0..rng.random_range(1..=3))
+                .map(|_| mutate(&mut rng, &mut bytes, *binary))
+                .collect();
+            fs::write(&p, &bytes).unwrap();
+            let toml = dir.path().join("job.toml");
+            fs::write(
+                &toml,
+                format!("[project]\nunits = \"m\"\n[surface]\npath = \"{name}\"\n[layout]\nrows = 2\ncols = 2\nresolution = 8\n"),
+            )
+            .unwrap();
+            let outcome = std::panic::catch_unwind(|| {
+                let r = read_surface(&p).map(|_| ());
+                // what `check` does with it
+                let c = Config::load(&toml).and_then(|cfg| survey(&cfg).map(|_| ()));
+                (r, c)
+            });
+            let case = format!("{name} (format #{fi}) case {n}: {}", what.join("; "));
+            let Ok((r, c)) = outcome else {
+                panic!("{case}: panicked");
+            };
+            for e in [r.err(), c.err()].into_iter().flatten() {
+                assert_eq!(e.exit_code(), 2, "{case}: {e}");
+                assert!(e.to_string().contains(name), "{case}: {e}");
+            }
+            if read_surface(&p).is_ok() {
+                read += 1;
+            } else {
+                refused += 1;
+            }
+        }
+    }
+    // both outcomes are reached: the mutations are neither all harmless nor all fatal
+    assert!(
+        read >= 50 && refused >= 50,
+        "read {read}, refused {refused}"
+    );
+}
