@@ -424,3 +424,70 @@ fn ply_duplicated_vertices_are_welded_and_their_uv_seams_found() {
         }
     );
 }
+
+#[test]
+fn analyze_of_the_wave_roof_as_ply_equals_the_obj_run() {
+    let d = tempfile::tempdir().unwrap();
+    let obj = read_obj(&root().join("samples/wave-roof.obj")).unwrap();
+    write(
+        d.path(),
+        "wave.ply",
+        ply("binary_little_endian", &obj.vertices, &obj.faces, None),
+    );
+    fs::copy(
+        root().join("samples/wave-roof.obj"),
+        d.path().join("wave.obj"),
+    )
+    .unwrap();
+    let bin = env!("CARGO_BIN_EXE_isopanel");
+    let mut json = Vec::new();
+    for surface in ["wave.obj", "wave.ply"] {
+        let cfg = write(
+            d.path(),
+            "job.toml",
+            format!(
+                "[project]\nunits = \"m\"\n[surface]\npath = \"{surface}\"\n[layout]\nrows = 4\ncols = 4\nresolution = 8\n"
+            ),
+        );
+        let out = d.path().join(format!("out-{surface}"));
+        let o = std::process::Command::new(bin)
+            .args([
+                "analyze",
+                cfg.to_str().unwrap(),
+                "-o",
+                out.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        json.push(fs::read_to_string(out.join("analysis.json")).unwrap());
+        let c = std::process::Command::new(bin)
+            .args(["check", cfg.to_str().unwrap()])
+            .output()
+            .unwrap();
+        let text = String::from_utf8(c.stdout).unwrap();
+        let format = if surface.ends_with("ply") {
+            "PLY (binary, little-endian)"
+        } else {
+            "OBJ"
+        };
+        assert!(text.contains(&format!("{surface} ({format})")), "{text}");
+        assert!(
+            text.contains("# structured quad grid: yes, 161 × 161 vertices"),
+            "{text}"
+        );
+        assert!(
+            text.contains(
+                "# layout: 4 × 4 = 16 panels of about 10.4 × 10.1 m, 8 × 8 vertices each"
+            ),
+            "{text}"
+        );
+    }
+    assert_eq!(json[0], json[1]);
+    assert!(json[0].matches("\"id\": \"R").count() == 16, "{}", json[0]);
+}
