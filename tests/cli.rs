@@ -580,6 +580,12 @@ fn check_refuses_a_closed_tube_in_grid_mode() {
     ] {
         assert!(msg.contains(want), "`{want}` not in {msg}");
     }
+    // `run` refuses it the same way, before writing anything
+    let cfg = d.path().join("job.toml");
+    let r = isopanel(&["run", cfg.to_str().unwrap()], None);
+    assert_eq!(r.status.code(), Some(2));
+    assert_eq!(String::from_utf8_lossy(&r.stderr), msg);
+    assert!(!d.path().join("out").exists());
     // in groups mode holes are fine: it reports the topology
     let (_d, o) = check_job(&obj, "m", "mode = \"groups\"\n");
     let text = String::from_utf8_lossy(&o.stdout);

@@ -710,6 +710,8 @@ fn every_key_a_message_names_exists() {
         "surface.sample",
         "surface.reference",
         "layout.mode",
+        "layout.param",
+        "layout.corners",
         "registration.move_panel",
     ] {
         real.insert(k.into());

@@ -502,8 +502,11 @@ fn stl_reading_and_refusals() {
     let p = d.join("nan.stl");
     std::fs::write(&p, &b).unwrap();
     expect_input(read_stl(&p), &p, &["triangle 1", "non-finite"]);
+    let p = obj(d, "mesh.3ds", "ply\n");
+    expect_input(read_mesh(&p), &p, &[".obj", ".stl", ".ply"]);
+    // PLY is read now: a header alone is refused as truncated
     let p = obj(d, "mesh.ply", "ply\n");
-    expect_input(read_mesh(&p), &p, &[".obj", ".stl"]);
+    expect_input(read_mesh(&p), &p, &["no `end_header`", "truncated"]);
 }
 
 // ---------------------------------------------------------------- resampling

@@ -65,8 +65,13 @@ pub fn survey(cfg: &Config) -> Result<Survey> {
         }
     };
     let sample = matches!(cfg.surface.source(), SurfaceSource::Sample(_));
-    s.lines
-        .push(format!("surface: {} ({format})", file.display()));
+    if sample {
+        s.lines
+            .push(format!("surface: {format} (its committed grid)"));
+    } else {
+        s.lines
+            .push(format!("surface: {} ({format})", file.display()));
+    }
 
     let arity = |n: usize| mesh.faces.iter().filter(|f| f.len() == n).count();
     let (tri, quad) = (arity(3), arity(4));
@@ -126,7 +131,11 @@ pub fn survey(cfg: &Config) -> Result<Survey> {
     s.lines
         .push(format!("texture coordinates: {}", uv.describe()));
 
-    if grid_mode {
+    if sample {
+        // split on its analytic parametrization (`layout`)
+        s.lines
+            .push("parametrization: the sample's analytic (u, v) parameters".into());
+    } else if grid_mode {
         let param = param_line(cfg, grid.is_some(), &uv, &file)?;
         s.lines.push(format!("parametrization: {param}"));
         let chosen = cfg.layout.param.unwrap_or(if grid.is_some() {
