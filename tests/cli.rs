@@ -510,6 +510,22 @@ fn check_reports_a_triangle_mesh_and_the_panels_it_will_make() {
         text.contains("# corners: vertices 1, 17, 289, 273 (layout.corners)"),
         "{text}"
     );
+    // the sides between them give the panels' size
+    assert!(
+        text.contains("# layout: 2 × 2 = 4 panels of about 4 × 4 m, 32 × 32 vertices each"),
+        "{text}"
+    );
+    // corners clockwise: no side lengths, the area only
+    let (_d, o) = check_job(
+        &triangulated_square(17, false),
+        "m",
+        "rows = 2\ncols = 4\ncorners = [1, 273, 289, 17]\n",
+    );
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        text.contains("# layout: 2 × 4 = 8 panels of about 8 m² each"),
+        "{text}"
+    );
     let (_d, o) = check_job(
         &triangulated_square(17, false),
         "m",

@@ -491,3 +491,30 @@ fn analyze_of_the_wave_roof_as_ply_equals_the_obj_run() {
     assert_eq!(json[0], json[1]);
     assert!(json[0].matches("\"id\": \"R").count() == 16, "{}", json[0]);
 }
+
+#[test]
+fn obj_vt_stay_with_their_faces_across_reopened_groups() {
+    let d = tempfile::tempdir().unwrap();
+    let mut text = String::new();
+    for k in 0..4 {
+        text += &format!("v {k} 0 0\nv {k} 1 0\n");
+    }
+    for k in 0..4 {
+        text += &format!("vt {} 0\nvt {} 1\n", k as f64 / 10.0, k as f64 / 10.0);
+    }
+    // vertex 2k+1 at (k, 0), 2k+2 at (k, 1); group a is opened twice
+    text +=
+        "g a\nf 1/1 3/3 4/4 2/2\ng b\nusemtl steel\nf 3/3 5/5 6/6 4/4\ng a\nf 5/5 7/7 8/8 6/6\n";
+    let f = read_surface(&write(d.path(), "g.obj", text)).unwrap();
+    assert_eq!(
+        f.mesh.groups,
+        vec![("a".to_string(), vec![0, 2]), ("b".to_string(), vec![1])]
+    );
+    assert_eq!(f.mesh.faces[2], vec![4, 6, 7, 5]);
+    assert_eq!(f.uv, UvStatus::Complete);
+    let uv = f.mesh.uv.unwrap();
+    for k in 0..4 {
+        assert_eq!(uv[2 * k], [k as f64 / 10.0, 0.0]);
+        assert_eq!(uv[2 * k + 1], [k as f64 / 10.0, 1.0]);
+    }
+}

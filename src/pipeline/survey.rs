@@ -131,6 +131,8 @@ pub fn survey(cfg: &Config) -> Result<Survey> {
     s.lines
         .push(format!("texture coordinates: {}", uv.describe()));
 
+    // the four boundary arcs between given corners, when they are in order
+    let mut corner_sides: Option<(f64, f64)> = None;
     if sample {
         // split on its analytic parametrization (`layout`)
         s.lines
@@ -150,6 +152,7 @@ pub fn survey(cfg: &Config) -> Result<Survey> {
             (ParamMode::Uv, _) => "from the texture coordinates".to_string(),
             (ParamMode::Harmonic, Some(c)) => {
                 check_corners(cfg, &mesh, topo.as_ref(), c, &file)?;
+                corner_sides = topo.as_ref().and_then(|t| boundary_sides(&mesh, t, c));
                 format!(
                     "vertices {}, {}, {}, {} (layout.corners)",
                     c[0], c[1], c[2], c[3]
@@ -210,15 +213,12 @@ pub fn survey(cfg: &Config) -> Result<Survey> {
     let layout = match cfg.layout.mode {
         LayoutMode::Grid => {
             let (rows, cols) = (cfg.layout.rows.unwrap_or(1), cfg.layout.cols.unwrap_or(1));
-            let about = match &grid {
-                Some(g) => {
-                    let (w, h) = grid_sides(g);
-                    format!(
-                        "about {} × {} m",
-                        g3(w * m / cols as f64),
-                        g3(h * m / rows as f64)
-                    )
-                }
+            let about = match grid.as_ref().map(grid_sides).or(corner_sides) {
+                Some((w, h)) => format!(
+                    "about {} × {} m",
+                    g3(w * m / cols as f64),
+                    g3(h * m / rows as f64)
+                ),
                 None => {
                     let a = area(&mesh) * m * m / (rows * cols) as f64;
                     format!("about {} m² each", g3(a))
@@ -381,4 +381,32 @@ fn grid_sides(g: &Grid) -> (f64, f64) {
         0.5 * (row(0) + row(g.rows - 1)),
         0.5 * (col(0) + col(g.cols - 1)),
     )
+}
+
+/// Mean lengths of the boundary arcs c1→c2 and c3→c4 (the sides the panel
+/// columns divide), and of c2→c3 and c4→c1 (the rows'), along the outer
+/// boundary loop; `None` unless the 1-based corners lie on it in that order.
+fn boundary_sides(mesh: &PolyMesh, t: &Topology, c: [usize; 4]) -> Option<(f64, f64)> {
+    let lp = t.boundary_loops.first()?;
+    let pos: Vec<usize> = c
+        .iter()
+        .map(|&v| lp.iter().position(|&x| x + 1 == v))
+        .collect::<Option<_>>()?;
+    let n = lp.len();
+    let ahead = |a: usize, b: usize| (b + n - a) % n;
+    // in loop order: each corner comes before the next one, going round once
+    let steps: Vec<usize> = (0..4).map(|k| ahead(pos[k], pos[(k + 1) % 4])).collect();
+    if steps.iter().any(|&s| s == 0) || steps.iter().sum::<usize>() != n {
+        return None;
+    }
+    let arc = |k: usize| {
+        (0..steps[k])
+            .map(|i| {
+                let a = lp[(pos[k] + i) % n];
+                let b = lp[(pos[k] + i + 1) % n];
+                (mesh.vertices[b] - mesh.vertices[a]).norm()
+            })
+            .sum::<f64>()
+    };
+    Some((0.5 * (arc(0) + arc(2)), 0.5 * (arc(1) + arc(3))))
 }
