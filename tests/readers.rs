@@ -408,6 +408,9 @@ fn ply_duplicated_vertices_are_welded_and_their_uv_seams_found() {
     .unwrap();
     assert_eq!(f.mesh.faces, vec![vec![0, 1, 2, 3], vec![1, 6, 7, 2]]);
     assert_eq!(f.uv, UvStatus::Complete);
+    // the unused duplicates 4 and 5 carry the (u, v) of the vertices they were welded to
+    let got = f.mesh.uv.unwrap();
+    assert_eq!((got[4], got[5]), (uv[1], uv[2]));
     uv[4][0] = 0.75;
     let f = read_surface(&write(
         d.path(),

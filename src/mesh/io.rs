@@ -358,10 +358,12 @@ impl UvStatus {
 }
 
 /// Texture coordinates per vertex from those per face corner (`corner_uv(face,
-/// corner)`), when every vertex used by a face gets exactly one value;
-/// vertices no face uses get (0, 0). `any`: whether the file has any at all.
+/// corner)`), when every vertex used by a face gets exactly one value. A
+/// vertex no face uses gets that of the vertex it was welded to
+/// (`welded_to[v]`, the first at its position), else (0, 0). `any`: whether
+/// the file has any at all.
 pub(crate) fn uv_per_vertex(
-    vertex_count: usize,
+    welded_to: &[usize],
     faces: &[Vec<usize>],
     any: bool,
     corner_uv: impl Fn(usize, usize) -> Option<[f64; 2]>,
@@ -369,6 +371,7 @@ pub(crate) fn uv_per_vertex(
     if !any {
         return (None, UvStatus::Absent);
     }
+    let vertex_count = welded_to.len();
     let mut uv: Vec<Option<[f64; 2]>> = vec![None; vertex_count];
     let mut seam = vec![false; vertex_count];
     let mut missing: Option<(usize, usize)> = None;
@@ -398,8 +401,9 @@ pub(crate) fn uv_per_vertex(
         let vertices = seam.iter().filter(|&&s| s).count();
         return (None, UvStatus::Seam { vertex, vertices });
     }
+    let of = |v: usize| uv[v].or(uv[welded_to[v]]).unwrap_or([0.0, 0.0]);
     (
-        Some(uv.into_iter().map(|t| t.unwrap_or([0.0, 0.0])).collect()),
+        Some((0..vertex_count).map(of).collect()),
         UvStatus::Complete,
     )
 }
@@ -510,7 +514,12 @@ fn read_obj_file(path: &Path) -> Result<SurfaceFile> {
     // so face f is the f-th `f` record
     let aligned = scan.face_vt.len() == faces.len();
     let any = aligned && scan.face_vt.iter().flatten().any(Option::is_some);
-    let (uv, uv_status) = uv_per_vertex(vertices.len(), &faces, any, |f, k| {
+    let welded_to: Vec<usize> = vertices
+        .iter()
+        .enumerate()
+        .map(|(k, p)| first_at.get(&position_key(p)).copied().unwrap_or(k))
+        .collect();
+    let (uv, uv_status) = uv_per_vertex(&welded_to, &faces, any, |f, k| {
         scan.face_vt[f][k].map(|t| scan.texcoords[t])
     });
     Ok(SurfaceFile {

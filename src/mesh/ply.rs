@@ -478,11 +478,11 @@ pub fn read_ply(path: &Path) -> Result<SurfaceFile> {
     }
     let any_tc = corner_tc.iter().any(Option::is_some);
     let (uv, status) = if any_tc {
-        uv_per_vertex(vertices.len(), &faces, true, |f, k| {
+        uv_per_vertex(&rep, &faces, true, |f, k| {
             corner_tc[f].as_ref().map(|t| t[k])
         })
     } else {
-        uv_per_vertex(vertices.len(), &faces, !vuv.is_empty(), |f, k| {
+        uv_per_vertex(&rep, &faces, !vuv.is_empty(), |f, k| {
             Some(vuv[file_faces[f][k]])
         })
     };
