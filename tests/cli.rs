@@ -477,7 +477,7 @@ fn check_reports_a_triangle_mesh_and_the_panels_it_will_make() {
         "# mesh: 289 vertices, 512 faces (512 triangles, 0 quads, 0 larger polygons)",
         "# irregular vertices: 225 (interior vertices not on 4 quads or 6 triangles)",
         "# topology: disk: 289 vertices, 800 edges, 512 faces, 1 boundary loop",
-        "# structured quad grid: no (face 1 has 3 corners;",
+        "# structured quad grid: no (face 1 has 3 corners)",
         "# texture coordinates: none",
         "# parametrization: harmonic (layout.param unset: not a structured grid, no complete texture coordinates)",
         "# corners: found automatically (the four sharpest turns of the boundary)",

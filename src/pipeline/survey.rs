@@ -114,8 +114,17 @@ pub fn survey(cfg: &Config) -> Result<Survey> {
                 Some(g)
             }
             Err(e) => {
+                // what breaks the structure, without the advice to remesh:
+                // the other parametrizations take any disk
                 let why = match &e {
-                    Error::Input { msg, .. } => msg.clone(),
+                    Error::Input { msg, .. } => {
+                        let cut = ["; ", " (in grid mode"]
+                            .iter()
+                            .filter_map(|c| msg.find(c))
+                            .min()
+                            .unwrap_or(msg.len());
+                        msg[..cut].to_string()
+                    }
                     e => e.to_string(),
                 };
                 s.lines.push(format!("structured quad grid: no ({why})"));
