@@ -369,7 +369,7 @@ pub fn read_ply(path: &Path) -> Result<SurfaceFile> {
                     }
                     Property::List(ct, it, _) => {
                         let c = body.value(*ct).ok_or_else(|| truncated(k))?;
-                        if !(c >= 0.0) || c as u128 > body.remaining() as u128 {
+                        if c < 0.0 || c as u128 > body.remaining() as u128 {
                             return Err(truncated(k));
                         }
                         let c = c as usize;

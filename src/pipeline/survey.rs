@@ -405,7 +405,7 @@ fn boundary_sides(mesh: &PolyMesh, t: &Topology, c: [usize; 4]) -> Option<(f64, 
     let ahead = |a: usize, b: usize| (b + n - a) % n;
     // in loop order: each corner comes before the next one, going round once
     let steps: Vec<usize> = (0..4).map(|k| ahead(pos[k], pos[(k + 1) % 4])).collect();
-    if steps.iter().any(|&s| s == 0) || steps.iter().sum::<usize>() != n {
+    if steps.contains(&0) || steps.iter().sum::<usize>() != n {
         return None;
     }
     let arc = |k: usize| {
