@@ -7,7 +7,7 @@
 //! `analysis-molds.ply` (red sphere, blue pseudosphere, white flat, as the
 //! paper's Fig. 1).
 //!
-//! Steps: read the surface (OBJ or built-in sample) and the optional finer
+//! Steps: read the surface (OBJ, STL, PLY or built-in sample) and the optional finer
 //! reference mesh → layout (grid: detect the quad grid and split it into
 //! `rows × cols` panels on its bicubic interpolation; groups: one panel per
 //! OBJ group) → jets per panel (rayon, results in panel order) → area-weighted
