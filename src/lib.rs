@@ -29,6 +29,7 @@ pub mod lsq;
 pub mod mesh;
 pub mod molds;
 pub mod nesting;
+pub mod param;
 pub mod pipeline;
 pub mod registration;
 pub mod report;

@@ -514,19 +514,24 @@ pub fn split_design_grid(
     Ok(split_grid(&s, rows, cols, resolution))
 }
 
-/// Groups mode: every OBJ group is one panel, itself a structured quad grid,
-/// resampled to `resolution × resolution` over its whole parameter square;
-/// id = group name. Refuses a group that is not a grid (naming the group,
-/// face or vertex) and group names unfit for file names.
+/// Groups mode: every OBJ group is one panel, resampled to `resolution ×
+/// resolution` over its whole parameter square; id = group name. A group
+/// that is a structured quad grid is resampled on the spline through it
+/// ([`GridSurface`]), as ever; any other group (triangles, n-gons, irregular
+/// vertices) must be a disk and is mapped harmonically onto the square with
+/// four corners where its seams meet ([`crate::param::groups`]). Refuses a
+/// group that is not a disk (naming the group and what it is) and group
+/// names unfit for file names.
 pub fn split_groups(mesh: &PolyMesh, file: &Path, resolution: usize) -> Result<Vec<Panel>> {
     check_resolution(resolution)?;
-    let groups: Vec<&(String, Vec<usize>)> =
-        mesh.groups.iter().filter(|(_, f)| !f.is_empty()).collect();
+    let groups: Vec<usize> = (0..mesh.groups.len())
+        .filter(|&g| !mesh.groups[g].1.is_empty())
+        .collect();
     if groups.is_empty() {
         return Err(Error::input(file, "no faces, so no panels"));
     }
-    let mut grids = Vec::with_capacity(groups.len());
-    for (name, faces) in &groups {
+    for &g in &groups {
+        let name = &mesh.groups[g].0;
         if name.is_empty()
             || name == "."
             || name == ".."
@@ -539,23 +544,36 @@ pub fn split_groups(mesh: &PolyMesh, file: &Path, resolution: usize) -> Result<V
                 format!("group `{name}` cannot be a panel id: panel ids name output files; rename the group using letters, digits, `-`, `_` or `.`"),
             ));
         }
-        let g = detect_grid_of_faces(mesh, faces, file, &format!("group `{name}`: "))?;
-        grids.push((name.clone(), g));
     }
-    Ok(grids
-        .into_par_iter()
-        .map(|(id, g)| {
-            let s = GridSurface::new(g);
-            Panel {
-                id,
+    let ctx = crate::param::groups::GroupContext::new(mesh);
+    let sample = |s: &dyn ParamSurface| {
+        Grid::from_fn(resolution, resolution, (0.0, 1.0), (0.0, 1.0), |u, v| {
+            s.eval(u, v)
+        })
+    };
+    // Results in group order; the first failing group (in order) is reported.
+    let out: Vec<Result<Panel>> = groups
+        .par_iter()
+        .map(|&g| {
+            let (name, faces) = &mesh.groups[g];
+            let grid = match group_grid(mesh, faces, file, name) {
+                Some(grid) => sample(&GridSurface::new(grid)),
+                None => sample(&crate::param::groups::group_surface(mesh, g, &ctx, file)?),
+            };
+            Ok(Panel {
+                id: name.clone(),
                 row: None,
                 col: None,
-                grid: Grid::from_fn(resolution, resolution, (0.0, 1.0), (0.0, 1.0), |u, v| {
-                    s.eval(u, v)
-                }),
-            }
+                grid,
+            })
         })
-        .collect())
+        .collect();
+    out.into_iter().collect()
+}
+
+/// A group's structured quad grid, if it is one.
+fn group_grid(mesh: &PolyMesh, faces: &[usize], file: &Path, name: &str) -> Option<Grid> {
+    detect_grid_of_faces(mesh, faces, file, &format!("group `{name}`: ")).ok()
 }
 
 #[cfg(test)]

@@ -20,7 +20,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::cluster::{self, Clustering};
-use crate::config::{Config, LayoutMode, SurfaceSource};
+use crate::config::{Config, LayoutMode, ParamMode, SurfaceSource};
 use crate::curvature::jets::{jets_on_grid, JetOptions, PointCurvature};
 use crate::curvature::panel::{panel_curvature, PanelCurvature};
 use crate::mesh::io::{read_mesh, read_obj};
@@ -30,6 +30,7 @@ use crate::mesh::poly::PolyMesh;
 use crate::mesh::trimesh::TriMesh;
 use crate::mesh::{samples, Grid};
 use crate::molds::MoldKind;
+use crate::param;
 use crate::pipeline::output::OutputDir;
 use crate::{Error, Result, Vec3};
 
@@ -62,7 +63,11 @@ impl Design {
             Design::Obj { grid: Some(g), .. } | Design::Sample { grid: g, .. } => {
                 TriMesh::from_grid(g)
             }
-            Design::Obj { mesh, .. } => mesh.triangulated(),
+            // the triangles the parametrization was computed on
+            Design::Obj { mesh, .. } => TriMesh {
+                vertices: mesh.vertices.clone(),
+                triangles: param::triangulate::triangulate(&mesh.vertices, &mesh.faces),
+            },
         }
     }
 }
@@ -158,7 +163,8 @@ pub fn read_design(cfg: &Config) -> Result<Design> {
             let mesh = read_obj(path)?;
             cfg.check_surface_extent(path, &mesh.vertices)?;
             let grid = match cfg.layout.mode {
-                LayoutMode::Grid => Some(detect_grid(&mesh, path)?),
+                // not a structured grid: `layout` parametrizes it (uv or harmonic)
+                LayoutMode::Grid => detect_grid(&mesh, path).ok(),
                 LayoutMode::Groups => None,
             };
             Ok(Design::Obj {
@@ -222,7 +228,27 @@ fn bbox(pts: &[Vec3]) -> (Vec3, Vec3) {
     (lo, hi)
 }
 
+/// The parametrization grid mode uses for `design`: `layout.param`, or when
+/// absent `grid` for a structured quad grid (and for samples, which carry
+/// their own), else `uv` when every vertex has texture coordinates, else
+/// `harmonic`.
+pub fn resolve_param(cfg: &Config, design: &Design) -> ParamMode {
+    match (cfg.layout.param, design) {
+        (_, Design::Sample { .. }) => ParamMode::Grid,
+        (Some(p), _) => p,
+        (None, Design::Obj { grid: Some(_), .. }) => ParamMode::Grid,
+        (None, Design::Obj { mesh, .. }) if mesh.uv.is_some() => ParamMode::Uv,
+        (None, _) => ParamMode::Harmonic,
+    }
+}
+
 /// Panels of the design surface, each resampled to resolution².
+///
+/// Grid mode cuts the parameter square of [`resolve_param`]'s choice into
+/// `rows × cols` cells: the bicubic spline through a structured grid
+/// (`grid`), or the smooth surface over the texture coordinates (`uv`) or
+/// the harmonic map (`harmonic`) of any disk-like mesh ([`crate::param`]).
+/// Groups mode: one panel per group ([`split_groups`]).
 pub fn layout(cfg: &Config, design: &Design) -> Result<Vec<Panel>> {
     let res = cfg.layout.resolution;
     match (cfg.layout.mode, design) {
@@ -230,21 +256,38 @@ pub fn layout(cfg: &Config, design: &Design) -> Result<Vec<Panel>> {
             // Validation guarantees rows and cols in grid mode.
             let rows = cfg.layout.rows.unwrap_or(1);
             let cols = cfg.layout.cols.unwrap_or(1);
-            match design {
-                Design::Obj {
-                    path,
-                    grid: Some(g),
-                    ..
-                } => {
+            match (design, resolve_param(cfg, design)) {
+                (Design::Sample { surface, .. }, _) => {
+                    Ok(split_grid(surface.as_ref(), rows, cols, res))
+                }
+                (
+                    Design::Obj {
+                        path,
+                        grid: Some(g),
+                        ..
+                    },
+                    ParamMode::Grid,
+                ) => {
                     check_split(cfg, path, g, rows, cols)?;
                     let surface = GridSurface::new(g.clone());
                     Ok(split_grid(&surface, rows, cols, res))
                 }
-                Design::Sample { surface, .. } => Ok(split_grid(surface.as_ref(), rows, cols, res)),
-                Design::Obj { path, grid: None, .. } => Err(Error::input(
-                    path,
-                    "no quad grid was detected; use layout.mode = \"grid\" with a structured quad grid",
-                )),
+                (
+                    Design::Obj {
+                        path,
+                        mesh,
+                        grid: None,
+                    },
+                    ParamMode::Grid,
+                ) => {
+                    // the reason it is no structured grid
+                    detect_grid(mesh, path)?;
+                    Err(Error::input(path, "not a structured quad grid"))
+                }
+                (Design::Obj { path, mesh, .. }, p) => {
+                    let surface = param_surface(cfg, path, mesh, p)?;
+                    Ok(split_grid(&surface, rows, cols, res))
+                }
             }
         }
         (LayoutMode::Groups, Design::Obj { path, mesh, .. }) => {
@@ -256,6 +299,31 @@ pub fn layout(cfg: &Config, design: &Design) -> Result<Vec<Panel>> {
             "samples are single grids; use mode = \"grid\" with a sample".into(),
         )),
     }
+}
+
+/// The smooth surface of a mesh over the `uv` or `harmonic` parameter square.
+pub fn param_surface(
+    cfg: &Config,
+    path: &Path,
+    mesh: &PolyMesh,
+    p: ParamMode,
+) -> Result<param::MeshSurface> {
+    let method = match p {
+        ParamMode::Uv => param::Method::Uv,
+        _ => param::Method::Harmonic(cfg.layout.corners.map(|c| c.map(|v| v - 1))),
+    };
+    if let Some(c) = cfg.layout.corners {
+        if let Some(&v) = c.iter().find(|&&v| v > mesh.vertices.len()) {
+            return Err(Error::input(
+                path,
+                format!(
+                    "layout.corners: vertex {v}, but the file has {} vertices",
+                    mesh.vertices.len()
+                ),
+            ));
+        }
+    }
+    param::disk_surface(mesh, method, path)
 }
 
 /// A split needs at least one grid quad per panel in each direction.

@@ -21,11 +21,12 @@
 //!   half its diagonal), indexed per panel — a small R-tree answers several
 //!   times faster than one over the whole surface.
 
-use crate::config::{Config, LayoutMode};
+use crate::config::{Config, LayoutMode, ParamMode};
 use crate::mesh::layout::{GridSurface, Panel};
 use crate::mesh::samples::ParamSurface;
 use crate::mesh::trimesh::{SurfaceIndex, TriMesh};
-use crate::pipeline::analyze::{Analysis, Design};
+use crate::param::MeshSurface;
+use crate::pipeline::analyze::{param_surface, resolve_param, Analysis, Design};
 use crate::registration::DesignSurface;
 use crate::Vec3;
 
@@ -46,18 +47,33 @@ struct Differenced<'a>(&'a dyn ParamSurface);
 
 impl Derivatives for Differenced<'_> {
     fn derivatives(&self, u: f64, v: f64) -> [Vec3; 6] {
-        const H: f64 = 1e-4;
-        let s = |a: f64, b: f64| self.0.eval(a, b);
-        let p = s(u, v);
-        let (up, um, vp, vm) = (s(u + H, v), s(u - H, v), s(u, v + H), s(u, v - H));
-        let su = (up - um) / (2.0 * H);
-        let sv = (vp - vm) / (2.0 * H);
-        let suu = (up - 2.0 * p + um) / (H * H);
-        let svv = (vp - 2.0 * p + vm) / (H * H);
-        let suv =
-            (s(u + H, v + H) - s(u + H, v - H) - s(u - H, v + H) + s(u - H, v - H)) / (4.0 * H * H);
-        [p, su, sv, suu, suv, svv]
+        differenced(self.0, u, v)
     }
+}
+
+/// The smooth surface over a mesh's `uv` or harmonic parametrization
+/// ([`MeshSurface`]), owned: central differences.
+struct OwnedDifferenced(MeshSurface);
+
+impl Derivatives for OwnedDifferenced {
+    fn derivatives(&self, u: f64, v: f64) -> [Vec3; 6] {
+        differenced(&self.0, u, v)
+    }
+}
+
+/// `[S, S_u, S_v, S_uu, S_uv, S_vv]` by central differences.
+fn differenced(surface: &dyn ParamSurface, u: f64, v: f64) -> [Vec3; 6] {
+    const H: f64 = 1e-4;
+    let s = |a: f64, b: f64| surface.eval(a, b);
+    let p = s(u, v);
+    let (up, um, vp, vm) = (s(u + H, v), s(u - H, v), s(u, v + H), s(u, v - H));
+    let su = (up - um) / (2.0 * H);
+    let sv = (vp - vm) / (2.0 * H);
+    let suu = (up - 2.0 * p + um) / (H * H);
+    let svv = (vp - 2.0 * p + vm) / (H * H);
+    let suv =
+        (s(u + H, v + H) - s(u + H, v - H) - s(u - H, v + H) + s(u - H, v - H)) / (4.0 * H * H);
+    [p, su, sv, suu, suv, svv]
 }
 
 /// The whole design surface, ready to hand out per-panel query structures.
@@ -77,22 +93,39 @@ enum Query<'a> {
 impl<'a> DesignQuery<'a> {
     /// The query structure `run` uses for `a` (see the module docs).
     pub fn new(cfg: &Config, a: &'a Analysis) -> DesignQuery<'a> {
-        let grid_mode = cfg.layout.mode == LayoutMode::Grid;
         let rows = cfg.layout.rows.unwrap_or(1);
         let cols = cfg.layout.cols.unwrap_or(1);
-        DesignQuery(match (&a.reference, &a.design, grid_mode) {
-            (None, Design::Obj { grid: Some(g), .. }, true) => Query::Smooth {
-                surface: Box::new(GridSurface::new(g.clone())),
-                rows,
-                cols,
-            },
-            (None, Design::Sample { surface, .. }, true) => Query::Smooth {
+        if a.reference.is_some() {
+            return DesignQuery(Query::Mesh(a.design_mesh()));
+        }
+        DesignQuery(match (cfg.layout.mode, &a.design) {
+            (LayoutMode::Grid, Design::Sample { surface, .. }) => Query::Smooth {
                 surface: Box::new(Differenced(surface.as_ref())),
                 rows,
                 cols,
             },
-            (None, _, false) => Query::PerPanel,
-            _ => Query::Mesh(a.design_mesh()),
+            (LayoutMode::Grid, Design::Obj { grid: Some(g), .. })
+                if resolve_param(cfg, &a.design) == ParamMode::Grid =>
+            {
+                Query::Smooth {
+                    surface: Box::new(GridSurface::new(g.clone())),
+                    rows,
+                    cols,
+                }
+            }
+            (LayoutMode::Groups, _) => Query::PerPanel,
+            // uv or harmonic parametrization: the smooth surface the panels
+            // were sampled from (the same parameters, so the same seeds)
+            (LayoutMode::Grid, Design::Obj { mesh, path, .. }) => {
+                match param_surface(cfg, path, mesh, resolve_param(cfg, &a.design)) {
+                    Ok(s) => Query::Smooth {
+                        surface: Box::new(OwnedDifferenced(s)),
+                        rows,
+                        cols,
+                    },
+                    Err(_) => Query::Mesh(a.design_mesh()),
+                }
+            }
         })
     }
 

@@ -1,0 +1,212 @@
+//! The harmonic map of a triangulated disk onto the unit square
+//! (`docs/design.md`, "The pipeline"; Floater 1997, "Parametrization and
+//! smooth approximation of surface triangulations"; Pinkall & Polthier 1993
+//! for the cotangent weights).
+//!
+//! In: vertex positions, triangles (a topological disk), its boundary loop
+//! (counter-clockwise seen from the normals' side) and the loop positions of
+//! four corners. Out: `(u, v)` per vertex (vertices no triangle uses get
+//! `[0, 0]`), every triangle with positive signed area: a bijection onto the
+//! square.
+//!
+//! The boundary is fixed on the square — corner `k` to `(0,0)`, `(1,0)`,
+//! `(1,1)`, `(0,1)` (counter-clockwise, `u` first, so `S_u × S_v` agrees
+//! with the faces' normals), the vertices between two corners spaced by arc
+//! length. Each interior vertex is the weighted mean of its neighbours,
+//! `Σ_j w_ij (x_j − x_i) = 0`, with the cotangent weights
+//! `w_ij = ½ (cot α_ij + cot β_ij)` floored at [`WEIGHT_FLOOR`]: cotangent
+//! weights alone turn negative on obtuse triangulations and can fold the
+//! map; with every weight positive and symmetric the system is symmetric
+//! positive definite (sparse Cholesky, faer) and, the square being convex,
+//! Tutte's theorem as generalised by Floater makes the map a bijection.
+//! Should rounding still leave a triangle with non-positive area (slivers),
+//! the map is recomputed with uniform weights (Tutte's barycentric map).
+
+use std::collections::HashMap;
+
+use faer::sparse::{SparseColMat, Triplet};
+use faer::MatMut;
+
+use crate::lsq::sparse::SpdFactor;
+use crate::{Error, Result, Vec3};
+
+/// Smallest edge weight: about a tenth of an equilateral triangle's `½ cot 60°`.
+pub const WEIGHT_FLOOR: f64 = 0.05;
+
+/// Which weights the map was computed with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Weights {
+    /// Cotangent weights floored at [`WEIGHT_FLOOR`].
+    Cotangent,
+    /// Uniform weights (Tutte's barycentric embedding).
+    Uniform,
+}
+
+/// Twice the signed area of a parameter-domain triangle.
+pub fn signed_area2(uv: &[[f64; 2]], t: &[usize; 3]) -> f64 {
+    let [a, b, c] = [uv[t[0]], uv[t[1]], uv[t[2]]];
+    (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+}
+
+/// Triangles with non-positive signed area in the parameter domain, apart
+/// from those with all three corners on the boundary (a boundary "ear"
+/// between two corners is flat on the square's side, not folded).
+pub fn flipped(uv: &[[f64; 2]], tris: &[[usize; 3]], on_boundary: &[bool]) -> usize {
+    tris.iter()
+        .filter(|t| signed_area2(uv, t) <= 0.0 && !t.iter().all(|&v| on_boundary[v]))
+        .count()
+}
+
+/// Boundary positions on the square: corner `k` of `corners` (loop
+/// positions, in loop order) to the square's corner `k`, arc length between.
+pub fn square_boundary(pts: &[Vec3], lp: &[usize], corners: [usize; 4]) -> Vec<[f64; 2]> {
+    const SQUARE: [[f64; 2]; 4] = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+    let n = lp.len();
+    let mut out = vec![[0.0; 2]; n];
+    for side in 0..4 {
+        let (a, b) = (corners[side], corners[(side + 1) % 4]);
+        let steps = (b + n - a) % n;
+        let steps = if steps == 0 { n } else { steps };
+        let mut acc = vec![0.0; steps + 1];
+        for k in 0..steps {
+            let (p, q) = (lp[(a + k) % n], lp[(a + k + 1) % n]);
+            acc[k + 1] = acc[k] + (pts[q] - pts[p]).norm();
+        }
+        let total = acc[steps];
+        let (c0, c1) = (SQUARE[side], SQUARE[(side + 1) % 4]);
+        for (k, &s) in acc.iter().enumerate().take(steps) {
+            let t = if total > 0.0 {
+                s / total
+            } else {
+                k as f64 / steps as f64
+            };
+            out[(a + k) % n] = [c0[0] + (c1[0] - c0[0]) * t, c0[1] + (c1[1] - c0[1]) * t];
+        }
+    }
+    out
+}
+
+/// Edge weights `(i, j)` with `i < j`, in a deterministic order.
+fn edge_weights(pts: &[Vec3], tris: &[[usize; 3]], w: Weights) -> Vec<((usize, usize), f64)> {
+    let mut map: HashMap<(usize, usize), f64> = HashMap::with_capacity(3 * tris.len() / 2 + 1);
+    for t in tris {
+        for k in 0..3 {
+            let (i, j, o) = (t[(k + 1) % 3], t[(k + 2) % 3], t[k]);
+            let c = match w {
+                Weights::Cotangent => {
+                    let (a, b) = (pts[i] - pts[o], pts[j] - pts[o]);
+                    let s = a.cross(&b).norm();
+                    let cot = a.dot(&b) / s;
+                    if cot.is_finite() {
+                        0.5 * cot
+                    } else {
+                        0.0
+                    }
+                }
+                Weights::Uniform => 0.5,
+            };
+            *map.entry((i.min(j), i.max(j))).or_insert(0.0) += c;
+        }
+    }
+    let mut e: Vec<((usize, usize), f64)> = map.into_iter().collect();
+    e.sort_unstable_by_key(|x| x.0);
+    for x in &mut e {
+        x.1 = match w {
+            Weights::Cotangent => x.1.max(WEIGHT_FLOOR),
+            Weights::Uniform => 1.0,
+        };
+    }
+    e
+}
+
+/// Solve for the interior with the boundary fixed.
+fn solve(
+    pts: &[Vec3],
+    tris: &[[usize; 3]],
+    lp: &[usize],
+    boundary_uv: &[[f64; 2]],
+    w: Weights,
+) -> Result<Vec<[f64; 2]>> {
+    let n = pts.len();
+    let mut uv = vec![[0.0; 2]; n];
+    let mut fixed = vec![false; n];
+    for (k, &v) in lp.iter().enumerate() {
+        uv[v] = boundary_uv[k];
+        fixed[v] = true;
+    }
+    let mut used = vec![false; n];
+    for t in tris {
+        for &v in t {
+            used[v] = true;
+        }
+    }
+    // interior unknowns, numbered in vertex order
+    let mut index = vec![usize::MAX; n];
+    let mut m = 0;
+    for v in 0..n {
+        if used[v] && !fixed[v] {
+            index[v] = m;
+            m += 1;
+        }
+    }
+    if m == 0 {
+        return Ok(uv);
+    }
+    let edges = edge_weights(pts, tris, w);
+    let mut diag = vec![0.0; m];
+    let mut rhs = vec![0.0; 2 * m];
+    let mut trip = Vec::with_capacity(m + 2 * edges.len());
+    for &((i, j), wij) in &edges {
+        for (a, b) in [(i, j), (j, i)] {
+            if index[a] == usize::MAX {
+                continue;
+            }
+            let ia = index[a];
+            diag[ia] += wij;
+            if index[b] == usize::MAX {
+                rhs[ia] += wij * uv[b][0];
+                rhs[m + ia] += wij * uv[b][1];
+            } else {
+                trip.push(Triplet::new(ia, index[b], -wij));
+            }
+        }
+    }
+    for (k, &d) in diag.iter().enumerate() {
+        trip.push(Triplet::new(k, k, d));
+    }
+    let a = SparseColMat::try_new_from_triplets(m, m, &trip)
+        .map_err(|e| Error::Numerical(format!("harmonic map matrix: {e:?}")))?;
+    let f = SpdFactor::new(&a)?;
+    f.solve_mat_in_place(MatMut::from_column_major_slice_mut(&mut rhs, m, 2));
+    for v in 0..n {
+        if index[v] != usize::MAX {
+            uv[v] = [rhs[index[v]], rhs[m + index[v]]];
+        }
+    }
+    Ok(uv)
+}
+
+/// The harmonic map (see the module docs) and the weights it used.
+pub fn harmonic_map(
+    pts: &[Vec3],
+    tris: &[[usize; 3]],
+    lp: &[usize],
+    corners: [usize; 4],
+) -> Result<(Vec<[f64; 2]>, Weights)> {
+    let boundary = square_boundary(pts, lp, corners);
+    let mut on_boundary = vec![false; pts.len()];
+    for &v in lp {
+        on_boundary[v] = true;
+    }
+    let mut last = 0;
+    for w in [Weights::Cotangent, Weights::Uniform] {
+        let uv = solve(pts, tris, lp, &boundary, w)?;
+        last = flipped(&uv, tris, &on_boundary);
+        if last == 0 {
+            return Ok((uv, w));
+        }
+    }
+    Err(Error::Numerical(format!(
+        "the harmonic map folds {last} triangle(s) even with uniform weights (degenerate triangles?)"
+    )))
+}
