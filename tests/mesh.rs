@@ -757,15 +757,28 @@ fn groups_round_trip() {
     }
     eprintln!("dome groups of 9x9 resampled to 32x32: max height error {worst:.2e} m");
     assert!(worst < 1e-3);
-    // a group that is not a grid is refused by name
-    let mut bad = mesh.clone();
-    let f = bad.groups[5].1.pop().unwrap();
+    // a group that is no grid (a corner quad missing) but a disk is mapped
+    // harmonically onto the square and resampled on the dome
+    let mut notched = mesh.clone();
+    notched.groups[5].1.pop().unwrap();
     let p = d.path().join("bad.obj");
-    let _ = f;
+    let back = split_groups(&notched, &p, 9).unwrap();
+    let worst = back[5]
+        .grid
+        .pts
+        .iter()
+        .map(|q| {
+            (dome.rise - q.x * q.x / (2.0 * dome.r_x) - q.y * q.y / (2.0 * dome.r_y) - q.z).abs()
+        })
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-3, "{worst}");
+    // a group with a hole is refused by name
+    let mut bad = mesh.clone();
+    bad.groups[5].1.remove(27);
     expect_input(
         split_groups(&bad, &p, 9),
         &p,
-        &["group `R02C02`", "on 3 faces"],
+        &["group `R02C02`", "disk", "holes"],
     );
     let mut badname = mesh.clone();
     badname.groups[0].0 = "a/b".into();

@@ -152,6 +152,6 @@ pub fn group_surface(
         })
         .expect("four corners");
     pos.rotate_left(first);
-    let uv = map_harmonic(&pts, &tris, &lp, pos, file).map_err(|e| err(e.to_string()))?;
-    Ok(MeshSurface::new(pts, tris, uv))
+    let uv = map_harmonic(&pts, &faces, &tris, &lp, pos, file).map_err(|e| err(e.to_string()))?;
+    Ok(MeshSurface::new(pts, &faces, tris, uv))
 }

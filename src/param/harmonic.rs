@@ -14,7 +14,8 @@
 //! with the faces' normals), the vertices between two corners spaced by arc
 //! length. Each interior vertex is the weighted mean of its neighbours,
 //! `Σ_j w_ij (x_j − x_i) = 0`, with the cotangent weights
-//! `w_ij = ½ (cot α_ij + cot β_ij)` floored at [`WEIGHT_FLOOR`]: cotangent
+//! `w_ij = ½ (cot α_ij + cot β_ij)` (a quad's averaged over both of its
+//! splits, [`weight_triangles`]) floored at [`WEIGHT_FLOOR`]: cotangent
 //! weights alone turn negative on obtuse triangulations and can fold the
 //! map; with every weight positive and symmetric the system is symmetric
 //! positive definite (sparse Cholesky, faer) and, the square being convex,
@@ -86,26 +87,34 @@ pub fn square_boundary(pts: &[Vec3], lp: &[usize], corners: [usize; 4]) -> Vec<[
     out
 }
 
-/// Edge weights `(i, j)` with `i < j`, in a deterministic order.
-fn edge_weights(pts: &[Vec3], tris: &[[usize; 3]], w: Weights) -> Vec<((usize, usize), f64)> {
+/// Edge weights `(i, j)` with `i < j` on the edges of `tris`, in a
+/// deterministic order: cotangents summed over `weighted` (triangles with a
+/// factor), floored; or uniform.
+fn edge_weights(
+    pts: &[Vec3],
+    tris: &[[usize; 3]],
+    weighted: &[([usize; 3], f64)],
+    w: Weights,
+) -> Vec<((usize, usize), f64)> {
     let mut map: HashMap<(usize, usize), f64> = HashMap::with_capacity(3 * tris.len() / 2 + 1);
     for t in tris {
         for k in 0..3 {
-            let (i, j, o) = (t[(k + 1) % 3], t[(k + 2) % 3], t[k]);
-            let c = match w {
-                Weights::Cotangent => {
-                    let (a, b) = (pts[i] - pts[o], pts[j] - pts[o]);
-                    let s = a.cross(&b).norm();
-                    let cot = a.dot(&b) / s;
+            let (i, j) = (t[k], t[(k + 1) % 3]);
+            map.insert((i.min(j), i.max(j)), 0.0);
+        }
+    }
+    if w == Weights::Cotangent {
+        for (t, factor) in weighted {
+            for k in 0..3 {
+                let (i, j, o) = (t[(k + 1) % 3], t[(k + 2) % 3], t[k]);
+                let (a, b) = (pts[i] - pts[o], pts[j] - pts[o]);
+                let cot = a.dot(&b) / a.cross(&b).norm();
+                if let Some(e) = map.get_mut(&(i.min(j), i.max(j))) {
                     if cot.is_finite() {
-                        0.5 * cot
-                    } else {
-                        0.0
+                        *e += 0.5 * factor * cot;
                     }
                 }
-                Weights::Uniform => 0.5,
-            };
-            *map.entry((i.min(j), i.max(j))).or_insert(0.0) += c;
+            }
         }
     }
     let mut e: Vec<((usize, usize), f64)> = map.into_iter().collect();
@@ -119,10 +128,37 @@ fn edge_weights(pts: &[Vec3], tris: &[[usize; 3]], w: Weights) -> Vec<((usize, u
     e
 }
 
+/// The triangles whose cotangents weigh the edges of a polygon mesh: a
+/// triangle as it is; a quad by both of its splits at half weight each, so
+/// its weights do not jump where the split's diagonal flips (near-square
+/// quads); a larger polygon by its triangulation.
+pub fn weight_triangles(faces: &[Vec<usize>], tris: &[[usize; 3]]) -> Vec<([usize; 3], f64)> {
+    let mut out = Vec::with_capacity(tris.len() + faces.len());
+    let mut k = 0;
+    for f in faces {
+        let n = f.len().saturating_sub(2);
+        if f.len() == 4 {
+            for t in [
+                [f[0], f[1], f[2]],
+                [f[0], f[2], f[3]],
+                [f[1], f[2], f[3]],
+                [f[1], f[3], f[0]],
+            ] {
+                out.push((t, 0.5));
+            }
+        } else {
+            out.extend(tris[k..k + n].iter().map(|&t| (t, 1.0)));
+        }
+        k += n;
+    }
+    out
+}
+
 /// Solve for the interior with the boundary fixed.
 fn solve(
     pts: &[Vec3],
     tris: &[[usize; 3]],
+    weighted: &[([usize; 3], f64)],
     lp: &[usize],
     boundary_uv: &[[f64; 2]],
     w: Weights,
@@ -152,7 +188,7 @@ fn solve(
     if m == 0 {
         return Ok(uv);
     }
-    let edges = edge_weights(pts, tris, w);
+    let edges = edge_weights(pts, tris, weighted, w);
     let mut diag = vec![0.0; m];
     let mut rhs = vec![0.0; 2 * m];
     let mut trip = Vec::with_capacity(m + 2 * edges.len());
@@ -193,6 +229,19 @@ pub fn harmonic_map(
     lp: &[usize],
     corners: [usize; 4],
 ) -> Result<(Vec<[f64; 2]>, Weights)> {
+    let weighted: Vec<([usize; 3], f64)> = tris.iter().map(|&t| (t, 1.0)).collect();
+    harmonic_map_weighted(pts, tris, &weighted, lp, corners)
+}
+
+/// [`harmonic_map`] on triangles `tris` with the cotangent weights of
+/// `weighted` ([`weight_triangles`]), kept on the edges of `tris`.
+pub fn harmonic_map_weighted(
+    pts: &[Vec3],
+    tris: &[[usize; 3]],
+    weighted: &[([usize; 3], f64)],
+    lp: &[usize],
+    corners: [usize; 4],
+) -> Result<(Vec<[f64; 2]>, Weights)> {
     let boundary = square_boundary(pts, lp, corners);
     let mut on_boundary = vec![false; pts.len()];
     for &v in lp {
@@ -200,7 +249,7 @@ pub fn harmonic_map(
     }
     let mut last = 0;
     for w in [Weights::Cotangent, Weights::Uniform] {
-        let uv = solve(pts, tris, lp, &boundary, w)?;
+        let uv = solve(pts, tris, weighted, lp, &boundary, w)?;
         last = flipped(&uv, tris, &on_boundary);
         if last == 0 {
             return Ok((uv, w));

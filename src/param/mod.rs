@@ -75,21 +75,28 @@ pub fn disk_surface(mesh: &PolyMesh, method: Method, file: &Path) -> Result<Mesh
                     pos
                 }
             };
-            map_harmonic(&mesh.vertices, &tris, lp, pos, file)?
+            map_harmonic(&mesh.vertices, &mesh.faces, &tris, lp, pos, file)?
         }
     };
-    Ok(MeshSurface::new(mesh.vertices.clone(), tris, uv))
+    Ok(MeshSurface::new(
+        mesh.vertices.clone(),
+        &mesh.faces,
+        tris,
+        uv,
+    ))
 }
 
 /// [`harmonic::harmonic_map`], a failure blamed on the input.
 pub(crate) fn map_harmonic(
     pts: &[Vec3],
+    faces: &[Vec<usize>],
     tris: &[[usize; 3]],
     lp: &[usize],
     corners: [usize; 4],
     file: &Path,
 ) -> Result<Vec<[f64; 2]>> {
-    harmonic::harmonic_map(pts, tris, lp, corners)
+    let weighted = harmonic::weight_triangles(faces, tris);
+    harmonic::harmonic_map_weighted(pts, tris, &weighted, lp, corners)
         .map(|(uv, _)| uv)
         .map_err(|e| {
             Error::input(

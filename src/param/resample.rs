@@ -8,8 +8,8 @@
 //! `b_i`, and blend the three corners' local surfaces,
 //! `S = Σ b_i q_i(Σ b_j p_j)`, where `q_i` lifts a point onto the cubic
 //! height function `h_i(x, y)` (no constant term: it passes through the
-//! vertex) fitted by least squares to vertex `i`'s two-ring in its tangent
-//! frame — Phong tessellation (Boubekeur & Alexa 2008) with local cubics in
+//! vertex) fitted by least squares to vertex `i`'s two-ring (vertices sharing a
+//! face, then their neighbours) in its tangent frame — Phong tessellation (Boubekeur & Alexa 2008) with local cubics in
 //! place of tangent planes. It interpolates the vertices, is continuous
 //! across edges (on an edge only its two ends blend), and follows a smooth
 //! surface to O(h⁴): the curvature that jets measure on the resampled panels
@@ -42,14 +42,18 @@ pub struct MeshSurface {
     locator: Locator,
 }
 
-/// Vertex adjacency in compressed rows, neighbours sorted.
-fn adjacency(n: usize, tris: &[[usize; 3]]) -> (Vec<usize>, Vec<usize>) {
-    let mut pairs: Vec<(usize, usize)> = Vec::with_capacity(6 * tris.len());
-    for t in tris {
-        for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            pairs.push((a, b));
-            pairs.push((b, a));
+/// Vertex adjacency in compressed rows, neighbours sorted: vertices
+/// sharing a face (so a quad's neighbourhood does not depend on how it was
+/// split).
+fn adjacency(n: usize, faces: &[Vec<usize>]) -> (Vec<usize>, Vec<usize>) {
+    let mut pairs: Vec<(usize, usize)> = Vec::with_capacity(12 * faces.len());
+    for f in faces {
+        for &a in f {
+            for &b in f {
+                if a != b {
+                    pairs.push((a, b));
+                }
+            }
         }
     }
     pairs.sort_unstable();
@@ -92,14 +96,21 @@ fn tangent_frame(n: Vec3) -> (Vec3, Vec3) {
 }
 
 impl MeshSurface {
-    pub fn new(pts: Vec<Vec3>, tris: Vec<[usize; 3]>, uv: Vec<[f64; 2]>) -> MeshSurface {
+    /// The surface of `pts` on `tris` (the triangulation of `faces`, whose
+    /// shared faces define the vertices' rings) over `uv`.
+    pub fn new(
+        pts: Vec<Vec3>,
+        faces: &[Vec<usize>],
+        tris: Vec<[usize; 3]>,
+        uv: Vec<[f64; 2]>,
+    ) -> MeshSurface {
         let n = pts.len();
         let normals = TriMesh {
             vertices: pts.clone(),
             triangles: tris.clone(),
         }
         .vertex_normals();
-        let (start, adj) = adjacency(n, &tris);
+        let (start, adj) = adjacency(n, faces);
         let mut mark = vec![usize::MAX; n];
         let mut ring: Vec<usize> = Vec::new();
         let frames = (0..n)

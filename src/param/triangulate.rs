@@ -6,7 +6,8 @@
 //! faces' winding, in face order. Quads are split along their shorter
 //! diagonal (the better-shaped pair of triangles, so the cotangent weights of
 //! the harmonic map stay positive where they can); larger polygons are cut
-//! by ear clipping in the plane of their Newell normal, falling back to a
+//! by ear clipping in the plane of their Newell normal (the best-shaped ear
+//! first), falling back to a
 //! fan from the first corner when the polygon is too warped to project.
 
 use crate::Vec3;
@@ -78,7 +79,7 @@ fn ear_clip(vertices: &[Vec3], f: &[usize], out: &mut Vec<[usize; 3]>) {
     let start = out.len();
     while idx.len() > 3 {
         let m = idx.len();
-        let ear = (0..m).find(|&k| {
+        let is_ear = |k: usize| {
             let (a, b, c) = (idx[(k + m - 1) % m], idx[k], idx[(k + 1) % m]);
             if cross(p2[a], p2[b], p2[c]) <= 0.0 {
                 return false;
@@ -91,6 +92,18 @@ fn ear_clip(vertices: &[Vec3], f: &[usize], out: &mut Vec<[usize; 3]>) {
                     || cross(p2[b], p2[c], p2[o]) < 0.0
                     || cross(p2[c], p2[a], p2[o]) < 0.0
             })
+        };
+        // the best-shaped ear (largest smallest angle): a polygon with
+        // collinear corners (two quads merged) gets no slivers
+        let ear = (0..m).filter(|&k| is_ear(k)).max_by(|&x, &y| {
+            let q = |k: usize| {
+                min_angle(
+                    vertices[f[idx[(k + m - 1) % m]]],
+                    vertices[f[idx[k]]],
+                    vertices[f[idx[(k + 1) % m]]],
+                )
+            };
+            q(x).total_cmp(&q(y)).then(y.cmp(&x))
         });
         let Some(k) = ear else {
             // not simple in projection: undo and use a fan
@@ -102,6 +115,15 @@ fn ear_clip(vertices: &[Vec3], f: &[usize], out: &mut Vec<[usize; 3]>) {
         idx.remove(k);
     }
     out.push([f[idx[0]], f[idx[1]], f[idx[2]]]);
+}
+
+/// The smallest angle of a triangle (radians).
+fn min_angle(a: Vec3, b: Vec3, c: Vec3) -> f64 {
+    let angle = |p: Vec3, q: Vec3, r: Vec3| {
+        let (u, v) = (q - p, r - p);
+        u.cross(&v).norm().atan2(u.dot(&v))
+    };
+    angle(a, b, c).min(angle(b, c, a)).min(angle(c, a, b))
 }
 
 #[cfg(test)]
