@@ -226,8 +226,14 @@ fn non_grid_mesh_in_grid_mode() {
         obj += &format!("f 1 {} {}\n", k + 2, (k + 1) % 6 + 2);
     }
     job.write("roof.obj", obj);
-    job.config("roof.obj", 2, 2, "");
-    job.refuses(&["roof.obj"]);
+    // A disk like this one is mapped harmonically by default; `param = "grid"`
+    // asks for the structured grid, which it is not.
+    job.write(
+        "job.toml",
+        "[project]\nunits = \"m\"\noutput = \"out/job\"\n\n[surface]\npath = \"roof.obj\"\n\n\
+         [layout]\nparam = \"grid\"\nrows = 2\ncols = 2\nresolution = 8\n",
+    );
+    job.refuses(&["roof.obj", "face 1 has 3 corners"]);
 }
 
 #[test]

@@ -23,8 +23,6 @@
 //! Should rounding still leave a triangle with non-positive area (slivers),
 //! the map is recomputed with uniform weights (Tutte's barycentric map).
 
-use std::collections::HashMap;
-
 use faer::sparse::{SparseColMat, Triplet};
 use faer::MatMut;
 
@@ -96,36 +94,52 @@ fn edge_weights(
     weighted: &[([usize; 3], f64)],
     w: Weights,
 ) -> Vec<((usize, usize), f64)> {
-    let mut map: HashMap<(usize, usize), f64> = HashMap::with_capacity(3 * tris.len() / 2 + 1);
+    // sorted edge lists rather than a hash map: faster, and the sums run in
+    // a fixed order
+    let mut edges: Vec<(usize, usize)> = Vec::with_capacity(3 * tris.len());
     for t in tris {
         for k in 0..3 {
             let (i, j) = (t[k], t[(k + 1) % 3]);
-            map.insert((i.min(j), i.max(j)), 0.0);
+            edges.push((i.min(j), i.max(j)));
         }
     }
+    edges.sort_unstable();
+    edges.dedup();
+    let mut sums = vec![0.0; edges.len()];
     if w == Weights::Cotangent {
+        let mut c: Vec<((usize, usize), f64)> = Vec::with_capacity(3 * weighted.len());
         for (t, factor) in weighted {
             for k in 0..3 {
                 let (i, j, o) = (t[(k + 1) % 3], t[(k + 2) % 3], t[k]);
                 let (a, b) = (pts[i] - pts[o], pts[j] - pts[o]);
                 let cot = a.dot(&b) / a.cross(&b).norm();
-                if let Some(e) = map.get_mut(&(i.min(j), i.max(j))) {
-                    if cot.is_finite() {
-                        *e += 0.5 * factor * cot;
-                    }
+                if cot.is_finite() {
+                    c.push(((i.min(j), i.max(j)), 0.5 * factor * cot));
                 }
             }
         }
+        c.sort_by_key(|x| x.0);
+        let mut e = 0;
+        for (key, v) in c {
+            while e < edges.len() && edges[e] < key {
+                e += 1;
+            }
+            if e < edges.len() && edges[e] == key {
+                sums[e] += v;
+            }
+        }
     }
-    let mut e: Vec<((usize, usize), f64)> = map.into_iter().collect();
-    e.sort_unstable_by_key(|x| x.0);
-    for x in &mut e {
-        x.1 = match w {
-            Weights::Cotangent => x.1.max(WEIGHT_FLOOR),
-            Weights::Uniform => 1.0,
-        };
-    }
-    e
+    edges
+        .into_iter()
+        .zip(sums)
+        .map(|(e, x)| {
+            let x = match w {
+                Weights::Cotangent => x.max(WEIGHT_FLOOR),
+                Weights::Uniform => 1.0,
+            };
+            (e, x)
+        })
+        .collect()
 }
 
 /// The triangles whose cotangents weigh the edges of a polygon mesh: a

@@ -23,7 +23,8 @@ use crate::mesh::samples::ParamSurface;
 use crate::mesh::TriMesh;
 use crate::param::locate::Locator;
 use crate::Vec3;
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{SMatrix, SVector};
+use rayon::prelude::*;
 
 /// The tangent frame and fitted height function of one vertex.
 #[derive(Clone, Copy, Debug)]
@@ -66,6 +67,68 @@ fn adjacency(n: usize, faces: &[Vec<usize>]) -> (Vec<usize>, Vec<usize>) {
         start[k + 1] += start[k];
     }
     (start, pairs.into_iter().map(|p| p.1).collect())
+}
+
+/// Vertex `i`'s frame and height function (see the module docs).
+fn fit_frame(i: usize, pts: &[Vec3], nz: Vec3, start: &[usize], adj: &[usize]) -> Frame {
+    let (t1, t2) = tangent_frame(nz);
+    // the two-ring of i, grown ring by ring (up to four) until it holds 16
+    // vertices: boundary corners have few neighbours
+    let mut ring: Vec<usize> = Vec::with_capacity(32);
+    let mut frontier = vec![i];
+    for depth in 0..4 {
+        let mut next = Vec::new();
+        for &j in &frontier {
+            for &k in &adj[start[j]..start[j + 1]] {
+                if k != i && !ring.contains(&k) {
+                    ring.push(k);
+                    next.push(k);
+                }
+            }
+        }
+        frontier = next;
+        if depth >= 1 && ring.len() >= 16 {
+            break;
+        }
+    }
+    let mut h = [0.0; 9];
+    // cubic where the ring has enough points, else quadric
+    let terms = if ring.len() >= 16 { 9 } else { 5 };
+    if ring.len() >= 6 {
+        // scale by the ring's size so the normal equations are well conditioned
+        let s = ring.iter().map(|&j| (pts[j] - pts[i]).norm()).sum::<f64>() / ring.len() as f64;
+        if s > 0.0 {
+            let mut a = SMatrix::<f64, 9, 9>::zeros();
+            let mut r = SVector::<f64, 9>::zeros();
+            for &j in &ring {
+                let d = (pts[j] - pts[i]) / s;
+                let (x, y, z) = (d.dot(&t1), d.dot(&t2), d.dot(&nz));
+                let m = monomials(x, y);
+                for p in 0..terms {
+                    r[p] += m[p] * z;
+                    for q in 0..terms {
+                        a[(p, q)] += m[p] * m[q];
+                    }
+                }
+            }
+            // unused (cubic) terms solve to zero
+            for p in terms..9 {
+                a[(p, p)] = 1.0;
+            }
+            if let Some(c) = a.cholesky() {
+                let c = c.solve(&r);
+                // back to model units: z = s·ẑ(x/s, y/s)
+                let mut fit = [0.0; 9];
+                for p in 0..terms {
+                    fit[p] = c[p] * s.powi(1 - DEGREE[p]);
+                }
+                if fit.iter().all(|x| x.is_finite()) {
+                    h = fit;
+                }
+            }
+        }
+    }
+    Frame { t1, t2, n: nz, h }
 }
 
 /// The height function's monomials: linear, quadratic, then cubic.
@@ -111,69 +174,10 @@ impl MeshSurface {
         }
         .vertex_normals();
         let (start, adj) = adjacency(n, faces);
-        let mut mark = vec![usize::MAX; n];
-        let mut ring: Vec<usize> = Vec::new();
+        // independent per vertex: in parallel, the same result on any thread count
         let frames = (0..n)
-            .map(|i| {
-                let nz = normals[i];
-                let (t1, t2) = tangent_frame(nz);
-                // the two-ring of i, grown ring by ring (up to four) until
-                // it holds 12 vertices: boundary corners have few neighbours
-                ring.clear();
-                mark[i] = i;
-                let mut frontier = vec![i];
-                for depth in 0..4 {
-                    let mut next = Vec::new();
-                    for &j in &frontier {
-                        for &k in &adj[start[j]..start[j + 1]] {
-                            if mark[k] != i {
-                                mark[k] = i;
-                                ring.push(k);
-                                next.push(k);
-                            }
-                        }
-                    }
-                    frontier = next;
-                    if depth >= 1 && ring.len() >= 16 {
-                        break;
-                    }
-                }
-                let mut h = [0.0; 9];
-                // cubic where the ring has enough points, else quadric
-                let terms = if ring.len() >= 16 { 9 } else { 5 };
-                if ring.len() >= 6 {
-                    // scale by the ring's size so the normal equations are well conditioned
-                    let s = ring.iter().map(|&j| (pts[j] - pts[i]).norm()).sum::<f64>()
-                        / ring.len() as f64;
-                    if s > 0.0 {
-                        let mut a = DMatrix::<f64>::zeros(terms, terms);
-                        let mut r = DVector::<f64>::zeros(terms);
-                        for &j in &ring {
-                            let d = (pts[j] - pts[i]) / s;
-                            let (x, y, z) = (d.dot(&t1), d.dot(&t2), d.dot(&nz));
-                            let m = monomials(x, y);
-                            for p in 0..terms {
-                                r[p] += m[p] * z;
-                                for q in 0..terms {
-                                    a[(p, q)] += m[p] * m[q];
-                                }
-                            }
-                        }
-                        if let Some(c) = a.cholesky() {
-                            let c = c.solve(&r);
-                            // back to model units: z = s·ẑ(x/s, y/s)
-                            let mut fit = [0.0; 9];
-                            for p in 0..terms {
-                                fit[p] = c[p] * s.powi(1 - DEGREE[p]);
-                            }
-                            if fit.iter().all(|x| x.is_finite()) {
-                                h = fit;
-                            }
-                        }
-                    }
-                }
-                Frame { t1, t2, n: nz, h }
-            })
+            .into_par_iter()
+            .map(|i| fit_frame(i, &pts, normals[i], &start, &adj))
             .collect();
         MeshSurface {
             pts,
