@@ -326,6 +326,17 @@ fn folded_uvs_are_refused_with_the_harmonic_alternative() {
         e.contains("fold over") && e.contains("layout.param = \"harmonic\""),
         "{e}"
     );
+    // a single triangle has no four corners: refused, not a panic
+    let one = PolyMesh {
+        vertices: mesh.vertices[..3].to_vec(),
+        faces: vec![vec![0, 1, 2]],
+        groups: vec![],
+        uv: None,
+    };
+    let e = disk_surface(&one, Method::Harmonic(None), Path::new("f.obj"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("four corners"), "{e}");
     let mut no_uv = mesh.clone();
     no_uv.uv = None;
     let e = disk_surface(&no_uv, Method::Uv, Path::new("f.obj"))

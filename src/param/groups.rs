@@ -103,6 +103,7 @@ pub fn group_surface(
         })
         .collect();
     let lp: Vec<usize> = topo.boundary_loops[0].iter().map(|v| local[v]).collect();
+    crate::param::require_four(&lp, file, &format!("group `{name}`: "))?;
     let tris = triangulate::triangulate(&pts, &faces);
     let normals = TriMesh {
         vertices: pts.clone(),

@@ -60,6 +60,7 @@ pub fn disk_surface(mesh: &PolyMesh, method: Method, file: &Path) -> Result<Mesh
         }
         Method::Harmonic(given) => {
             let lp = &topo.boundary_loops[0];
+            require_four(lp, file, "")?;
             let pos = match given {
                 Some(c) => corners::given_corners(lp, c, file)?,
                 None => {
@@ -84,6 +85,21 @@ pub fn disk_surface(mesh: &PolyMesh, method: Method, file: &Path) -> Result<Mesh
         tris,
         uv,
     ))
+}
+
+/// A boundary of fewer than four vertices has no four corners.
+pub(crate) fn require_four(lp: &[usize], file: &Path, context: &str) -> Result<()> {
+    if lp.len() < 4 {
+        return Err(Error::input(
+            file,
+            format!(
+                "{context}the boundary has only {} vertices, but mapping onto the square needs four corners; \
+                 refine the mesh",
+                lp.len()
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// [`harmonic::harmonic_map`], a failure blamed on the input.
