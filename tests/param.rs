@@ -793,3 +793,51 @@ fn grid_mode_refuses_a_mesh_with_a_hole_and_param_grid_on_triangles() {
     assert_eq!(o.status.code(), Some(2), "{e}");
     assert!(e.contains("face 1 has 3 corners"), "{e}");
 }
+
+/// `layout.corners` on a structured grid selects the harmonic map; corners
+/// out of order exit 2 naming the key and the order to use.
+#[test]
+fn given_corners_select_the_harmonic_map() {
+    let dir = tempfile::tempdir().unwrap();
+    fs::write(
+        dir.path().join("two.obj"),
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\nv 2 1 0\nf 1 2 3 4\nf 2 5 6 3\n",
+    )
+    .unwrap();
+    let cfg = dir.path().join("two.toml");
+    let analyze = |corners: &str| {
+        fs::write(
+            &cfg,
+            format!(
+                "[project]\nunits = \"m\"\n[surface]\npath = \"two.obj\"\n[layout]\nrows = 1\ncols = 2\nresolution = 4\ncorners = {corners}\n"
+            ),
+        )
+        .unwrap();
+        Command::new(BIN)
+            .arg("analyze")
+            .arg(&cfg)
+            .arg("-o")
+            .arg(dir.path().join("out"))
+            .output()
+            .unwrap()
+    };
+    // as a grid, 1 quad across cannot be cut into 2 columns; mapped with
+    // these corners (v1 → v2 the 2 m side, along u) it can
+    let o = analyze("[1, 5, 6, 3]");
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let a: Value =
+        serde_json::from_slice(&fs::read(dir.path().join("out/analysis.json")).unwrap()).unwrap();
+    assert_eq!(a["panels"].as_array().unwrap().len(), 2);
+    let o = analyze("[1, 3, 6, 5]");
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("layout.corners") && e.contains("1, 5, 6, 3"),
+        "{e}"
+    );
+}

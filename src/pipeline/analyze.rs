@@ -229,13 +229,15 @@ fn bbox(pts: &[Vec3]) -> (Vec3, Vec3) {
 }
 
 /// The parametrization grid mode uses for `design`: `layout.param`, or when
-/// absent `grid` for a structured quad grid (and for samples, which carry
-/// their own), else `uv` when every vertex has texture coordinates, else
-/// `harmonic`.
+/// absent `harmonic` if `layout.corners` are given, else `grid` for a
+/// structured quad grid, else `uv` when every vertex has texture
+/// coordinates, else `harmonic`. Samples carry their own (`grid`).
 pub fn resolve_param(cfg: &Config, design: &Design) -> ParamMode {
     match (cfg.layout.param, design) {
         (_, Design::Sample { .. }) => ParamMode::Grid,
         (Some(p), _) => p,
+        // corners are the harmonic map's
+        (None, _) if cfg.layout.corners.is_some() => ParamMode::Harmonic,
         (None, Design::Obj { grid: Some(_), .. }) => ParamMode::Grid,
         (None, Design::Obj { mesh, .. }) if mesh.uv.is_some() => ParamMode::Uv,
         (None, _) => ParamMode::Harmonic,
