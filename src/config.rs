@@ -509,6 +509,8 @@ impl Config {
     pub fn registration_params(&self) -> RegistrationParams {
         RegistrationParams {
             delta_panel_max: Some(self.tolerance.delta_panel_max_mm / self.mm_per_unit()),
+            delta_mold_max: Some(self.tolerance.delta_mold_max_mm / self.mm_per_unit()),
+            l_err_max: self.tolerance.l_err_max,
             ..self.registration.clone()
         }
     }

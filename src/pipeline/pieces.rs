@@ -247,6 +247,7 @@ fn move_one(fit: &PanelFit, plan: Plan, params: &RegistrationParams) -> (PanelFi
                     m1.delta_panel_avg_rel = m0.delta_panel_avg_rel;
                     m1.iterations += m0.iterations;
                     m1.converged = m1.converged && m0.converged;
+                    out.merit = params.merit(m1);
                     out.timing.total += fit.timing.total;
                     let mut energy = fit.energy.clone();
                     energy.extend(out.energy.iter().copied());

@@ -470,6 +470,10 @@ fn unbent(panel: &Grid, mold: &PlacedMold, design: &dyn DesignSurface) -> PanelF
         energy: Vec::new(),
         terms: Vec::new(),
         timing: Default::default(),
+        merit: f64::NAN,
+        merit_history: Vec::new(),
+        merit_first_settled: f64::NAN,
+        restarted: false,
     }
 }
 

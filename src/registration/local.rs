@@ -108,6 +108,15 @@ pub struct RegistrationParams {
     /// the project config sets it from `[tolerance] delta_panel_max_mm`.
     #[serde(skip)]
     pub delta_panel_max: Option<f64>,
+    /// The merit's L-err tolerance (`[tolerance] l_err_max`; not a config
+    /// key here).
+    #[serde(skip)]
+    pub l_err_max: f64,
+    /// The merit's bound on the on-mold panel's distance to the mold
+    /// (model units; `[tolerance] delta_mold_max_mm`), `None`: left out of
+    /// the merit. Not a config key here.
+    #[serde(skip)]
+    pub delta_mold_max: Option<f64>,
 }
 
 impl Default for RegistrationParams {
@@ -119,7 +128,7 @@ impl Default for RegistrationParams {
             lambda_close_mold: 0.1,
             lambda_orth: 0.1,
             epsilon: 0.0,
-            iterations: 10,
+            iterations: 30,
             energy_threshold: 1e-14,
             move_panel: true,
             fair_decay: 0.1,
@@ -129,11 +138,25 @@ impl Default for RegistrationParams {
             step_tolerance: 1e-6,
             panel_release: 1e-4,
             delta_panel_max: None,
+            l_err_max: 1e-3,
+            delta_mold_max: None,
         }
     }
 }
 
 impl RegistrationParams {
+    /// The merit of a fit's metrics (model units): `max(L-err / l_err_max,
+    /// δ_mold,max / delta_mold_max, δ_panel,max / delta_panel_max)`, each
+    /// δ term only when its bound is given; ≤ 1 within all tolerances.
+    pub fn merit(&self, m: &FitMetrics) -> f64 {
+        merit(
+            m.l_err,
+            m.delta_mold_max,
+            m.delta_panel_max,
+            &MeritTolerances::normalized(self, 1.0),
+        )
+    }
+
     /// The paper's recipe exactly: constant weights.
     pub fn paper() -> Self {
         RegistrationParams {
@@ -177,9 +200,15 @@ impl RegistrationParams {
         if self.lambda_close_mold.is_nan() || self.lambda_close_mold <= 0.0 {
             return Err(("lambda_close_mold".into(), "must be > 0".into()));
         }
-        if let Some(t) = self.delta_panel_max {
-            if !(t.is_finite() && t > 0.0) {
-                return Err(("delta_panel_max".into(), format!("must be > 0, got {t}")));
+        for (k, t) in [
+            ("delta_panel_max", self.delta_panel_max),
+            ("delta_mold_max", self.delta_mold_max),
+            ("l_err_max", Some(self.l_err_max)),
+        ] {
+            if let Some(t) = t {
+                if !(t.is_finite() && t > 0.0) {
+                    return Err((k.into(), format!("must be > 0, got {t}")));
+                }
             }
         }
         if self.iterations == 0 {
@@ -256,6 +285,26 @@ pub struct PanelFit {
     /// Unweighted energy of each term after the last step (normalized units).
     pub terms: Vec<(String, f64)>,
     pub timing: RegistrationTiming,
+    /// The merit of this fit, `max(L-err / l_err_max, δ_mold,max /
+    /// delta_mold_max, δ_panel,max / delta_panel_max)` over the tolerances
+    /// the parameters carry ([`RegistrationParams::merit`]); ≤ 1 within all.
+    pub merit: f64,
+    /// The merit after each outer iteration of Algorithm 1 (its figures in
+    /// normalized units, δ_panel as the largest normal offset `|h|`), of
+    /// the run this fit came from (after a restart: the restarted run's).
+    pub merit_history: Vec<f64>,
+    /// The merit of the first settled iterate: the first one whose step
+    /// ran with fairness dropped (at its floor; from the first step with
+    /// the paper's constant weights) and, when the design side may move,
+    /// with it released. The returned fit is the best settled iterate, so
+    /// `merit ≤ merit_first_settled` up to δ_panel's first-order estimate
+    /// (exact when no δ_panel bound is given). When no iterate settled
+    /// (too few iterations), the last iterate's merit.
+    pub merit_first_settled: f64,
+    /// The design side was free, the merit grew for three consecutive
+    /// iterations, and the registration was restarted with the design side
+    /// fixed; the better of the two fits is this one.
+    pub restarted: bool,
 }
 
 /// What a solver is built for: grid size and variable layout.
@@ -372,10 +421,13 @@ impl Registrar {
                     Layout::MovePanel => {
                         // [M' | h]: one normal offset per vertex of M, the
                         // boundary's fixed.
+                        // The ring next to the boundary is fixed too, so the
+                        // moved surface leaves the seam tangentially (see
+                        // the module docs, "Seams").
                         let fixed: Vec<usize> = (0..n)
                             .filter(|&k| {
                                 let (i, j) = (k / cols, k % cols);
-                                i == 0 || j == 0 || i == rows - 1 || j == cols - 1
+                                i <= 1 || j <= 1 || i + 2 >= rows || j + 2 >= cols
                             })
                             .map(|k| 3 * n + k)
                             .collect();
@@ -456,8 +508,40 @@ impl Registrar {
         } else {
             Layout::Fixed
         };
-        let tol = p.delta_panel_max.map(|t| t / nz.scale);
-        let out = algorithm1(self, &m0, None, &mold_n, layout, &foot, tol, p)?;
+        let tol = MeritTolerances::normalized(p, nz.scale);
+        let out = algorithm1(self, &m0, None, &mold_n, layout, &foot, &tol, p)?;
+        let restart = out.restart;
+        let first = self.finish(panel, mold, design, &nz, out, p, t_all);
+        if !restart {
+            return Ok(first);
+        }
+        // The merit grew with the design side free: the same registration
+        // with it fixed, and the better of the two.
+        let out = algorithm1(self, &m0, None, &mold_n, Layout::Fixed, &foot, &tol, p)?;
+        let mut second = self.finish(panel, mold, design, &nz, out, p, t_all);
+        second.restarted = true;
+        let mut best = if second.merit < first.merit {
+            second
+        } else {
+            first
+        };
+        best.restarted = true;
+        best.metrics.iterations = best.merit_history.len();
+        Ok(best)
+    }
+
+    /// The fit in model units from Algorithm 1's normalized result.
+    #[allow(clippy::too_many_arguments)]
+    fn finish(
+        &self,
+        panel: &Grid,
+        mold: &PlacedMold,
+        design: &dyn DesignSurface,
+        nz: &crate::mesh::Normalization,
+        out: Alg1,
+        p: &RegistrationParams,
+        t_all: Instant,
+    ) -> PanelFit {
         // Unmoved, the design side is the input exactly (no round trip).
         let m = match &out.m {
             Some(m) => m.map(|q| nz.inverse(q)),
@@ -472,7 +556,9 @@ impl Registrar {
             None => design.distance(q),
         };
         let metrics = fit_metrics(&m, &mp, mold, &dist, out.iterations, out.converged);
-        Ok(out.into_fit(m, mp, *mold, metrics, t_all))
+        let mut fit = out.into_fit(m, mp, *mold, metrics, t_all);
+        fit.merit = p.merit(&fit.metrics);
+        fit
     }
 
     /// Algorithm 1 with the design side `panel` fixed and `M'` starting
@@ -518,13 +604,15 @@ impl Registrar {
             &mold_n,
             Layout::Refine,
             &none,
-            None,
+            &MeritTolerances::normalized(&p, nz.scale),
             &p,
         )?;
         let mp = out.mp.map(|q| nz.inverse(q));
         let zero = |_: usize, _: &Vec3| 0.0;
         let metrics = fit_metrics(panel, &mp, mold, &zero, out.iterations, out.converged);
-        Ok(out.into_fit(panel.clone(), mp, *mold, metrics, t_all))
+        let mut fit = out.into_fit(panel.clone(), mp, *mold, metrics, t_all);
+        fit.merit = p.merit(&fit.metrics);
+        Ok(fit)
     }
 
     /// [`register_up_to_scale`] with this registrar's solvers.
@@ -593,7 +681,8 @@ impl Registrar {
         let k0 = k_start.abs() * nz.scale * nz.scale;
         let mold_n = place(&m0, &pc, &Mold::with_curvature(kind, k0));
         let none = |q: &Vec3| (*q, Vec3::z());
-        let out = algorithm1(self, &m0, None, &mold_n, Layout::Scale, &none, None, p)?;
+        let tol = MeritTolerances::normalized(p, nz.scale);
+        let out = algorithm1(self, &m0, None, &mold_n, Layout::Scale, &none, &tol, p)?;
         let s = out.mold_scale;
         if !(s.is_finite() && s > 0.0) {
             return Err(Error::Numerical(format!(
@@ -607,10 +696,9 @@ impl Registrar {
         let mp = out.mp.map(|q| nz.inverse(q));
         let zero = |_: usize, _: &Vec3| 0.0;
         let metrics = fit_metrics(panel, &mp, &mold_fit, &zero, out.iterations, out.converged);
-        Ok((
-            out.into_fit(panel.clone(), mp, mold_fit, metrics, t_all),
-            k_model,
-        ))
+        let mut fit = out.into_fit(panel.clone(), mp, mold_fit, metrics, t_all);
+        fit.merit = p.merit(&fit.metrics);
+        Ok((fit, k_model))
     }
 }
 
@@ -698,6 +786,13 @@ struct Alg1 {
     iterations: usize,
     converged: bool,
     timing: RegistrationTiming,
+    /// The merit after each iteration (figures in normalized units, δ_panel
+    /// as the largest offset `|h|`).
+    merit_history: Vec<f64>,
+    merit_first_settled: f64,
+    /// The merit grew for three consecutive settled iterations with the
+    /// design side free: the caller restarts with it fixed.
+    restart: bool,
 }
 
 impl Alg1 {
@@ -721,6 +816,10 @@ impl Alg1 {
             energy: self.energy,
             terms: self.terms,
             timing,
+            merit: f64::NAN,
+            merit_history: self.merit_history,
+            merit_first_settled: self.merit_first_settled,
+            restarted: false,
         }
     }
 }
@@ -751,6 +850,21 @@ fn at_or_below(a: f64, b: f64) -> bool {
 /// phase is below this (units of the panel diagonal).
 const RELEASE_STEP: f64 = 1e-5;
 
+/// The design side is released at this iteration at the latest (or at half
+/// the iterations, if fewer): a fixed count, so that a run with more
+/// iterations repeats the first ones of a shorter run exactly.
+const RELEASE_BY: usize = 5;
+
+/// The offsets `h` are clamped to this fraction of the δ_panel bound (a
+/// margin for the foot points' curvature).
+const PANEL_CAP: f64 = 0.995;
+
+/// Isometry first: while L-err exceeds this fraction of `l_err_max` and
+/// δ_mold is below this fraction of its bound, the edge-length weight rises
+/// fourfold per iteration, up to `EDGE_WEIGHT_MAX · λ_iso`.
+const ISO_FIRST: f64 = 0.1;
+const EDGE_WEIGHT_MAX: f64 = 1e3;
+
 /// Algorithm 1 on a normalized panel `m0`, `M'` starting from `start`
 /// (normalized, same grid size) or from `m0` itself ("v' ← v").
 ///
@@ -762,8 +876,9 @@ const RELEASE_STEP: f64 = 1e-5;
 /// first steps that bend `M'` onto the mold, and the fairness bias of `M'`,
 /// through the isometry term, and keep them: `M` moves only to absorb a
 /// genuine misfit between panel and mold.
-/// `panel_tolerance`: bound on `M`'s distance to the design surface
-/// (normalized units), enforced by raising `λ_close^panel` while exceeded.
+/// `tol`: the merit's tolerances (normalized units); its `panel` bound on
+/// `M`'s distance to the design surface is enforced by raising
+/// `λ_close^panel` while exceeded and by clamping the offsets `h` to it.
 #[allow(clippy::too_many_arguments)]
 fn algorithm1(
     registrar: &mut Registrar,
@@ -772,9 +887,10 @@ fn algorithm1(
     mold: &PlacedMold,
     layout: Layout,
     panel_foot: &dyn Fn(&Vec3) -> (Vec3, Vec3),
-    panel_tolerance: Option<f64>,
+    tol: &MeritTolerances,
     p: &RegistrationParams,
 ) -> Result<Alg1> {
+    let panel_tolerance = tol.panel;
     let (rows, cols) = (m0.rows, m0.cols);
     let n = m0.vertex_count();
     // Within one registration the damping carries over from step to step
@@ -798,6 +914,7 @@ fn algorithm1(
     let iso_fixed = IsoTerm::to_reference(m0, 0);
     let edges = EdgeLengthTerm::spatial(m0, 0);
     let iso_between = IsoTerm::between(rows, cols, off_m, 0);
+    let edges_between = EdgeLengthTerm::between(rows, cols, off_m, 0);
     let fair_mp = FairTerm::new(rows, cols, 0);
     let fair_m_plain = FairTerm::new(rows, cols, off_m);
     let mut m0_full = vec![0.0; 3 * n];
@@ -829,6 +946,11 @@ fn algorithm1(
         base: &m0.pts,
         normals: &normals,
     };
+    let edges_between_n = AlongNormals {
+        inner: &edges_between,
+        base: &m0.pts,
+        normals: &normals,
+    };
     let fair_m = AlongNormals {
         inner: &fair_m_disp,
         base: &m0.pts,
@@ -842,6 +964,15 @@ fn algorithm1(
     let mut energy = Vec::new();
     let mut terms_last = Vec::new();
     let (mut lf, mut lp) = (p.lambda_fair, p.lambda_close_panel);
+    // Weight of the edge-length isometry; raised while the fit is less
+    // isometric than the mold closeness it buys (see `ISO_FIRST`).
+    let mut l_edge = p.lambda_iso;
+    let mut merit_history = Vec::new();
+    let mut merit_first_settled = None;
+    // The best settled iterate: (merit, x, phase).
+    let mut best: Option<(f64, Vec<f64>, Layout)> = None;
+    let mut rises = 0usize;
+    let mut restart = false;
     let mut iterations = 0;
     let mut converged = false;
     let mut before = x.clone();
@@ -878,7 +1009,8 @@ fn algorithm1(
         let settled_fixed = fair_at_floor && last_moved <= RELEASE_STEP;
         if phase == Layout::Fixed
             && layout == Layout::MovePanel
-            && ((mold_worst <= p.panel_release && settled_fixed) || iterations >= p.iterations / 2)
+            && ((mold_worst <= p.panel_release && settled_fixed)
+                || iterations >= RELEASE_BY.min(p.iterations / 2))
         {
             phase = Layout::MovePanel;
             x.extend(std::iter::repeat_n(0.0, n));
@@ -940,8 +1072,11 @@ fn algorithm1(
         if faired {
             list.push(Weighted::new(lf, fair_mp_term));
         }
-        if phase == Layout::Refine {
-            list.push(Weighted::new(p.lambda_iso, &edges));
+        match phase {
+            Layout::Refine => list.push(Weighted::new(p.lambda_iso, &edges)),
+            Layout::Fixed => list.push(Weighted::new(l_edge, &edges)),
+            Layout::MovePanel => list.push(Weighted::new(l_edge, &edges_between_n)),
+            Layout::Scale => {}
         }
         let close_panel_n = AlongNormals {
             inner: &close_panel,
@@ -974,6 +1109,13 @@ fn algorithm1(
             solver.set_residual_damping(if stalled || moving { 1.0 } else { 0.0 });
         }
         let rep = solver.step(&list, &mut x)?;
+        // The δ_panel cap: M = M₀ + h·n stays within the bound (|h| bounds
+        // the distance to the design surface to first order).
+        if let (true, Some(t)) = (moving, panel_tolerance) {
+            for h in &mut x[off_m..off_m + n] {
+                *h = h.clamp(-PANEL_CAP * t, PANEL_CAP * t);
+            }
+        }
         timing.engine.add(&rep.timing);
         if energy.is_empty() {
             energy.push(rep.energy[0]);
@@ -998,6 +1140,55 @@ fn algorithm1(
             moved_mp.max(moved_m)
         };
         last_moved = moved;
+
+        // The merit of this iterate; settled once the step ran with
+        // fairness dropped (or constant, the paper's weights) and, when the
+        // design side may move, with it released.
+        let fig = figures(
+            m0,
+            &normals,
+            &x,
+            moving,
+            &mold.resized(if layout == Layout::Scale {
+                x[off_m]
+            } else {
+                1.0
+            }),
+            tol,
+        );
+        merit_history.push(fig.merit);
+        let settled_step =
+            (p.fair_decay >= 1.0 || !faired) && (layout != Layout::MovePanel || moving);
+        let mut raised = false;
+        if settled_step {
+            merit_first_settled.get_or_insert(fig.merit);
+            if best.as_ref().is_none_or(|b| fig.merit < b.0) {
+                best = Some((fig.merit, x.clone(), phase));
+                rises = 0;
+            } else if merit_history.len() >= 2
+                && fig.merit > merit_history[merit_history.len() - 2] * (1.0 + 1e-9)
+            {
+                rises += 1;
+            } else {
+                rises = 0;
+            }
+            if rises >= 3 && moving {
+                restart = true;
+                break;
+            }
+            // Isometry first: while the fit is far less isometric than
+            // close, trade mold closeness (well inside its budget) for
+            // isometry.
+            if let Some(tm) = tol.mold {
+                if fig.l_err > ISO_FIRST * tol.l_err_max
+                    && fig.delta_mold < ISO_FIRST * tm
+                    && l_edge < EDGE_WEIGHT_MAX * p.lambda_iso
+                {
+                    l_edge = (l_edge * 4.0).min(EDGE_WEIGHT_MAX * p.lambda_iso);
+                    raised = true;
+                }
+            }
+        }
         let fair_settled = p.fair_decay >= 1.0 || fair_at_floor;
         let panel_settled = layout != Layout::MovePanel
             || (moving
@@ -1008,7 +1199,7 @@ fn algorithm1(
         let plateau = p.step_tolerance > 0.0 && stalled;
         last_energy = e;
         if e <= p.energy_threshold
-            || (fair_settled && panel_settled && (moved <= p.step_tolerance || plateau))
+            || (!raised && fair_settled && panel_settled && (moved <= p.step_tolerance || plateau))
         {
             converged = true;
             break;
@@ -1019,6 +1210,15 @@ fn algorithm1(
             lp = (lp * p.close_panel_decay).max(p.close_panel_floor.min(lp));
         }
     }
+    // Return the best settled iterate (Algorithm 1 keeps the best it saw).
+    let last_merit = merit_history.last().copied().unwrap_or(f64::INFINITY);
+    if let Some((m, bx, bphase)) = best {
+        if m < last_merit || restart {
+            x = bx;
+            phase = bphase;
+        }
+    }
+    let merit_first_settled = merit_first_settled.unwrap_or(last_merit);
     if !x.iter().all(|v| v.is_finite()) {
         return Err(Error::Numerical(
             "registration diverged (non-finite vertices)".into(),
@@ -1039,5 +1239,82 @@ fn algorithm1(
         iterations,
         converged,
         timing,
+        merit_history,
+        merit_first_settled,
+        restart,
     })
+}
+
+/// Tolerances of the merit in normalized units (`None`: left out).
+#[derive(Clone, Copy, Debug)]
+struct MeritTolerances {
+    l_err_max: f64,
+    mold: Option<f64>,
+    panel: Option<f64>,
+}
+
+impl MeritTolerances {
+    /// `p`'s tolerances divided by the normalization's scale.
+    fn normalized(p: &RegistrationParams, scale: f64) -> Self {
+        MeritTolerances {
+            l_err_max: p.l_err_max,
+            mold: p.delta_mold_max.map(|t| t / scale),
+            panel: p.delta_panel_max.map(|t| t / scale),
+        }
+    }
+}
+
+/// The figures of one iterate (normalized units) and its merit.
+struct Figures {
+    l_err: f64,
+    delta_mold: f64,
+    merit: f64,
+}
+
+/// `max(L-err / l_err_max, δ_mold,max / tol_mold, δ_panel,max / tol_panel)`
+/// over the tolerances given.
+fn merit(l_err: f64, delta_mold: f64, delta_panel: f64, tol: &MeritTolerances) -> f64 {
+    let mut m = l_err / tol.l_err_max;
+    if let Some(t) = tol.mold {
+        m = m.max(delta_mold / t);
+    }
+    if let Some(t) = tol.panel {
+        m = m.max(delta_panel / t);
+    }
+    if m.is_nan() {
+        f64::INFINITY
+    } else {
+        m
+    }
+}
+
+/// The figures of the iterate `x` (δ_panel as the largest offset `|h|`,
+/// the distance to the design surface to first order).
+fn figures(
+    m0: &Grid,
+    normals: &[Vec3],
+    x: &[f64],
+    moving: bool,
+    mold: &PlacedMold,
+    tol: &MeritTolerances,
+) -> Figures {
+    let n = m0.vertex_count();
+    let mp = m0.with_flat(&x[..3 * n]);
+    let (l_err, delta_panel) = if moving {
+        let m = Grid::new(m0.rows, m0.cols, AlongNormals::design(&m0.pts, normals, x));
+        let h = x[3 * n..4 * n].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        (crate::isometry::metrics::l_err(&m, &mp), h)
+    } else {
+        (crate::isometry::metrics::l_err(m0, &mp), 0.0)
+    };
+    let delta_mold = mp
+        .pts
+        .iter()
+        .map(|q| mold.closest(q).signed_distance.abs())
+        .fold(0.0f64, f64::max);
+    Figures {
+        l_err,
+        delta_mold,
+        merit: merit(l_err, delta_mold, delta_panel, tol),
+    }
 }

@@ -17,6 +17,9 @@ pub struct EdgeLengthTerm {
     edges: Vec<(usize, usize)>,
     squared: Vec<f64>,
     offset: usize,
+    /// Where the reference grid lives among the variables when it is
+    /// variable too (then `squared` is unused).
+    reference_offset: Option<usize>,
     /// Only `x`, `y` get Jacobian entries (a flattening holds `z` at 0).
     planar: bool,
 }
@@ -32,7 +35,22 @@ impl EdgeLengthTerm {
             edges,
             squared,
             offset,
+            reference_offset: None,
             planar,
+        }
+    }
+
+    /// Both meshes variable: `M` at `offset_m`, `M'` at `offset_mp`, grids
+    /// of `rows × cols` vertices (the registration with the design side free).
+    pub fn between(rows: usize, cols: usize, offset_m: usize, offset_mp: usize) -> Self {
+        let shape = Grid::new(rows, cols, vec![crate::Vec3::zeros(); rows * cols]);
+        let edges = shape.edges();
+        EdgeLengthTerm {
+            squared: vec![0.0; edges.len()],
+            edges,
+            offset: offset_mp,
+            reference_offset: Some(offset_m),
+            planar: false,
         }
     }
 
@@ -57,6 +75,29 @@ impl Term for EdgeLengthTerm {
         for (&(a, b), &l2) in self.edges.iter().zip(&self.squared) {
             let (ia, ib) = (o + 3 * a, o + 3 * b);
             let (dx, dy, dz) = (x[ia] - x[ib], x[ia + 1] - x[ib + 1], x[ia + 2] - x[ib + 2]);
+            if let Some(om) = self.reference_offset {
+                let (ja, jb) = (om + 3 * a, om + 3 * b);
+                let (ex, ey, ez) = (x[ja] - x[jb], x[ja + 1] - x[jb + 1], x[ja + 2] - x[jb + 2]);
+                let r = (ex * ex + ey * ey + ez * ez) - (dx * dx + dy * dy + dz * dz);
+                out.push(
+                    r,
+                    &[
+                        (ja, 2.0 * ex),
+                        (ja + 1, 2.0 * ey),
+                        (ja + 2, 2.0 * ez),
+                        (jb, -2.0 * ex),
+                        (jb + 1, -2.0 * ey),
+                        (jb + 2, -2.0 * ez),
+                        (ia, -2.0 * dx),
+                        (ia + 1, -2.0 * dy),
+                        (ia + 2, -2.0 * dz),
+                        (ib, 2.0 * dx),
+                        (ib + 1, 2.0 * dy),
+                        (ib + 2, 2.0 * dz),
+                    ],
+                );
+                continue;
+            }
             let r = l2 - (dx * dx + dy * dy + dz * dz);
             if self.planar {
                 out.push(
