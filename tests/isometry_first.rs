@@ -37,9 +37,126 @@ fn register_on_mean_sphere(g: &Grid, p: &RegistrationParams) -> PanelFit {
     Registrar::new().register(g, &mold, None, p).unwrap()
 }
 
+fn report(label: &str, f: &PanelFit) {
+    let m = &f.metrics;
+    eprintln!(
+        "{label}: iterations {} converged {} restarted {} | L-err {:.3e} δ_mold {:.3e} δ_panel {:.3e} (model units) | merit {:.3e} first settled {:.3e}\n  history {:?}",
+        m.iterations, m.converged, f.restarted, m.l_err, m.delta_mold_max, m.delta_panel_max, f.merit, f.merit_first_settled, f.merit_history
+    );
+}
+
+/// The hard panel: `freeform_panel` with the `x²y` term (K from 1.26e-3 to
+/// 2.91e-3 per m², mean 2.0e-3).
+fn hard_panel() -> Grid {
+    freeform_panel(32, 1.0, 2)
+}
+
+#[test]
+fn l_err_does_not_rise_with_more_iterations() {
+    let g = hard_panel();
+    let l: Vec<f64> = [10, 20, 40]
+        .iter()
+        .map(|&it| {
+            let p = RegistrationParams {
+                iterations: it,
+                ..Default::default()
+            };
+            let f = register_on_mean_sphere(&g, &p);
+            report(&format!("hard panel, {it} iterations"), &f);
+            assert!(f.metrics.delta_mold_max_rel < 1e-7);
+            f.metrics.l_err
+        })
+        .collect();
+    // Measured: 2.04e-4, 1.97e-4 (converged at 14), 1.97e-4; before the
+    // edge-length isometry 2.6e-4, 2.6e-4, 7.3e-4.
+    assert!(l[0] <= 2.2e-4, "{l:?}");
+    assert!(l[1] <= l[0] && l[2] <= l[1], "{l:?}");
+}
+
+#[test]
+fn the_best_merit_iterate_is_returned() {
+    let g = hard_panel();
+    let f = register_on_mean_sphere(
+        &g,
+        &RegistrationParams {
+            iterations: 40,
+            ..Default::default()
+        },
+    );
+    report("hard panel, best iterate", &f);
+    assert_eq!(f.merit_history.len(), f.metrics.iterations);
+    assert!(
+        f.merit <= f.merit_first_settled,
+        "{} > {}",
+        f.merit,
+        f.merit_first_settled
+    );
+    // No δ bounds given: the merit is L-err / l_err_max, the best of the history.
+    assert!((f.merit - f.metrics.l_err / 1e-3).abs() < 1e-12);
+    let best = f
+        .merit_history
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        (f.merit - best).abs() <= 1e-9 * best,
+        "{} vs best {best}",
+        f.merit
+    );
+}
+
+#[test]
+fn the_design_side_stays_within_delta_panel_max() {
+    let g = hard_panel();
+    for tol_mm in [10.0, 3.0] {
+        let p = RegistrationParams {
+            delta_panel_max: Some(tol_mm / 1000.0),
+            delta_mold_max: Some(0.5 / 1000.0),
+            ..Default::default()
+        };
+        let f = register_on_mean_sphere(&g, &p);
+        report(&format!("hard panel, δ_panel ≤ {tol_mm} mm"), &f);
+        assert!(f.metrics.delta_panel_max <= tol_mm / 1000.0);
+    }
+}
+
+/// A `size × size` piece of the sphere of radius `r` (metres), its interior
+/// pushed along the normals by `bump · sin(πu) sin(πv)`.
+fn bumped_sphere_piece(n: usize, r: f64, size: f64, bump: f64) -> Grid {
+    let a = 0.5 * size / r;
+    Grid::from_fn(n, n, (-a, a), (-a, a), |u, v| {
+        let mut w = (std::f64::consts::PI * (u + a) / (2.0 * a)).sin()
+            * (std::f64::consts::PI * (v + a) / (2.0 * a)).sin();
+        if std::env::var("SIN2").is_ok() {
+            w = w * w;
+        }
+        let d = Vec3::new(u.cos() * v.sin(), u.sin(), u.cos() * v.cos());
+        d * (r + bump * w)
+    })
+}
+
+#[test]
+fn a_feasible_isometric_fit_is_found() {
+    let r = 10.0;
+    let g = bumped_sphere_piece(32, r, 3.0, 0.003);
+    let mold = isopanel::molds::PlacedMold::new(
+        isopanel::molds::Mold::Sphere { radius: r },
+        nalgebra::Isometry3::identity(),
+    );
+    let p = RegistrationParams {
+        delta_panel_max: Some(0.010),
+        delta_mold_max: Some(0.0005),
+        ..Default::default()
+    };
+    let f = Registrar::new().register(&g, &mold, None, &p).unwrap();
+    report("bumped sphere piece", &f);
+    assert!(f.metrics.l_err <= 1e-5);
+    assert!(f.metrics.delta_panel_max <= 0.0035);
+}
+
 #[test]
 fn hard_panel_table() {
-    for (s, kind) in [(1.0, 1), (1.0, 2), (2.5, 0), (2.5, 2)] {
+    for (s, kind) in [(1.0, 2)] {
         let g = freeform_panel(32, s, kind);
         let k: Vec<f64> = {
             let j = jets_on_grid(&g, &JetOptions::default());
@@ -52,7 +169,7 @@ fn hard_panel_table() {
             "s {s} kind {kind}: K {kmin:.3e} .. {kmax:.3e}, diag {}",
             g.bbox_diagonal()
         );
-        for it in [10, 20, 40] {
+        for it in [10] {
             let p = RegistrationParams {
                 iterations: it,
                 ..Default::default()

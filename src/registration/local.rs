@@ -520,6 +520,7 @@ impl Registrar {
         let out = algorithm1(self, &m0, None, &mold_n, Layout::Fixed, &foot, &tol, p)?;
         let mut second = self.finish(panel, mold, design, &nz, out, p, t_all);
         second.restarted = true;
+        let converged_second = second.metrics.converged;
         let mut best = if second.merit < first.merit {
             second
         } else {
@@ -527,6 +528,9 @@ impl Registrar {
         };
         best.restarted = true;
         best.metrics.iterations = best.merit_history.len();
+        // The first run was broken off by the restart rule: the procedure
+        // ends when the restarted run does.
+        best.metrics.converged = converged_second;
         Ok(best)
     }
 
@@ -859,11 +863,15 @@ const RELEASE_BY: usize = 5;
 /// margin for the foot points' curvature).
 const PANEL_CAP: f64 = 0.995;
 
-/// Isometry first: while L-err exceeds this fraction of `l_err_max` and
-/// δ_mold is below this fraction of its bound, the edge-length weight rises
-/// fourfold per iteration, up to `EDGE_WEIGHT_MAX · λ_iso`.
-const ISO_FIRST: f64 = 0.1;
+/// Isometry first: while L-err exceeds `ISO_FIRST · l_err_max` and δ_mold
+/// is below `ISO_FIRST_MOLD` of its bound, the edge-length weight rises
+/// fourfold per iteration, up to `EDGE_WEIGHT_MAX · λ_iso`, and, while
+/// δ_panel is below half its bound, `λ_close^panel` falls 100-fold, down to
+/// `PANEL_WEIGHT_MIN`.
+const ISO_FIRST: f64 = 0.03;
+const ISO_FIRST_MOLD: f64 = 0.1;
 const EDGE_WEIGHT_MAX: f64 = 1e3;
+const PANEL_WEIGHT_MIN: f64 = 1e-12;
 
 /// Algorithm 1 on a normalized panel `m0`, `M'` starting from `start`
 /// (normalized, same grid size) or from `m0` itself ("v' ← v").
@@ -972,6 +980,8 @@ fn algorithm1(
     // The best settled iterate: (merit, x, phase).
     let mut best: Option<(f64, Vec<f64>, Layout)> = None;
     let mut rises = 0usize;
+    // The adaptive weights may still change (see `ISO_FIRST`).
+    let mut adapting = true;
     let mut restart = false;
     let mut iterations = 0;
     let mut converged = false;
@@ -1157,10 +1167,31 @@ fn algorithm1(
             tol,
         );
         merit_history.push(fig.merit);
-        let settled_step =
-            (p.fair_decay >= 1.0 || !faired) && (layout != Layout::MovePanel || moving);
+        let ready = (p.fair_decay >= 1.0 || !faired) && (layout != Layout::MovePanel || moving);
         let mut raised = false;
-        if settled_step {
+        if ready && adapting {
+            // Isometry first: while the fit is much less isometric than
+            // the δ budgets it leaves unspent, trade them for isometry —
+            // more weight on the edge lengths, less on the design side's
+            // closeness (its bound is kept by the clamp above).
+            let mold_room = tol
+                .mold
+                .is_some_and(|tm| fig.delta_mold < ISO_FIRST_MOLD * tm);
+            if fig.l_err > ISO_FIRST * tol.l_err_max && mold_room {
+                if l_edge < EDGE_WEIGHT_MAX * p.lambda_iso {
+                    l_edge = (l_edge * 4.0).min(EDGE_WEIGHT_MAX * p.lambda_iso);
+                    raised = true;
+                }
+                if let (true, Some(t)) = (moving, panel_tolerance) {
+                    if fig.delta_panel < 0.5 * t && lp > PANEL_WEIGHT_MIN {
+                        lp = (lp * 0.01).max(PANEL_WEIGHT_MIN);
+                        raised = true;
+                    }
+                }
+            }
+            adapting = raised;
+        }
+        if ready && !adapting {
             merit_first_settled.get_or_insert(fig.merit);
             if best.as_ref().is_none_or(|b| fig.merit < b.0) {
                 best = Some((fig.merit, x.clone(), phase));
@@ -1175,18 +1206,6 @@ fn algorithm1(
             if rises >= 3 && moving {
                 restart = true;
                 break;
-            }
-            // Isometry first: while the fit is far less isometric than
-            // close, trade mold closeness (well inside its budget) for
-            // isometry.
-            if let Some(tm) = tol.mold {
-                if fig.l_err > ISO_FIRST * tol.l_err_max
-                    && fig.delta_mold < ISO_FIRST * tm
-                    && l_edge < EDGE_WEIGHT_MAX * p.lambda_iso
-                {
-                    l_edge = (l_edge * 4.0).min(EDGE_WEIGHT_MAX * p.lambda_iso);
-                    raised = true;
-                }
             }
         }
         let fair_settled = p.fair_decay >= 1.0 || fair_at_floor;
@@ -1268,6 +1287,7 @@ impl MeritTolerances {
 struct Figures {
     l_err: f64,
     delta_mold: f64,
+    delta_panel: f64,
     merit: f64,
 }
 
@@ -1315,6 +1335,7 @@ fn figures(
     Figures {
         l_err,
         delta_mold,
+        delta_panel,
         merit: merit(l_err, delta_mold, delta_panel, tol),
     }
 }
