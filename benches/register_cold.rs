@@ -31,7 +31,16 @@ fn cold(g: &Grid, mold: &Mold) -> PanelFit {
     let pc = panel_curvature(g, &jets_on_grid(g, &JetOptions::default()));
     let placed = place(g, &pc, mold);
     Registrar::new()
-        .register(g, &placed, None, &RegistrationParams::default())
+        .register(
+            g,
+            &placed,
+            None,
+            // The figures are for 10 iterations (the default cap is 30).
+            &RegistrationParams {
+                iterations: 10,
+                ..Default::default()
+            },
+        )
         .unwrap()
 }
 

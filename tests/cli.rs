@@ -366,7 +366,7 @@ fn check_prints_the_resolved_config() {
     assert_eq!(Path::new(path), root.join("samples/wave-roof.obj"));
     assert_eq!(v["layout"]["rows"].as_integer(), Some(20));
     // Defaults not written in the file are filled in.
-    assert_eq!(v["registration"]["iterations"].as_integer(), Some(10));
+    assert_eq!(v["registration"]["iterations"].as_integer(), Some(30));
     assert_eq!(v["registration"]["lambda_iso"].as_float(), Some(1.0));
     assert!(v["tolerance"]["l_err_max"].as_float().is_some());
     // The printed config is itself a valid config that resolves the same.

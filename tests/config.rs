@@ -44,7 +44,7 @@ fn minimal_config_gets_every_default() {
     assert_eq!((c.layout.rows, c.layout.cols), (Some(4), Some(3)));
     assert_eq!(c.layout.resolution, 32);
     assert_eq!(c.clustering.merge_tolerance, 0.01);
-    assert_eq!(c.registration.iterations, 10);
+    assert_eq!(c.registration.iterations, 30);
     assert_eq!(c.registration.lambda_iso, 1.0);
     assert!(c.registration.move_panel);
     assert!(c.fabrication.panel_thickness_mm > 0.0);

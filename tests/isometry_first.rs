@@ -108,16 +108,34 @@ fn the_best_merit_iterate_is_returned() {
 #[test]
 fn the_design_side_stays_within_delta_panel_max() {
     let g = hard_panel();
+    // Unbounded, the design side of this panel ends 23.7 mm from the design.
+    let free = register_on_mean_sphere(&g, &RegistrationParams::default());
+    assert!(free.metrics.delta_panel_max > 0.020);
+    // Bounded, it stays within and the fit passes (measured: L-err 1.5e-5
+    // at 10 mm, 2.2e-5 at 3 mm; merit 0.995).
     for tol_mm in [10.0, 3.0] {
         let p = RegistrationParams {
             delta_panel_max: Some(tol_mm / 1000.0),
-            delta_mold_max: Some(0.5 / 1000.0),
-            ..Default::default()
+            ..project_tolerances()
         };
         let f = register_on_mean_sphere(&g, &p);
         report(&format!("hard panel, δ_panel ≤ {tol_mm} mm"), &f);
         assert!(f.metrics.delta_panel_max <= tol_mm / 1000.0);
+        assert!(f.metrics.l_err <= 3e-5, "{}", f.metrics.l_err);
+        assert!(f.merit <= 1.0);
     }
+    // Tolerances it cannot meet: still a fit, within the δ_panel bound,
+    // with a merit over 1 (measured 34.8: L-err 3.5e-4 against 1e-5).
+    let p = RegistrationParams {
+        delta_panel_max: Some(0.001),
+        delta_mold_max: Some(0.00001),
+        l_err_max: 1e-5,
+        ..Default::default()
+    };
+    let f = register_on_mean_sphere(&g, &p);
+    report("hard panel, tight tolerances", &f);
+    assert!(f.metrics.delta_panel_max <= 0.001);
+    assert!(f.merit > 10.0 && f.merit <= f.merit_first_settled);
 }
 
 /// A `size × size` piece of the sphere of radius `r` (metres), its interior
@@ -152,39 +170,43 @@ fn a_feasible_isometric_fit_is_found() {
     report("bumped sphere piece", &f);
     assert!(f.metrics.l_err <= 1e-5);
     assert!(f.metrics.delta_panel_max <= 0.0035);
+    // Found by moving the design side onto the sphere (measured 2.86 mm,
+    // L-err 3.7e-6).
+    assert!(f.metrics.delta_panel_max > 0.002);
+}
+
+/// The project's default tolerances in metres: 10 mm, 0.5 mm, 1e-3.
+fn project_tolerances() -> RegistrationParams {
+    RegistrationParams {
+        delta_panel_max: Some(0.010),
+        delta_mold_max: Some(0.0005),
+        l_err_max: 1e-3,
+        ..Default::default()
+    }
 }
 
 #[test]
-fn hard_panel_table() {
-    for (s, kind) in [(1.0, 2)] {
-        let g = freeform_panel(32, s, kind);
-        let k: Vec<f64> = {
-            let j = jets_on_grid(&g, &JetOptions::default());
-            j.iter().map(|j| j.gauss).collect()
-        };
-        let (kmin, kmax) = k
-            .iter()
-            .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
-        eprintln!(
-            "s {s} kind {kind}: K {kmin:.3e} .. {kmax:.3e}, diag {}",
-            g.bbox_diagonal()
-        );
-        for it in [10] {
-            let p = RegistrationParams {
-                iterations: it,
-                ..Default::default()
-            };
-            let f = register_on_mean_sphere(&g, &p);
-            let m = &f.metrics;
-            eprintln!(
-                "{it}: iters {} conv {} L-err {:.3e} δ_mold {:.3e} rel {:.3e} δ_panel {:.3e}",
-                m.iterations,
-                m.converged,
-                m.l_err,
-                m.delta_mold_max,
-                m.delta_mold_max_rel,
-                m.delta_panel_max
-            );
-        }
-    }
+fn a_panel_whose_merit_grows_is_restarted_with_the_design_side_fixed() {
+    // Curvature 2.5× the hard panel's (K from 3.4e-3 to 1.6e-2 per m²): it
+    // fails either way, and with the design side free its merit grows.
+    let g = freeform_panel(32, 2.5, 0);
+    let p = project_tolerances();
+    let f = register_on_mean_sphere(&g, &p);
+    report("steep panel", &f);
+    let fixed = register_on_mean_sphere(
+        &g,
+        &RegistrationParams {
+            move_panel: false,
+            ..p.clone()
+        },
+    );
+    report("steep panel, design side fixed", &fixed);
+    assert!(f.restarted);
+    assert!(f.metrics.converged);
+    // The better of the two runs, no worse than its first settled iterate.
+    assert!(f.merit <= fixed.merit * (1.0 + 1e-12));
+    assert!(f.merit > 1.0 && f.merit <= f.merit_first_settled);
+    // Measured: merit 2.88 (L-err 2.88e-3), first settled 2.90.
+    assert!(f.merit < 2.95, "{}", f.merit);
+    assert!(f.metrics.delta_panel_max <= 0.010);
 }

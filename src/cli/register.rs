@@ -149,6 +149,10 @@ fn metrics_json(fit: &PanelFit, curvature: Option<f64>) -> serde_json::Value {
         "iterations": m.iterations,
         "converged": m.converged,
         "energy": fit.energy,
+        "merit": fit.merit,
+        "merit_history": fit.merit_history,
+        "merit_first_settled": fit.merit_first_settled,
+        "restarted": fit.restarted,
         "mold": {
             "kind": fit.mold.mold.kind().as_str(),
             "size": fit.mold.mold.size(),
@@ -177,7 +181,7 @@ pub fn run(args: Args) -> Result<i32> {
     let (kind, size) = parse_mold(&args.mold)?;
     if !(1..=1000).contains(&args.iterations) {
         return Err(Error::Usage(format!(
-            "--iterations {} is out of range; use 1 to 1000 (10 is typical)",
+            "--iterations {} is out of range; use 1 to 1000 (30, the default, is typical)",
             args.iterations
         )));
     }

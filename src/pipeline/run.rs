@@ -790,7 +790,13 @@ fn build_report(
         model: units_name(cfg),
         mm_per_unit: cfg.mm_per_unit(),
     };
-    report::build(&panels, &mold_rows, &tolerances, &units)
+    let mut report = report::build(&panels, &mold_rows, &tolerances, &units);
+    // The registration's merit, carried over as it was computed.
+    for (row, r) in report.panels.iter_mut().zip(registered) {
+        row.merit = r.fit.merit.is_finite().then_some(r.fit.merit);
+        row.merit_history = r.fit.merit_history.clone();
+    }
+    report
 }
 
 fn units_name(cfg: &Config) -> String {

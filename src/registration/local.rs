@@ -521,7 +521,8 @@ impl Registrar {
         let mut second = self.finish(panel, mold, design, &nz, out, p, t_all);
         second.restarted = true;
         let converged_second = second.metrics.converged;
-        let mut best = if second.merit < first.merit {
+        let r = |f: &PanelFit| rank(f.merit, f.metrics.l_err, p.l_err_max);
+        let mut best = if r(&second) < r(&first) {
             second
         } else {
             first
@@ -977,9 +978,10 @@ fn algorithm1(
     let mut l_edge = p.lambda_iso;
     let mut merit_history = Vec::new();
     let mut merit_first_settled = None;
-    // The best settled iterate: (merit, x, phase).
+    // The best settled iterate by `rank`: (rank, x, phase).
     let mut best: Option<(f64, Vec<f64>, Layout)> = None;
     let mut rises = 0usize;
+    let (mut last_key, mut last_l_err) = (f64::INFINITY, f64::INFINITY);
     // The adaptive weights may still change (see `ISO_FIRST`).
     let mut adapting = true;
     let mut restart = false;
@@ -1191,23 +1193,26 @@ fn algorithm1(
             }
             adapting = raised;
         }
+        let key = rank(fig.merit, fig.l_err, tol.l_err_max);
+        last_key = key;
         if ready && !adapting {
             merit_first_settled.get_or_insert(fig.merit);
-            if best.as_ref().is_none_or(|b| fig.merit < b.0) {
-                best = Some((fig.merit, x.clone(), phase));
-                rises = 0;
-            } else if merit_history.len() >= 2
+            // A rise: the merit grew, and the iterate fails or became less
+            // isometric (a passing fit spending δ budget on isometry is
+            // not one).
+            let grew = merit_history.len() >= 2
                 && fig.merit > merit_history[merit_history.len() - 2] * (1.0 + 1e-9)
-            {
-                rises += 1;
-            } else {
-                rises = 0;
+                && (fig.merit > 1.0 || fig.l_err > last_l_err * (1.0 + 1e-9));
+            if best.as_ref().is_none_or(|b| key < b.0) {
+                best = Some((key, x.clone(), phase));
             }
+            rises = if grew { rises + 1 } else { 0 };
             if rises >= 3 && moving {
                 restart = true;
                 break;
             }
         }
+        last_l_err = fig.l_err;
         let fair_settled = p.fair_decay >= 1.0 || fair_at_floor;
         let panel_settled = layout != Layout::MovePanel
             || (moving
@@ -1231,8 +1236,8 @@ fn algorithm1(
     }
     // Return the best settled iterate (Algorithm 1 keeps the best it saw).
     let last_merit = merit_history.last().copied().unwrap_or(f64::INFINITY);
-    if let Some((m, bx, bphase)) = best {
-        if m < last_merit || restart {
+    if let Some((k, bx, bphase)) = best {
+        if k < last_key || restart {
             x = bx;
             phase = bphase;
         }
@@ -1280,6 +1285,18 @@ impl MeritTolerances {
             mold: p.delta_mold_max.map(|t| t / scale),
             panel: p.delta_panel_max.map(|t| t / scale),
         }
+    }
+}
+
+/// The order in which Algorithm 1 prefers its iterates: an iterate within
+/// all tolerances (merit ≤ 1) before any that is not; among those within,
+/// the more isometric (isometry first: the δ budgets are there to be
+/// spent); among the others, the lower merit.
+fn rank(merit: f64, l_err: f64, l_err_max: f64) -> f64 {
+    if merit <= 1.0 {
+        l_err / l_err_max - 1.0
+    } else {
+        merit
     }
 }
 

@@ -412,6 +412,14 @@ pub struct PanelRow {
     /// Names from [`CHECKS`] of the tolerances this panel misses.
     pub failures: Vec<String>,
     pub dxf: String,
+    /// The registration's merit, `max(L-err / l_err_max, δ_mold,max /
+    /// delta_mold_max_mm, δ_panel,max / delta_panel_max_mm)` (≤ 1 within
+    /// all three), and its value after each outer iteration
+    /// (`docs/design.md`, "Registration"); none for a failed registration.
+    #[serde(default)]
+    pub merit: Option<f64>,
+    #[serde(default)]
+    pub merit_history: Vec<f64>,
 }
 
 impl Tolerances {
@@ -488,6 +496,8 @@ pub fn build(
                 pass: false,
                 failures: Vec::new(),
                 dxf: p.dxf.clone(),
+                merit: None,
+                merit_history: Vec::new(),
             };
             row.failures = tolerances.failures(&row);
             row.pass = row.failures.is_empty();
