@@ -186,9 +186,10 @@ fn project_tolerances() -> RegistrationParams {
 }
 
 #[test]
-fn a_panel_whose_merit_grows_is_restarted_with_the_design_side_fixed() {
+fn a_failing_panel_is_restarted_with_the_design_side_fixed() {
     // Curvature 2.5× the hard panel's (K from 3.4e-3 to 1.6e-2 per m²): it
-    // fails either way, and with the design side free its merit grows.
+    // fails either way, and fits better with the design side fixed
+    // (measured: merit 3.04 free, 2.88 fixed).
     let g = freeform_panel(32, 2.5, 0);
     let p = project_tolerances();
     let f = register_on_mean_sphere(&g, &p);
@@ -208,5 +209,6 @@ fn a_panel_whose_merit_grows_is_restarted_with_the_design_side_fixed() {
     assert!(f.merit > 1.0 && f.merit <= f.merit_first_settled);
     // Measured: merit 2.88 (L-err 2.88e-3), first settled 2.90.
     assert!(f.merit < 2.95, "{}", f.merit);
+    assert!(f.design == g, "the fixed run's fit is kept");
     assert!(f.metrics.delta_panel_max <= 0.010);
 }

@@ -248,6 +248,9 @@ fn move_one(fit: &PanelFit, plan: Plan, params: &RegistrationParams) -> (PanelFi
                     m1.iterations += m0.iterations;
                     m1.converged = m1.converged && m0.converged;
                     out.merit = params.merit(m1);
+                    let mut history = fit.merit_history.clone();
+                    history.extend(out.merit_history.iter().copied());
+                    out.merit_history = history;
                     out.timing.total += fit.timing.total;
                     let mut energy = fit.energy.clone();
                     energy.extend(out.energy.iter().copied());

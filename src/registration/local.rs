@@ -40,6 +40,27 @@
 //!   instead of 6|V|. Its foot points on the design surface stay those of
 //!   `M₀`. Fairness of `M` is fairness of its displacement `h·n`, which,
 //!   unlike fairness of `M`, does not pull `M` off a curved design.
+//! - Seams: `h = 0` also on the ring next to the boundary, so the moved
+//!   surface leaves the seam tangentially (the normal slope of `h` there is
+//!   zero to first order) and moving the design side makes no kink where the
+//!   design has none. Measured on the wave roof cut 8 × 8 (δ_panel up to the
+//!   10 mm bound): largest seam kink 0.43° with the ring fixed, 2.40° with
+//!   the boundary alone (`kink_max_deg` is 2°).
+//! - The δ_panel cap: after every step `h` is clamped to the bound
+//!   (`delta_panel_max`), so the design side never ends farther than that
+//!   from the design.
+//! - Isometry: the checkerboard energy (1) holds face diagonals only; with
+//!   fairness gone the edges drift in its null space, so L-err grew with
+//!   more iterations on hard panels. The edge lengths between `M` and `M'`
+//!   join it ([`EdgeLengthTerm::between`], weight `λ_edge`). Isometry first:
+//!   while L-err is above `ISO_FIRST · l_err_max` and δ_mold well inside its
+//!   bound, `λ_edge` rises and `λ_close^panel` falls — the δ budgets are
+//!   spent before the isometry.
+//! - Merit (`docs/design.md`, "Registration"): every iterate is judged by
+//!   `max(L-err / l_err_max, δ_mold,max / δ_mold bound, δ_panel,max /
+//!   δ_panel bound)`; the best settled iterate is returned (see [`rank`]),
+//!   and a run whose merit rises three times with `M` free is restarted
+//!   with `M` fixed, the better fit kept.
 //!
 //! Panels are normalized (centre at the origin, bounding-box diagonal 1)
 //! before optimizing and scaled back after, so the weights mean the same
@@ -301,9 +322,10 @@ pub struct PanelFit {
     /// (exact when no δ_panel bound is given). When no iterate settled
     /// (too few iterations), the last iterate's merit.
     pub merit_first_settled: f64,
-    /// The design side was free, the merit grew for three consecutive
-    /// iterations, and the registration was restarted with the design side
-    /// fixed; the better of the two fits is this one.
+    /// The design side was free, and the merit grew for three consecutive
+    /// settled iterations (each rise failing or less isometric) or the fit
+    /// failed (merit > 1): the registration was restarted with the design
+    /// side fixed, and this is the better of the two fits.
     pub restarted: bool,
 }
 
@@ -510,28 +532,26 @@ impl Registrar {
         };
         let tol = MeritTolerances::normalized(p, nz.scale);
         let out = algorithm1(self, &m0, None, &mold_n, layout, &foot, &tol, p)?;
-        let restart = out.restart;
+        let broken_off = out.restart;
         let first = self.finish(panel, mold, design, &nz, out, p, t_all);
-        if !restart {
+        // The merit grew with the design side free, or the fit fails: the
+        // same registration with it fixed, and the better of the two.
+        if !(layout == Layout::MovePanel && (broken_off || first.merit > 1.0)) {
             return Ok(first);
         }
-        // The merit grew with the design side free: the same registration
-        // with it fixed, and the better of the two.
         let out = algorithm1(self, &m0, None, &mold_n, Layout::Fixed, &foot, &tol, p)?;
-        let mut second = self.finish(panel, mold, design, &nz, out, p, t_all);
-        second.restarted = true;
+        let second = self.finish(panel, mold, design, &nz, out, p, t_all);
         let converged_second = second.metrics.converged;
         let r = |f: &PanelFit| rank(f.merit, f.metrics.l_err, p.l_err_max);
-        let mut best = if r(&second) < r(&first) {
-            second
-        } else {
-            first
-        };
+        let second_better = r(&second) < r(&first);
+        let mut best = if second_better { second } else { first };
         best.restarted = true;
         best.metrics.iterations = best.merit_history.len();
-        // The first run was broken off by the restart rule: the procedure
-        // ends when the restarted run does.
-        best.metrics.converged = converged_second;
+        // A first run broken off by the restart rule has no convergence of
+        // its own: the procedure ends when the restarted run does.
+        if broken_off {
+            best.metrics.converged = converged_second;
+        }
         Ok(best)
     }
 
@@ -846,6 +866,12 @@ fn vertex(x: &[f64], offset: usize, k: usize) -> Vec3 {
 /// towards a slightly better fit), not a better answer.
 const ENERGY_PLATEAU: f64 = 1e-4;
 
+/// Once settled, two iterations in a row that improve the ranked figure
+/// (L-err within the tolerances, the merit otherwise) by less than this
+/// fraction end the run as converged: the design side may still drift
+/// along a flat valley, but the fit no longer gets better.
+const MERIT_PLATEAU: f64 = 2e-2;
+
 /// `a ≤ b` up to the rounding of repeated decay factors.
 fn at_or_below(a: f64, b: f64) -> bool {
     a <= b * (1.0 + 1e-9)
@@ -872,6 +898,8 @@ const PANEL_CAP: f64 = 0.995;
 const ISO_FIRST: f64 = 0.03;
 const ISO_FIRST_MOLD: f64 = 0.1;
 const EDGE_WEIGHT_MAX: f64 = 1e3;
+/// See `MERIT_PLATEAU`.
+const ISO_DONE: f64 = 0.01;
 const PANEL_WEIGHT_MIN: f64 = 1e-12;
 
 /// Algorithm 1 on a normalized panel `m0`, `M'` starting from `start`
@@ -982,6 +1010,7 @@ fn algorithm1(
     let mut best: Option<(f64, Vec<f64>, Layout)> = None;
     let mut rises = 0usize;
     let (mut last_key, mut last_l_err) = (f64::INFINITY, f64::INFINITY);
+    let (mut last_figure, mut slow) = (f64::INFINITY, 0usize);
     // The adaptive weights may still change (see `ISO_FIRST`).
     let mut adapting = true;
     let mut restart = false;
@@ -1085,8 +1114,7 @@ fn algorithm1(
             list.push(Weighted::new(lf, fair_mp_term));
         }
         match phase {
-            Layout::Refine => list.push(Weighted::new(p.lambda_iso, &edges)),
-            Layout::Fixed => list.push(Weighted::new(l_edge, &edges)),
+            Layout::Refine | Layout::Fixed => list.push(Weighted::new(l_edge, &edges)),
             Layout::MovePanel => list.push(Weighted::new(l_edge, &edges_between_n)),
             Layout::Scale => {}
         }
@@ -1179,7 +1207,8 @@ fn algorithm1(
             let mold_room = tol
                 .mold
                 .is_some_and(|tm| fig.delta_mold < ISO_FIRST_MOLD * tm);
-            if fig.l_err > ISO_FIRST * tol.l_err_max && mold_room {
+            // (Up to scale has no edge term: the mold's size is the variable.)
+            if fig.l_err > ISO_FIRST * tol.l_err_max && mold_room && layout != Layout::Scale {
                 if l_edge < EDGE_WEIGHT_MAX * p.lambda_iso {
                     l_edge = (l_edge * 4.0).min(EDGE_WEIGHT_MAX * p.lambda_iso);
                     raised = true;
@@ -1213,6 +1242,25 @@ fn algorithm1(
             }
         }
         last_l_err = fig.l_err;
+        // Merit stagnation: settled, and the figure the ranking prefers
+        // (L-err within the tolerances, the merit otherwise) improved by
+        // less than `MERIT_PLATEAU` in each of the last two iterations.
+        // Within the tolerances, L-err below `ISO_DONE · l_err_max` is
+        // isometric enough: a design side still drifting to gain more does
+        // not keep the run going.
+        let figure = if fig.merit <= 1.0 {
+            (fig.l_err / tol.l_err_max).max(ISO_DONE)
+        } else {
+            fig.merit
+        };
+        slow = if ready && !adapting && figure > last_figure * (1.0 - MERIT_PLATEAU) {
+            slow + 1
+        } else {
+            0
+        };
+        last_figure = figure;
+        // (Not while the merit is rising towards a restart.)
+        let merit_plateau = p.step_tolerance > 0.0 && slow >= 2 && rises == 0;
         let fair_settled = p.fair_decay >= 1.0 || fair_at_floor;
         let panel_settled = layout != Layout::MovePanel
             || (moving
@@ -1224,6 +1272,7 @@ fn algorithm1(
         last_energy = e;
         if e <= p.energy_threshold
             || (!raised && fair_settled && panel_settled && (moved <= p.step_tolerance || plateau))
+            || (!raised && merit_plateau)
         {
             converged = true;
             break;
@@ -1240,6 +1289,12 @@ fn algorithm1(
         if k < last_key || restart {
             x = bx;
             phase = bphase;
+        }
+        // At the cap, a fit within all tolerances that has met the
+        // isometry-first target has converged: what the last iterations
+        // still did was trade unspent δ budget for isometry beyond it.
+        if !converged && !restart && k <= ISO_FIRST - 1.0 {
+            converged = true;
         }
     }
     let merit_first_settled = merit_first_settled.unwrap_or(last_merit);
