@@ -337,10 +337,14 @@ fn registration_section_maps_to_the_registration_step() {
     assert_eq!(
         RegistrationParams {
             delta_panel_max: None,
+            delta_mold_max: None,
             ..p.clone()
         },
         RegistrationParams::default()
     );
+    // The merit's bounds are the tolerances too (0.5 mm in metres, 1e-3).
+    assert_eq!(p.delta_mold_max, Some(0.0005));
+    assert_eq!(p.l_err_max, 1e-3);
     // The design-side bound is the tolerance, converted to model units.
     assert_eq!(
         p.delta_panel_max,
