@@ -212,3 +212,26 @@ fn a_failing_panel_is_restarted_with_the_design_side_fixed() {
     assert!(f.design == g, "the fixed run's fit is kept");
     assert!(f.metrics.delta_panel_max <= 0.010);
 }
+
+#[test]
+fn edge_lengths_between_two_variable_meshes() {
+    use isopanel::isometry::terms::edge::EdgeLengthTerm;
+    use isopanel::lsq::{jacobian_fd_error, Rows, Term};
+    let (rows, cols) = (4, 5);
+    let a = Grid::from_fn(rows, cols, (0.0, 1.0), (0.0, 1.2), |u, v| {
+        Vec3::new(u, v, 0.3 * u * v)
+    });
+    let b = a.map(|p| Vec3::new(p.x * 1.01, p.y, p.z - 0.1 * p.x));
+    // x = [M' | M]: M' (b) at 0, M (a) at 3n.
+    let mut x = b.to_flat();
+    x.extend(a.to_flat());
+    let t = EdgeLengthTerm::between(rows, cols, 3 * rows * cols, 0);
+    assert!(jacobian_fd_error(&t, &x, 1e-6) < 1e-6);
+    // Zero where the two meshes are congruent.
+    let mut same = a.to_flat();
+    same.extend(a.to_flat());
+    let mut r = Rows::new();
+    t.eval(&same, &mut r);
+    assert!(r.residuals().iter().all(|v| v.abs() < 1e-15));
+    assert_eq!(r.len(), a.edges().len());
+}

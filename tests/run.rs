@@ -898,8 +898,12 @@ fn groups_layout_runs_with_distances_to_the_mesh() {
         .unwrap()
         .contains("triangle mesh"));
     let s = &r.report()["summary"];
-    // The design side now lies within the reference's facets' sag
-    // (h²/8R for edges of length h) of them.
+    // The design side now lies within twice the reference's facets' sag
+    // (h²/8R for edges of length h) of them: one sag from the facets, about
+    // one more from the registration, which moves the design side by about
+    // 0.24 mm to make the fit isometric (isometry first: L-err 1.3e-6, 5.6e-6
+    // when it moved half as far; the group meshes' own sag is 14× the
+    // reference's).
     let h = fine
         .edges()
         .iter()
@@ -907,7 +911,7 @@ fn groups_layout_runs_with_distances_to_the_mesh() {
         .fold(0.0f64, f64::max);
     let sag_mm = h * h / (8.0 * s_radius) * 1000.0;
     assert!(
-        num(s, "delta_panel_max") <= 1.5 * sag_mm,
+        num(s, "delta_panel_max") <= 2.0 * sag_mm,
         "sag {sag_mm} mm: {s}"
     );
     assert!(num(s, "l_err") < 1e-4, "{s}");
