@@ -10,20 +10,18 @@ use isopanel::registration::global::fit_sphere;
 use isopanel::registration::{PanelFit, Registrar, RegistrationParams};
 use isopanel::Vec3;
 
-/// An 11 m × 11 m height field (metres) whose Gaussian curvature varies by
-/// about ±30% about its mean `K > 0`: `z = a x²/2 (1 + e x/3) + b y²/2 (1 + e y/3)`,
-/// so `f_xx = a (1 + e x)`, `f_yy = b (1 + e y)`, `f_xy = 0`.
-fn freeform_panel(n: usize, s: f64, kind: usize) -> Grid {
+/// An 11 m × 11 m height field (metres), curvature scaled by `s`:
+/// `z = a x²/2 + b y²/2 + 0.15 a x² y / 5.5` (`mixed`: f_xx = a (1 + 0.3 y/5.5),
+/// f_xy = 0.3 a x/5.5, so K varies by about ±30% about its mean > 0), or
+/// `z = a x²/2 (1 + e x/3) + b y²/2 (1 + e y/3)` (f_xx = a (1 + e x),
+/// f_yy = b (1 + e y)).
+fn freeform_panel(n: usize, s: f64, mixed: bool) -> Grid {
     let (a, b, e) = (s / 18.0, s / 22.0, 0.15 / 5.5);
     Grid::from_fn(n, n, (-5.5, 5.5), (-5.5, 5.5), |x, y| {
-        let z = match kind {
-            0 => 0.5 * a * x * x * (1.0 + e * x / 3.0) + 0.5 * b * y * y * (1.0 + e * y / 3.0),
-            1 => {
-                0.5 * a * x * x
-                    + 0.5 * b * y * y
-                    + 0.3 * a / (0.6f64 * 0.6) * ((0.6 * x).cos() - 1.0) * (0.6 * y).cos() * -1.0
-            }
-            _ => 0.5 * a * x * x + 0.5 * b * y * y + 0.15 * a * (x * x * y / 5.5),
+        let z = if mixed {
+            0.5 * a * x * x + 0.5 * b * y * y + 0.15 * a * (x * x * y / 5.5)
+        } else {
+            0.5 * a * x * x * (1.0 + e * x / 3.0) + 0.5 * b * y * y * (1.0 + e * y / 3.0)
         };
         Vec3::new(x, y, z)
     })
@@ -45,15 +43,27 @@ fn report(label: &str, f: &PanelFit) {
     );
 }
 
-/// The hard panel: `freeform_panel` with the `x²y` term (K from 1.26e-3 to
-/// 2.91e-3 per m², mean 2.0e-3).
+/// The hard panel: the mixed `freeform_panel` (K from 1.26e-3 to 2.91e-3 per
+/// m², by the panel's jets, about its area-weighted mean 2.19e-3).
 fn hard_panel() -> Grid {
-    freeform_panel(32, 1.0, 2)
+    freeform_panel(32, 1.0, true)
 }
 
 #[test]
 fn l_err_does_not_rise_with_more_iterations() {
     let g = hard_panel();
+    // At least 10 m across, K > 0 varying by at least ±30% about its mean.
+    assert!(g.bbox_diagonal() > 15.0);
+    let k: Vec<f64> = jets_on_grid(&g, &JetOptions::default())
+        .iter()
+        .map(|j| j.gauss)
+        .collect();
+    let (lo, hi) = k
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+    let mean = panel_curvature(&g, &jets_on_grid(&g, &JetOptions::default())).k_mean;
+    eprintln!("K {lo:.3e} .. {hi:.3e}, mean {mean:.3e}");
+    assert!(lo > 0.0 && lo < 0.7 * mean && hi > 1.3 * mean);
     let l: Vec<f64> = [10, 20, 40]
         .iter()
         .map(|&it| {
@@ -190,7 +200,7 @@ fn a_failing_panel_is_restarted_with_the_design_side_fixed() {
     // Curvature 2.5× the hard panel's (K from 3.4e-3 to 1.6e-2 per m²): it
     // fails either way, and fits better with the design side fixed
     // (measured: merit 3.04 free, 2.88 fixed).
-    let g = freeform_panel(32, 2.5, 0);
+    let g = freeform_panel(32, 2.5, false);
     let p = project_tolerances();
     let f = register_on_mean_sphere(&g, &p);
     report("steep panel", &f);

@@ -6,7 +6,9 @@
 //! drift while `E_iso` vanishes (what L-err measures lags the diagonals,
 //! `docs/design.md`, "Deviations from the paper"). This term holds the
 //! edges themselves where a fit must be isometric edge by edge: the
-//! flattening of blanks, and the refinement on a common mold piece.
+//! flattening of blanks, the refinement on a common mold piece, and
+//! Algorithm 1 itself ([`EdgeLengthTerm::between`] when the design side
+//! moves too; `docs/design.md`, "Registration").
 
 use crate::lsq::{Rows, Term};
 use crate::mesh::Grid;
