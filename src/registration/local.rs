@@ -59,8 +59,9 @@
 //! - Merit (`docs/design.md`, "Registration"): every iterate is judged by
 //!   `max(L-err / l_err_max, δ_mold,max / δ_mold bound, δ_panel,max /
 //!   δ_panel bound)`; the best settled iterate is returned (see [`rank`]),
-//!   and a run whose merit rises three times with `M` free is restarted
-//!   with `M` fixed, the better fit kept.
+//!   and a run whose merit rises three times with `M` free, or whose fit
+//!   fails (merit > 1), is restarted with `M` fixed, the better fit kept.
+//!   Convergence adds a merit-stagnation test to the energy and step tests.
 //!
 //! Panels are normalized (centre at the origin, bounding-box diagonal 1)
 //! before optimizing and scaled back after, so the weights mean the same
