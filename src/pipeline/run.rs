@@ -411,8 +411,14 @@ fn register_all(
             let t_flat = Instant::now();
             // A flat panel's M' is its cut pattern: make it the exact unrolling.
             let fit = match (mold.kind(), &error) {
-                (MoldKind::Plane, None) => FLATTENER
-                    .with_borrow_mut(|f| unroll_on_plane(&fit, &panel.grid, f, surface.as_ref())),
+                (MoldKind::Plane, None) => {
+                    let mut fit = FLATTENER.with_borrow_mut(|f| {
+                        unroll_on_plane(&fit, &panel.grid, f, surface.as_ref())
+                    });
+                    // The merit of the fit kept (the unrolling may be it).
+                    fit.merit = params.merit(&fit.metrics);
+                    fit
+                }
                 _ => fit,
             };
             let deviation = fit
