@@ -44,7 +44,7 @@ fn minimal_config_gets_every_default() {
     assert_eq!((c.layout.rows, c.layout.cols), (Some(4), Some(3)));
     assert_eq!(c.layout.resolution, 32);
     assert_eq!(c.clustering.merge_tolerance, 0.01);
-    assert_eq!(c.registration.iterations, 10);
+    assert_eq!(c.registration.iterations, 30);
     assert_eq!(c.registration.lambda_iso, 1.0);
     assert!(c.registration.move_panel);
     assert!(c.fabrication.panel_thickness_mm > 0.0);
@@ -337,10 +337,14 @@ fn registration_section_maps_to_the_registration_step() {
     assert_eq!(
         RegistrationParams {
             delta_panel_max: None,
+            delta_mold_max: None,
             ..p.clone()
         },
         RegistrationParams::default()
     );
+    // The merit's bounds are the tolerances too (0.5 mm in metres, 1e-3).
+    assert_eq!(p.delta_mold_max, Some(0.0005));
+    assert_eq!(p.l_err_max, 1e-3);
     // The design-side bound is the tolerance, converted to model units.
     assert_eq!(
         p.delta_panel_max,

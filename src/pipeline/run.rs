@@ -413,8 +413,14 @@ fn register_all(
             let t_flat = Instant::now();
             // A flat panel's M' is its cut pattern: make it the exact unrolling.
             let fit = match (mold.kind(), &error) {
-                (MoldKind::Plane, None) => FLATTENER
-                    .with_borrow_mut(|f| unroll_on_plane(&fit, &panel.grid, f, surface.as_ref())),
+                (MoldKind::Plane, None) => {
+                    let mut fit = FLATTENER.with_borrow_mut(|f| {
+                        unroll_on_plane(&fit, &panel.grid, f, surface.as_ref())
+                    });
+                    // The merit of the fit kept (the unrolling may be it).
+                    fit.merit = params.merit(&fit.metrics);
+                    fit
+                }
                 _ => fit,
             };
             let deviation = fit
@@ -472,6 +478,10 @@ fn unbent(panel: &Grid, mold: &PlacedMold, design: &dyn DesignSurface) -> PanelF
         energy: Vec::new(),
         terms: Vec::new(),
         timing: Default::default(),
+        merit: f64::NAN,
+        merit_history: Vec::new(),
+        merit_first_settled: f64::NAN,
+        restarted: false,
     }
 }
 
@@ -788,7 +798,13 @@ fn build_report(
         model: units_name(cfg),
         mm_per_unit: cfg.mm_per_unit(),
     };
-    report::build(&panels, &mold_rows, &tolerances, &units)
+    let mut report = report::build(&panels, &mold_rows, &tolerances, &units);
+    // The registration's merit, carried over as it was computed.
+    for (row, r) in report.panels.iter_mut().zip(registered) {
+        row.merit = r.fit.merit.is_finite().then_some(r.fit.merit);
+        row.merit_history = r.fit.merit_history.clone();
+    }
+    report
 }
 
 /// Every panel's curvature against its mold's, for the failing panels' causes.

@@ -438,6 +438,14 @@ pub struct PanelRow {
     /// `split 2×2`, in grid mode with the whole layout that gives it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub suggestion: Option<String>,
+    /// The registration's merit, `max(L-err / l_err_max, δ_mold,max /
+    /// delta_mold_max_mm, δ_panel,max / delta_panel_max_mm)` (≤ 1 within
+    /// all three), and its value after each outer iteration
+    /// (`docs/design.md`, "Registration"); none for a failed registration.
+    #[serde(default)]
+    pub merit: Option<f64>,
+    #[serde(default)]
+    pub merit_history: Vec<f64>,
 }
 
 impl Tolerances {
@@ -520,6 +528,8 @@ pub fn build(
                 k_tolerated: None,
                 split: None,
                 suggestion: None,
+                merit: None,
+                merit_history: Vec::new(),
             };
             row.failures = tolerances.failures(&row);
             row.pass = row.failures.is_empty();
