@@ -93,6 +93,25 @@ fn finished_with_causes(r: &Run) -> Vec<(String, usize)> {
     let mut failing = 0;
     for p in panels(&rep) {
         let id = p["id"].as_str().unwrap();
+        // Merit (`docs/design.md`, "Registration"): a fit failing at its
+        // first settled iterate never ends worse than there; one within all
+        // tolerances there stays within them (isometry first may then spend
+        // δ budget for a more isometric fit, so its merit may rise to ≤ 1).
+        if let (Some(m), Some(first)) = (p["merit"].as_f64(), p["merit_first_settled"].as_f64()) {
+            if first > 1.0 {
+                assert!(
+                    m <= first * (1.0 + 1e-9),
+                    "{id}: merit {m} > first settled {first}"
+                );
+            } else {
+                assert!(m <= 1.0, "{id}: merit {m} from a settled {first}");
+            }
+        } else {
+            assert!(
+                !p["pass"].as_bool().unwrap(),
+                "{id} passes without a merit: {p}"
+            );
+        }
         if p["pass"].as_bool().unwrap() {
             assert!(p.get("cause").is_none(), "passing {id} has a cause: {p}");
             continue;
@@ -174,10 +193,11 @@ fn pillow_3x3_finishes_and_names_why_panels_fail() {
             assert!(p["split"].as_u64().unwrap() >= 2, "{p}");
         }
     }
-    assert!(
-        counts.iter().any(|(c, _)| c == "curvature_range"),
-        "{counts:?}"
-    );
+    // Measured: with isometry first the five middle and edge panels pass
+    // (merit 0.71–0.94, the design side spending its δ_panel budget); the
+    // four corner panels' pseudosphere mold is 548 mm tall, over the 500 mm
+    // Z clearance. (Before, 10 iterations without it: 5 curvature_range.)
+    assert_eq!(counts, [("mold_unmillable".to_string(), 4)]);
     // The printed report names the causes and the layout to try.
     if r.code == Some(1) {
         let s = rep["summary"]["suggestion"].as_str().unwrap();
@@ -232,17 +252,16 @@ fn pseudosphere_band_of_more_than_a_turn_fails_its_panel_not_the_run() {
     let r = run(dir.path(), &job("neck", "neck.obj", 1, 1, ""));
     let counts = finished_with_causes(&r);
     assert_eq!(r.code, Some(1), "{}", r.stderr);
-    assert_eq!(counts, [("too_large_for_mold".to_string(), 1)]);
+    // Measured: the fit leaves a band narrower than a turn, but its mold is
+    // 1 257 mm tall, over the 500 mm Z clearance (with a 5 m machine the
+    // panel fails on L-err 6.1e-3 instead). No common piece exists either:
+    // that says so without calling itself a bug.
+    assert_eq!(counts, [("mold_unmillable".to_string(), 1)]);
+    assert!(!r.stderr.contains("bug"), "{}", r.stderr);
     let rep = r.report();
     let p = &panels(&rep)[0];
     let detail = p["cause_detail"].as_str().unwrap();
-    let spans: f64 = detail
-        .split("spans ")
-        .nth(1)
-        .and_then(|s| s.split('°').next())
-        .and_then(|s| s.parse().ok())
-        .unwrap_or_else(|| panic!("{detail}"));
-    assert!(spans > 360.0, "{detail}");
+    assert!(detail.contains("machine.envelope_mm[2]"), "{detail}");
     assert!(p["split"].as_u64().unwrap() >= 2, "{p}");
     assert!(p["failures"]
         .as_array()
@@ -254,7 +273,7 @@ fn pseudosphere_band_of_more_than_a_turn_fails_its_panel_not_the_run() {
     assert!(r.out.join("report.html").is_file());
     assert!(r.out.join("cut/R01C01.dxf").is_file());
     let html = fs::read_to_string(r.out.join("report.html")).unwrap();
-    assert!(html.contains("Why panels fail") && html.contains("too_large_for_mold"));
+    assert!(html.contains("Why panels fail") && html.contains("mold_unmillable"));
 }
 
 /// A faceting tolerance too fine for a sane STL refuses that mold, naming

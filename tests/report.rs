@@ -966,3 +966,20 @@ fn failing_panels_get_a_cause_and_a_split() {
         "{csv}"
     );
 }
+
+/// A design side held at its δ_panel bound while the panel still misses the
+/// mold could not stay within the bound and fit: it fails on
+/// `delta_panel_max` too. At the bound and fitting, it passes.
+#[test]
+fn design_side_at_its_bound_fails_when_the_fit_does() {
+    let mut p = good("X", "F", MoldKind::Plane, 10, 1.0);
+    p.delta_panel_max = 0.004_98; // 0.996 of the 5 mm bound
+    let r = build(&[p.clone()], &molds(), &tol(), &metres());
+    assert!(r.panels[0].pass, "{:?}", r.panels[0].failures);
+    p.delta_mold_max = 0.002; // over its 0.5 mm bound
+    let r = build(&[p.clone()], &molds(), &tol(), &metres());
+    assert_eq!(r.panels[0].failures, ["delta_panel_max", "delta_mold_max"]);
+    p.delta_panel_max = 0.004; // 0.8 of the bound: free to move further
+    let r = build(&[p], &molds(), &tol(), &metres());
+    assert_eq!(r.panels[0].failures, ["delta_mold_max"]);
+}

@@ -15,7 +15,6 @@
 //! ignored. A connected oriented surface with `b` boundary loops and genus
 //! `g` has χ = 2 − 2g − b, so a disk is one piece with one loop and χ = 1.
 
-use std::collections::HashMap;
 use std::path::Path;
 
 use crate::{Error, Result};
@@ -188,14 +187,16 @@ impl UnionFind {
     }
 }
 
-/// The topology of `faces` over `vertex_count` vertices, or the first defect
-/// (in face order). Linear time and memory in the number of corners.
+/// The topology of `faces` over `vertex_count` vertices, or the first defect.
+/// Sorting the half-edges once does all the edge lookups: O(n log n) time
+/// and linear memory in the number of corners, no hashing.
 pub fn topology(
     vertex_count: usize,
     faces: &[Vec<usize>],
 ) -> std::result::Result<Topology, Defect> {
     // corner c = (face, position) numbered consecutively
     let mut corner_start = Vec::with_capacity(faces.len() + 1);
+    let mut face_of: Vec<u32> = Vec::new();
     let mut corners = 0usize;
     for (fi, f) in faces.iter().enumerate() {
         let repeated = f.iter().enumerate().any(|(i, v)| f[..i].contains(v));
@@ -204,56 +205,54 @@ pub fn topology(
         }
         corner_start.push(corners);
         corners += f.len();
+        face_of.resize(corners, fi as u32);
     }
     corner_start.push(corners);
-
-    // directed half-edge (a, b) → the corner of `a` in its face
-    let mut half: HashMap<(usize, usize), usize> = HashMap::with_capacity(corners);
-    for (fi, f) in faces.iter().enumerate() {
-        for k in 0..f.len() {
-            let (a, b) = (f[k], f[(k + 1) % f.len()]);
-            if half.insert((a, b), corner_start[fi] + k).is_some() {
-                let faces = faces
-                    .iter()
-                    .filter(|g| {
-                        (0..g.len()).any(|j| {
-                            let (x, y) = (g[j], g[(j + 1) % g.len()]);
-                            (x, y) == (a, b) || (x, y) == (b, a)
-                        })
-                    })
-                    .count();
-                return Err(if faces > 2 {
-                    Defect::NonManifoldEdge { a, b, faces }
-                } else {
-                    Defect::InconsistentOrientation { a, b }
-                });
-            }
-        }
-    }
-
-    // the next corner of a face, and the vertex at a corner
-    let face_of = |c: usize| corner_start.partition_point(|&s| s <= c) - 1;
     let vertex_at = |c: usize| {
-        let fi = face_of(c);
+        let fi = face_of[c] as usize;
         faces[fi][c - corner_start[fi]]
     };
     let next_in_face = |c: usize| {
-        let fi = face_of(c);
-        let n = faces[fi].len();
-        corner_start[fi] + (c - corner_start[fi] + 1) % n
+        let fi = face_of[c] as usize;
+        corner_start[fi] + (c - corner_start[fi] + 1) % faces[fi].len()
+    };
+
+    // half-edges (a, b, corner of a), sorted: a repeat is a defect
+    let mut half: Vec<(usize, usize, usize)> = (0..corners)
+        .map(|c| (vertex_at(c), vertex_at(next_in_face(c)), c))
+        .collect();
+    half.sort_unstable();
+    if let Some(w) = half
+        .windows(2)
+        .find(|w| (w[0].0, w[0].1) == (w[1].0, w[1].1))
+    {
+        let (a, b) = (w[0].0, w[0].1);
+        let on_edge = |x: usize, y: usize| {
+            half.partition_point(|h| (h.0, h.1) < (x, y + 1))
+                - half.partition_point(|h| (h.0, h.1) < (x, y))
+        };
+        let faces = on_edge(a, b) + on_edge(b, a);
+        return Err(if faces > 2 {
+            Defect::NonManifoldEdge { a, b, faces }
+        } else {
+            Defect::InconsistentOrientation { a, b }
+        });
+    }
+    let twin = |a: usize, b: usize| {
+        let i = half.partition_point(|h| (h.0, h.1) < (b, a));
+        (i < half.len() && (half[i].0, half[i].1) == (b, a)).then(|| half[i].2)
     };
 
     let mut fans = UnionFind::new(corners);
     let mut pieces = UnionFind::new(vertex_count);
     let mut edges = 0usize;
-    let mut boundary_next: HashMap<usize, usize> = HashMap::new();
-    let mut keys: Vec<&(usize, usize)> = half.keys().collect();
-    keys.sort_unstable();
-    for &(a, b) in keys {
-        let ca = half[&(a, b)];
+    const NONE: usize = usize::MAX;
+    let mut boundary_next = vec![NONE; vertex_count];
+    let mut boundary_starts = Vec::new();
+    for &(a, b, ca) in &half {
         pieces.union(a, b);
-        match half.get(&(b, a)) {
-            Some(&cb) => {
+        match twin(a, b) {
+            Some(cb) => {
                 if a < b {
                     edges += 1;
                 }
@@ -262,47 +261,46 @@ pub fn topology(
             }
             None => {
                 edges += 1;
-                if boundary_next.insert(a, b).is_some() {
+                if boundary_next[a] != NONE {
                     return Err(Defect::NonManifoldVertex { v: a });
                 }
+                boundary_next[a] = b;
+                boundary_starts.push(a);
             }
         }
     }
 
     // one fan per vertex
-    let mut fan_of: Vec<Option<usize>> = vec![None; vertex_count];
-    let mut by_vertex: Vec<(usize, usize)> = (0..corners).map(|c| (vertex_at(c), c)).collect();
-    by_vertex.sort_unstable();
-    for (v, c) in by_vertex {
-        let root = fans.find(c);
-        match fan_of[v] {
-            None => fan_of[v] = Some(root),
-            Some(r) if r != root => return Err(Defect::NonManifoldVertex { v }),
-            Some(_) => {}
+    let mut fan_of = vec![NONE; vertex_count];
+    for c in 0..corners {
+        let (v, root) = (vertex_at(c), fans.find(c));
+        if fan_of[v] == NONE {
+            fan_of[v] = root;
+        } else if fan_of[v] != root {
+            return Err(Defect::NonManifoldVertex { v });
         }
     }
-    let used: Vec<usize> = (0..vertex_count).filter(|&v| fan_of[v].is_some()).collect();
+    let used: Vec<usize> = (0..vertex_count).filter(|&v| fan_of[v] != NONE).collect();
     let mut roots: Vec<usize> = used.iter().map(|&v| pieces.find(v)).collect();
     roots.sort_unstable();
     roots.dedup();
 
     // boundary loops: follow boundary half-edges from each unvisited start
-    let mut starts: Vec<usize> = boundary_next.keys().copied().collect();
-    starts.sort_unstable();
-    let mut seen = std::collections::HashSet::new();
+    // (the starts are sorted, so every loop starts at its lowest vertex)
+    let mut seen = vec![false; vertex_count];
     let mut loops = Vec::new();
-    for s in starts {
-        if seen.contains(&s) {
+    for s in boundary_starts {
+        if seen[s] {
             continue;
         }
         let mut lp = vec![s];
-        seen.insert(s);
-        let mut v = boundary_next[&s];
-        while v != s {
-            // a manifold boundary always closes; the fan test above makes it so
-            seen.insert(v);
+        seen[s] = true;
+        let mut v = boundary_next[s];
+        // a manifold boundary always closes; the fan test above makes it so
+        while v != s && lp.len() <= vertex_count {
+            seen[v] = true;
             lp.push(v);
-            v = boundary_next[&v];
+            v = boundary_next[v];
         }
         loops.push(lp);
     }

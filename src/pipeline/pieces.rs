@@ -183,10 +183,21 @@ fn plan_mold(
                         x_ref,
                     })
                     .collect(),
-                Err(e) => fits
-                    .iter()
-                    .map(|_| Plan::Fail(format!("mold {id}: no common piece: {e}")))
-                    .collect(),
+                Err(e) => {
+                    // The moves fail where the panels are too large for the
+                    // pseudosphere (across its rim, or around its axis): a
+                    // limit of the layout, not a bug.
+                    let why = match e {
+                        crate::Error::Numerical(m) => format!(
+                            "{m}; use smaller panels (more layout.rows and layout.cols) \
+                             or more negative molds (clustering.negative_molds)"
+                        ),
+                        other => other.to_string(),
+                    };
+                    fits.iter()
+                        .map(|_| Plan::Fail(format!("mold {id}: no common piece: {why}")))
+                        .collect()
+                }
             }
         }
     }
@@ -251,6 +262,7 @@ fn move_one(fit: &PanelFit, plan: Plan, params: &RegistrationParams) -> (PanelFi
                     let mut history = fit.merit_history.clone();
                     history.extend(out.merit_history.iter().copied());
                     out.merit_history = history;
+                    out.merit_first_settled = fit.merit_first_settled;
                     out.timing.total += fit.timing.total;
                     let mut energy = fit.energy.clone();
                     energy.extend(out.energy.iter().copied());

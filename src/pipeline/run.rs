@@ -317,6 +317,12 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
     }
     report.diagnose(&curvature_spans(&a), grid_layout(cfg));
 
+    // A mold that cannot be made gets no holes or setup sheets either.
+    let pins: Vec<Option<MoldPins>> = pins
+        .into_iter()
+        .zip(&states)
+        .map(|(p, s)| p.filter(|_| !matches!(s, blocks::MoldState::Failed(_))))
+        .collect();
     let t = Instant::now();
     write_all(
         &dir,
@@ -803,6 +809,8 @@ fn build_report(
     for (row, r) in report.panels.iter_mut().zip(registered) {
         row.merit = r.fit.merit.is_finite().then_some(r.fit.merit);
         row.merit_history = r.fit.merit_history.clone();
+        let first = r.fit.merit_first_settled;
+        row.merit_first_settled = first.is_finite().then_some(first);
     }
     report
 }

@@ -889,7 +889,7 @@ const RELEASE_BY: usize = 5;
 
 /// The offsets `h` are clamped to this fraction of the δ_panel bound (a
 /// margin for the foot points' curvature).
-const PANEL_CAP: f64 = 0.995;
+pub const PANEL_CAP: f64 = 0.995;
 
 /// Isometry first: while L-err exceeds `ISO_FIRST · l_err_max` and δ_mold
 /// is below `ISO_FIRST_MOLD` of its bound, the edge-length weight rises

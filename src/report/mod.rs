@@ -446,15 +446,28 @@ pub struct PanelRow {
     pub merit: Option<f64>,
     #[serde(default)]
     pub merit_history: Vec<f64>,
+    /// The merit of the first settled iterate (`docs/design.md`,
+    /// "Registration"): a failing panel never ends worse than this.
+    #[serde(default)]
+    pub merit_first_settled: Option<f64>,
 }
 
 impl Tolerances {
     /// Names of the checks a panel with these values (mm) fails, in
     /// [`CHECKS`] order. `x <= limit` is false for NaN, so NaN fails.
+    ///
+    /// Registration holds the design side within `delta_panel_max_mm`
+    /// ([`PANEL_CAP`](crate::registration::local::PANEL_CAP) of it), so a
+    /// panel whose design side ended at that bound while it still misses the
+    /// mold (δ_mold or L-err) could not stay within it and fit: it fails on
+    /// `delta_panel_max` too.
     pub fn failures(&self, p: &PanelRow) -> Vec<String> {
+        let capped = p.delta_panel_max >= 0.99 * self.delta_panel_max_mm
+            && !(within(p.delta_mold_max, self.delta_mold_max_mm)
+                && within(p.l_err, self.l_err_max));
         let ok = [
             p.converged,
-            within(p.delta_panel_max, self.delta_panel_max_mm),
+            within(p.delta_panel_max, self.delta_panel_max_mm) && !capped,
             within(p.delta_mold_max, self.delta_mold_max_mm),
             within(p.l_err, self.l_err_max),
             within(p.kink_max_deg, self.kink_max_deg),
@@ -530,6 +543,7 @@ pub fn build(
                 suggestion: None,
                 merit: None,
                 merit_history: Vec::new(),
+                merit_first_settled: None,
             };
             row.failures = tolerances.failures(&row);
             row.pass = row.failures.is_empty();
