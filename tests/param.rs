@@ -568,21 +568,7 @@ fn run_variant(v: Variant, full: bool) -> Figures {
     }
     let s = &r["summary"];
     let panels = s["panels"].as_u64().unwrap() as usize;
-    // A mold that cannot be milled (its pin holes, say) fails all its panels
-    // on `mold`: a fabrication matter of the mold, not of the panels'
-    // parametrization; those panels count as passing here (and are listed).
-    let pass = r["panels"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|p| {
-            p["failures"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .all(|f| f == "mold")
-        })
-        .count();
+    let pass = panels - s["failed"].as_u64().unwrap() as usize;
     let mut worst: Vec<(f64, String)> = r["panels"]
         .as_array()
         .unwrap()
@@ -641,15 +627,16 @@ fn assert_like(base: &Figures, f: &Figures, what: &str, l_err_factor: f64) {
 #[test]
 fn wave_roof_block_in_every_form_gives_the_grid_molds() {
     let base = run_variant(Variant::Grid, false);
-    // Groups keep the grid's cells (each group mapped onto its own square):
-    // L-err within 2×. The triangulated and irregular meshes are mapped
-    // harmonically, whose cells differ from the grid's by up to 0.3 panel
-    // widths (the map follows the surface's metric, the grid the plan's
-    // uniform spacing): measured 1.9× and 5.6× the grid run's mean L-err.
+    // Groups keep the grid's cells (each group mapped onto its own square).
+    // The triangulated and irregular meshes are mapped harmonically, whose
+    // cells differ from the grid's by up to 0.3 panel widths (the map follows
+    // the surface's metric, the grid the plan's uniform spacing). With
+    // isometry first every form ends as isometric as the grid: measured
+    // 1.00×, 1.01× and 1.04× the grid run's L-err (the target is 2×).
     for (v, factor) in [
-        (Variant::Groups, 2.0),
-        (Variant::Triangulated, 2.0),
-        (Variant::Irregular, 6.0),
+        (Variant::Groups, 1.1),
+        (Variant::Triangulated, 1.1),
+        (Variant::Irregular, 1.15),
     ] {
         let f = run_variant(v, false);
         assert_like(&base, &f, &format!("{v:?}"), factor);
@@ -661,7 +648,8 @@ fn full_wave_roof_triangulated_gives_the_grid_molds() {
     let base = run_variant(Variant::Grid, true);
     let f = run_variant(Variant::Triangulated, true);
     assert_eq!(base.pass, 400);
-    assert_like(&base, &f, "triangulated full roof", 2.5);
+    // Measured 1.02× the grid run's L-err (the target is 2×).
+    assert_like(&base, &f, "triangulated full roof", 1.1);
 }
 
 /// UVs from the grid parameters: the `uv` layout cuts exactly the grid's

@@ -40,7 +40,7 @@ pub fn drill(mold: &MoldSolid, holes: &[PinHole]) -> Result<Solid> {
                 "{what}: its diameter and depth must be positive"
             )));
         }
-        let reach = r + 0.25 * r + 0.5;
+        let reach = hole_reach(r);
         if let Some((c, _)) = taken.iter().find(|(c, q)| {
             (c[0] - h.x).hypot(c[1] - h.y) < 2.0 * (reach.max(*q)) * std::f64::consts::SQRT_2
         }) {
@@ -60,70 +60,15 @@ pub fn drill(mold: &MoldSolid, holes: &[PinHole]) -> Result<Solid> {
                 h.depth
             )));
         }
-        // Top triangles whose plan-view box meets the hole's square.
-        let near = |t: &[usize; 3]| {
-            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-            for &v in t {
-                let p = s.vertices[v];
-                lo = [lo[0].min(p.x), lo[1].min(p.y)];
-                hi = [hi[0].max(p.x), hi[1].max(p.y)];
-            }
-            lo[0] <= h.x + reach
-                && hi[0] >= h.x - reach
-                && lo[1] <= h.y + reach
-                && hi[1] >= h.y - reach
-        };
-        let (gone, kept): (Vec<[usize; 3]>, Vec<[usize; 3]>) = s
-            .triangles
-            .iter()
-            .partition(|t| t.iter().all(|&v| v < n_top) && near(t));
-        if gone.is_empty() {
-            return Err(refuse(format!("{what} is off the mold's top surface")));
-        }
-        // The outline of the removed patch: its edges without a reverse.
-        let mut directed: HashMap<(usize, usize), ()> = HashMap::new();
-        for t in &gone {
-            for e in 0..3 {
-                directed.insert((t[e], t[(e + 1) % 3]), ());
-            }
-        }
-        let mut next: HashMap<usize, usize> = HashMap::new();
-        let mut first = None;
-        for t in &gone {
-            for e in 0..3 {
-                let (a, b) = (t[e], t[(e + 1) % 3]);
-                if !directed.contains_key(&(b, a)) {
-                    next.insert(a, b);
-                    first.get_or_insert(a);
+        let (kept, lp) = patch(&s, n_top, [h.x, h.y], reach).map_err(|why| {
+            refuse(format!(
+                "{what} is {}",
+                match why {
+                    Patch::Off => "off the mold's top surface",
+                    Patch::Edge => "too close to the mold's edge",
                 }
-            }
-        }
-        let start = first.expect("a patch has an outline");
-        let mut lp = vec![start];
-        let mut v = next[&start];
-        while v != start && lp.len() <= next.len() {
-            lp.push(v);
-            v = *next
-                .get(&v)
-                .ok_or_else(|| refuse(format!("{what} is too close to the mold's edge")))?;
-        }
-        if lp.len() != next.len() {
-            return Err(refuse(format!("{what} is too close to the mold's edge")));
-        }
-        // The outline must lie on the top surface, not on its rim: every
-        // outline vertex keeps a neighbouring top triangle outside the patch.
-        let on_rim: Vec<bool> = {
-            let mut touched = vec![false; s.vertices.len()];
-            for t in kept.iter().filter(|t| t.iter().all(|&v| v < n_top)) {
-                for &v in t {
-                    touched[v] = true;
-                }
-            }
-            lp.iter().map(|&v| !touched[v]).collect()
-        };
-        if on_rim.iter().any(|&b| b) {
-            return Err(refuse(format!("{what} is too close to the mold's edge")));
-        }
+            ))
+        })?;
         // Mouth on the faceted surface, bottom flat at `zb`.
         let mouth0 = s.vertices.len();
         for j in 0..PIN_SIDES {
@@ -216,4 +161,93 @@ fn annulus(
         return Err("the hole's mouth meets the surface's triangulation".into());
     }
     Ok(odd_depth_triangles(&cdt))
+}
+
+/// Why no hole fits at a point ([`patch`]).
+enum Patch {
+    Off,
+    Edge,
+}
+
+/// The hole's patch at `c` (mm): the top triangles whose plan-view box meets
+/// the square of half-side `reach` around it are removed. Returns the
+/// triangles kept and the patch's outline, which must lie on the top surface,
+/// not on its rim (every outline vertex keeps a top triangle outside).
+fn patch(
+    s: &Solid,
+    n_top: usize,
+    c: [f64; 2],
+    reach: f64,
+) -> std::result::Result<(Vec<[usize; 3]>, Vec<usize>), Patch> {
+    let near = |t: &[usize; 3]| {
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for &v in t {
+            let p = s.vertices[v];
+            lo = [lo[0].min(p.x), lo[1].min(p.y)];
+            hi = [hi[0].max(p.x), hi[1].max(p.y)];
+        }
+        lo[0] <= c[0] + reach
+            && hi[0] >= c[0] - reach
+            && lo[1] <= c[1] + reach
+            && hi[1] >= c[1] - reach
+    };
+    let (gone, kept): (Vec<[usize; 3]>, Vec<[usize; 3]>) = s
+        .triangles
+        .iter()
+        .partition(|t| t.iter().all(|&v| v < n_top) && near(t));
+    if gone.is_empty() {
+        return Err(Patch::Off);
+    }
+    // The outline of the removed patch: its edges without a reverse.
+    let mut directed: HashMap<(usize, usize), ()> = HashMap::new();
+    for t in &gone {
+        for e in 0..3 {
+            directed.insert((t[e], t[(e + 1) % 3]), ());
+        }
+    }
+    let mut next: HashMap<usize, usize> = HashMap::new();
+    let mut first = None;
+    for t in &gone {
+        for e in 0..3 {
+            let (a, b) = (t[e], t[(e + 1) % 3]);
+            if !directed.contains_key(&(b, a)) {
+                next.insert(a, b);
+                first.get_or_insert(a);
+            }
+        }
+    }
+    let Some(start) = first else {
+        return Err(Patch::Edge);
+    };
+    let mut lp = vec![start];
+    let mut v = next[&start];
+    while v != start && lp.len() <= next.len() {
+        lp.push(v);
+        v = *next.get(&v).ok_or(Patch::Edge)?;
+    }
+    if lp.len() != next.len() {
+        return Err(Patch::Edge);
+    }
+    let mut touched = vec![false; s.vertices.len()];
+    for t in kept.iter().filter(|t| t.iter().all(|&v| v < n_top)) {
+        for &v in t {
+            touched[v] = true;
+        }
+    }
+    if lp.iter().any(|&v| !touched[v]) {
+        return Err(Patch::Edge);
+    }
+    Ok((kept, lp))
+}
+
+/// Whether [`drill`] can drill a hole of `diameter` at `(x, y)` (mm) into
+/// `mold`'s top: the test the hole layout asks before it picks a spot.
+pub fn drillable(mold: &MoldSolid, x: f64, y: f64, diameter: f64) -> bool {
+    let r = 0.5 * diameter;
+    patch(&mold.solid, mold.top_vertices, [x, y], hole_reach(r)).is_ok()
+}
+
+/// Half-side of the square of top triangles a hole of radius `r` replaces.
+fn hole_reach(r: f64) -> f64 {
+    r + 0.25 * r + 0.5
 }

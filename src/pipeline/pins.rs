@@ -120,12 +120,15 @@ pub fn mold_pins(panels: &[PinPanel], solid: &MoldSolid, fab: &Fabrication) -> M
     let under_xy = |p: [f64; 2]| top.at(p[0], p[1]).map(|z| Vec3::new(p[0], p[1], z));
     // On the milled surface: the point and eight around it at the edge
     // clearance lie on top facets.
+    // The drill's own test last: near the rim the top facets are large, and
+    // a spot clear of the edge can still need a patch reaching it.
     let on_surface = |p: [f64; 2], r: f64| {
         under_xy(p).is_some()
             && (0..8).all(|k| {
                 let a = k as f64 * std::f64::consts::FRAC_PI_4;
                 under_xy([p[0] + r * a.cos(), p[1] + r * a.sin()]).is_some()
             })
+            && crate::fabricate::drill::drillable(solid, p[0], p[1], d)
     };
     let layout = choose_holes(&trims, &footprint, &on_surface, d);
     let under: Vec<Option<Vec3>> = layout.holes.iter().map(|h| under_xy(*h)).collect();
