@@ -480,9 +480,10 @@ fn check_reports_a_triangle_mesh_and_the_panels_it_will_make() {
         "# structured quad grid: no (face 1 has 3 corners)",
         "# texture coordinates: none",
         "# parametrization: harmonic (layout.param unset: not a structured grid, no complete texture coordinates)",
-        "# corners: found automatically (the four sharpest turns of the boundary)",
+        // the square's corners, counter-clockwise from the first in the file
+        "# corners: vertices 1, 17, 289, 273, found automatically (the four sharpest turns of the boundary; set layout.corners to choose others)",
         "# size: 8 × 8 × 0 m (bounding box; diagonal 11.3 m)",
-        "# layout: 2 × 2 = 4 panels of about 16 m² each, 32 × 32 vertices each",
+        "# layout: 2 × 2 = 4 panels of about 4 × 4 m, 32 × 32 vertices each",
     ] {
         assert!(text.contains(want), "`{want}` not in:\n{text}");
     }

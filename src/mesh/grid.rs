@@ -185,13 +185,7 @@ impl Grid {
 
     /// Axis-aligned bounding box `(min, max)`.
     pub fn bbox(&self) -> (Vec3, Vec3) {
-        let mut lo = Vec3::repeat(f64::INFINITY);
-        let mut hi = Vec3::repeat(f64::NEG_INFINITY);
-        for p in &self.pts {
-            lo = lo.inf(p);
-            hi = hi.sup(p);
-        }
-        (lo, hi)
+        points_bbox(&self.pts)
     }
 
     pub fn bbox_diagonal(&self) -> f64 {
@@ -286,4 +280,15 @@ mod tests {
         // face (0,0) normal: (v2-v0)x(v3-v1) = (1,1,0)x(-1,1,0) = (0,0,2)
         assert!((g.face_normal(g.face(0, 0)) - Vec3::z()).norm() < 1e-12);
     }
+}
+
+/// Axis-aligned bounding box `(min, max)` of points (infinite when empty).
+pub fn points_bbox(pts: &[Vec3]) -> (Vec3, Vec3) {
+    let mut lo = Vec3::repeat(f64::INFINITY);
+    let mut hi = Vec3::repeat(f64::NEG_INFINITY);
+    for p in pts {
+        lo = lo.inf(p);
+        hi = hi.sup(p);
+    }
+    (lo, hi)
 }

@@ -24,7 +24,7 @@ use std::path::Path;
 use crate::{Error, Result, Vec3};
 
 /// Cumulative arc length along a closed loop: `s[k]` at vertex `k`, and the total.
-fn arc_lengths(pts: &[Vec3], lp: &[usize]) -> (Vec<f64>, f64) {
+pub(crate) fn arc_lengths(pts: &[Vec3], lp: &[usize]) -> (Vec<f64>, f64) {
     let n = lp.len();
     let mut s = Vec::with_capacity(n);
     let mut acc = 0.0;

@@ -119,15 +119,7 @@ pub fn group_surface(
     let seams: Vec<usize> = (0..n)
         .filter(|&k| label[(k + n - 1) % n] != label[k])
         .collect();
-    let (s, total) = {
-        let mut s = Vec::with_capacity(n);
-        let mut acc = 0.0;
-        for k in 0..n {
-            s.push(acc);
-            acc += (pts[lp[(k + 1) % n]] - pts[lp[k]]).norm();
-        }
-        (s, acc)
-    };
+    let (s, total) = crate::param::corners::arc_lengths(&pts, &lp);
     let mut pos = if seams.len() > 4 {
         let score: Vec<f64> = (0..n)
             .map(|k| {

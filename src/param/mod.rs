@@ -63,18 +63,7 @@ pub fn disk_surface(mesh: &PolyMesh, method: Method, file: &Path) -> Result<Mesh
             require_four(lp, file, "")?;
             let pos = match given {
                 Some(c) => corners::given_corners(lp, c, file)?,
-                None => {
-                    let normals = TriMesh {
-                        vertices: mesh.vertices.clone(),
-                        triangles: tris.clone(),
-                    }
-                    .vertex_normals();
-                    let mut pos = corners::sharpest_corners(&mesh.vertices, &normals, lp);
-                    // the corner first in the file is R01C01's, as for a quad grid
-                    let first = (0..4).min_by_key(|&k| lp[pos[k]]).expect("four corners");
-                    pos.rotate_left(first);
-                    pos
-                }
+                None => auto_corners(&mesh.vertices, &tris, lp),
             };
             map_harmonic(&mesh.vertices, &mesh.faces, &tris, lp, pos, file)?
         }
@@ -85,6 +74,22 @@ pub fn disk_surface(mesh: &PolyMesh, method: Method, file: &Path) -> Result<Mesh
         tris,
         uv,
     ))
+}
+
+/// The four corners found automatically on the boundary loop `lp` (of at
+/// least four vertices), as positions in `lp`, counter-clockwise: the
+/// sharpest turns ([`corners::sharpest_corners`]), the one first in the file
+/// first (R01C01's, as for a quad grid).
+pub fn auto_corners(vertices: &[Vec3], tris: &[[usize; 3]], lp: &[usize]) -> [usize; 4] {
+    let normals = TriMesh {
+        vertices: vertices.to_vec(),
+        triangles: tris.to_vec(),
+    }
+    .vertex_normals();
+    let mut pos = corners::sharpest_corners(vertices, &normals, lp);
+    let first = (0..4).min_by_key(|&k| lp[pos[k]]).unwrap_or(0);
+    pos.rotate_left(first);
+    pos
 }
 
 /// A boundary of fewer than four vertices has no four corners.

@@ -212,8 +212,8 @@ pub fn read_reference(cfg: &Config, design: &Design) -> Result<Option<TriMesh>> 
         return Ok(None);
     };
     let reference = read_mesh(path)?;
-    let (dlo, dhi) = bbox(design.vertices());
-    let (rlo, rhi) = bbox(&reference.vertices);
+    let (dlo, dhi) = crate::mesh::grid::points_bbox(design.vertices());
+    let (rlo, rhi) = crate::mesh::grid::points_bbox(&reference.vertices);
     let diag = (dhi - dlo).norm();
     let off = (rlo - dlo).norm().max((rhi - dhi).norm());
     if off.is_nan() || off > 0.1 * diag {
@@ -229,16 +229,6 @@ pub fn read_reference(cfg: &Config, design: &Design) -> Result<Option<TriMesh>> 
         ));
     }
     Ok(Some(reference))
-}
-
-fn bbox(pts: &[Vec3]) -> (Vec3, Vec3) {
-    let mut lo = Vec3::repeat(f64::INFINITY);
-    let mut hi = Vec3::repeat(f64::NEG_INFINITY);
-    for p in pts {
-        lo = lo.inf(p);
-        hi = hi.sup(p);
-    }
-    (lo, hi)
 }
 
 /// The parametrization grid mode uses for `design`: `layout.param`, or when

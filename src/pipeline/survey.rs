@@ -21,7 +21,7 @@ use crate::mesh::io::{read_surface, UvStatus};
 use crate::mesh::layout::detect_grid;
 use crate::mesh::topology::{topology, Topology};
 use crate::mesh::{samples, Grid, PolyMesh};
-use crate::{Error, Result, Vec3};
+use crate::{Error, Result};
 
 /// `check`'s findings about the design surface.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -167,16 +167,28 @@ pub fn survey(cfg: &Config) -> Result<Survey> {
                     c[0], c[1], c[2], c[3]
                 )
             }
-            (ParamMode::Harmonic, None) => {
-                "found automatically (the four sharpest turns of the boundary)".to_string()
-            }
+            (ParamMode::Harmonic, None) => match topo.as_ref().filter(|t| t.is_disk()) {
+                Some(t) if t.boundary_loops[0].len() >= 4 => {
+                    let lp = &t.boundary_loops[0];
+                    let tris = crate::param::triangulate::triangulate(&mesh.vertices, &mesh.faces);
+                    let pos = crate::param::auto_corners(&mesh.vertices, &tris, lp);
+                    let c = pos.map(|k| lp[k] + 1);
+                    corner_sides = boundary_sides(&mesh, t, c);
+                    format!(
+                        "vertices {}, {}, {}, {}, found automatically (the four sharpest turns \
+                         of the boundary; set layout.corners to choose others)",
+                        c[0], c[1], c[2], c[3]
+                    )
+                }
+                _ => "found automatically (the four sharpest turns of the boundary)".to_string(),
+            },
         };
         s.lines.push(format!("corners: {corners}"));
     }
 
     // size, in model units and metres
     let units = cfg.project.units;
-    let (lo, hi) = bbox(&mesh.vertices);
+    let (lo, hi) = crate::mesh::grid::points_bbox(&mesh.vertices);
     let d = hi - lo;
     let diag = d.norm();
     let m = units.to_mm() / 1000.0;
@@ -343,16 +355,6 @@ fn irregular_vertices(mesh: &PolyMesh, t: &Topology) -> usize {
     (0..mesh.vertices.len())
         .filter(|&v| used[v] && !boundary.contains(&v) && (turn[v] - 360.0).abs() > 1e-6)
         .count()
-}
-
-fn bbox(pts: &[Vec3]) -> (Vec3, Vec3) {
-    let mut lo = Vec3::repeat(f64::INFINITY);
-    let mut hi = Vec3::repeat(f64::NEG_INFINITY);
-    for p in pts {
-        lo = lo.inf(p);
-        hi = hi.sup(p);
-    }
-    (lo, hi)
 }
 
 /// Surface area (model units²) of the polygons, fanned into triangles.
