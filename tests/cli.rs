@@ -516,16 +516,19 @@ fn check_reports_a_triangle_mesh_and_the_panels_it_will_make() {
         text.contains("# layout: 2 × 2 = 4 panels of about 4 × 4 m, 32 × 32 vertices each"),
         "{text}"
     );
-    // corners clockwise: no side lengths, the area only
+    // corners clockwise: refused as `run` refuses them, with the order to use
     let (_d, o) = check_job(
         &triangulated_square(17, false),
         "m",
         "rows = 2\ncols = 4\ncorners = [1, 273, 289, 17]\n",
     );
-    let text = String::from_utf8(o.stdout).unwrap();
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{msg}");
     assert!(
-        text.contains("# layout: 2 × 4 = 8 panels of about 8 m² each"),
-        "{text}"
+        msg.contains("layout.corners")
+            && msg.contains("counter-clockwise")
+            && msg.contains("in the order 1, 17, 289, 273"),
+        "{msg}"
     );
     let (_d, o) = check_job(
         &triangulated_square(17, false),
@@ -535,9 +538,7 @@ fn check_reports_a_triangle_mesh_and_the_panels_it_will_make() {
     let msg = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{msg}");
     assert!(
-        msg.contains("layout.corners")
-            && msg.contains("vertex 20 of")
-            && msg.contains("not on the surface's boundary"),
+        msg.contains("layout.corners") && msg.contains("vertex 20 is not on the boundary"),
         "{msg}"
     );
     // "grid" and "uv" that the surface cannot give

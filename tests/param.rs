@@ -632,8 +632,11 @@ fn wave_roof_block_in_every_form_gives_the_grid_molds() {
     // cells differ from the grid's by up to 0.3 panel widths (the map follows
     // the surface's metric, the grid the plan's uniform spacing). With
     // isometry first every form ends as isometric as the grid: measured
-    // 1.00×, 1.01× and 1.04× the grid run's L-err (the target is 2×).
+    // 1.00×, 1.01× and 1.04× the grid run's L-err (the target is 2×). The
+    // UVs (the grid parameters as `vt`, read from the file) cut the grid's
+    // own cells.
     for (v, factor) in [
+        (Variant::Uv, 1.1),
         (Variant::Groups, 1.1),
         (Variant::Triangulated, 1.1),
         (Variant::Irregular, 1.15),

@@ -323,18 +323,20 @@ fn check_corners(
             ),
         ));
     }
-    if let Some(t) = topo {
-        let boundary: HashSet<usize> = t.boundary_loops.iter().flatten().copied().collect();
-        if let Some(&v) = c.iter().find(|&&v| !boundary.contains(&(v - 1))) {
-            return Err(cfg.value_error(
-                "layout.corners",
-                format!(
-                    "vertex {v} of {} is not on the surface's boundary; the corners are four boundary vertices \
-                     (1-based, as in the file), or remove layout.corners to find them automatically",
-                    file.display()
+    // the layout's own test: on the boundary, counter-clockwise
+    if let Some(t) = topo.filter(|t| t.is_disk()) {
+        crate::param::corners::given_corners(&t.boundary_loops[0], c.map(|v| v - 1), file)
+            .map_err(|e| match e {
+                Error::Input { msg, .. } => cfg.value_error(
+                    "layout.corners",
+                    format!(
+                        "{} ({}); or remove layout.corners to find them automatically",
+                        msg.trim_start_matches("layout.corners: "),
+                        file.display()
+                    ),
                 ),
-            ));
-        }
+                other => other,
+            })?;
     }
     Ok(())
 }
