@@ -5,7 +5,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use isopanel::mesh::layout::split_grid;
-use isopanel::mesh::{samples, Grid, ParamSurface, PolyMesh};
+use isopanel::mesh::{samples, Grid, PolyMesh};
 use isopanel::param::{disk_surface, Method};
 use std::hint::black_box;
 use std::path::Path;
