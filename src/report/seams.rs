@@ -121,14 +121,7 @@ fn mean_edge(b: &Boundary) -> f64 {
 
 /// Distance from `p` to segment `[a, b]`.
 pub(crate) fn segment_distance(p: &Vec3, a: &Vec3, b: &Vec3) -> f64 {
-    let d = b - a;
-    let l2 = d.norm_squared();
-    let t = if l2 > 0.0 {
-        ((p - a).dot(&d) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (p - (a + d * t)).norm()
+    (p - segment_foot(p, a, b)).norm()
 }
 
 /// The face of grid `g` that has the boundary edge between grid vertices
