@@ -27,7 +27,6 @@ use crate::mesh::io::{read_mesh, read_surface};
 use crate::mesh::layout::{detect_grid, split_grid, split_groups, GridSurface, Panel};
 use crate::mesh::ply::{colormap_diverging, grids_to_polygons, write_ply_colored};
 use crate::mesh::poly::PolyMesh;
-use crate::mesh::topology::topology_of;
 use crate::mesh::trimesh::TriMesh;
 use crate::mesh::{samples, Grid};
 use crate::molds::MoldKind;
@@ -161,8 +160,8 @@ pub fn write_outputs(a: &Analysis, dir: &OutputDir) -> Result<()> {
 
 /// Read the design surface a config names: a mesh file (OBJ, STL or PLY, by
 /// extension) or a built-in sample. In grid mode a mesh that is not a
-/// structured quad grid must be a topological disk (refused otherwise,
-/// naming the file and what to do).
+/// structured quad grid is parametrized by [`layout`], which refuses one
+/// that is not a topological disk (once, in `param::disk_surface`).
 pub fn read_design(cfg: &Config) -> Result<Design> {
     match cfg.surface.source() {
         SurfaceSource::Obj(path) => {
@@ -170,14 +169,8 @@ pub fn read_design(cfg: &Config) -> Result<Design> {
             cfg.check_surface_extent(path, &mesh.vertices)?;
             let grid = match cfg.layout.mode {
                 // a structured quad grid keeps its own indices; any other
-                // mesh must be one disk for the square's parametrization
-                LayoutMode::Grid => match detect_grid(&mesh, path) {
-                    Ok(g) => Some(g),
-                    Err(_) => {
-                        topology_of(path, mesh.vertices.len(), &mesh.faces)?.require_disk(path)?;
-                        None
-                    }
-                },
+                // mesh is mapped onto the square by `layout`
+                LayoutMode::Grid => detect_grid(&mesh, path).ok(),
                 LayoutMode::Groups => None,
             };
             Ok(Design::Obj {
