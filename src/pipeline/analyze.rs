@@ -229,14 +229,21 @@ pub fn read_reference(cfg: &Config, design: &Design) -> Result<Option<TriMesh>> 
 /// structured quad grid, else `uv` when every vertex has texture
 /// coordinates, else `harmonic`. Samples carry their own (`grid`).
 pub fn resolve_param(cfg: &Config, design: &Design) -> ParamMode {
-    match (cfg.layout.param, design) {
-        (_, Design::Sample { .. }) => ParamMode::Grid,
-        (Some(p), _) => p,
+    match design {
+        Design::Sample { .. } => ParamMode::Grid,
+        Design::Obj { grid, mesh, .. } => choose_param(cfg, grid.is_some(), mesh.uv.is_some()),
+    }
+}
+
+/// [`resolve_param`]'s rule for a mesh (`check` reports the same choice).
+pub fn choose_param(cfg: &Config, is_grid: bool, has_uv: bool) -> ParamMode {
+    match cfg.layout.param {
+        Some(p) => p,
         // corners are the harmonic map's
-        (None, _) if cfg.layout.corners.is_some() => ParamMode::Harmonic,
-        (None, Design::Obj { grid: Some(_), .. }) => ParamMode::Grid,
-        (None, Design::Obj { mesh, .. }) if mesh.uv.is_some() => ParamMode::Uv,
-        (None, _) => ParamMode::Harmonic,
+        None if cfg.layout.corners.is_some() => ParamMode::Harmonic,
+        None if is_grid => ParamMode::Grid,
+        None if has_uv => ParamMode::Uv,
+        None => ParamMode::Harmonic,
     }
 }
 

@@ -149,13 +149,8 @@ pub fn survey(cfg: &Config) -> Result<Survey> {
     } else if grid_mode {
         let param = param_line(cfg, grid.is_some(), &uv, &file)?;
         s.lines.push(format!("parametrization: {param}"));
-        let chosen = cfg.layout.param.unwrap_or(if grid.is_some() {
-            ParamMode::Grid
-        } else if uv == UvStatus::Complete {
-            ParamMode::Uv
-        } else {
-            ParamMode::Harmonic
-        });
+        let chosen =
+            crate::pipeline::analyze::choose_param(cfg, grid.is_some(), uv == UvStatus::Complete);
         let corners = match (chosen, cfg.layout.corners) {
             (ParamMode::Grid, _) => "the grid's four corners".to_string(),
             (ParamMode::Uv, _) => "from the texture coordinates".to_string(),
@@ -294,6 +289,9 @@ fn param_line(cfg: &Config, is_grid: bool, uv: &UvStatus, file: &Path) -> Result
         Some(ParamMode::Uv) => "uv (layout.param): the texture coordinates".into(),
         Some(ParamMode::Harmonic) => {
             "harmonic (layout.param): a harmonic map onto the unit square".into()
+        }
+        None if cfg.layout.corners.is_some() => {
+            "harmonic (layout.param unset: layout.corners are given)".into()
         }
         None if is_grid => {
             "grid (layout.param unset: a structured quad grid keeps its own indices)".into()
