@@ -29,15 +29,46 @@
 use super::kmeans1d::{kmeans_1d, weighted_mean};
 use crate::molds::MoldKind;
 
+/// How curved panels get their molds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ClusterMethod {
+    /// The fewest molds that meet the per-panel tolerances: feasible
+    /// curvature intervals and their minimum point cover
+    /// (`crate::pipeline::fewest`).
+    #[default]
+    Fewest,
+    /// The paper's recipe: `positive_molds` / `negative_molds` clusters of
+    /// mean K ([`assign`]).
+    Kmeans,
+}
+
+impl ClusterMethod {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ClusterMethod::Fewest => "fewest",
+            ClusterMethod::Kmeans => "kmeans",
+        }
+    }
+}
+
 /// Clustering parameters (`[clustering]` of the project config).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ClusterParams {
+    /// `fewest` (default) or `kmeans`.
+    pub method: ClusterMethod,
+    /// `fewest`: at most this many curved molds of both kinds together.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_molds: Option<usize>,
+    /// `fewest`: also find the smallest k-means that passes and report its
+    /// mold count beside ours.
+    pub compare: bool,
     /// Panels with `|K_mean|·area` below this are flat (dimensionless).
     pub flat_threshold: f64,
-    /// At most this many sphere molds (the paper uses 5).
+    /// `kmeans`: at most this many sphere molds (the paper uses 5).
     pub positive_molds: usize,
-    /// At most this many pseudosphere molds (the paper uses 5).
+    /// `kmeans`: at most this many pseudosphere molds (the paper uses 5).
     pub negative_molds: usize,
     /// Relative tolerance under which two clusters are one mold.
     pub merge_tolerance: f64,
@@ -46,6 +77,9 @@ pub struct ClusterParams {
 impl Default for ClusterParams {
     fn default() -> Self {
         ClusterParams {
+            method: ClusterMethod::Fewest,
+            max_molds: None,
+            compare: false,
             flat_threshold: 1e-3,
             positive_molds: 5,
             negative_molds: 5,
@@ -74,6 +108,31 @@ pub struct Clustering {
     pub panel_mold: Vec<usize>,
 }
 
+/// The panels of each kind before molds are chosen: the flat ones (see the
+/// module docs, step 1) and the curved ones of each sign, increasing indices.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Split {
+    pub flat: Vec<usize>,
+    pub positive: Vec<usize>,
+    pub negative: Vec<usize>,
+}
+
+/// Step 1 of the module docs: flat, `K > 0` and `K < 0` panels.
+pub fn split(k_mean: &[f64], area: &[f64], flat_threshold: f64) -> Split {
+    assert_eq!(k_mean.len(), area.len(), "one area per panel");
+    let mut s = Split::default();
+    for (i, (&k, &a)) in k_mean.iter().zip(area).enumerate() {
+        if !k.is_finite() || k == 0.0 || k.abs() * a < flat_threshold {
+            s.flat.push(i);
+        } else if k > 0.0 {
+            s.positive.push(i);
+        } else {
+            s.negative.push(i);
+        }
+    }
+    s
+}
+
 /// Cluster the panels (`k_mean[p]`, `area[p]`) into molds.
 ///
 /// Areas weight the k-means and the mold curvatures; if any area is not a
@@ -81,37 +140,49 @@ pub struct Clustering {
 ///
 /// Panics if `k_mean.len() != area.len()`.
 pub fn assign(k_mean: &[f64], area: &[f64], p: &ClusterParams) -> Clustering {
-    assert_eq!(k_mean.len(), area.len(), "one area per panel");
     let n = k_mean.len();
     let weights: Vec<f64> = if area.iter().all(|a| a.is_finite() && *a > 0.0) {
         area.to_vec()
     } else {
         vec![1.0; n]
     };
-
-    let (mut flat, mut pos, mut neg) = (Vec::new(), Vec::new(), Vec::new());
-    for i in 0..n {
-        let k = k_mean[i];
-        if !k.is_finite() || k == 0.0 || k.abs() * area[i] < p.flat_threshold {
-            flat.push(i);
-        } else if k > 0.0 {
-            if p.positive_molds > 0 {
-                pos.push(i)
-            } else {
-                flat.push(i)
-            }
-        } else if p.negative_molds > 0 {
-            neg.push(i)
-        } else {
-            flat.push(i)
-        }
-    }
+    let Split {
+        mut flat,
+        positive,
+        negative,
+    } = split(k_mean, area, p.flat_threshold);
+    // With 0 molds of a sign, its panels go to the flat mold.
+    let pos = if p.positive_molds > 0 {
+        positive
+    } else {
+        flat.extend(positive);
+        Vec::new()
+    };
+    let neg = if p.negative_molds > 0 {
+        negative
+    } else {
+        flat.extend(negative);
+        Vec::new()
+    };
     flat.sort_unstable();
 
     let sphere = clusters(&pos, k_mean, &weights, p.positive_molds, p.merge_tolerance);
-    let mut pseudo = clusters(&neg, k_mean, &weights, p.negative_molds, p.merge_tolerance);
-    pseudo.reverse(); // increasing |K|
+    let pseudo = clusters(&neg, k_mean, &weights, p.negative_molds, p.merge_tolerance);
+    from_groups(n, flat, sphere, pseudo)
+}
 
+/// The [`Clustering`] of `n` panels from the flat panels and the sphere and
+/// pseudosphere groups `(K_i, panels)` in any order: ids and order as in
+/// the module docs (`S` by increasing `K`, `N` by increasing `|K|`).
+pub fn from_groups(
+    n: usize,
+    mut flat: Vec<usize>,
+    mut sphere: Vec<(f64, Vec<usize>)>,
+    mut pseudo: Vec<(f64, Vec<usize>)>,
+) -> Clustering {
+    flat.sort_unstable();
+    sphere.sort_by(|a, b| a.0.abs().total_cmp(&b.0.abs()));
+    pseudo.sort_by(|a, b| a.0.abs().total_cmp(&b.0.abs()));
     let mut molds = Vec::new();
     if !flat.is_empty() {
         molds.push(MoldCluster {
@@ -121,21 +192,19 @@ pub fn assign(k_mean: &[f64], area: &[f64], p: &ClusterParams) -> Clustering {
             panels: flat,
         });
     }
-    for (t, (k, panels)) in sphere.into_iter().enumerate() {
-        molds.push(MoldCluster {
-            id: format!("S{}", t + 1),
-            kind: MoldKind::Sphere,
-            curvature: k,
-            panels,
-        });
-    }
-    for (t, (k, panels)) in pseudo.into_iter().enumerate() {
-        molds.push(MoldCluster {
-            id: format!("N{}", t + 1),
-            kind: MoldKind::Pseudosphere,
-            curvature: k,
-            panels,
-        });
+    for (kind, prefix, groups) in [
+        (MoldKind::Sphere, "S", sphere),
+        (MoldKind::Pseudosphere, "N", pseudo),
+    ] {
+        for (t, (k, mut panels)) in groups.into_iter().enumerate() {
+            panels.sort_unstable();
+            molds.push(MoldCluster {
+                id: format!("{prefix}{}", t + 1),
+                kind,
+                curvature: k,
+                panels,
+            });
+        }
     }
     let mut panel_mold = vec![0usize; n];
     for (m, c) in molds.iter().enumerate() {

@@ -61,6 +61,27 @@ impl Grid {
         Grid::new(rows, cols, pts)
     }
 
+    /// Every few rows and columns, about evenly spaced, both ends kept:
+    /// a grid of at most `rows × cols` vertices (the grid itself if smaller).
+    pub fn subsampled(&self, rows: usize, cols: usize) -> Grid {
+        let pick = |n: usize, m: usize| -> Vec<usize> {
+            let m = m.clamp(2, n.max(2)).min(n);
+            if m >= n {
+                return (0..n).collect();
+            }
+            (0..m)
+                .map(|t| ((t * (n - 1)) as f64 / (m - 1) as f64).round() as usize)
+                .collect()
+        };
+        let (ri, ci) = (pick(self.rows, rows), pick(self.cols, cols));
+        let pts = ri
+            .iter()
+            .flat_map(|&i| ci.iter().map(move |&j| (i, j)))
+            .map(|(i, j)| self.at(i, j))
+            .collect();
+        Grid::new(ri.len(), ci.len(), pts)
+    }
+
     #[inline]
     pub fn idx(&self, i: usize, j: usize) -> usize {
         i * self.cols + j

@@ -93,19 +93,25 @@ enum Query<'a> {
 impl<'a> DesignQuery<'a> {
     /// The query structure `run` uses for `a` (see the module docs).
     pub fn new(cfg: &Config, a: &'a Analysis) -> DesignQuery<'a> {
+        DesignQuery::of(cfg, &a.design, a.reference.as_ref())
+    }
+
+    /// [`DesignQuery::new`] from the analysis's design surface and
+    /// reference mesh alone (so the rest of the analysis stays free to change).
+    pub fn of(cfg: &Config, design: &'a Design, reference: Option<&TriMesh>) -> DesignQuery<'a> {
         let rows = cfg.layout.rows.unwrap_or(1);
         let cols = cfg.layout.cols.unwrap_or(1);
-        if a.reference.is_some() {
-            return DesignQuery(Query::Mesh(a.design_mesh()));
+        if let Some(r) = reference {
+            return DesignQuery(Query::Mesh(r.clone()));
         }
-        DesignQuery(match (cfg.layout.mode, &a.design) {
+        DesignQuery(match (cfg.layout.mode, design) {
             (LayoutMode::Grid, Design::Sample { surface, .. }) => Query::Smooth {
                 surface: Box::new(Differenced(surface.as_ref())),
                 rows,
                 cols,
             },
             (LayoutMode::Grid, Design::Obj { grid: Some(g), .. })
-                if resolve_param(cfg, &a.design) == ParamMode::Grid =>
+                if resolve_param(cfg, design) == ParamMode::Grid =>
             {
                 Query::Smooth {
                     surface: Box::new(GridSurface::new(g.clone())),
@@ -117,13 +123,13 @@ impl<'a> DesignQuery<'a> {
             // uv or harmonic parametrization: the smooth surface the panels
             // were sampled from (the same parameters, so the same seeds)
             (LayoutMode::Grid, Design::Obj { mesh, path, .. }) => {
-                match param_surface(cfg, path, mesh, resolve_param(cfg, &a.design)) {
+                match param_surface(cfg, path, mesh, resolve_param(cfg, design)) {
                     Ok(s) => Query::Smooth {
                         surface: Box::new(OwnedDifferenced(s)),
                         rows,
                         cols,
                     },
-                    Err(_) => Query::Mesh(a.design_mesh()),
+                    Err(_) => Query::Mesh(design.trimesh()),
                 }
             }
         })

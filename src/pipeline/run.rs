@@ -23,8 +23,6 @@
 //! Files are written into a temporary directory and moved into place at the
 //! end ([`OutputDir`]).
 
-use std::cell::RefCell;
-use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -33,14 +31,17 @@ use rayon::prelude::*;
 use crate::config::Config;
 use crate::fabricate::blocks::PinHole;
 use crate::fabricate::dxf::part_dxf_bytes;
-use crate::fabricate::flatten::{grid_outline_2d, offset_outline, FlattenOptions, Flattener};
+use crate::fabricate::flatten::{grid_outline_2d, offset_outline, FlattenOptions};
 use crate::fabricate::part::{Part, Placement};
 use crate::fabricate::pins::tabbed_outline;
 use crate::mesh::io::write_obj_grid;
 use crate::mesh::ply::{colormap_diverging, grids_to_polygons, write_ply_colored};
 use crate::mesh::Grid;
 use crate::molds::{Mold, MoldKind, PlacedMold};
+use crate::cluster::ClusterMethod;
 use crate::pipeline::analyze::{self, kind_color, Analysis};
+use crate::pipeline::fewest;
+use crate::pipeline::register::{self, register_panels, Registered};
 use crate::pipeline::blocks;
 use crate::pipeline::cut_parts::{self, Blank};
 use crate::pipeline::design_surface::DesignQuery;
@@ -51,10 +52,8 @@ use crate::pipeline::output::{OutputDir, MARKER};
 use crate::pipeline::pieces;
 use crate::pipeline::pins::{self, MoldPins, PinPanel};
 use crate::pipeline::progress::Progress;
-use crate::pipeline::unroll::unroll_on_plane;
 use crate::registration::global::fit_plane;
-use crate::registration::metrics::fit_metrics;
-use crate::registration::{place, DesignSurface, PanelFit, Registrar};
+use crate::registration::PanelFit;
 use crate::report::cause::{CurvatureSpan, MoldFailure};
 use crate::report::seams::{seams, SeamOptions};
 use crate::report::{self, html, json, EdgeSums, MoldMeasure, PanelMeasure, Report};
@@ -108,30 +107,6 @@ fn blank_flattening() -> FlattenOptions {
     }
 }
 
-thread_local! {
-    /// One registration solver set per worker thread, kept across panels
-    /// (and runs): it keeps only sparsity patterns and symbolic
-    /// factorizations, so results do not depend on what it solved before.
-    static REGISTRAR: RefCell<Registrar> = RefCell::new(Registrar::new());
-    /// Likewise one flattening solver per worker thread.
-    static FLATTENER: RefCell<Flattener> = RefCell::new(Flattener::new());
-}
-
-/// One registered panel.
-struct Registered {
-    fit: PanelFit,
-    /// Signed distance of every vertex of `M` to the design surface (model units).
-    deviation: Vec<f64>,
-    /// Why the registration failed, if it did.
-    error: Option<String>,
-    /// Curved panels: the blank's flat pattern (mm), or why the on-mold
-    /// panel could not be flattened.
-    flat: Option<std::result::Result<Grid, String>>,
-    /// Time of the global placement and of the flattening / unrolling.
-    placing: Duration,
-    flattening: Duration,
-}
-
 /// One panel's fabrication data.
 struct Fabricated {
     /// The blank in its own frame (what the cut file draws).
@@ -160,8 +135,33 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
     let dir = OutputDir::create(target)?;
 
     let t = Instant::now();
-    let a = analyze::analyze(cfg)?;
+    let mut a = analyze::analyze(cfg)?;
     timings.push(("analyze".into(), t.elapsed()));
+    let query = DesignQuery::of(cfg, &a.design, a.reference.as_ref());
+
+    // The molds and every panel's registration on its mold: k-means first
+    // then registration, or the fewest molds, which registers as it chooses.
+    let t = Instant::now();
+    let (registered, chosen) = match cfg.clustering.method {
+        ClusterMethod::Kmeans => {
+            let all: Vec<usize> = (0..a.panels.len()).collect();
+            let molds = molds_of(&a);
+            let r = register_panels(cfg, &a, &a.clustering.panel_mold, &molds, &query, &all, progress);
+            (r, None)
+        }
+        ClusterMethod::Fewest => {
+            let f = fewest::choose(cfg, &a, &query, progress)?;
+            timings.push(("mold curvatures".into(), f.search_time));
+            a.clustering = f.clustering;
+            let chosen = Chosen {
+                intervals: f.intervals,
+                rounds: f.rounds,
+                baseline: f.baseline,
+            };
+            (f.registered, Some(chosen))
+        }
+    };
+    timings.push(("registration".into(), t.elapsed()));
     progress.line(&format!(
         "{}: {} panels, {} molds ({} flat, {} sphere, {} pseudosphere panels)",
         cfg.project.name,
@@ -171,19 +171,8 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
         count_kind(&a, MoldKind::Sphere),
         count_kind(&a, MoldKind::Pseudosphere),
     ));
-
     // Molds of the clusters' curvatures, in canonical position.
-    let molds: Vec<Mold> = a
-        .clustering
-        .molds
-        .iter()
-        .map(|m| Mold::with_curvature(m.kind, m.curvature))
-        .collect();
-
-    let t = Instant::now();
-    let query = DesignQuery::new(cfg, &a);
-    let registered = register_all(cfg, &a, &molds, &query, progress);
-    timings.push(("registration".into(), t.elapsed()));
+    let molds = molds_of(&a);
     let reg_cpu: f64 = registered
         .iter()
         .map(|r| r.fit.timing.total.as_secs_f64())
@@ -308,6 +297,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
     timings.push(("blocks".into(), t.elapsed()));
 
     let mut report = build_report(cfg, &a, &molds, &registered, &fabricated, &seam);
+    chosen_into_report(cfg, &a, chosen, &mut report);
     let inputs = crate::pipeline::manifest::input_hashes(cfg)?;
     report.run = crate::pipeline::manifest::run_id(cfg, &inputs);
     report.seams = report::seam_rows(&seam, &ids, cfg.mm_per_unit());
@@ -362,96 +352,28 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
     })
 }
 
+/// The mold of every cluster, in canonical position.
+fn molds_of(a: &Analysis) -> Vec<Mold> {
+    a.clustering
+        .molds
+        .iter()
+        .map(|m| Mold::with_curvature(m.kind, m.curvature))
+        .collect()
+}
+
+/// What the fewest-molds stage found, for the report.
+struct Chosen {
+    intervals: Vec<Option<fewest::PanelInterval>>,
+    rounds: usize,
+    baseline: Option<fewest::KmeansBaseline>,
+}
+
 fn count_kind(a: &Analysis, kind: MoldKind) -> usize {
     a.clustering
         .panel_mold
         .iter()
         .filter(|&&m| a.clustering.molds[m].kind == kind)
         .count()
-}
-
-/// Global placement, Algorithm 1 and (curved panels) the blank's
-/// flattening for every panel, in parallel, results in panel order.
-fn register_all(
-    cfg: &Config,
-    a: &Analysis,
-    molds: &[Mold],
-    query: &DesignQuery,
-    progress: Progress,
-) -> Vec<Registered> {
-    let params = cfg.registration_params();
-    let stage = progress.stage("registration", a.panels.len());
-    let out = (0..a.panels.len())
-        .into_par_iter()
-        .map(|i| {
-            let panel = &a.panels[i];
-            let mold = &molds[a.clustering.panel_mold[i]];
-            let pc = &a.per_panel[i].curvature;
-            let surface = query.for_panel(panel);
-            let t_place = Instant::now();
-            let placed = place(&panel.grid, pc, mold);
-            let placing = t_place.elapsed();
-            let attempt = catch_unwind(AssertUnwindSafe(|| {
-                REGISTRAR.with_borrow_mut(|registrar| {
-                    registrar.register_to(&panel.grid, &placed, Some(surface.as_ref()), &params)
-                })
-            }));
-            let (fit, error) = match attempt {
-                Ok(Ok(fit)) => (fit, None),
-                Ok(Err(e)) => (
-                    unbent(&panel.grid, &placed, surface.as_ref()),
-                    Some(e.to_string()),
-                ),
-                Err(panic) => {
-                    // A panicked solver may hold a half-updated state.
-                    REGISTRAR.with_borrow_mut(|r| *r = Registrar::new());
-                    let msg = panic
-                        .downcast_ref::<String>()
-                        .cloned()
-                        .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
-                        .unwrap_or_else(|| "panic".into());
-                    (
-                        unbent(&panel.grid, &placed, surface.as_ref()),
-                        Some(format!("internal error: {msg}")),
-                    )
-                }
-            };
-            let t_flat = Instant::now();
-            // A flat panel's M' is its cut pattern: make it the exact unrolling.
-            let fit = match (mold.kind(), &error) {
-                (MoldKind::Plane, None) => {
-                    let mut fit = FLATTENER.with_borrow_mut(|f| {
-                        unroll_on_plane(&fit, &panel.grid, f, surface.as_ref())
-                    });
-                    // The merit of the fit kept (the unrolling may be it).
-                    fit.merit = params.merit(&fit.metrics);
-                    fit
-                }
-                _ => fit,
-            };
-            let deviation = fit
-                .design
-                .pts
-                .iter()
-                .map(|p| {
-                    let (f, n) = surface.foot(p);
-                    (p - f).dot(&n)
-                })
-                .collect();
-            let flattening = t_flat.elapsed();
-            stage.inc();
-            Registered {
-                fit,
-                deviation,
-                error,
-                flat: None,
-                placing,
-                flattening,
-            }
-        })
-        .collect();
-    stage.finish();
-    out
 }
 
 /// The blank of every curved panel: the least-distortion flattening of its
@@ -463,32 +385,12 @@ fn flatten_blanks(a: &Analysis, registered: &mut [Registered], mm: f64) {
         }
         let t = Instant::now();
         r.flat = Some(
-            FLATTENER
-                .with_borrow_mut(|f| f.flatten(&r.fit.on_mold, &blank_flattening()))
+            register::with_flattener(|f| f.flatten(&r.fit.on_mold, &blank_flattening()))
                 .map(|f| f.flat.map(|p| p * mm))
                 .map_err(|e| e.to_string()),
         );
         r.flattening += t.elapsed();
     });
-}
-
-/// The stand-in fit of a panel whose registration failed: the design panel
-/// itself as `M'` on the globally placed mold, not converged.
-fn unbent(panel: &Grid, mold: &PlacedMold, design: &dyn DesignSurface) -> PanelFit {
-    let dist = |_: usize, q: &Vec3| design.distance(q);
-    PanelFit {
-        design: panel.clone(),
-        on_mold: panel.clone(),
-        mold: *mold,
-        metrics: fit_metrics(panel, panel, mold, &dist, 0, false),
-        energy: Vec::new(),
-        terms: Vec::new(),
-        timing: Default::default(),
-        merit: f64::NAN,
-        merit_history: Vec::new(),
-        merit_first_settled: f64::NAN,
-        restarted: false,
-    }
 }
 
 /// Per mold cluster: the built solid of a curved mold (`None` for the flat one).
@@ -813,6 +715,37 @@ fn build_report(
         row.merit_first_settled = first.is_finite().then_some(first);
     }
     report
+}
+
+/// The molds' curvature per panel and, for the fewest molds, each panel's
+/// interval and the k-means comparison.
+fn chosen_into_report(cfg: &Config, a: &Analysis, chosen: Option<Chosen>, report: &mut Report) {
+    let c = &a.clustering;
+    for (i, row) in report.panels.iter_mut().enumerate() {
+        row.mold_k = c.molds[c.panel_mold[i]].curvature;
+    }
+    let curved_molds = c.molds.iter().filter(|m| m.kind != MoldKind::Plane).count();
+    let mut info = report::ClusteringRow {
+        method: cfg.clustering.method.as_str().into(),
+        curved_molds,
+        rounds: None,
+        kmeans_k: None,
+        kmeans_molds: None,
+    };
+    if let Some(ch) = chosen {
+        for (row, iv) in report.panels.iter_mut().zip(&ch.intervals) {
+            if let Some(iv) = iv {
+                row.k_interval = Some(iv.k_interval);
+                row.k_star = Some(iv.k_star);
+            }
+        }
+        info.rounds = Some(ch.rounds);
+        if let Some(b) = ch.baseline {
+            info.kmeans_k = Some(b.k);
+            info.kmeans_molds = b.molds;
+        }
+    }
+    report.clustering = Some(info);
 }
 
 /// Every panel's curvature against its mold's, for the failing panels' causes.

@@ -139,6 +139,11 @@ pub struct RegistrationParams {
     /// the merit. Not a config key here.
     #[serde(skip)]
     pub delta_mold_max: Option<f64>,
+    /// Stop at the first settled iterate whose merit is at most this: a
+    /// probe that only asks whether the panel fits a mold (the fewest-molds
+    /// search) needs no more. Not a config key.
+    #[serde(skip)]
+    pub stop_at_merit: Option<f64>,
 }
 
 impl Default for RegistrationParams {
@@ -162,6 +167,7 @@ impl Default for RegistrationParams {
             delta_panel_max: None,
             l_err_max: 1e-3,
             delta_mold_max: None,
+            stop_at_merit: None,
         }
     }
 }
@@ -1239,6 +1245,10 @@ fn algorithm1(
             rises = if grew { rises + 1 } else { 0 };
             if rises >= 3 && moving {
                 restart = true;
+                break;
+            }
+            if p.stop_at_merit.is_some_and(|t| fig.merit <= t) {
+                converged = true;
                 break;
             }
         }

@@ -247,6 +247,29 @@ pub struct Report {
     /// The stock sheets, when the config has `[stock]` (absent otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub nesting: Option<Nesting>,
+    /// How the molds were chosen (absent from [`build`]; the pipeline fills it in).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clustering: Option<ClusteringRow>,
+}
+
+/// How the molds were chosen (`[clustering]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ClusteringRow {
+    /// `fewest` or `kmeans`.
+    pub method: String,
+    /// Curved molds (sphere and pseudosphere).
+    pub curved_molds: usize,
+    /// `fewest`: verification rounds made (1 when every panel passed on
+    /// the first cover).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rounds: Option<usize>,
+    /// `clustering.compare`: the smallest k-means per kind whose panels all
+    /// pass (`[sphere k, pseudosphere k]`, null where none up to 12 does)
+    /// and its mold count, the flat mold included.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kmeans_k: Option<[Option<usize>; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kmeans_molds: Option<usize>,
 }
 
 /// The nesting of every blank onto stock sheets (`sheets/`).
@@ -450,6 +473,17 @@ pub struct PanelRow {
     /// "Registration"): a failing panel never ends worse than this.
     #[serde(default)]
     pub merit_first_settled: Option<f64>,
+    /// The curvature of the panel's mold (0 on the plane), 1/(model unit)².
+    #[serde(default, deserialize_with = "nullable")]
+    pub mold_k: f64,
+    /// `clustering.method = "fewest"`, curved panels: the interval of mold
+    /// curvatures on which the panel meets its per-panel tolerances
+    /// (`[lo, hi]`, signed, `lo ≤ hi`; a single point when even its best
+    /// curvature misses them) and that best curvature `K*`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub k_interval: Option<[f64; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub k_star: Option<f64>,
 }
 
 impl Tolerances {
@@ -544,6 +578,9 @@ pub fn build(
                 merit: None,
                 merit_history: Vec::new(),
                 merit_first_settled: None,
+                mold_k: 0.0,
+                k_interval: None,
+                k_star: None,
             };
             row.failures = tolerances.failures(&row);
             row.pass = row.failures.is_empty();
@@ -628,6 +665,7 @@ pub fn build(
         panels: rows,
         seams: Vec::new(),
         nesting: None,
+        clustering: None,
     }
 }
 
