@@ -426,6 +426,7 @@ impl Config {
             ("clustering.positive_molds", n(c.positive_molds)),
             ("clustering.negative_molds", n(c.negative_molds)),
             ("clustering.merge_tolerance", Some(c.merge_tolerance)),
+            ("clustering.max_molds", c.max_molds.map(|v| v as f64)),
             ("registration.lambda_iso", Some(r.lambda_iso)),
             ("registration.lambda_fair", Some(r.lambda_fair)),
             (
@@ -923,6 +924,12 @@ pub const NUMERIC_RANGES: &[NumericRange] = &[
         0.0,
         0.5,
         "a relative tolerance, e.g. 0.01 for 1%",
+    ),
+    range_int(
+        "clustering.max_molds",
+        1,
+        1000,
+        "curved molds of both kinds together; leave it out for no cap",
     ),
     range(
         "registration.lambda_iso",

@@ -11,6 +11,8 @@ use isopanel::mesh::samples::{self, PseudospherePiece, SpherePiece};
 use isopanel::mesh::trimesh::TriMesh;
 use serde_json::Value;
 
+mod common;
+
 const BIN: &str = env!("CARGO_BIN_EXE_isopanel");
 
 fn config(name: &str) -> PathBuf {
@@ -26,12 +28,14 @@ fn isopanel(args: &[&str], threads: Option<usize>) -> std::process::Output {
     cmd.output().unwrap()
 }
 
-/// `isopanel analyze configs/NAME.toml --out DIR`, asserting success.
+/// `isopanel analyze configs/NAME.toml --out DIR` with the k-means
+/// clustering these tests check pinned (`common::kmeans_config`),
+/// asserting success.
 fn analyze_into(name: &str, out: &Path, threads: Option<usize>) {
     let o = isopanel(
         &[
             "analyze",
-            config(name).to_str().unwrap(),
+            common::kmeans_config(name).to_str().unwrap(),
             "--out",
             out.to_str().unwrap(),
         ],
@@ -116,6 +120,7 @@ fn check_consistent(name: &str, r: &Result) {
             let panel = r.panels().iter().find(|q| q["id"] == *p).unwrap();
             assert_eq!(panel["mold"].as_str(), Some(id), "{name}: {pid}");
             assert_eq!(panel["kind"].as_str(), Some(kind), "{name}: {pid}");
+            assert_eq!(panel["mold_k"].as_f64(), Some(k), "{name}: {pid}");
         }
     }
     assert_eq!(
@@ -127,7 +132,7 @@ fn check_consistent(name: &str, r: &Result) {
         let keys: BTreeSet<&str> = p.as_object().unwrap().keys().map(|k| k.as_str()).collect();
         assert_eq!(
             keys,
-            BTreeSet::from(["id", "mold", "kind", "k_mean", "k1", "k2", "area"]),
+            BTreeSet::from(["id", "mold", "kind", "k_mean", "k1", "k2", "area", "mold_k"]),
             "{name}"
         );
         let (k1, k2) = (p["k1"].as_f64().unwrap(), p["k2"].as_f64().unwrap());

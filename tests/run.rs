@@ -36,8 +36,10 @@ const SAMPLES: [&str; 6] = [
     "wave-roof",
 ];
 
+/// The shipped config of `name` with the k-means clustering these tests
+/// were written against pinned (`common::kmeans_config`).
 fn config(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("configs/{name}.toml"))
+    common::kmeans_config(name)
 }
 
 /// A finished `isopanel run`.

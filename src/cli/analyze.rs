@@ -1,8 +1,11 @@
 //! `isopanel analyze CONFIG`: curvature analysis and mold clustering only
-//! (analysis.json, analysis-curvature.ply, analysis-molds.ply).
+//! (analysis.json, analysis-curvature.ply, analysis-molds.ply). With
+//! `clustering.method = "fewest"` the molds are found by registering the
+//! panels, as `run` does, so this takes about as long as `run`'s registration.
 
 use crate::config::Config;
 use crate::pipeline::analyze::analyze_to_dir;
+use crate::pipeline::progress::Progress;
 use crate::Result;
 
 /// `CONFIG [--out DIR] [--quiet]`, as every project command.
@@ -10,7 +13,8 @@ pub type Args = super::ProjectArgs;
 
 pub fn run(args: Args) -> Result<i32> {
     let cfg = Config::load(&args.config)?;
-    let (a, dir) = analyze_to_dir(&cfg, args.out.dir.as_deref())?;
+    let progress = Progress::detect(args.quiet);
+    let (a, dir) = analyze_to_dir(&cfg, args.out.dir.as_deref(), progress)?;
     if !args.quiet {
         println!(
             "{}: {} panels, {} mold{}",

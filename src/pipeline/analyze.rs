@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::cluster::{self, Clustering};
+use crate::cluster::{self, ClusterMethod, Clustering};
 use crate::config::{Config, LayoutMode, ParamMode, SurfaceSource};
 use crate::curvature::jets::{jets_on_grid, JetOptions, PointCurvature};
 use crate::curvature::panel::{panel_curvature, PanelCurvature};
@@ -31,7 +31,10 @@ use crate::mesh::trimesh::TriMesh;
 use crate::mesh::{samples, Grid};
 use crate::molds::MoldKind;
 use crate::param;
+use crate::pipeline::design_surface::DesignQuery;
+use crate::pipeline::fewest::{self, PanelInterval};
 use crate::pipeline::output::OutputDir;
+use crate::pipeline::progress::Progress;
 use crate::{Error, Result, Vec3};
 
 /// File names inside the output directory.
@@ -98,6 +101,9 @@ pub struct Analysis {
     pub panels: Vec<Panel>,
     pub per_panel: Vec<PanelAnalysis>,
     pub clustering: Clustering,
+    /// `clustering.method = "fewest"`: per panel its interval of workable
+    /// mold curvatures (`None` for flat panels); empty until chosen.
+    pub intervals: Vec<Option<PanelInterval>>,
 }
 
 impl Analysis {
@@ -131,13 +137,25 @@ pub fn analyze(cfg: &Config) -> Result<Analysis> {
         panels,
         per_panel,
         clustering,
+        intervals: Vec::new(),
     })
 }
 
 /// `isopanel analyze`: analyse and write the outputs into `out` (default
 /// `project.output`), replacing that directory only once all are written.
-pub fn analyze_to_dir(cfg: &Config, out: Option<&Path>) -> Result<(Analysis, PathBuf)> {
-    let analysis = analyze(cfg)?;
+pub fn analyze_to_dir(
+    cfg: &Config,
+    out: Option<&Path>,
+    progress: Progress,
+) -> Result<(Analysis, PathBuf)> {
+    let mut analysis = analyze(cfg)?;
+    if cfg.clustering.method == ClusterMethod::Fewest {
+        // The fewest molds are found by registering: the same stage as `run`.
+        let query = DesignQuery::of(cfg, &analysis.design, analysis.reference.as_ref());
+        let f = fewest::choose(cfg, &analysis, &query, progress)?;
+        analysis.clustering = f.clustering;
+        analysis.intervals = f.intervals;
+    }
     let target = out.unwrap_or(&cfg.project.output);
     let dir = OutputDir::create(target)?;
     write_outputs(&analysis, &dir)?;
@@ -393,6 +411,13 @@ struct PanelJson<'a> {
     k1: f64,
     k2: f64,
     area: f64,
+    /// The mold's curvature.
+    mold_k: f64,
+    /// `fewest`: the interval of workable mold curvatures and the best one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    k_interval: Option<[f64; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    k_star: Option<f64>,
 }
 
 #[derive(Serialize)]
@@ -419,7 +444,8 @@ pub fn analysis_json(a: &Analysis) -> String {
         .iter()
         .zip(&a.per_panel)
         .zip(&c.panel_mold)
-        .map(|((p, pa), &m)| PanelJson {
+        .enumerate()
+        .map(|(i, ((p, pa), &m))| PanelJson {
             id: &p.id,
             mold: &c.molds[m].id,
             kind: c.molds[m].kind.as_str(),
@@ -427,6 +453,9 @@ pub fn analysis_json(a: &Analysis) -> String {
             k1: pa.curvature.k1,
             k2: pa.curvature.k2,
             area: pa.curvature.area,
+            mold_k: c.molds[m].curvature,
+            k_interval: a.intervals.get(i).and_then(|v| v.as_ref()).map(|v| v.k_interval),
+            k_star: a.intervals.get(i).and_then(|v| v.as_ref()).map(|v| v.k_star),
         })
         .collect();
     let mut s =

@@ -153,8 +153,8 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
             let f = fewest::choose(cfg, &a, &query, progress)?;
             timings.push(("mold curvatures".into(), f.search_time));
             a.clustering = f.clustering;
+            a.intervals = f.intervals;
             let chosen = Chosen {
-                intervals: f.intervals,
                 rounds: f.rounds,
                 baseline: f.baseline,
             };
@@ -363,7 +363,6 @@ fn molds_of(a: &Analysis) -> Vec<Mold> {
 
 /// What the fewest-molds stage found, for the report.
 struct Chosen {
-    intervals: Vec<Option<fewest::PanelInterval>>,
     rounds: usize,
     baseline: Option<fewest::KmeansBaseline>,
 }
@@ -733,7 +732,7 @@ fn chosen_into_report(cfg: &Config, a: &Analysis, chosen: Option<Chosen>, report
         kmeans_molds: None,
     };
     if let Some(ch) = chosen {
-        for (row, iv) in report.panels.iter_mut().zip(&ch.intervals) {
+        for (row, iv) in report.panels.iter_mut().zip(&a.intervals) {
             if let Some(iv) = iv {
                 row.k_interval = Some(iv.k_interval);
                 row.k_star = Some(iv.k_star);

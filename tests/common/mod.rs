@@ -219,3 +219,29 @@ pub fn tree(dir: &Path) -> std::collections::BTreeSet<String> {
     walk(dir, dir, &mut s);
     s
 }
+
+/// The shipped config `configs/NAME.toml` with `clustering.method =
+/// "kmeans"` pinned (sample paths made absolute), written once per test
+/// binary: the tests written against the paper's k-means clustering keep
+/// testing it; the default (`fewest`) has its own tests (tests/fewest.rs).
+pub fn kmeans_config(name: &str) -> PathBuf {
+    static DIR: OnceLock<tempfile::TempDir> = OnceLock::new();
+    let dir = DIR.get_or_init(|| tempfile::tempdir().unwrap());
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let path = dir.path().join(format!("{name}.toml"));
+    if !path.exists() {
+        let text = fs::read_to_string(root.join(format!("configs/{name}.toml")))
+            .unwrap()
+            .replace("../samples/", &format!("{}/samples/", root.display()));
+        let text = if text.contains("\n[clustering]") {
+            text.replacen("\n[clustering]", "\n[clustering]\nmethod = \"kmeans\"", 1)
+        } else {
+            format!("{text}\n[clustering]\nmethod = \"kmeans\"\n")
+        };
+        // Written beside, then renamed: tests of one binary run in parallel.
+        let tmp = dir.path().join(format!("{name}.toml.{:?}", std::thread::current().id()));
+        fs::write(&tmp, text).unwrap();
+        fs::rename(&tmp, &path).unwrap();
+    }
+    path
+}
