@@ -9,8 +9,8 @@ use isopanel::molds::MoldKind;
 use isopanel::report::json::{from_json, to_csv, to_json, CSV_HEADER};
 use isopanel::report::seams::{seams, SeamOptions};
 use isopanel::report::{
-    build, html, EdgeSums, InputFile, MoldMeasure, PanelMeasure, Report, RunId, SeamRow,
-    Tolerances, Units, CHECKS,
+    build, html, ClusteringRow, EdgeSums, InputFile, MoldMeasure, PanelMeasure, Report, RunId,
+    SeamRow, Tolerances, Units, CHECKS,
 };
 use isopanel::Vec3;
 use std::path::Path;
@@ -958,11 +958,12 @@ fn failing_panels_get_a_cause_and_a_split() {
         assert!(v["panels"][0].get(k).is_none(), "{k}");
     }
     assert!(v["summary"].get("suggestion").is_none());
-    // CSV: the cause and suggestion columns (the text quoted: it has a comma).
+    // CSV: the cause and suggestion columns (the text quoted: it has a
+    // comma), then the mold's K and the (here absent) interval columns.
     let csv = to_csv(&r);
     assert!(
-        csv.contains(",curvature_range,\"split 3×3 (layout.rows = 6, layout.cols = 9)\"\n")
-            && csv.contains(",cut/R01C01.dxf,tolerance,\n"),
+        csv.contains(",curvature_range,\"split 3×3 (layout.rows = 6, layout.cols = 9)\",0.0,,,\n")
+            && csv.contains(",cut/R01C01.dxf,tolerance,,0.0,,,\n"),
         "{csv}"
     );
 }
@@ -982,4 +983,357 @@ fn design_side_at_its_bound_fails_when_the_fit_does() {
     p.delta_panel_max = 0.004; // 0.8 of the bound: free to move further
     let r = build(&[p], &molds(), &tol(), &metres());
     assert_eq!(r.panels[0].failures, ["delta_mold_max"]);
+}
+
+/// Panels with `clustering.method = "fewest"` intervals (1/m², metres):
+/// six sphere panels on S1 (K = 3e-4) and S2 (2e-3), four pseudosphere
+/// panels on N1 (−5e-4) and N2 (−0.01), two flat ones; listed out of the
+/// order of their intervals' high ends, so the chart must sort them.
+fn fewest_sample() -> Report {
+    use MoldKind::{Plane, Pseudosphere, Sphere};
+    // (id, mold, kind, [lo, hi], K*)
+    let rows: [(&str, &str, MoldKind, [f64; 2], f64); 12] = [
+        ("A", "S2", Sphere, [1e-3, 5e-3], 2.2e-3),
+        ("B", "S1", Sphere, [1e-4, 4e-4], 2e-4),
+        ("C", "F", Plane, [0.0; 2], 0.0),
+        ("D", "S1", Sphere, [2e-4, 8e-4], 4e-4),
+        ("E", "N2", Pseudosphere, [-0.02, -0.005], -0.01),
+        ("G", "S2", Sphere, [1.2e-3, 2.5e-3], 1.8e-3),
+        ("H", "N1", Pseudosphere, [-8e-4, -2e-4], -4e-4),
+        ("I", "S1", Sphere, [1.5e-4, 3.5e-4], 2.5e-4),
+        ("J", "N2", Pseudosphere, [-0.012, -0.009], -0.0105),
+        ("K", "F", Plane, [0.0; 2], 0.0),
+        ("L", "S2", Sphere, [6e-4, 3e-3], 1.1e-3),
+        ("M", "N1", Pseudosphere, [-6e-4, -4e-4], -5e-4),
+    ];
+    let mold_k = |id: &str| match id {
+        "S1" => 3e-4,
+        "S2" => 2e-3,
+        "N1" => -5e-4,
+        "N2" => -0.01,
+        _ => 0.0,
+    };
+    let measures: Vec<PanelMeasure> = rows
+        .iter()
+        .map(|(id, mold, kind, _, _)| good(id, mold, *kind, 100, 2.0))
+        .collect();
+    let molds: Vec<MoldMeasure> = [
+        ("F", Plane),
+        ("S1", Sphere),
+        ("S2", Sphere),
+        ("N1", Pseudosphere),
+        ("N2", Pseudosphere),
+    ]
+    .iter()
+    .map(|&(id, kind)| MoldMeasure {
+        id: id.into(),
+        kind,
+        curvature: mold_k(id),
+        radius: (kind != Plane).then(|| 1.0 / mold_k(id).abs().sqrt()),
+        stl: (kind != Plane).then(|| format!("molds/{id}.stl")),
+    })
+    .collect();
+    let mut r = build(&measures, &molds, &tol(), &metres());
+    for (p, (_, mold, kind, iv, ks)) in r.panels.iter_mut().zip(&rows) {
+        p.mold_k = mold_k(mold);
+        if *kind != Plane {
+            p.k_interval = Some(*iv);
+            p.k_star = Some(*ks);
+        }
+    }
+    r.clustering = Some(ClusteringRow {
+        method: "fewest".into(),
+        curved_molds: 4,
+        rounds: Some(1),
+        kmeans_k: Some([Some(3), Some(2)]),
+        kmeans_molds: Some(6),
+    });
+    r
+}
+
+/// The value of attribute `name` in the tag text `tag`.
+fn attr<'a>(tag: &'a str, name: &str) -> &'a str {
+    let key = format!(" {name}=\"");
+    let at = tag
+        .find(&key)
+        .unwrap_or_else(|| panic!("no {name} in {tag}"))
+        + key.len();
+    &tag[at..at + tag[at..].find('"').unwrap()]
+}
+
+/// Every `<{element} class="{class}" …>` of `svg`: the tag text and what
+/// follows it up to the next tag's end (its `<title>` for a bar).
+fn tags<'a>(svg: &'a str, element: &str, class: &str) -> Vec<&'a str> {
+    let open = format!("<{element} class=\"{class}\"");
+    svg.match_indices(&open)
+        .map(|(at, _)| {
+            let rest = &svg[at..];
+            &rest[..rest.find("</title>").unwrap_or(rest.len())]
+        })
+        .collect()
+}
+
+/// One chart's bars `(panel id, mold id, x0, x1, y)` and mold lines
+/// `(mold id, x)`, as drawn.
+struct Chart {
+    bars: Vec<(String, String, f64, f64, f64)>,
+    lines: Vec<(String, f64)>,
+    labels: Vec<(String, f64)>,
+}
+
+fn chart_of(page: &str, kind: &str) -> Chart {
+    let open = format!("<svg class=\"iv {kind}\"");
+    assert_eq!(page.matches(&open).count(), 1, "one {kind} chart");
+    let svg = &page[page.find(&open).unwrap()..];
+    let svg = &svg[..svg.find("</svg>").unwrap()];
+    let f = |t: &str, a: &str| attr(t, a).parse::<f64>().unwrap();
+    let bars = tags(svg, "rect", "ivb")
+        .iter()
+        .map(|t| {
+            let title = &t[t.find("<title>").unwrap() + 7..];
+            let (id, rest) = title.split_once(" → ").unwrap();
+            let mold = rest.split(':').next().unwrap();
+            let x = f(t, "x");
+            (id.into(), mold.into(), x, x + f(t, "width"), f(t, "y"))
+        })
+        .collect();
+    let lines = tags(svg, "line", "ivm")
+        .iter()
+        .map(|t| {
+            assert_eq!(attr(t, "x1"), attr(t, "x2"), "vertical: {t}");
+            (attr(t, "data-mold").to_string(), f(t, "x1"))
+        })
+        .collect();
+    let labels = svg
+        .match_indices("<text class=\"ax ivl\"")
+        .map(|(at, _)| {
+            let t = &svg[at..];
+            let t = &t[..t.find("</text>").unwrap()];
+            (t[t.rfind('>').unwrap() + 1..].to_string(), f(t, "x"))
+        })
+        .collect();
+    Chart {
+        bars,
+        lines,
+        labels,
+    }
+}
+
+#[test]
+fn mold_curvature_chart_only_with_intervals() {
+    // k-means (no intervals): no section, no summary line about it.
+    let (_, plain) = sample();
+    let page = html::render(&plain, &[]);
+    assert!(!page.contains("Mold curvatures"));
+    assert!(!page.contains("class=\"iv "));
+    let mut kmeans = plain.clone();
+    kmeans.clustering = Some(ClusteringRow {
+        method: "kmeans".into(),
+        curved_molds: 2,
+        rounds: None,
+        kmeans_k: None,
+        kmeans_molds: None,
+    });
+    let page = html::render(&kmeans, &[]);
+    assert!(!page.contains("Mold curvatures"));
+    assert!(page.contains(
+        "<td class=\"t\">mold choice (clustering.method)</td><td>kmeans: 2 curved molds</td>"
+    ));
+    // Fewest: the section, one chart per curved kind, the comparison.
+    let r = fewest_sample();
+    let page = html::render(&r, &[]);
+    assert_eq!(page, html::render(&r, &[]), "deterministic");
+    assert_eq!(page.matches("<h2>Mold curvatures</h2>").count(), 1);
+    assert_eq!(page.matches("<svg class=\"iv ").count(), 2);
+    assert!(page.contains("<td>fewest: 4 curved molds, 1 verification round</td>"));
+    assert!(page.contains(
+        "fewest: 4 curved molds (5 in all); smallest k-means that passes: 6 molds in all, k = 3 sphere / 2 pseudosphere."
+    ));
+    assert!(page.contains("on a log axis of |K| in 1/m²"));
+    assert!(page.contains("×4 each way around K*"));
+    // The section sits after the molds, before the distributions.
+    let at = |s: &str| page.find(s).unwrap();
+    assert!(at("<h2>Molds</h2>") < at("<h2>Mold curvatures</h2>"));
+    assert!(at("<h2>Mold curvatures</h2>") < at("<h2>Distributions over panels</h2>"));
+    // Without a comparison, no sentence about k-means; only sphere
+    // intervals, only the sphere chart.
+    let mut only = r.clone();
+    only.clustering.as_mut().unwrap().kmeans_k = None;
+    only.clustering.as_mut().unwrap().kmeans_molds = None;
+    for p in &mut only.panels {
+        if p.kind == MoldKind::Pseudosphere {
+            p.k_interval = None;
+        }
+    }
+    let page = html::render(&only, &[]);
+    assert!(!page.contains("k-means"));
+    assert_eq!(page.matches("<svg class=\"iv sphere\"").count(), 1);
+    assert_eq!(page.matches("<svg class=\"iv pseudosphere\"").count(), 0);
+}
+
+#[test]
+fn mold_curvature_chart_bars_sorted_by_hi_and_mold_lines_inside_members() {
+    let r = fewest_sample();
+    let page = html::render(&r, &[]);
+    for (kind, mk) in [
+        ("sphere", MoldKind::Sphere),
+        ("pseudosphere", MoldKind::Pseudosphere),
+    ] {
+        let c = chart_of(&page, kind);
+        let panels: Vec<&isopanel::report::PanelRow> =
+            r.panels.iter().filter(|p| p.kind == mk).collect();
+        // One bar per curved panel of the kind, top to bottom by |K| hi.
+        assert_eq!(c.bars.len(), panels.len(), "{kind}");
+        let abs_iv = |id: &str| {
+            let p = panels.iter().find(|p| p.id == id).unwrap();
+            let [lo, hi] = p.k_interval.unwrap();
+            (lo.abs().min(hi.abs()), lo.abs().max(hi.abs()))
+        };
+        let mut want: Vec<&str> = panels.iter().map(|p| p.id.as_str()).collect();
+        want.sort_by(|a, b| abs_iv(a).1.total_cmp(&abs_iv(b).1));
+        let got: Vec<&str> = c.bars.iter().map(|b| b.0.as_str()).collect();
+        assert_eq!(got, want, "{kind}: bars by |K| hi");
+        assert!(c.bars.windows(2).all(|w| w[0].4 < w[1].4), "{kind}: rows");
+        assert!(
+            c.bars.windows(2).all(|w| w[0].3 <= w[1].3),
+            "{kind}: right ends monotone"
+        );
+        // The axis is log |K|: px per decade the same from every bar's two ends.
+        let per_decade: Vec<f64> = c
+            .bars
+            .iter()
+            .map(|b| {
+                let (lo, hi) = abs_iv(&b.0);
+                (b.3 - b.2) / (hi / lo).log10()
+            })
+            .collect();
+        for d in &per_decade {
+            assert!(
+                (d - per_decade[0]).abs() < 0.05,
+                "{kind}: not a log axis: {per_decade:?}"
+            );
+        }
+        assert!(per_decade[0] > 100.0, "{kind}: {per_decade:?}");
+        // Bars in their mold's colour: the same fill for a mold's members.
+        for b in &c.bars {
+            assert_eq!(&b.1, &r.panels.iter().find(|p| p.id == b.0).unwrap().mold);
+        }
+        // One vertical line per mold of the kind, labelled, inside every
+        // bar of its members (coordinates are written to 0.01 px).
+        let molds: Vec<&str> = r
+            .molds
+            .iter()
+            .filter(|m| m.kind == mk)
+            .map(|m| m.id.as_str())
+            .collect();
+        let mut lines: Vec<&str> = c.lines.iter().map(|l| l.0.as_str()).collect();
+        lines.sort();
+        assert_eq!(lines, molds, "{kind}: mold lines");
+        for (id, x) in &c.lines {
+            let label = c.labels.iter().find(|l| &l.0 == id).unwrap();
+            assert!((label.1 - x).abs() < 1e-9, "{id}: label at its line");
+            let members: Vec<_> = c.bars.iter().filter(|b| &b.1 == id).collect();
+            assert!(!members.is_empty());
+            for b in &members {
+                assert!(
+                    b.2 - 0.01 <= *x && *x <= b.3 + 0.01,
+                    "{kind}: mold {id} at x = {x} outside bar {} [{}, {}]",
+                    b.0,
+                    b.2,
+                    b.3
+                );
+            }
+            // And outside the bars of the kind's other mold (the intervals
+            // of the sample are built so).
+            for b in c.bars.iter().filter(|b| &b.1 != id) {
+                assert!(*x < b.2 || *x > b.3, "{id} inside {}", b.0);
+            }
+        }
+    }
+    // The sphere's S1 (3e-4) and S2 (2e-3) are log10(2e-3/3e-4) decades apart.
+    let c = chart_of(&page, "sphere");
+    let x = |id: &str| c.lines.iter().find(|l| l.0 == id).unwrap().1;
+    let (lo, hi) = (1e-4f64, 4e-4f64);
+    let b = c.bars.iter().find(|b| b.0 == "B").unwrap();
+    let per_decade = (b.3 - b.2) / (hi / lo).log10();
+    let want = per_decade * (2e-3f64 / 3e-4).log10();
+    assert!(
+        (x("S2") - x("S1") - want).abs() < 0.05,
+        "{} vs {want}",
+        x("S2") - x("S1")
+    );
+}
+
+#[test]
+fn csv_mold_k_and_interval_match_the_json() {
+    let r = fewest_sample();
+    let json: serde_json::Value = serde_json::from_str(&to_json(&r)).unwrap();
+    let text = to_csv(&r);
+    let mut rd = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .from_reader(text.as_bytes());
+    let header: Vec<String> = rd.headers().unwrap().iter().map(String::from).collect();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let rows: Vec<csv::StringRecord> = rd.records().map(|r| r.unwrap()).collect();
+    let panels = json["panels"].as_array().unwrap();
+    assert_eq!(rows.len(), panels.len());
+    let num = |s: &str| s.parse::<f64>().unwrap();
+    let mut with_interval = 0;
+    for (row, p) in rows.iter().zip(panels) {
+        assert_eq!(&row[col("id")], p["id"].as_str().unwrap());
+        assert_eq!(
+            num(&row[col("mold_k_per_m2")]),
+            p["mold_k"].as_f64().unwrap()
+        );
+        match p.get("k_interval") {
+            Some(iv) => {
+                with_interval += 1;
+                assert_eq!(num(&row[col("k_lo_per_m2")]), iv[0].as_f64().unwrap());
+                assert_eq!(num(&row[col("k_hi_per_m2")]), iv[1].as_f64().unwrap());
+                assert_eq!(
+                    num(&row[col("k_star_per_m2")]),
+                    p["k_star"].as_f64().unwrap()
+                );
+                assert!(num(&row[col("k_lo_per_m2")]) <= num(&row[col("k_hi_per_m2")]));
+            }
+            None => {
+                for c in ["k_lo_per_m2", "k_hi_per_m2", "k_star_per_m2"] {
+                    assert_eq!(&row[col(c)], "", "{c} of {}", &row[0]);
+                }
+            }
+        }
+    }
+    assert_eq!(with_interval, 10);
+    let a = rows.iter().find(|r| &r[0] == "E").unwrap();
+    assert_eq!(
+        [
+            &a[col("mold_k_per_m2")],
+            &a[col("k_lo_per_m2")],
+            &a[col("k_hi_per_m2")],
+            &a[col("k_star_per_m2")]
+        ],
+        ["-0.01", "-0.02", "-0.005", "-0.01"]
+    );
+    // A model in mm: the same curvatures, per mm², come out per m².
+    let mut r_mm = r.clone();
+    r_mm.units = Units {
+        model: "mm".into(),
+        mm_per_unit: 1.0,
+    };
+    for p in &mut r_mm.panels {
+        p.mold_k *= 1e-6;
+        p.k_interval = p.k_interval.map(|[lo, hi]| [lo * 1e-6, hi * 1e-6]);
+        p.k_star = p.k_star.map(|k| k * 1e-6);
+    }
+    let text_mm = to_csv(&r_mm);
+    let mut rd = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .from_reader(text_mm.as_bytes());
+    let e = rd
+        .records()
+        .map(|r| r.unwrap())
+        .find(|r| &r[0] == "E")
+        .unwrap();
+    assert!((num(&e[col("k_lo_per_m2")]) + 0.02).abs() < 1e-15);
+    assert!((num(&e[col("mold_k_per_m2")]) + 0.01).abs() < 1e-15);
 }

@@ -12,7 +12,9 @@
 //!   failing panels outlined, axes in metres and a north arrow; δ_panel per
 //!   panel with its legend in mm; the seams' kinks with a legend in degrees;
 //!   pass/fail;
-//! - per-mold worst values; histograms against the tolerance lines
+//! - per-mold worst values; with `clustering.method = "fewest"` the panels'
+//!   intervals of mold curvatures and the chosen molds
+//!   ([`super::intervals_svg`]); histograms against the tolerance lines
 //!   ([`super::histogram`]);
 //! - the panel table, failing panels first, then by id (click a header to
 //!   re-sort). Up to [`FULL_TABLE_PANELS`] panels every row is in full; above
@@ -109,6 +111,7 @@ svg.map,svg.legend{max-width:100%;height:auto;display:block}
 .nl{font-size:13px;font-weight:700}
 pre.compact{font-size:11px;line-height:1.2}
 .note{font-size:12px;color:#555555;max-width:1100px}
+.ivs{display:flex;flex-wrap:wrap;gap:16px}svg.iv{max-width:100%;height:auto;display:block}
 "#;
 
 /// Sorting by a clicked header: numbers by value (`data-v`), text otherwise.
@@ -372,6 +375,18 @@ pub fn render_with_sheets(report: &Report, outlines: &[Vec<Vec3>], sheets: &[Str
         None,
     );
     srow("molds", s.molds.to_string(), String::new(), None);
+    if let Some(c) = &report.clustering {
+        let rounds = c
+            .rounds
+            .map(|r| format!(", {r} verification round{}", if r == 1 { "" } else { "s" }))
+            .unwrap_or_default();
+        srow(
+            "mold choice (clustering.method)",
+            format!("{}: {} curved molds{rounds}", c.method, c.curved_molds),
+            String::new(),
+            None,
+        );
+    }
     srow(
         "converged",
         format!("{converged} of {}", s.panels),
@@ -554,6 +569,7 @@ pub fn render_with_sheets(report: &Report, outlines: &[Vec<Vec3>], sheets: &[Str
         );
     }
 
+    h.push_str(&super::intervals_svg::section(report));
     h.push_str(&super::bom::html(report));
 
     // Distributions.

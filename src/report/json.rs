@@ -10,8 +10,9 @@
 //! `report.csv` names the unit of every column ([`CSV_HEADER`]: `_mm`
 //! millimetres, `_deg` degrees, `_per_m2` 1/m², `_rel` divided by the mean
 //! panel bounding-box diagonal, `_ratio` a ratio of lengths). The curvature
-//! column is converted to 1/m² so the header does not depend on the model
-//! unit. The run's identification comes first, as lines starting with `#`
+//! columns (`k_mean`, the mold's `mold_k`, the interval `k_lo`, `k_hi` and
+//! `k_star`) are converted to 1/m² so the header does not depend on the
+//! model unit. The run's identification comes first, as lines starting with `#`
 //! (project, tool and version, sha256 of each input, the normalization), and
 //! holds no comma, so a spreadsheet shows each in its first cell and the
 //! table below it; readers skip them with `comment='#'` (pandas) or
@@ -34,8 +35,10 @@ pub fn from_json(text: &str, file: &Path) -> Result<Report> {
 }
 
 /// Column names of `report.csv`, the [`PanelRow`] fields in order, each
-/// with its unit.
-pub const CSV_HEADER: [&str; 23] = [
+/// with its unit; `k_interval` is split into `k_lo_per_m2` and
+/// `k_hi_per_m2` (signed, lo ≤ hi; empty, like `k_star_per_m2`, when the
+/// panel has no interval).
+pub const CSV_HEADER: [&str; 27] = [
     "id",
     "mold",
     "kind",
@@ -59,6 +62,10 @@ pub const CSV_HEADER: [&str; 23] = [
     "dxf",
     "cause",
     "suggestion",
+    "mold_k_per_m2",
+    "k_lo_per_m2",
+    "k_hi_per_m2",
+    "k_star_per_m2",
 ];
 
 /// One panel as CSV fields (floats via `ryu`, like serde_json); `per_m2`
@@ -95,6 +102,10 @@ fn csv_record(p: &PanelRow, per_m2: f64) -> Vec<String> {
         p.dxf.clone(),
         p.cause.map(|c| c.as_str().to_string()).unwrap_or_default(),
         p.suggestion.clone().unwrap_or_default(),
+        f(p.mold_k * per_m2),
+        p.k_interval.map(|k| f(k[0] * per_m2)).unwrap_or_default(),
+        p.k_interval.map(|k| f(k[1] * per_m2)).unwrap_or_default(),
+        p.k_star.map(|k| f(k * per_m2)).unwrap_or_default(),
     ]
 }
 

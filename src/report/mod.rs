@@ -5,7 +5,8 @@
 //! edge-length sums of L-err, its seam metrics), one [`MoldMeasure`] per mold,
 //! the [`Tolerances`] and the [`Units`]. Out: a [`Report`] — plain numbers and
 //! strings, serialized as `report.json` / `report.csv` ([`json`]) and drawn as
-//! `report.html` ([`html`]). Seam metrics (kink angle, gap) come from [`seams`].
+//! `report.html` ([`html`]). Seam metrics (kink angle, gap) come from [`seams`];
+//! the chart of the panels' mold-curvature intervals from [`intervals_svg`].
 //!
 //! Conventions (the report's, stated once here and in the HTML):
 //! - Lengths `delta_*`, `gap_max_mm`, `radius_mm` are millimetres
@@ -33,6 +34,7 @@ pub mod bom;
 pub mod cause;
 mod histogram;
 pub mod html;
+mod intervals_svg;
 pub mod json;
 pub mod seams;
 mod svg_maps;
