@@ -2,7 +2,8 @@
 //! "fewest"`, the default; `docs/design.md`, "Fewest molds"), end to end
 //! through the binary: sphere pieces of three radii, a tolerance sweep on
 //! the dome, the samples against the smallest passing k-means, a cap that
-//! cannot be met, and the same bytes whatever the thread count. The greedy
+//! cannot be met, a panel no mold serves, `analyze` choosing as `run` does,
+//! and the same bytes whatever the thread count. The greedy
 //! cover against brute force is a unit test of `cluster::cover`.
 
 use std::fs;
@@ -20,7 +21,10 @@ fn run(cfg: &Path, out: &Path, threads: Option<usize>) -> (Option<i32>, String) 
         cmd.env("RAYON_NUM_THREADS", t.to_string());
     }
     let o = cmd.output().unwrap();
-    (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned())
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
 }
 
 fn report(out: &Path) -> Value {
@@ -44,9 +48,16 @@ fn three_radii(dir: &Path) -> PathBuf {
     let n = 12;
     let mut obj = String::new();
     let mut base = 1;
-    for (g, (r, ox)) in [(10.0, 0.0), (10.0, 5.0), (12.0, 10.0), (12.0, 15.0), (60.0, 20.0), (60.0, 25.0)]
-        .iter()
-        .enumerate()
+    for (g, (r, ox)) in [
+        (10.0, 0.0),
+        (10.0, 5.0),
+        (12.0, 10.0),
+        (12.0, 15.0),
+        (60.0, 20.0),
+        (60.0, 25.0),
+    ]
+    .iter()
+    .enumerate()
     {
         let a = 3.0 / (2.0 * r);
         obj += &format!("g p{}\n", g + 1);
@@ -97,7 +108,12 @@ fn molds_of(r: &Value) -> Vec<(String, f64)> {
         .as_array()
         .unwrap()
         .iter()
-        .map(|p| (p["mold"].as_str().unwrap().to_string(), p["mold_k"].as_f64().unwrap()))
+        .map(|p| {
+            (
+                p["mold"].as_str().unwrap().to_string(),
+                p["mold_k"].as_f64().unwrap(),
+            )
+        })
         .collect()
 }
 
@@ -151,15 +167,17 @@ fn a_mold_cap_that_cannot_be_met_is_refused_naming_the_key() {
     let dir = tempfile::tempdir().unwrap();
     three_radii(dir.path());
     let cfg = spheres_config(dir.path(), "");
-    let text = fs::read_to_string(&cfg).unwrap().replace(
-        "[clustering]\n",
-        "[clustering]\nmax_molds = 2\n",
-    );
+    let text = fs::read_to_string(&cfg)
+        .unwrap()
+        .replace("[clustering]\n", "[clustering]\nmax_molds = 2\n");
     fs::write(&cfg, text).unwrap();
     let out = dir.path().join("out");
     let (code, err) = run(&cfg, &out, None);
     assert_eq!(code, Some(2), "{err}");
-    assert!(err.contains("clustering.max_molds") && err.contains("at least 3"), "{err}");
+    assert!(
+        err.contains("clustering.max_molds") && err.contains("at least 3"),
+        "{err}"
+    );
     assert!(!out.exists(), "nothing written");
 }
 
@@ -186,7 +204,10 @@ fn the_dome_never_needs_more_molds_as_the_tolerances_loosen() {
     }
     // Measured: 2, 1, 1, 1, 1 (34 at 0.1, 77 at 0.05).
     assert!(counts.windows(2).all(|w| w[1] <= w[0]), "{counts:?}");
-    assert!(counts[0] >= 2, "the tightest tolerance needs more than one mold: {counts:?}");
+    assert!(
+        counts[0] >= 2,
+        "the tightest tolerance needs more than one mold: {counts:?}"
+    );
 }
 
 /// Dome, hypar and wave roof at their default tolerances: every panel
@@ -197,21 +218,14 @@ fn the_dome_never_needs_more_molds_as_the_tolerances_loosen() {
 fn the_samples_need_no_more_molds_than_the_smallest_passing_kmeans() {
     let dir = tempfile::tempdir().unwrap();
     for (name, want) in [("dome", 1), ("hypar", 1), ("wave-roof", 3)] {
-        let extra = if name == "wave-roof" {
-            String::new()
+        let cfg = shipped_with(name, dir.path(), "");
+        let text = fs::read_to_string(&cfg).unwrap();
+        let text = if text.contains("\n[clustering]") {
+            text.replacen("\n[clustering]", "\n[clustering]\ncompare = true", 1)
         } else {
-            "[clustering]\ncompare = true\n".into()
+            format!("{text}\n[clustering]\ncompare = true\n")
         };
-        let cfg = shipped_with(name, dir.path(), &extra);
-        let cfg = if name == "wave-roof" {
-            let t = fs::read_to_string(&cfg)
-                .unwrap()
-                .replace("[clustering]", "[clustering]\ncompare = true");
-            fs::write(&cfg, t).unwrap();
-            cfg
-        } else {
-            cfg
-        };
+        fs::write(&cfg, text).unwrap();
         let out = dir.path().join(name);
         let (code, err) = run(&cfg, &out, None);
         assert_eq!(code, Some(0), "{name}: {err}");
@@ -254,8 +268,90 @@ fn fewest_molds_give_the_same_bytes_whatever_the_thread_count() {
     assert_eq!(run(&cfg, &a, Some(1)).0, Some(0));
     assert_eq!(run(&cfg, &b, Some(2)).0, Some(0));
     for f in ["report.json", "report.csv", "analysis.json"] {
-        assert!(fs::read(a.join(f)).unwrap() == fs::read(b.join(f)).unwrap(), "{f}");
+        assert!(
+            fs::read(a.join(f)).unwrap() == fs::read(b.join(f)).unwrap(),
+            "{f}"
+        );
     }
     let r = report(&a);
-    assert!(r["panels"].as_array().unwrap().iter().any(|p| p.get("k_interval").is_some()));
+    assert!(r["panels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|p| p.get("k_interval").is_some()));
+}
+
+/// The wave roof cut 2 × 2: each 20 m panel spans crests and troughs, so
+/// no mold of its kind serves it at any curvature. Its interval is the
+/// point `K*`, and its cause says why.
+#[test]
+fn a_panel_no_mold_serves_gets_its_best_curvature_and_the_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let surface = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/wave-roof.obj");
+    let cfg = dir.path().join("big.toml");
+    fs::write(
+        &cfg,
+        format!(
+            "[project]\nunits = \"m\"\n[surface]\npath = {:?}\n[layout]\nrows = 2\ncols = 2\nresolution = 16\n",
+            surface.to_str().unwrap()
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let (code, err) = run(&cfg, &out, None);
+    assert_eq!(code, Some(1), "{err}");
+    let r = report(&out);
+    for p in r["panels"].as_array().unwrap() {
+        let [lo, hi] = interval(p);
+        let k_star = p["k_star"].as_f64().unwrap();
+        assert!(lo == hi && hi == k_star, "{p}");
+        assert_eq!(p["mold_k"].as_f64(), Some(k_star), "{p}");
+        let kind = p["kind"].as_str().unwrap();
+        let detail = p["cause_detail"].as_str().unwrap();
+        assert!(
+            detail.starts_with(&format!("no {kind} mold serves it")),
+            "{detail}"
+        );
+    }
+}
+
+/// `isopanel analyze` chooses the fewest molds as `run` does.
+#[test]
+fn analyze_chooses_the_molds_run_chooses() {
+    let dir = tempfile::tempdir().unwrap();
+    three_radii(dir.path());
+    let cfg = spheres_config(dir.path(), "");
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    let o = Command::new(BIN)
+        .arg("analyze")
+        .arg(&cfg)
+        .arg("-o")
+        .arg(&a)
+        .arg("--quiet")
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(run(&cfg, &b, None).0, Some(0));
+    let analysis: Value =
+        serde_json::from_slice(&fs::read(a.join("analysis.json")).unwrap()).unwrap();
+    let r = report(&b);
+    let molds = analysis["molds"].as_array().unwrap();
+    assert_eq!(molds.len(), 3);
+    for (m, n) in molds.iter().zip(r["molds"].as_array().unwrap()) {
+        assert_eq!((&m["id"], &m["curvature"]), (&n["id"], &n["curvature"]));
+    }
+    for (p, q) in analysis["panels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(r["panels"].as_array().unwrap())
+    {
+        assert_eq!(p["k_interval"], q["k_interval"]);
+        assert_eq!(p["mold_k"], q["mold_k"]);
+    }
 }

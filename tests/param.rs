@@ -517,6 +517,10 @@ fn variant_config(dir: &Path, v: Variant, panels: usize, g: &Grid) -> PathBuf {
             out.push_str("output = \"out\"\n");
         } else if line.starts_with("mode = ") {
             out.push_str(&layout);
+        } else if line.starts_with("[clustering]") {
+            // The k-means molds these figures were measured with.
+            out.push_str(line);
+            out.push_str("\nmethod = \"kmeans\"\n");
         } else if !(line.starts_with("rows = ") || line.starts_with("cols = ")) {
             out.push_str(line);
             out.push('\n');

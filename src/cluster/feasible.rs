@@ -141,7 +141,13 @@ pub fn feasible_interval(
 /// The farthest passing `x ∈ [0, reach]` next to 0 on one side (see the
 /// module docs) and whether it is the range's end.
 fn edge(eval: &mut impl FnMut(f64) -> f64, merit0: f64, o: &SearchOptions) -> (f64, bool) {
-    let g = |m: f64| if m.is_nan() { f64::INFINITY } else { m - o.target };
+    let g = |m: f64| {
+        if m.is_nan() {
+            f64::INFINITY
+        } else {
+            m - o.target
+        }
+    };
     let (mut b, mut gb) = (o.reach, g(eval(o.reach)));
     if gb <= 0.0 {
         // The sampled check that the merit is an interval: the middle too.

@@ -454,8 +454,16 @@ pub fn analysis_json(a: &Analysis) -> String {
             k2: pa.curvature.k2,
             area: pa.curvature.area,
             mold_k: c.molds[m].curvature,
-            k_interval: a.intervals.get(i).and_then(|v| v.as_ref()).map(|v| v.k_interval),
-            k_star: a.intervals.get(i).and_then(|v| v.as_ref()).map(|v| v.k_star),
+            k_interval: a
+                .intervals
+                .get(i)
+                .and_then(|v| v.as_ref())
+                .map(|v| v.k_interval),
+            k_star: a
+                .intervals
+                .get(i)
+                .and_then(|v| v.as_ref())
+                .map(|v| v.k_star),
         })
         .collect();
     let mut s =

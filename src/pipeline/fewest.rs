@@ -126,7 +126,12 @@ impl Kind {
 }
 
 /// The fewest molds for the panels of `a` (see the module docs).
-pub fn choose(cfg: &Config, a: &Analysis, query: &DesignQuery, progress: Progress) -> Result<Fewest> {
+pub fn choose(
+    cfg: &Config,
+    a: &Analysis,
+    query: &DesignQuery,
+    progress: Progress,
+) -> Result<Fewest> {
     let n = a.panels.len();
     let k_mean: Vec<f64> = a.per_panel.iter().map(|p| p.curvature.k_mean).collect();
     let area: Vec<f64> = a.per_panel.iter().map(|p| p.curvature.area).collect();
@@ -168,7 +173,14 @@ pub fn choose(cfg: &Config, a: &Analysis, query: &DesignQuery, progress: Progres
     ];
 
     let mut clustering = cover(cfg, n, &flat, &kinds)?;
-    let mut registered = register_on(cfg, a, query, &clustering, &(0..n).collect::<Vec<_>>(), progress);
+    let mut registered = register_on(
+        cfg,
+        a,
+        query,
+        &clustering,
+        &(0..n).collect::<Vec<_>>(),
+        progress,
+    );
     let params = cfg.registration_params();
     let mut rounds = 1;
     while rounds < ROUNDS {
@@ -229,7 +241,15 @@ pub fn choose(cfg: &Config, a: &Analysis, query: &DesignQuery, progress: Progres
         }
     }
     let baseline = if cfg.clustering.compare {
-        Some(kmeans_baseline(cfg, a, query, &positive, &negative, !flat.is_empty(), progress))
+        Some(kmeans_baseline(
+            cfg,
+            a,
+            query,
+            &positive,
+            &negative,
+            !flat.is_empty(),
+            progress,
+        ))
     } else {
         None
     };
@@ -264,7 +284,15 @@ fn search(
     // Probes on every other grid line: a model of the merit, verified at
     // full resolution by the final registration.
     let coarse = panel.grid.subsampled(PROBE_SIDE, PROBE_SIDE);
-    let merit_on = |k: f64| probe(&coarse, pc, &Mold::with_curvature(kind, k), surface.as_ref(), &params);
+    let merit_on = |k: f64| {
+        probe(
+            &coarse,
+            pc,
+            &Mold::with_curvature(kind, k),
+            surface.as_ref(),
+            &params,
+        )
+    };
     // The best curvature, up to scale with the design side fixed; if that
     // fails, the jets' estimate.
     let full = cfg.registration_params();
@@ -365,4 +393,3 @@ fn kmeans_baseline(
         molds: ks.iter().all(Option::is_some).then_some(molds),
     }
 }
-

@@ -24,6 +24,7 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 
 use crate::config::Config;
+use crate::curvature::panel::PanelCurvature;
 use crate::fabricate::flatten::Flattener;
 use crate::mesh::layout::Panel;
 use crate::mesh::Grid;
@@ -34,7 +35,6 @@ use crate::pipeline::progress::Progress;
 use crate::pipeline::unroll::unroll_on_plane;
 use crate::registration::metrics::fit_metrics;
 use crate::registration::{place, DesignSurface, PanelFit, Registrar, RegistrationParams};
-use crate::curvature::panel::PanelCurvature;
 
 thread_local! {
     /// One registration solver set per worker thread, kept across panels

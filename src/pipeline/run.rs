@@ -28,6 +28,7 @@ use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 
+use crate::cluster::ClusterMethod;
 use crate::config::Config;
 use crate::fabricate::blocks::PinHole;
 use crate::fabricate::dxf::part_dxf_bytes;
@@ -38,13 +39,11 @@ use crate::mesh::io::write_obj_grid;
 use crate::mesh::ply::{colormap_diverging, grids_to_polygons, write_ply_colored};
 use crate::mesh::Grid;
 use crate::molds::{Mold, MoldKind, PlacedMold};
-use crate::cluster::ClusterMethod;
 use crate::pipeline::analyze::{self, kind_color, Analysis};
-use crate::pipeline::fewest;
-use crate::pipeline::register::{self, register_panels, Registered};
 use crate::pipeline::blocks;
 use crate::pipeline::cut_parts::{self, Blank};
 use crate::pipeline::design_surface::DesignQuery;
+use crate::pipeline::fewest;
 use crate::pipeline::manifest::{write_manifest, RunRecord};
 use crate::pipeline::mold_solids::{self, BuiltMold, ModelToSolid};
 use crate::pipeline::nesting::{self, Nested};
@@ -52,6 +51,7 @@ use crate::pipeline::output::{OutputDir, MARKER};
 use crate::pipeline::pieces;
 use crate::pipeline::pins::{self, MoldPins, PinPanel};
 use crate::pipeline::progress::Progress;
+use crate::pipeline::register::{self, register_panels, Registered};
 use crate::registration::global::fit_plane;
 use crate::registration::PanelFit;
 use crate::report::cause::{CurvatureSpan, MoldFailure};
@@ -146,7 +146,15 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
         ClusterMethod::Kmeans => {
             let all: Vec<usize> = (0..a.panels.len()).collect();
             let molds = molds_of(&a);
-            let r = register_panels(cfg, &a, &a.clustering.panel_mold, &molds, &query, &all, progress);
+            let r = register_panels(
+                cfg,
+                &a,
+                &a.clustering.panel_mold,
+                &molds,
+                &query,
+                &all,
+                progress,
+            );
             (r, None)
         }
         ClusterMethod::Fewest => {
@@ -306,6 +314,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
         nesting::report(&mut report, n, &mut warnings);
     }
     report.diagnose(&curvature_spans(&a), grid_layout(cfg));
+    no_mold_serves(&a, &mut report);
 
     // A mold that cannot be made gets no holes or setup sheets either.
     let pins: Vec<Option<MoldPins>> = pins
@@ -745,6 +754,31 @@ fn chosen_into_report(cfg: &Config, a: &Analysis, chosen: Option<Chosen>, report
         }
     }
     report.clustering = Some(info);
+}
+
+/// A failing panel that misses its tolerances even at its own best
+/// curvature (fewest molds): no mold of its kind can serve it, whatever the
+/// clustering, and its cause says so.
+fn no_mold_serves(a: &Analysis, report: &mut Report) {
+    for (row, iv) in report.panels.iter_mut().zip(&a.intervals) {
+        let Some(iv) = iv.as_ref().filter(|iv| !(iv.merit_star <= 1.0)) else {
+            continue;
+        };
+        if row.pass {
+            continue;
+        }
+        let note = format!(
+            "no {} mold serves it: even at its best curvature K* = {} (registration up to scale) \
+             it misses its tolerances (worst ratio {})",
+            row.kind.as_str(),
+            crate::mesh::fmt::fmt_sig(iv.k_star, 3),
+            crate::mesh::fmt::fmt_sig(iv.merit_star, 3),
+        );
+        row.cause_detail = Some(match row.cause_detail.take() {
+            Some(d) => format!("{note}; {d}"),
+            None => note,
+        });
+    }
 }
 
 /// Every panel's curvature against its mold's, for the failing panels' causes.

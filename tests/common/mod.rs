@@ -239,7 +239,9 @@ pub fn kmeans_config(name: &str) -> PathBuf {
             format!("{text}\n[clustering]\nmethod = \"kmeans\"\n")
         };
         // Written beside, then renamed: tests of one binary run in parallel.
-        let tmp = dir.path().join(format!("{name}.toml.{:?}", std::thread::current().id()));
+        let tmp = dir
+            .path()
+            .join(format!("{name}.toml.{:?}", std::thread::current().id()));
         fs::write(&tmp, text).unwrap();
         fs::rename(&tmp, &path).unwrap();
     }
