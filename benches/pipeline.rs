@@ -1,11 +1,15 @@
 //! `isopanel run` of the wave roof, the whole job: 20 × 20 = 400 panels of
-//! 32 × 32 vertices — layout, jets, clustering, global and local
-//! registration of every panel, mold solids, blanks, seams, report and every
-//! output file (written into a temporary directory). The run-time target: under
-//! 20 s wall on the 2-core development machine. The paper's figure for 408
-//! panels is 148 s on one core.
+//! 32 × 32 vertices — layout, jets, molds, global and local registration of
+//! every panel, mold solids, blanks, seams, report and every output file
+//! (written into a temporary directory), once with the paper's k-means
+//! clustering and once with the fewest molds (the default), in one group so
+//! their ratio is measured under the same load. Targets on the 2-core
+//! development machine: the k-means run under 20 s wall; the fewest-molds
+//! run within 3× the k-means run. The paper's figure for 408 panels is
+//! 148 s on one core.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use isopanel::cluster::ClusterMethod;
 use isopanel::config::Config;
 use isopanel::pipeline::progress::Progress;
 use isopanel::pipeline::run::{run, RunOptions};
@@ -14,34 +18,38 @@ use std::time::Duration;
 
 fn wave_roof(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/wave-roof.toml");
-    let cfg = Config::load(&path).expect("configs/wave-roof.toml loads");
+    let fewest = Config::load(&path).expect("configs/wave-roof.toml loads");
+    let mut kmeans = fewest.clone();
+    kmeans.clustering.method = ClusterMethod::Kmeans;
     let dir = tempfile::tempdir().unwrap();
     let opts = RunOptions {
         out: Some(dir.path().join("out")),
         progress: Progress::Quiet,
     };
-    let first = run(&cfg, &opts).expect("the wave roof runs");
-    let s = &first.report.summary;
-    assert_eq!(s.panels, 400);
-    eprintln!(
-        "wave roof: {} panels, {} pass; δ_mold,avg {:.2e}, L-err {:.2e} (normalized); stages {:?}",
-        s.panels,
-        s.panels - s.failed,
-        s.delta_mold_avg_rel,
-        s.l_err,
-        first
-            .timings
-            .iter()
-            .map(|(n, d)| format!("{n} {:.2} s", d.as_secs_f64()))
-            .collect::<Vec<_>>()
-    );
     let mut g = c.benchmark_group("run");
     g.sample_size(10);
     g.warm_up_time(Duration::from_secs(1));
     g.measurement_time(Duration::from_secs(150));
-    g.bench_function("wave-roof 20x20 panels of 32x32, all outputs", |b| {
-        b.iter(|| run(&cfg, &opts).expect("the wave roof runs"))
-    });
+    for (name, cfg) in [("kmeans", &kmeans), ("fewest", &fewest)] {
+        let first = run(cfg, &opts).expect("the wave roof runs");
+        let s = &first.report.summary;
+        assert_eq!(s.panels, 400);
+        eprintln!(
+            "wave roof, {name}: {} molds, {} of {} pass; L-err {:.2e}; stages {:?}",
+            s.molds,
+            s.panels - s.failed,
+            s.panels,
+            s.l_err,
+            first
+                .timings
+                .iter()
+                .map(|(n, d)| format!("{n} {:.2} s", d.as_secs_f64()))
+                .collect::<Vec<_>>()
+        );
+        g.bench_function(format!("wave-roof 20x20 panels of 32x32, {name}"), |b| {
+            b.iter(|| run(cfg, &opts).expect("the wave roof runs"))
+        });
+    }
     g.finish();
 }
 

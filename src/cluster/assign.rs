@@ -1,4 +1,7 @@
-//! Assigning a mold to every panel (paper §5.1.1, "Clustering").
+//! Assigning a mold to every panel by the paper's k-means (paper §5.1.1,
+//! "Clustering"; `clustering.method = "kmeans"`), and the parts the fewest
+//! molds share with it: the flat / K>0 / K<0 [`split`] and the
+//! [`Clustering`] built from groups ([`from_groups`]).
 //!
 //! In: each panel's area-weighted mean Gaussian curvature `K_mean` and area,
 //! and [`ClusterParams`].
