@@ -988,11 +988,12 @@ fn design_side_at_its_bound_fails_when_the_fit_does() {
 /// Panels with `clustering.method = "fewest"` intervals (1/m², metres):
 /// six sphere panels on S1 (K = 3e-4) and S2 (2e-3), four pseudosphere
 /// panels on N1 (−5e-4) and N2 (−0.01), two flat ones; listed out of the
-/// order of their intervals' high ends, so the chart must sort them.
+/// order of their intervals' high ends, so the chart must sort them. Panel
+/// P misses its tolerances even at its K* (a single-point interval).
 fn fewest_sample() -> Report {
     use MoldKind::{Plane, Pseudosphere, Sphere};
     // (id, mold, kind, [lo, hi], K*)
-    let rows: [(&str, &str, MoldKind, [f64; 2], f64); 12] = [
+    let rows: [(&str, &str, MoldKind, [f64; 2], f64); 13] = [
         ("A", "S2", Sphere, [1e-3, 5e-3], 2.2e-3),
         ("B", "S1", Sphere, [1e-4, 4e-4], 2e-4),
         ("C", "F", Plane, [0.0; 2], 0.0),
@@ -1005,6 +1006,7 @@ fn fewest_sample() -> Report {
         ("K", "F", Plane, [0.0; 2], 0.0),
         ("L", "S2", Sphere, [6e-4, 3e-3], 1.1e-3),
         ("M", "N1", Pseudosphere, [-6e-4, -4e-4], -5e-4),
+        ("P", "S2", Sphere, [2e-3, 2e-3], 2e-3),
     ];
     let mold_k = |id: &str| match id {
         "S1" => 3e-4,
@@ -1202,6 +1204,7 @@ fn mold_curvature_chart_bars_sorted_by_hi_and_mold_lines_inside_members() {
         let per_decade: Vec<f64> = c
             .bars
             .iter()
+            .filter(|b| b.0 != "P")
             .map(|b| {
                 let (lo, hi) = abs_iv(&b.0);
                 (b.3 - b.2) / (hi / lo).log10()
@@ -1262,6 +1265,15 @@ fn mold_curvature_chart_bars_sorted_by_hi_and_mold_lines_inside_members() {
         "{} vs {want}",
         x("S2") - x("S1")
     );
+    // P's single point is a 6 px bar centred on its K (= S2's), and said so.
+    let p = c.bars.iter().find(|b| b.0 == "P").unwrap();
+    assert!((p.3 - p.2 - 6.0).abs() < 0.011, "{p:?}");
+    assert!(((p.2 + p.3) / 2.0 - x("S2")).abs() < 0.011, "{p:?}");
+    assert!(page
+        .contains("P → S2: K ∈ [0.002, 0.002], K* 0.002 1/m² (misses its tolerances even at K*)"));
+    assert!(page.contains(
+        "1/m². 1 panel misses the tolerances even at K* (a single point, drawn 6 px wide).</figcaption>"
+    ));
 }
 
 #[test]
@@ -1303,7 +1315,7 @@ fn csv_mold_k_and_interval_match_the_json() {
             }
         }
     }
-    assert_eq!(with_interval, 10);
+    assert_eq!(with_interval, 11);
     let a = rows.iter().find(|r| &r[0] == "E").unwrap();
     assert_eq!(
         [

@@ -39,8 +39,9 @@ const MR: f64 = 18.0;
 const LABEL_ROW: f64 = 13.0;
 const LABEL_ROWS: usize = 3;
 const MB: f64 = 58.0;
-/// A bar is at least this wide (a single-point interval stays visible).
-const MIN_BAR_W: f64 = 2.0;
+/// A bar is at least this wide: a single-point interval (the panel misses
+/// its tolerances even at K*) stays visible beside a mold line on it.
+const MIN_BAR_W: f64 = 6.0;
 
 /// One bar: a panel's interval in |K|.
 struct Bar<'a> {
@@ -61,7 +62,7 @@ pub fn section(report: &Report) -> String {
     let mut h = String::from(r#"<section class="ivsec"><h2>Mold curvatures</h2>"#);
     let _ = write!(
         h,
-        r#"<p class="note">Each bar is one curved panel: the interval of mold curvatures K on which the panel meets its per-panel tolerances (δ_panel max, δ_mold max and L-err each within {margin} % of its tolerance; seams and sheets cannot be judged panel by panel), on a log axis of |K| in 1/{u}². The black tick is the panel’s best curvature K* (registration up to scale); bars are sorted by their larger |K| and coloured by the mold the panel was assigned; each vertical line is a chosen mold’s curvature. The search runs ×4 each way around K*, so an interval that ends there may be wider in truth. Hover a bar for the panel’s id and figures.</p>"#
+        r#"<p class="note">Each bar is one curved panel: the interval of mold curvatures K on which the panel meets its per-panel tolerances (δ_panel max, δ_mold max and L-err each at most {margin} % of its tolerance; seams and sheets cannot be judged panel by panel), on a log axis of |K| in 1/{u}². The black tick is the panel’s best curvature K* (registration up to scale); bars are sorted by their larger |K| and coloured by the mold the panel was assigned; each vertical line is a chosen mold’s curvature. The search runs ×4 each way around K*, so an interval that ends there may be wider in truth. Hover a bar for the panel’s id and figures.</p>"#
     );
     if let Some(c) = &report.clustering {
         if let Some(text) = comparison(c, report.summary.molds) {
@@ -201,8 +202,8 @@ fn chart(
     let h = mt + ph + MB;
     let x_of = |v: f64| ML + pw * (v.log10() - l0) / (l1 - l0);
     let (name, sign) = match kind {
-        MoldKind::Sphere => ("sphere", "K > 0"),
-        _ => ("pseudosphere", "K < 0"),
+        MoldKind::Sphere => ("sphere", "K &gt; 0"),
+        _ => ("pseudosphere", "K &lt; 0"),
     };
     let u = escape(&report.units.model);
 
@@ -252,7 +253,7 @@ fn chart(
             y0 + ph / 2.0
         );
     }
-    // The bars, grouped by colour; K* ticks on top of them.
+    // The bars in their molds' colours; K* ticks on top of them.
     for (i, b) in bars.iter().enumerate() {
         let y = y0 + i as f64 * pitch + (pitch - bar_h) / 2.0;
         let (mut xa, mut xb) = (x_of(b.a), x_of(b.b));
@@ -264,7 +265,7 @@ fn chart(
         let [lo, hi] = p.k_interval.unwrap_or([f64::NAN; 2]);
         let _ = write!(
             s,
-            r##"<rect class="ivb" x="{xa:.2}" y="{y:.2}" width="{:.2}" height="{bar_h:.2}" fill="{}"><title>{} → {}: K ∈ [{}, {}], K* {} 1/{u}²</title></rect>"##,
+            r##"<rect class="ivb" x="{xa:.2}" y="{y:.2}" width="{:.2}" height="{bar_h:.2}" fill="{}"><title>{} → {}: K ∈ [{}, {}], K* {} 1/{u}²{}</title></rect>"##,
             xb - xa,
             colors.get(&p.mold).copied().unwrap_or("#000000"),
             escape(&p.id),
@@ -272,6 +273,11 @@ fn chart(
             escape(&num(lo)),
             escape(&num(hi)),
             escape(&p.k_star.map_or("—".to_string(), num)),
+            if b.a == b.b {
+                " (misses its tolerances even at K*)"
+            } else {
+                ""
+            },
         );
     }
     let _ = write!(s, r##"<g class="kstar" fill="#000000">"##);
@@ -328,6 +334,15 @@ fn chart(
             colors.get(*id).copied().unwrap_or("#000000"),
             escape(id),
             escape(&num(if kind == MoldKind::Sphere { *v } else { -*v })),
+        );
+    }
+    let points = bars.iter().filter(|b| b.a == b.b).count();
+    if points > 0 {
+        let _ = write!(
+            s,
+            ". {points} panel{} miss{} the tolerances even at K* (a single point, drawn {MIN_BAR_W} px wide)",
+            if points == 1 { "" } else { "s" },
+            if points == 1 { "es" } else { "" }
         );
     }
     s.push_str(".</figcaption></figure>");
