@@ -117,10 +117,15 @@ fn bar_of(p: &PanelRow, kind: MoldKind) -> Option<Bar<'_>> {
 }
 
 /// Ticks of a log axis on `[l0, l1]` (log10): `(value, labelled)`, at
-/// 1…9 × 10ⁿ, labelled at 1, 2, 5 × 10ⁿ on a short axis and at 10ⁿ on a
-/// long one.
+/// 1…9 × 10ⁿ, labelled at 1, 2, 3, 4, 5, 7 × 10ⁿ on an axis of about a
+/// decade, at 1, 2, 5 × 10ⁿ up to 2.5 decades and at 10ⁿ beyond (so
+/// neighbouring labels stay apart).
 fn ticks(l0: f64, l1: f64) -> Vec<(f64, bool)> {
-    let labelled: &[u32] = if l1 - l0 <= 2.5 { &[1, 2, 5] } else { &[1] };
+    let labelled: &[u32] = match l1 - l0 {
+        d if d <= 1.2 => &[1, 2, 3, 4, 5, 7],
+        d if d <= 2.5 => &[1, 2, 5],
+        _ => &[1],
+    };
     let mut t = Vec::new();
     for e in (l0.floor() as i32)..=(l1.ceil() as i32) {
         for m in 1..=9u32 {
@@ -210,7 +215,7 @@ fn chart(
     let mut s = String::new();
     let _ = write!(
         s,
-        r##"<figure class="iv"><svg class="iv {name}" xmlns="http://www.w3.org/2000/svg" width="{W}" height="{h:.0}" viewBox="0 0 {W} {h:.2}" role="img" aria-label="mold curvatures, {name}"><rect width="{W}" height="{h:.2}" fill="#ffffff"/>"##
+        r##"<figure class="iv" style="max-width:{W}px"><svg class="iv {name}" xmlns="http://www.w3.org/2000/svg" width="{W}" height="{h:.0}" viewBox="0 0 {W} {h:.2}" role="img" aria-label="mold curvatures, {name}"><rect width="{W}" height="{h:.2}" fill="#ffffff"/>"##
     );
     // Grid lines and tick labels; the second row is 1/√|K| (the sphere's
     // radius, the pseudosphere's scale a), what a mold maker measures.
