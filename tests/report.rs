@@ -824,8 +824,22 @@ fn report_of_10000_panels_stays_under_10_mb() {
     r.seams = isopanel::report::seam_rows(&s, &ids, 1000.0);
     assert_eq!(r.seams.len(), 2 * rows * (cols - 1), "grid seams");
     assert_eq!(r.summary.failed, 200);
+    // As `clustering.method = "fewest"` reports it: every curved panel has
+    // its interval of mold curvatures (×4 each way around its K*), so the
+    // page holds a bar per curved panel as well.
+    for (i, p) in r.panels.iter_mut().enumerate() {
+        let k = match p.kind {
+            MoldKind::Sphere => 0.01,
+            MoldKind::Pseudosphere => -0.04,
+            MoldKind::Plane => continue,
+        } * (1.0 + 0.1 * (i % 7) as f64);
+        let (a, b) = (k / 4.0, k * 4.0);
+        p.k_interval = Some([a.min(b), a.max(b)]);
+        p.k_star = Some(k);
+    }
     let t = std::time::Instant::now();
     let page = html::render(&r, &outlines);
+    assert_eq!(page.matches("<rect class=\"ivb\"").count(), 6666);
     let took = t.elapsed();
     let kinks = page.matches("<polyline").count();
     eprintln!(
