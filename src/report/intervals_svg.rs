@@ -21,7 +21,7 @@
 use super::html::{escape, num};
 use super::svg_maps::mold_colors;
 use super::{ClusteringRow, PanelRow, Report};
-use crate::cluster::feasible::FEASIBLE_MERIT;
+use crate::cluster::feasible::{SearchOptions, FEASIBLE_MERIT};
 use crate::molds::MoldKind;
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -59,10 +59,12 @@ pub fn section(report: &Report) -> String {
     }
     let u = escape(&report.units.model);
     let margin = num(100.0 * FEASIBLE_MERIT);
+    // The search's reach as the pipeline uses it (the default options).
+    let reach = num(SearchOptions::default().reach.exp());
     let mut h = String::from(r#"<section class="ivsec"><h2>Mold curvatures</h2>"#);
     let _ = write!(
         h,
-        r#"<p class="note">Each bar is one curved panel: the interval of mold curvatures K on which the panel meets its per-panel tolerances (δ_panel max, δ_mold max and L-err each at most {margin} % of its tolerance; seams and sheets cannot be judged panel by panel), on a log axis of |K| in 1/{u}². The black tick is the panel’s best curvature K* (registration up to scale); bars are sorted by their larger |K| and coloured by the mold the panel was assigned; each vertical line is a chosen mold’s curvature. The search runs ×4 each way around K*, so an interval that ends there may be wider in truth. Hover a bar for the panel’s id and figures.</p>"#
+        r#"<p class="note">Each bar is one curved panel: the interval of mold curvatures K on which the panel meets its per-panel tolerances (δ_panel max, δ_mold max and L-err each at most {margin} % of its tolerance; seams and sheets cannot be judged panel by panel), on a log axis of |K| in 1/{u}². The black tick is the panel’s best curvature K* (registration up to scale); bars are sorted by their larger |K| and coloured by the mold the panel was assigned; each vertical line is a chosen mold’s curvature. The search runs ×{reach} each way around K*, so an interval that ends there may be wider in truth. Hover a bar for the panel’s id and figures.</p>"#
     );
     if let Some(c) = &report.clustering {
         if let Some(text) = comparison(c, report.summary.molds) {
