@@ -21,7 +21,7 @@
 use super::html::{escape, num};
 use super::svg_maps::mold_colors;
 use super::{ClusteringRow, PanelRow, Report};
-use crate::cluster::feasible::FEASIBLE_MERIT;
+use crate::cluster::feasible::{SearchOptions, FEASIBLE_MERIT};
 use crate::molds::MoldKind;
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -39,8 +39,9 @@ const MR: f64 = 18.0;
 const LABEL_ROW: f64 = 13.0;
 const LABEL_ROWS: usize = 3;
 const MB: f64 = 58.0;
-/// A bar is at least this wide (a single-point interval stays visible).
-const MIN_BAR_W: f64 = 2.0;
+/// A bar is at least this wide: a single-point interval (the panel misses
+/// its tolerances even at K*) stays visible beside a mold line on it.
+const MIN_BAR_W: f64 = 6.0;
 
 /// One bar: a panel's interval in |K|.
 struct Bar<'a> {
@@ -58,10 +59,12 @@ pub fn section(report: &Report) -> String {
     }
     let u = escape(&report.units.model);
     let margin = num(100.0 * FEASIBLE_MERIT);
+    // The search's reach as the pipeline uses it (the default options).
+    let reach = num(SearchOptions::default().reach.exp());
     let mut h = String::from(r#"<section class="ivsec"><h2>Mold curvatures</h2>"#);
     let _ = write!(
         h,
-        r#"<p class="note">Each bar is one curved panel: the interval of mold curvatures K on which the panel meets its per-panel tolerances (δ_panel max, δ_mold max and L-err each within {margin} % of its tolerance; seams and sheets cannot be judged panel by panel), on a log axis of |K| in 1/{u}². The black tick is the panel’s best curvature K* (registration up to scale); bars are sorted by their larger |K| and coloured by the mold the panel was assigned; each vertical line is a chosen mold’s curvature. The search runs ×4 each way around K*, so an interval that ends there may be wider in truth. Hover a bar for the panel’s id and figures.</p>"#
+        r#"<p class="note">Each bar is one curved panel: the interval of mold curvatures K on which the panel meets its per-panel tolerances (δ_panel max, δ_mold max and L-err each at most {margin} % of its tolerance; seams and sheets cannot be judged panel by panel), on a log axis of |K| in 1/{u}². The black tick is the panel’s best curvature K* (registration up to scale); bars are sorted by their larger |K| and coloured by the mold the panel was assigned; each vertical line is a chosen mold’s curvature. The search runs ×{reach} each way around K*, so an interval that ends there may be wider in truth. Hover a bar for the panel’s id and figures.</p>"#
     );
     if let Some(c) = &report.clustering {
         if let Some(text) = comparison(c, report.summary.molds) {
@@ -116,10 +119,15 @@ fn bar_of(p: &PanelRow, kind: MoldKind) -> Option<Bar<'_>> {
 }
 
 /// Ticks of a log axis on `[l0, l1]` (log10): `(value, labelled)`, at
-/// 1…9 × 10ⁿ, labelled at 1, 2, 5 × 10ⁿ on a short axis and at 10ⁿ on a
-/// long one.
+/// 1…9 × 10ⁿ, labelled at 1, 2, 3, 4, 5, 7 × 10ⁿ on an axis of about a
+/// decade, at 1, 2, 5 × 10ⁿ up to 2.5 decades and at 10ⁿ beyond (so
+/// neighbouring labels stay apart).
 fn ticks(l0: f64, l1: f64) -> Vec<(f64, bool)> {
-    let labelled: &[u32] = if l1 - l0 <= 2.5 { &[1, 2, 5] } else { &[1] };
+    let labelled: &[u32] = match l1 - l0 {
+        d if d <= 1.2 => &[1, 2, 3, 4, 5, 7],
+        d if d <= 2.5 => &[1, 2, 5],
+        _ => &[1],
+    };
     let mut t = Vec::new();
     for e in (l0.floor() as i32)..=(l1.ceil() as i32) {
         for m in 1..=9u32 {
@@ -201,15 +209,15 @@ fn chart(
     let h = mt + ph + MB;
     let x_of = |v: f64| ML + pw * (v.log10() - l0) / (l1 - l0);
     let (name, sign) = match kind {
-        MoldKind::Sphere => ("sphere", "K > 0"),
-        _ => ("pseudosphere", "K < 0"),
+        MoldKind::Sphere => ("sphere", "K &gt; 0"),
+        _ => ("pseudosphere", "K &lt; 0"),
     };
     let u = escape(&report.units.model);
 
     let mut s = String::new();
     let _ = write!(
         s,
-        r##"<figure class="iv"><svg class="iv {name}" xmlns="http://www.w3.org/2000/svg" width="{W}" height="{h:.0}" viewBox="0 0 {W} {h:.2}" role="img" aria-label="mold curvatures, {name}"><rect width="{W}" height="{h:.2}" fill="#ffffff"/>"##
+        r##"<figure class="iv" style="max-width:{W}px"><svg class="iv {name}" xmlns="http://www.w3.org/2000/svg" width="{W}" height="{h:.0}" viewBox="0 0 {W} {h:.2}" role="img" aria-label="mold curvatures, {name}"><rect width="{W}" height="{h:.2}" fill="#ffffff"/>"##
     );
     // Grid lines and tick labels; the second row is 1/√|K| (the sphere's
     // radius, the pseudosphere's scale a), what a mold maker measures.
@@ -252,7 +260,7 @@ fn chart(
             y0 + ph / 2.0
         );
     }
-    // The bars, grouped by colour; K* ticks on top of them.
+    // The bars in their molds' colours; K* ticks on top of them.
     for (i, b) in bars.iter().enumerate() {
         let y = y0 + i as f64 * pitch + (pitch - bar_h) / 2.0;
         let (mut xa, mut xb) = (x_of(b.a), x_of(b.b));
@@ -264,7 +272,7 @@ fn chart(
         let [lo, hi] = p.k_interval.unwrap_or([f64::NAN; 2]);
         let _ = write!(
             s,
-            r##"<rect class="ivb" x="{xa:.2}" y="{y:.2}" width="{:.2}" height="{bar_h:.2}" fill="{}"><title>{} → {}: K ∈ [{}, {}], K* {} 1/{u}²</title></rect>"##,
+            r##"<rect class="ivb" x="{xa:.2}" y="{y:.2}" width="{:.2}" height="{bar_h:.2}" fill="{}"><title>{} → {}: K ∈ [{}, {}], K* {} 1/{u}²{}</title></rect>"##,
             xb - xa,
             colors.get(&p.mold).copied().unwrap_or("#000000"),
             escape(&p.id),
@@ -272,6 +280,11 @@ fn chart(
             escape(&num(lo)),
             escape(&num(hi)),
             escape(&p.k_star.map_or("—".to_string(), num)),
+            if b.a == b.b {
+                " (misses its tolerances even at K*)"
+            } else {
+                ""
+            },
         );
     }
     let _ = write!(s, r##"<g class="kstar" fill="#000000">"##);
@@ -328,6 +341,15 @@ fn chart(
             colors.get(*id).copied().unwrap_or("#000000"),
             escape(id),
             escape(&num(if kind == MoldKind::Sphere { *v } else { -*v })),
+        );
+    }
+    let points = bars.iter().filter(|b| b.a == b.b).count();
+    if points > 0 {
+        let _ = write!(
+            s,
+            ". {points} panel{} miss{} the tolerances even at K* (a single point, drawn {MIN_BAR_W} px wide)",
+            if points == 1 { "" } else { "s" },
+            if points == 1 { "es" } else { "" }
         );
     }
     s.push_str(".</figcaption></figure>");
