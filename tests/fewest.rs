@@ -181,13 +181,13 @@ fn a_mold_cap_that_cannot_be_met_is_refused_naming_the_key() {
     assert!(!out.exists(), "nothing written");
 }
 
-/// The dome over tighter and looser tolerances (all three scaled
-/// together): every panel passes and the count never rises as they loosen.
+/// The dome over tighter and looser tolerances (all three scaled by
+/// 0.15–2): every panel passes and the count never rises as they loosen.
 #[test]
 fn the_dome_never_needs_more_molds_as_the_tolerances_loosen() {
     let dir = tempfile::tempdir().unwrap();
     let mut counts = Vec::new();
-    for s in [0.2, 0.3, 0.5, 1.0, 2.0] {
+    for s in [0.15, 0.2, 0.5, 1.0, 2.0] {
         let extra = format!(
             "[tolerance]\ndelta_panel_max_mm = {}\ndelta_mold_max_mm = {}\nl_err_max = {}\n",
             10.0 * s,
@@ -202,7 +202,7 @@ fn the_dome_never_needs_more_molds_as_the_tolerances_loosen() {
         assert_eq!(r["summary"]["failed"], 0, "scale {s}");
         counts.push(r["summary"]["molds"].as_u64().unwrap());
     }
-    // Measured: 2, 1, 1, 1, 1 (34 at 0.1, 77 at 0.05).
+    // Measured: 4, 1, 1, 1, 1 (46 at 0.1, 82 at 0.05).
     assert!(counts.windows(2).all(|w| w[1] <= w[0]), "{counts:?}");
     assert!(
         counts[0] >= 2,
@@ -282,8 +282,8 @@ fn fewest_molds_give_the_same_bytes_whatever_the_thread_count() {
 }
 
 /// The wave roof cut 2 × 2: each 20 m panel spans crests and troughs, so
-/// no mold of its kind serves it at any curvature. Its interval is the
-/// point `K*`, and its cause says why.
+/// no mold of its kind serves it at any curvature. Its interval is `K*`
+/// within the search's resolution, and its cause says why.
 #[test]
 fn a_panel_no_mold_serves_gets_its_best_curvature_and_the_reason() {
     let dir = tempfile::tempdir().unwrap();
@@ -304,8 +304,14 @@ fn a_panel_no_mold_serves_gets_its_best_curvature_and_the_reason() {
     for p in r["panels"].as_array().unwrap() {
         let [lo, hi] = interval(p);
         let k_star = p["k_star"].as_f64().unwrap();
-        assert!(lo == hi && hi == k_star, "{p}");
-        assert_eq!(p["mold_k"].as_f64(), Some(k_star), "{p}");
+        // K* within the search's 2% resolution either way.
+        assert!(lo < k_star && k_star < hi, "{p}");
+        assert!(
+            ((hi / lo).ln().abs() - 2.0 * 1.02f64.ln()).abs() < 1e-9,
+            "{p}"
+        );
+        let k = p["mold_k"].as_f64().unwrap();
+        assert!(lo <= k && k <= hi, "{p}");
         let kind = p["kind"].as_str().unwrap();
         let detail = p["cause_detail"].as_str().unwrap();
         assert!(

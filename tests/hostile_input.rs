@@ -712,6 +712,8 @@ fn every_key_a_message_names_exists() {
         "layout.mode",
         "layout.param",
         "layout.corners",
+        "clustering.method",
+        "clustering.compare",
         "registration.move_panel",
     ] {
         real.insert(k.into());

@@ -178,7 +178,21 @@ fn pillow_3x3_finishes_and_names_why_panels_fail() {
         let (x, y) = (2.0 * u - 1.0, 2.0 * v - 1.0);
         [l * x, l * y, h * (1.0 - x * x) * (1.0 - y * y)]
     });
-    let r = run(dir.path(), &job("pillow", "pillow.obj", 3, 3, ""));
+    // The fewest molds (the default): every panel passes, on 2 spheres
+    // and 1 pseudosphere (the corner panels at their δ_panel bound).
+    let fewest = run(dir.path(), &job("pillow", "pillow.obj", 3, 3, ""));
+    assert_eq!(fewest.code, Some(0), "{}", fewest.stderr);
+    let molds: Vec<String> = fewest.report()["molds"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["id"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(molds, ["S1", "S2", "N1"]);
+    // The paper's k-means, five per kind, puts the corners on a mold too
+    // tall to mill: the causes are named.
+    let kmeans = "[clustering]\nmethod = \"kmeans\"\n";
+    let r = run(dir.path(), &job("pillow", "pillow.obj", 3, 3, kmeans));
     let counts = finished_with_causes(&r);
     let rep = r.report();
     // Panels whose K range is far wider than a mold tolerates say so, with

@@ -24,14 +24,15 @@ fn sha256(path: &Path) -> String {
 }
 
 /// A 6 × 6-panel piece of the wave roof at resolution 8, with a kink
-/// tolerance that some seams miss (so the print shows failed checks).
+/// tolerance that some seams miss (so the print shows failed checks), on
+/// the k-means molds its print was measured with.
 fn config(dir: &Path) -> (PathBuf, PathBuf) {
     let surface = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/wave-roof.obj");
     let cfg = dir.join("wave-piece.toml");
     fs::write(
         &cfg,
         format!(
-            "[project]\nname = \"wave piece\"\nunits = \"m\"\n[surface]\npath = {:?}\n[layout]\nrows = 6\ncols = 6\nresolution = 8\n[tolerance]\nkink_max_deg = 0.6\n",
+            "[project]\nname = \"wave piece\"\nunits = \"m\"\n[surface]\npath = {:?}\n[layout]\nrows = 6\ncols = 6\nresolution = 8\n[clustering]\nmethod = \"kmeans\"\n[tolerance]\nkink_max_deg = 0.6\n",
             surface.to_str().unwrap()
         ),
     )

@@ -5,7 +5,8 @@
 //! its merit there, and a probe `merit(|K|)`: the merit of registering the
 //! panel onto a mold of curvature `K` (≤ 1 within the per-panel
 //! tolerances). Out: [`Feasible`] — the interval `F = [lo, hi] ∋ K*` on which
-//! the probed merit is at most `target`, found to a resolution of
+//! the probed merit is at most `target` (1, the tolerance itself, for a
+//! panel whose merit at `K*` is already above `target`), found to a resolution of
 //! `resolution` in `ln |K|`, and every probe made.
 //!
 //! Per side of `K*`, in `x = ln(|K| / |K*|)`:
@@ -15,11 +16,10 @@
 //! 2. otherwise the edge lies before the first failing probe: a bracket
 //!    `[x_pass, x_fail]`
 //!    shrunk by regula falsi on `merit − target` with the Illinois rule
-//!    (the merit grows about linearly in `|x|` away from `K*`, so it needs
-//!    2–4 probes where bisection needs 7), a bisection step whenever the
-//!    secant lands in the outer tenth of the bracket, until the bracket is
-//!    narrower than `resolution` or the passing end's merit is within
-//!    `target·(1 − 0.03)`.
+//!    (the merit grows about linearly in `|x|` away from `K*`), each estimate
+//!    straddled by a second probe `0.9·resolution` past it, until the
+//!    bracket is narrower than `resolution` (or `max_probes` are spent): 3–5
+//!    probes where bisection needs 7.
 //!
 //! The end reported is always a probed passing point (or `K*` itself).
 //! Every probe inside the returned interval passed, so the sampled merit
@@ -45,7 +45,7 @@ impl Default for SearchOptions {
             reach: 4f64.ln(),
             resolution: 1.02f64.ln(),
             target: FEASIBLE_MERIT,
-            max_probes: 8,
+            max_probes: 10,
         }
     }
 }
@@ -62,7 +62,8 @@ pub struct Feasible {
     pub k_star: f64,
     /// The merit at `K*`.
     pub merit_star: f64,
-    /// `[lo, hi]`, `lo ≤ |K*| ≤ hi`; `[K*, K*]` when even `K*` misses `target`.
+    /// `[lo, hi]`, `lo ≤ |K*| ≤ hi`; `K*` ± the resolution when even `K*`
+    /// is out of tolerance.
     pub lo: f64,
     pub hi: f64,
     /// The end was cut at the search range (the panel may take more).
@@ -116,10 +117,24 @@ pub fn feasible_interval(
         hi_capped: false,
         probes: Vec::new(),
     };
-    // NaN never passes.
-    if !(merit_star <= o.target) {
+    // NaN never passes. Out of tolerance even at K*: no mold serves the
+    // panel; the search's resolution around K*, so that such panels with
+    // nearly equal K* share one mold.
+    if !(merit_star <= 1.0) {
+        let step = o.resolution.exp();
+        (f.lo, f.hi) = (k_star / step, k_star * step);
         return f;
     }
+    // Within tolerance but without the margin at K*: the tolerance itself
+    // (the final registration verifies it).
+    let o = &SearchOptions {
+        target: if merit_star <= o.target {
+            o.target
+        } else {
+            1.0
+        },
+        ..*o
+    };
     for side in [-1.0, 1.0] {
         let mut eval = |x: f64| {
             let k = k_star * (side * x).exp();
@@ -159,35 +174,70 @@ fn edge(eval: &mut impl FnMut(f64) -> f64, merit0: f64, o: &SearchOptions) -> (f
         (b, gb) = (mid, g_mid);
     }
     gb = gb.min(1e6);
-    // Bracket: pass at a (g ≤ 0), fail at b (g > 0).
-    let (mut a, mut ga) = (0.0, g(merit0));
-    let mut last_side = 0i8;
-    for _ in 1..o.max_probes {
-        if b - a <= o.resolution || ga >= -0.03 * o.target {
-            break;
-        }
-        let w = b - a;
-        let mut x = a + w * (-ga) / (gb - ga);
-        if !(x > a + 0.1 * w && x < b - 0.1 * w) {
-            x = 0.5 * (a + b);
-        }
-        let gx = g(eval(x));
-        if gx <= 0.0 {
-            (a, ga) = (x, gx);
-            // Illinois: the end kept twice in a row has its value halved.
-            if last_side == 1 {
-                gb *= 0.5;
-            }
-            last_side = 1;
+    let mut br = Bracket {
+        a: 0.0,
+        ga: g(merit0),
+        b,
+        gb,
+        last_side: 0,
+    };
+    let mut probes = 1;
+    while br.b - br.a > o.resolution && probes < o.max_probes {
+        let w = br.b - br.a;
+        let secant = br.a + w * (-br.ga) / (br.gb - br.ga);
+        let x = if secant.is_finite() {
+            let r = 0.5 * o.resolution;
+            secant.clamp(br.a + r, br.b - r)
         } else {
-            (b, gb) = (x, gx.min(1e6));
-            if last_side == -1 {
-                ga *= 0.5;
-            }
-            last_side = -1;
+            0.5 * (br.a + br.b)
+        };
+        let passed = br.shrink(x, g(eval(x)));
+        probes += 1;
+        // Straddle the estimate: one probe just past it on the other side,
+        // so a good estimate closes the bracket to the resolution at once.
+        let y = if passed {
+            x + 0.9 * o.resolution
+        } else {
+            x - 0.9 * o.resolution
+        };
+        if br.b - br.a > o.resolution && y > br.a && y < br.b && probes < o.max_probes {
+            br.shrink(y, g(eval(y)));
+            probes += 1;
         }
     }
-    (a, false)
+    (br.a, false)
+}
+
+/// Regula falsi's bracket: `g ≤ 0` (inside) at `a`, `g > 0` at `b`.
+struct Bracket {
+    a: f64,
+    ga: f64,
+    b: f64,
+    gb: f64,
+    /// Which end the last probe replaced (1: `a`, −1: `b`).
+    last_side: i8,
+}
+
+impl Bracket {
+    /// Replace the end on `gx`'s side by `x`; whether `x` is inside.
+    fn shrink(&mut self, x: f64, gx: f64) -> bool {
+        if gx <= 0.0 {
+            (self.a, self.ga) = (x, gx);
+            // Illinois: the end kept twice in a row has its value halved.
+            if self.last_side == 1 {
+                self.gb *= 0.5;
+            }
+            self.last_side = 1;
+            true
+        } else {
+            (self.b, self.gb) = (x, gx.min(1e6));
+            if self.last_side == -1 {
+                self.ga *= 0.5;
+            }
+            self.last_side = -1;
+            false
+        }
+    }
 }
 
 #[cfg(test)]
@@ -211,8 +261,16 @@ mod tests {
         // Exact edges: c·|x| = √(0.9² − 0.1²).
         let r = (0.81f64 - 0.01).sqrt();
         let (lo, hi) = (2.0 * (-r / 1.5).exp(), 2.0 * (r / 3.0).exp());
-        assert!(f.lo >= lo && (f.lo / lo).ln() < 0.03, "{} vs {lo}", f.lo);
-        assert!(f.hi <= hi && (hi / f.hi).ln() < 0.03, "{} vs {hi}", f.hi);
+        assert!(
+            f.lo >= lo && (f.lo / lo).ln() <= o.resolution,
+            "{} vs {lo}",
+            f.lo
+        );
+        assert!(
+            f.hi <= hi && (hi / f.hi).ln() <= o.resolution,
+            "{} vs {hi}",
+            f.hi
+        );
         assert!(!f.lo_capped && !f.hi_capped);
         // Every probe inside the interval passed.
         for &(k, merit) in &f.probes {
@@ -220,21 +278,30 @@ mod tests {
                 assert!(merit <= o.target, "{k}: {merit}");
             }
         }
-        assert!(f.probes.len() <= 10, "{} probes", f.probes.len());
+        assert!(
+            f.probes.len() <= 10,
+            "{} probes: {:?}",
+            f.probes.len(),
+            f.probes
+        );
     }
 
     #[test]
-    fn a_flat_merit_is_capped_at_the_search_range_and_a_failing_best_is_a_point() {
+    fn a_flat_merit_is_capped_and_a_best_without_margin_is_searched_against_the_tolerance() {
         let o = SearchOptions::default();
         let f = feasible_interval(1.0, 0.2, |_| 0.3, &o);
         assert!(f.lo_capped && f.hi_capped);
         assert!((f.lo - 0.25).abs() < 1e-12 && (f.hi - 4.0).abs() < 1e-12);
         assert_eq!(f.probes.len(), 4);
-        let f = feasible_interval(1.0, 0.95, |_| 0.3, &o);
-        assert_eq!((f.lo, f.hi), (1.0, 1.0));
-        assert!(f.serviceable() && f.probes.is_empty());
+        // Within tolerance at K* but without the margin: searched against 1.
+        let f = feasible_interval(1.0, 0.95, |k: f64| 0.95 + k.ln().abs(), &o);
+        assert!(f.serviceable() && !f.lo_capped && !f.hi_capped);
+        assert!(f.hi > 1.03 && f.hi < 1.06 && f.lo < 1.0 / 1.03, "{f:?}");
         let f = feasible_interval(1.0, f64::NAN, |_| 0.3, &o);
         assert!(!f.serviceable());
+        let f = feasible_interval(1.0, 1.5, |_| 0.3, &o);
+        assert!(!f.serviceable() && f.probes.is_empty());
+        assert!((f.hi / f.lo).ln() > 0.039 && (f.hi / f.lo).ln() < 0.041);
     }
 
     #[test]

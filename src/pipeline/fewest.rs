@@ -12,11 +12,12 @@
 //!    its best curvature `K*`; the feasible interval around it is found by
 //!    registering the panel onto trial molds ([`cluster::feasible`], each
 //!    trial judged by [`register::probe`]). A panel that misses its
-//!    tolerances even at `K*` gets the point `[K*, K*]`; no mold of its kind
-//!    serves it and the report says so.
+//!    tolerances even at `K*` gets `K*` within the search's resolution; no
+//!    mold of its kind serves it and the report says so.
 //! 3. Per kind, the minimum point cover of the intervals
 //!    ([`cluster::cover`]): each group is one mold, its curvature the
-//!    geometric middle of the common part of its members' intervals.
+//!    geometric middle of its members' `K*` moved into the common part of
+//!    their intervals.
 //! 4. Verify: every panel is registered onto its mold as the run does. A
 //!    curved panel that fails there has its interval cut so it excludes that
 //!    curvature, the cover is redone and the panels whose mold changed are
@@ -118,8 +119,21 @@ impl Kind {
             .groups
             .into_iter()
             .map(|g| {
-                let k = sign * g.middle();
-                (k, g.members.iter().map(|&m| self.panels[m]).collect())
+                // The curvature nearest to every member's best one, in
+                // ratio (the geometric middle of their K*), moved into the
+                // common part: panels of one curvature keep exactly it
+                // (their design side need not make up a mismatch), and the
+                // group's worst mismatch is as small as the cover allows.
+                let (lo, hi) = g
+                    .members
+                    .iter()
+                    .map(|&m| self.feasible[m].k_star)
+                    .fold((f64::INFINITY, 0.0f64), |(a, b), k| (a.min(k), b.max(k)));
+                let k = (lo * hi).sqrt().clamp(g.common[0], g.common[1]);
+                (
+                    sign * k,
+                    g.members.iter().map(|&m| self.panels[m]).collect(),
+                )
             })
             .collect()
     }

@@ -480,8 +480,8 @@ pub struct PanelRow {
     pub mold_k: f64,
     /// `clustering.method = "fewest"`, curved panels: the interval of mold
     /// curvatures on which the panel meets its per-panel tolerances
-    /// (`[lo, hi]`, signed, `lo ≤ hi`; a single point when even its best
-    /// curvature misses them) and that best curvature `K*`.
+    /// (`[lo, hi]`, signed, `lo ≤ hi`; when even its best curvature misses
+    /// them, that curvature `K*` within the search's 2%) and `K*`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub k_interval: Option<[f64; 2]>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
