@@ -11,7 +11,7 @@
 //! 2. Per curved panel, in parallel: registration up to scale (§4) gives
 //!    its best curvature `K*`; the feasible interval around it is found by
 //!    registering the panel onto trial molds ([`cluster::feasible`], each
-//!    trial judged by [`register::probe`]). A panel that misses its
+//!    trial judged by [`crate::pipeline::register::probe`]). A panel that misses its
 //!    tolerances even at `K*` gets `K*` within the search's resolution; no
 //!    mold of its kind serves it and the report says so.
 //! 3. Per kind, the minimum point cover of the intervals
@@ -27,7 +27,7 @@
 //! `clustering.max_molds` caps the curved molds of both kinds; a cover
 //! that needs more is refused, naming the key. With `clustering.compare`,
 //! the smallest k-means per kind whose panels all pass is found too
-//! ([`kmeans_baseline`]) and its mold count reported beside ours.
+//! (`kmeans_baseline`) and its mold count reported beside ours.
 //!
 //! Every step is a pure function of its panel and mold (the thread's
 //! solvers keep only patterns and symbolic factorizations), results are

@@ -8,12 +8,14 @@
 //! (`report.{json,csv,html}`), the analysis files and `manifest.json` — and
 //! the [`Report`], whose `summary.pass` gives the exit status (0 / 1).
 //!
-//! Stages: analysis (layout → jets → clustering, [`analyze`]) → molds (one
-//! per cluster, of the cluster's curvature) → registration of every panel:
-//! global placement and Algorithm 1 with the design side free
-//! ([`Registrar`], one per worker thread) → fabrication: mold solids
+//! Stages: analysis (layout → jets → k-means clustering, [`analyze`]) →
+//! molds (one per cluster, of the cluster's curvature) and registration of
+//! every panel — or, with `clustering.method = "fewest"` (the default), the
+//! fewest molds found by registering ([`fewest`]), whose registrations are
+//! the run's — registration being global placement and Algorithm 1 with
+//! the design side free ([`register`]) → fabrication: mold solids
 //! ([`mold_solids`]), blanks (flat panels: the on-plane panel itself, made
-//! the exact unrolling by [`unroll_on_plane`]; curved panels: the least-distortion flattening of the
+//! the exact unrolling by [`crate::pipeline::unroll`]; curved panels: the least-distortion flattening of the
 //! on-mold panel grown by the blank margin) and trim lines → seams (kink,
 //! gap) → report → files. Panels run in parallel (rayon), results are
 //! collected in panel order and no step depends on which thread did what,
@@ -169,7 +171,12 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
             (f.registered, Some(chosen))
         }
     };
-    timings.push(("registration".into(), t.elapsed()));
+    // (The search's own time is its stage above.)
+    let search = timings
+        .iter()
+        .find(|(n, _)| n == "mold curvatures")
+        .map_or(Duration::ZERO, |(_, d)| *d);
+    timings.push(("registration".into(), t.elapsed().saturating_sub(search)));
     progress.line(&format!(
         "{}: {} panels, {} molds ({} flat, {} sphere, {} pseudosphere panels)",
         cfg.project.name,
