@@ -14,17 +14,38 @@ use serde_json::Value;
 
 const BIN: &str = env!("CARGO_BIN_EXE_isopanel");
 
-fn run(cfg: &Path, out: &Path, threads: Option<usize>) -> (Option<i32>, String) {
-    let mut cmd = Command::new(BIN);
-    cmd.arg("run").arg(cfg).arg("-o").arg(out).arg("--quiet");
+/// `isopanel CMD CFG -o OUT --quiet` (with `threads` rayon threads):
+/// exit status and stderr.
+fn isopanel(cmd: &str, cfg: &Path, out: &Path, threads: Option<usize>) -> (Option<i32>, String) {
+    let mut c = Command::new(BIN);
+    c.arg(cmd).arg(cfg).arg("-o").arg(out).arg("--quiet");
     if let Some(t) = threads {
-        cmd.env("RAYON_NUM_THREADS", t.to_string());
+        c.env("RAYON_NUM_THREADS", t.to_string());
     }
-    let o = cmd.output().unwrap();
+    let o = c.output().unwrap();
     (
         o.status.code(),
         String::from_utf8_lossy(&o.stderr).into_owned(),
     )
+}
+
+fn run(cfg: &Path, out: &Path, threads: Option<usize>) -> (Option<i32>, String) {
+    isopanel("run", cfg, out, threads)
+}
+
+/// The shipped wave roof cut `rows × cols` at `resolution`, defaults otherwise.
+fn wave_roof_cut(dir: &Path, rows: usize, cols: usize, resolution: usize) -> PathBuf {
+    let surface = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/wave-roof.obj");
+    let cfg = dir.join("roof.toml");
+    fs::write(
+        &cfg,
+        format!(
+            "[project]\nunits = \"m\"\n[surface]\npath = {:?}\n[layout]\nrows = {rows}\ncols = {cols}\nresolution = {resolution}\n",
+            surface.to_str().unwrap()
+        ),
+    )
+    .unwrap();
+    cfg
 }
 
 fn report(out: &Path) -> Value {
@@ -254,16 +275,7 @@ fn the_samples_need_no_more_molds_than_the_smallest_passing_kmeans() {
 #[test]
 fn fewest_molds_give_the_same_bytes_whatever_the_thread_count() {
     let dir = tempfile::tempdir().unwrap();
-    let surface = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/wave-roof.obj");
-    let cfg = dir.path().join("small.toml");
-    fs::write(
-        &cfg,
-        format!(
-            "[project]\nunits = \"m\"\n[surface]\npath = {:?}\n[layout]\nrows = 8\ncols = 8\nresolution = 12\n",
-            surface.to_str().unwrap()
-        ),
-    )
-    .unwrap();
+    let cfg = wave_roof_cut(dir.path(), 8, 8, 12);
     let (a, b) = (dir.path().join("a"), dir.path().join("b"));
     assert_eq!(run(&cfg, &a, Some(1)).0, Some(0));
     assert_eq!(run(&cfg, &b, Some(2)).0, Some(0));
@@ -287,16 +299,7 @@ fn fewest_molds_give_the_same_bytes_whatever_the_thread_count() {
 #[test]
 fn a_panel_no_mold_serves_gets_its_best_curvature_and_the_reason() {
     let dir = tempfile::tempdir().unwrap();
-    let surface = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/wave-roof.obj");
-    let cfg = dir.path().join("big.toml");
-    fs::write(
-        &cfg,
-        format!(
-            "[project]\nunits = \"m\"\n[surface]\npath = {:?}\n[layout]\nrows = 2\ncols = 2\nresolution = 16\n",
-            surface.to_str().unwrap()
-        ),
-    )
-    .unwrap();
+    let cfg = wave_roof_cut(dir.path(), 2, 2, 16);
     let out = dir.path().join("out");
     let (code, err) = run(&cfg, &out, None);
     assert_eq!(code, Some(1), "{err}");
@@ -328,20 +331,8 @@ fn analyze_chooses_the_molds_run_chooses() {
     three_radii(dir.path());
     let cfg = spheres_config(dir.path(), "");
     let (a, b) = (dir.path().join("a"), dir.path().join("b"));
-    let o = Command::new(BIN)
-        .arg("analyze")
-        .arg(&cfg)
-        .arg("-o")
-        .arg(&a)
-        .arg("--quiet")
-        .output()
-        .unwrap();
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let (code, err) = isopanel("analyze", &cfg, &a, None);
+    assert_eq!(code, Some(0), "{err}");
     assert_eq!(run(&cfg, &b, None).0, Some(0));
     let analysis: Value =
         serde_json::from_slice(&fs::read(a.join("analysis.json")).unwrap()).unwrap();

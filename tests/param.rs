@@ -544,24 +544,31 @@ struct Figures {
     failing: Vec<String>,
 }
 
+/// `isopanel CMD CFG --out OUT --quiet`: exit status and stderr.
+fn isopanel(cmd: &str, cfg: &Path, out: &Path) -> (Option<i32>, String) {
+    let o = Command::new(BIN)
+        .arg(cmd)
+        .arg(cfg)
+        .arg("--out")
+        .arg(out)
+        .arg("--quiet")
+        .output()
+        .unwrap();
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
 fn run_variant(v: Variant, full: bool) -> Figures {
     let g = roof(full);
     let dir = tempfile::tempdir().unwrap();
     let cfg = variant_config(dir.path(), v, if full { 20 } else { 10 }, &g);
     let out = dir.path().join("out");
-    let o = Command::new(BIN)
-        .arg("run")
-        .arg(&cfg)
-        .arg("--out")
-        .arg(&out)
-        .arg("--quiet")
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&o.stderr);
+    let (code, stderr) = isopanel("run", &cfg, &out);
     assert!(
-        matches!(o.status.code(), Some(0 | 1)),
-        "{v:?}: exit {:?}\n{stderr}",
-        o.status.code()
+        matches!(code, Some(0 | 1)),
+        "{v:?}: exit {code:?}\n{stderr}"
     );
     let r: Value = serde_json::from_slice(&fs::read(out.join("report.json")).unwrap()).unwrap();
     let mut molds = BTreeMap::new();
@@ -754,15 +761,8 @@ fn grid_mode_refuses_a_mesh_with_a_hole_and_param_grid_on_triangles() {
         holed.push('\n');
     }
     fs::write(dir.path().join("roof.obj"), holed).unwrap();
-    let o = Command::new(BIN)
-        .arg("run")
-        .arg(&cfg)
-        .arg("--out")
-        .arg(dir.path().join("out"))
-        .output()
-        .unwrap();
-    let e = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{e}");
+    let (code, e) = isopanel("run", &cfg, &dir.path().join("out"));
+    assert_eq!(code, Some(2), "{e}");
     assert!(
         e.contains("roof.obj") && e.contains("fill the hole") && e.contains("groups"),
         "{e}"
@@ -777,15 +777,8 @@ fn grid_mode_refuses_a_mesh_with_a_hole_and_param_grid_on_triangles() {
         text.replace("mode = \"grid\"\n", "mode = \"grid\"\nparam = \"grid\"\n"),
     )
     .unwrap();
-    let o = Command::new(BIN)
-        .arg("run")
-        .arg(&cfg)
-        .arg("--out")
-        .arg(dir.path().join("out"))
-        .output()
-        .unwrap();
-    let e = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{e}");
+    let (code, e) = isopanel("run", &cfg, &dir.path().join("out"));
+    assert_eq!(code, Some(2), "{e}");
     assert!(e.contains("face 1 has 3 corners"), "{e}");
 }
 
@@ -808,29 +801,17 @@ fn given_corners_select_the_harmonic_map() {
             ),
         )
         .unwrap();
-        Command::new(BIN)
-            .arg("analyze")
-            .arg(&cfg)
-            .arg("-o")
-            .arg(dir.path().join("out"))
-            .output()
-            .unwrap()
+        isopanel("analyze", &cfg, &dir.path().join("out"))
     };
     // as a grid, 1 quad across cannot be cut into 2 columns; mapped with
     // these corners (v1 → v2 the 2 m side, along u) it can
-    let o = analyze("[1, 5, 6, 3]");
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let (code, e) = analyze("[1, 5, 6, 3]");
+    assert_eq!(code, Some(0), "{e}");
     let a: Value =
         serde_json::from_slice(&fs::read(dir.path().join("out/analysis.json")).unwrap()).unwrap();
     assert_eq!(a["panels"].as_array().unwrap().len(), 2);
-    let o = analyze("[1, 3, 6, 5]");
-    let e = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{e}");
+    let (code, e) = analyze("[1, 3, 6, 5]");
+    assert_eq!(code, Some(2), "{e}");
     assert!(
         e.contains("layout.corners") && e.contains("1, 5, 6, 3"),
         "{e}"

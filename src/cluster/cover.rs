@@ -29,15 +29,12 @@ pub struct Group {
 }
 
 impl Group {
-    /// The geometric middle of the common part (the mold curvature we
-    /// choose: as far from both ends, relatively, as the group allows).
-    pub fn middle(&self) -> f64 {
-        let [a, b] = self.common;
-        if a > 0.0 && b > 0.0 {
-            (a * b).sqrt()
-        } else {
-            0.5 * (a + b)
-        }
+    /// The point of the common part nearest, in ratio, to every value of
+    /// `[lo, hi]` (`0 < lo ≤ hi`): their geometric middle `√(lo·hi)` moved
+    /// into the common part. The fewest molds place a mold there for its
+    /// members' best curvatures `[K*min, K*max]`.
+    pub fn nearest(&self, [lo, hi]: [f64; 2]) -> f64 {
+        (lo * hi).sqrt().clamp(self.common[0], self.common[1])
     }
 }
 
@@ -143,7 +140,8 @@ mod tests {
             // Mix of widths, with shared ends now and then (ties).
             let iv: Vec<[f64; 2]> = (0..n)
                 .map(|_| {
-                    let a = (rng.next() * 20.0).round() / 2.0;
+                    // Positive, as curvature magnitudes are.
+                    let a = 1.0 + (rng.next() * 20.0).round() / 2.0;
                     let w = if rng.next() < 0.2 {
                         0.0
                     } else {
@@ -158,8 +156,11 @@ mod tests {
                 let g = &c.groups[c.group_of[p]];
                 assert!(i[0] <= g.point && g.point <= i[1], "case {case}: {p}");
                 assert!(g.common[0] <= g.common[1], "case {case}");
-                let k = g.middle();
-                assert!(i[0] <= k && k <= i[1], "case {case}: middle outside {i:?}");
+                // The members' midpoints' range, as the fewest molds use it.
+                let mids = g.members.iter().map(|&m| 0.5 * (iv[m][0] + iv[m][1]));
+                let best = mids.fold([f64::INFINITY, 0.0f64], |[a, b], x| [a.min(x), b.max(x)]);
+                let k = g.nearest(best);
+                assert!(i[0] <= k && k <= i[1], "case {case}: mold outside {i:?}");
             }
             sizes[c.groups.len()] += 1;
         }

@@ -40,6 +40,15 @@ impl MoldKind {
             MoldKind::Pseudosphere => "pseudosphere",
         }
     }
+
+    /// The sign of the kind's Gaussian curvature: 0, +1, −1.
+    pub fn sign(&self) -> f64 {
+        match self {
+            MoldKind::Plane => 0.0,
+            MoldKind::Sphere => 1.0,
+            MoldKind::Pseudosphere => -1.0,
+        }
+    }
 }
 
 /// A mold surface in canonical position.

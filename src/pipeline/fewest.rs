@@ -68,9 +68,7 @@ pub struct PanelInterval {
     pub k_star: f64,
     /// The merit at `K*` (≤ 1: some mold of its kind serves the panel).
     pub merit_star: f64,
-    /// The interval's ends were cut at the search range (×4 each way).
-    pub capped: [bool; 2],
-    /// Registrations made to find it.
+    /// Registrations made to find it (up to scale and the probes).
     pub probes: usize,
 }
 
@@ -110,11 +108,6 @@ impl Kind {
     /// The cover's groups as `(signed K, panels)`.
     fn groups(&self) -> Vec<(f64, Vec<usize>)> {
         let iv: Vec<[f64; 2]> = self.feasible.iter().map(Feasible::interval).collect();
-        let sign = if self.kind == MoldKind::Pseudosphere {
-            -1.0
-        } else {
-            1.0
-        };
         min_point_cover(&iv)
             .groups
             .into_iter()
@@ -124,14 +117,13 @@ impl Kind {
                 // common part: panels of one curvature keep exactly it
                 // (their design side need not make up a mismatch), and the
                 // group's worst mismatch is as small as the cover allows.
-                let (lo, hi) = g
+                let best = g
                     .members
                     .iter()
                     .map(|&m| self.feasible[m].k_star)
-                    .fold((f64::INFINITY, 0.0f64), |(a, b), k| (a.min(k), b.max(k)));
-                let k = (lo * hi).sqrt().clamp(g.common[0], g.common[1]);
+                    .fold([f64::INFINITY, 0.0f64], |[a, b], k| [a.min(k), b.max(k)]);
                 (
-                    sign * k,
+                    self.kind.sign() * g.nearest(best),
                     g.members.iter().map(|&m| self.panels[m]).collect(),
                 )
             })
@@ -233,11 +225,7 @@ pub fn choose(
 
     let mut intervals: Vec<Option<PanelInterval>> = vec![None; n];
     for kind in &kinds {
-        let sign = if kind.kind == MoldKind::Pseudosphere {
-            -1.0
-        } else {
-            1.0
-        };
+        let sign = kind.kind.sign();
         for (t, &i) in kind.panels.iter().enumerate() {
             let f = &kind.feasible[t];
             let (a, b) = (sign * f.lo, sign * f.hi);
@@ -245,11 +233,6 @@ pub fn choose(
                 k_interval: [a.min(b), a.max(b)],
                 k_star: sign * f.k_star,
                 merit_star: f.merit_star,
-                capped: if sign < 0.0 {
-                    [f.hi_capped, f.lo_capped]
-                } else {
-                    [f.lo_capped, f.hi_capped]
-                },
                 probes: f.probes.len() + 1,
             });
         }
@@ -259,8 +242,8 @@ pub fn choose(
             cfg,
             a,
             query,
-            &positive,
-            &negative,
+            (&k_mean, &area),
+            [&positive, &negative],
             !flat.is_empty(),
             progress,
         ))
@@ -371,17 +354,15 @@ fn kmeans_baseline(
     cfg: &Config,
     a: &Analysis,
     query: &DesignQuery,
-    positive: &[usize],
-    negative: &[usize],
+    (k_mean, area): (&[f64], &[f64]),
+    curved: [&[usize]; 2],
     has_flat: bool,
     progress: Progress,
 ) -> KmeansBaseline {
-    let k_mean: Vec<f64> = a.per_panel.iter().map(|p| p.curvature.k_mean).collect();
-    let area: Vec<f64> = a.per_panel.iter().map(|p| p.curvature.area).collect();
     let params = cfg.registration_params();
     let mut ks = [None; 2];
     let mut molds = usize::from(has_flat);
-    for (slot, members) in [positive, negative].into_iter().enumerate() {
+    for (slot, members) in curved.into_iter().enumerate() {
         if members.is_empty() {
             ks[slot] = Some(0);
             continue;
@@ -393,7 +374,7 @@ fn kmeans_baseline(
                 negative_molds: if slot == 1 { k } else { 0 },
                 ..cfg.clustering.clone()
             };
-            let c = cluster::assign(&k_mean, &area, &p);
+            let c = cluster::assign(k_mean, area, &p);
             let r = register_on(cfg, a, query, &c, members, progress);
             if r.iter().all(|r| probe_merit(&r.fit, &params) <= 1.0) {
                 ks[slot] = Some(k);

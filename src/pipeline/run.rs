@@ -144,7 +144,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
     // The molds and every panel's registration on its mold: k-means first
     // then registration, or the fewest molds, which registers as it chooses.
     let t = Instant::now();
-    let (registered, chosen) = match cfg.clustering.method {
+    let (registered, chosen, molds) = match cfg.clustering.method {
         ClusterMethod::Kmeans => {
             let all: Vec<usize> = (0..a.panels.len()).collect();
             let molds = molds_of(&a);
@@ -157,25 +157,27 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
                 &all,
                 progress,
             );
-            (r, None)
+            (r, None, molds)
         }
         ClusterMethod::Fewest => {
             let f = fewest::choose(cfg, &a, &query, progress)?;
             timings.push(("mold curvatures".into(), f.search_time));
             a.clustering = f.clustering;
             a.intervals = f.intervals;
+            details.push((
+                "mold_curvature_registrations".into(),
+                a.intervals.iter().flatten().map(|i| i.probes as f64).sum(),
+            ));
             let chosen = Chosen {
+                search_time: f.search_time,
                 rounds: f.rounds,
                 baseline: f.baseline,
             };
-            (f.registered, Some(chosen))
+            (f.registered, Some(chosen), molds_of(&a))
         }
     };
     // (The search's own time is its stage above.)
-    let search = timings
-        .iter()
-        .find(|(n, _)| n == "mold curvatures")
-        .map_or(Duration::ZERO, |(_, d)| *d);
+    let search = chosen.as_ref().map_or(Duration::ZERO, |c| c.search_time);
     timings.push(("registration".into(), t.elapsed().saturating_sub(search)));
     progress.line(&format!(
         "{}: {} panels, {} molds ({} flat, {} sphere, {} pseudosphere panels)",
@@ -186,8 +188,6 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
         count_kind(&a, MoldKind::Sphere),
         count_kind(&a, MoldKind::Pseudosphere),
     ));
-    // Molds of the clusters' curvatures, in canonical position.
-    let molds = molds_of(&a);
     let reg_cpu: f64 = registered
         .iter()
         .map(|r| r.fit.timing.total.as_secs_f64())
@@ -379,6 +379,7 @@ fn molds_of(a: &Analysis) -> Vec<Mold> {
 
 /// What the fewest-molds stage found, for the report.
 struct Chosen {
+    search_time: Duration,
     rounds: usize,
     baseline: Option<fewest::KmeansBaseline>,
 }
