@@ -39,6 +39,10 @@ pub struct Config {
     pub registration: RegistrationParams,
     #[serde(default)]
     pub tolerance: Tolerance,
+    /// `[seams]` (paper §5.1.1, last step): the joint optimization of
+    /// neighbouring panels against kinks at their seams.
+    #[serde(default)]
+    pub seams: SeamsConfig,
     #[serde(default)]
     pub fabrication: Fabrication,
     /// `[machine]`: what the shop's milling machine can hold.
@@ -254,6 +258,30 @@ impl Default for Tolerance {
     }
 }
 
+/// `[seams]`: the joint step after registration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SeamsConfig {
+    /// Optimize neighbouring panels together against seam kinks. Unset:
+    /// on in grid mode, off in groups mode (which it cannot do yet).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub optimize: Option<bool>,
+    /// Block Gauss–Seidel sweeps over all windows.
+    pub sweeps: usize,
+    /// Panels per window side.
+    pub window: usize,
+}
+
+impl Default for SeamsConfig {
+    fn default() -> Self {
+        SeamsConfig {
+            optimize: None,
+            sweeps: 2,
+            window: 2,
+        }
+    }
+}
+
 /// `[fabrication]`: sizes of molds and blanks, in mm.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -449,6 +477,8 @@ impl Config {
             ("tolerance.l_err_max", Some(t.l_err_max)),
             ("tolerance.kink_max_deg", Some(t.kink_max_deg)),
             ("tolerance.gap_max_mm", Some(t.gap_max_mm)),
+            ("seams.sweeps", n(self.seams.sweeps)),
+            ("seams.window", n(self.seams.window)),
             ("fabrication.panel_thickness_mm", Some(f.panel_thickness_mm)),
             ("fabrication.mold_margin_mm", Some(f.mold_margin_mm)),
             ("fabrication.blank_margin_mm", Some(f.blank_margin_mm)),
@@ -575,6 +605,14 @@ impl Config {
     /// The registration step's parameters: `[registration]`, with the
     /// design-side deviation bound taken from `tolerance.delta_panel_max_mm`
     /// (in model units).
+    /// Whether the joint seam step runs: `[seams] optimize`, by default on
+    /// in grid mode.
+    pub fn optimize_seams(&self) -> bool {
+        self.seams
+            .optimize
+            .unwrap_or(self.layout.mode == LayoutMode::Grid)
+    }
+
     pub fn registration_params(&self) -> RegistrationParams {
         RegistrationParams {
             delta_panel_max: Some(self.tolerance.delta_panel_max_mm / self.mm_per_unit()),
@@ -793,6 +831,14 @@ impl Config {
                     return fail(
                         "layout.mode",
                         "samples are single grids; use mode = \"grid\" with a sample".into(),
+                    );
+                }
+                if self.seams.optimize == Some(true) {
+                    return fail(
+                        "seams.optimize",
+                        "the joint seam optimization needs mode = \"grid\" (in groups mode neighbouring panels share no seam vertices); \
+                         set `optimize = false` or remove it"
+                            .into(),
                     );
                 }
             }
@@ -1025,6 +1071,13 @@ pub const NUMERIC_RANGES: &[NumericRange] = &[
     ),
     range("tolerance.kink_max_deg", 1e-6, 180.0, "degrees"),
     range("tolerance.gap_max_mm", 1e-6, 1e4, "mm"),
+    range_int("seams.sweeps", 1, 10, "sweeps over all windows; 2 is typical"),
+    range_int(
+        "seams.window",
+        2,
+        8,
+        "panels per window side; 2 is typical",
+    ),
     range("fabrication.panel_thickness_mm", 0.01, 500.0, "mm"),
     range("fabrication.mold_margin_mm", 0.0, 1000.0, "mm"),
     range("fabrication.blank_margin_mm", 0.0, 1000.0, "mm"),

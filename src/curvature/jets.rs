@@ -119,6 +119,13 @@ pub const fn unknowns(d: usize) -> usize {
 /// oriented like `g.vertex_normals()`. Parallel over vertices, output in
 /// vertex order (deterministic).
 pub fn jets_on_grid(g: &Grid, opts: &JetOptions) -> Vec<PointCurvature> {
+    let all: Vec<usize> = (0..g.pts.len()).collect();
+    jets_on_grid_at(g, opts, &all)
+}
+
+/// [`jets_on_grid`] at the grid vertices `at` only (in that order): e.g. the
+/// one-sided jets of a panel's boundary, where its window lies inside.
+pub fn jets_on_grid_at(g: &Grid, opts: &JetOptions, at: &[usize]) -> Vec<PointCurvature> {
     let hints = g.vertex_normals();
     let mut r = 1usize;
     while (2 * r + 1) * (2 * r + 1) < opts.neighbours + 1 {
@@ -128,12 +135,11 @@ pub fn jets_on_grid(g: &Grid, opts: &JetOptions) -> Vec<PointCurvature> {
     let wc = (2 * r + 1).min(g.cols);
     // A window of wr distinct rows cannot determine powers of degree ≥ wr.
     let degree = opts.degree.clamp(2, 4).min(wr.min(wc) - 1).max(1);
-    (0..g.pts.len())
-        .into_par_iter()
+    at.par_iter()
         .with_min_len(64)
         .map_init(
             || Vec::with_capacity(wr * wc),
-            |buf: &mut Vec<Vec3>, k| {
+            |buf: &mut Vec<Vec3>, &k| {
                 let (i, j) = (k / g.cols, k % g.cols);
                 let i0 = i.saturating_sub(r).min(g.rows - wr);
                 let j0 = j.saturating_sub(r).min(g.cols - wc);

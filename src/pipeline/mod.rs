@@ -6,6 +6,7 @@ pub mod blocks;
 pub mod cut_parts;
 pub mod design_surface;
 pub mod fewest;
+pub mod joint;
 pub mod manifest;
 pub mod mold_solids;
 pub mod nesting;

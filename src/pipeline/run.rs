@@ -253,6 +253,15 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
         }
     }
     timings.push(("common pieces".into(), t.elapsed()));
+    // The joint seam step: after the molds are final, before anything is
+    // cut from the panels.
+    let joint = crate::pipeline::joint::optimize_seams(cfg, &a, &mut registered, &query, progress)?;
+    if let Some(j) = &joint {
+        timings.push(("joint seams".into(), j.time));
+        details.push(("joint_seam_windows".into(), j.windows as f64));
+        details.push(("joint_seam_windows_kept".into(), j.kept as f64));
+        details.push(("joint_seam_sweeps".into(), j.sweeps as f64));
+    }
     let t = Instant::now();
     flatten_blanks(&a, &mut registered, mm);
     timings.push(("blanks".into(), t.elapsed()));
@@ -315,7 +324,22 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
     chosen_into_report(cfg, &a, chosen, &mut report);
     let inputs = crate::pipeline::manifest::input_hashes(cfg)?;
     report.run = crate::pipeline::manifest::run_id(cfg, &inputs);
-    report.seams = report::seam_rows(&seam, &ids, cfg.mm_per_unit());
+    report.seams = report::seam_rows(
+        &seam,
+        joint.as_ref().map(|j| &j.before),
+        &ids,
+        cfg.mm_per_unit(),
+    );
+    report.set_jet_kinks(&seam);
+    report.joint_seams = joint.as_ref().map(|j| report::JointRow {
+        sweeps: j.sweeps,
+        windows_solved: j.windows,
+        windows_kept: j.kept,
+        windows_left_alone: j.skipped,
+        skip_below_deg: j.skip_below_deg,
+        before: report::seam_kinks(&j.before),
+        seconds: j.time.as_secs_f64(),
+    });
     warnings.extend(blocks::report(&mut report, &a, &states));
     if let Some(n) = &nested {
         nesting::report(&mut report, n, &mut warnings);

@@ -3,6 +3,7 @@
 //! ([`local`]), per-panel metrics ([`metrics`]).
 
 pub mod global;
+pub mod joint;
 pub mod local;
 pub mod metrics;
 

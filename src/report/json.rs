@@ -38,7 +38,7 @@ pub fn from_json(text: &str, file: &Path) -> Result<Report> {
 /// with its unit; `k_interval` is split into `k_lo_per_m2` and
 /// `k_hi_per_m2` (signed, lo ≤ hi; empty, like `k_star_per_m2`, when the
 /// panel has no interval).
-pub const CSV_HEADER: [&str; 27] = [
+pub const CSV_HEADER: [&str; 28] = [
     "id",
     "mold",
     "kind",
@@ -66,6 +66,7 @@ pub const CSV_HEADER: [&str; 27] = [
     "k_lo_per_m2",
     "k_hi_per_m2",
     "k_star_per_m2",
+    "kink_jet_max_deg",
 ];
 
 /// One panel as CSV fields (floats via `ryu`, like serde_json); `per_m2`
@@ -106,6 +107,7 @@ fn csv_record(p: &PanelRow, per_m2: f64) -> Vec<String> {
         p.k_interval.map(|k| f(k[0] * per_m2)).unwrap_or_default(),
         p.k_interval.map(|k| f(k[1] * per_m2)).unwrap_or_default(),
         p.k_star.map(|k| f(k * per_m2)).unwrap_or_default(),
+        f(p.kink_jet_max_deg),
     ]
 }
 

@@ -42,6 +42,7 @@ mod svg_maps;
 use crate::mesh::Grid;
 use crate::molds::MoldKind;
 use cause::{Cause, CurvatureSpan, MoldFailure};
+use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 /// The configured acceptance limits a panel is judged against.
@@ -220,8 +221,9 @@ pub struct RunId {
     pub sample: Option<String>,
 }
 
-/// One seam between two panels (ids), its worst kink and gap.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// One seam between two panels (ids), its worst kink and gap; with the
+/// joint seam step, its kinks before that step too.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SeamRow {
     pub a: String,
     pub b: String,
@@ -229,6 +231,37 @@ pub struct SeamRow {
     pub kink_max_deg: f64,
     #[serde(deserialize_with = "nullable")]
     pub gap_max_mm: f64,
+    /// Largest and mean angle between one-sided jet normals.
+    #[serde(default, deserialize_with = "nullable")]
+    pub kink_jet_max_deg: f64,
+    #[serde(default, deserialize_with = "nullable")]
+    pub kink_jet_mean_deg: f64,
+    /// The same before the joint seam step (absent without it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub before: Option<SeamKinks>,
+}
+
+/// A seam's kinks at one stage (degrees).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SeamKinks {
+    pub kink_max_deg: f64,
+    pub kink_jet_max_deg: f64,
+    pub kink_jet_mean_deg: f64,
+}
+
+/// What the joint seam step (`[seams]`) did, and the kinks before it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct JointRow {
+    pub sweeps: usize,
+    /// Windows solved, of which kept; windows whose seams kinked less than
+    /// `skip_below_deg` were left alone.
+    pub windows_solved: usize,
+    pub windows_kept: usize,
+    pub windows_left_alone: usize,
+    pub skip_below_deg: f64,
+    /// Over all seams before the step.
+    pub before: SeamKinks,
+    pub seconds: f64,
 }
 
 /// The whole report; field order is the key order of `report.json`.
@@ -252,6 +285,9 @@ pub struct Report {
     /// How the molds were chosen (absent from [`build`]; the pipeline fills it in).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub clustering: Option<ClusteringRow>,
+    /// The joint seam step, when it ran.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint_seams: Option<JointRow>,
 }
 
 /// How the molds were chosen (`[clustering]`).
@@ -340,6 +376,13 @@ pub struct Summary {
     pub diag_err: f64,
     #[serde(deserialize_with = "nullable")]
     pub kink_max_deg: f64,
+    /// Largest and mean angle between one-sided jet normals across the
+    /// seams ([`seams`]): the kink itself, without the faces'
+    /// discretization angle.
+    #[serde(default, deserialize_with = "nullable")]
+    pub kink_jet_max_deg: f64,
+    #[serde(default, deserialize_with = "nullable")]
+    pub kink_jet_mean_deg: f64,
     #[serde(deserialize_with = "nullable")]
     pub gap_max_mm: f64,
     /// Number of failing panels.
@@ -436,6 +479,9 @@ pub struct PanelRow {
     pub diag_err: f64,
     #[serde(deserialize_with = "nullable")]
     pub kink_max_deg: f64,
+    /// Largest jet kink over the panel's seams.
+    #[serde(default, deserialize_with = "nullable")]
+    pub kink_jet_max_deg: f64,
     #[serde(deserialize_with = "nullable")]
     pub gap_max_mm: f64,
     pub iterations: usize,
@@ -565,6 +611,7 @@ pub fn build(
                 l_err: p.edges.l_err(),
                 diag_err: p.diag_err,
                 kink_max_deg: p.kink_max_deg,
+                kink_jet_max_deg: f64::NAN,
                 gap_max_mm: p.gap_max * mm,
                 iterations: p.iterations,
                 converged: p.converged,
@@ -626,6 +673,8 @@ pub fn build(
         l_err: edges.l_err(),
         diag_err: nan_max(panels.iter().map(|p| p.diag_err)),
         kink_max_deg: nan_max(panels.iter().map(|p| p.kink_max_deg)),
+        kink_jet_max_deg: f64::NAN,
+        kink_jet_mean_deg: f64::NAN,
         gap_max_mm: nan_max(panels.iter().map(|p| p.gap_max)) * mm,
         failed,
         pass: failed == 0,
@@ -668,6 +717,7 @@ pub fn build(
         seams: Vec::new(),
         nesting: None,
         clustering: None,
+        joint_seams: None,
     }
 }
 
@@ -760,8 +810,22 @@ impl Report {
 }
 
 /// The report's seam list from [`seams::Seams`] (`ids[i]` the id of panel
-/// `i`, gaps converted to mm).
-pub fn seam_rows(s: &seams::Seams, ids: &[String], mm_per_unit: f64) -> Vec<SeamRow> {
+/// `i`, gaps converted to mm), each with its kinks in `before` (the seams
+/// before the joint step, when it ran).
+pub fn seam_rows(
+    s: &seams::Seams,
+    before: Option<&seams::Seams>,
+    ids: &[String],
+    mm_per_unit: f64,
+) -> Vec<SeamRow> {
+    let kinks = |e: &seams::Seam| SeamKinks {
+        kink_max_deg: e.kink_max_deg,
+        kink_jet_max_deg: e.kink_jet_max_deg,
+        kink_jet_mean_deg: e.kink_jet_mean_deg,
+    };
+    let earlier: BTreeMap<(usize, usize), SeamKinks> = before
+        .map(|b| b.seams.iter().map(|e| ((e.a, e.b), kinks(e))).collect())
+        .unwrap_or_default();
     s.seams
         .iter()
         .map(|e| SeamRow {
@@ -769,6 +833,30 @@ pub fn seam_rows(s: &seams::Seams, ids: &[String], mm_per_unit: f64) -> Vec<Seam
             b: ids[e.b].clone(),
             kink_max_deg: e.kink_max_deg,
             gap_max_mm: e.gap_max * mm_per_unit,
+            kink_jet_max_deg: e.kink_jet_max_deg,
+            kink_jet_mean_deg: e.kink_jet_mean_deg,
+            before: before.map(|_| earlier.get(&(e.a, e.b)).copied().unwrap_or_default()),
         })
         .collect()
+}
+
+impl Report {
+    /// The seams' jet kinks into the panel rows and the summary.
+    pub fn set_jet_kinks(&mut self, s: &seams::Seams) {
+        for (row, k) in self.panels.iter_mut().zip(&s.kink_jet_max_deg) {
+            row.kink_jet_max_deg = *k;
+        }
+        self.summary.kink_jet_max_deg = s.kink_jet_max_deg.iter().copied().fold(0.0, f64::max);
+        self.summary.kink_jet_mean_deg = s.kink_jet_mean_deg();
+    }
+}
+
+/// All seams' kinks at one stage: the largest face and jet kinks and the
+/// mean jet kink.
+pub fn seam_kinks(s: &seams::Seams) -> SeamKinks {
+    SeamKinks {
+        kink_max_deg: s.kink_max_deg.iter().copied().fold(0.0, f64::max),
+        kink_jet_max_deg: s.kink_jet_max_deg.iter().copied().fold(0.0, f64::max),
+        kink_jet_mean_deg: s.kink_jet_mean_deg(),
+    }
 }

@@ -32,10 +32,25 @@
 //!   faces' inscribed-parallelogram normals (paper Remark 4); the angle is
 //!   taken between lines (`atan2(|n_A×n_B|, |n_A·n_B|)`), so panels wound in
 //!   opposite directions still compare.
+//! - jet kink of a seam (`kink_jet_*`): the same angle between one-sided
+//!   jet normals — a cubic jet fitted to each panel's 5 × 5 window at
+//!   its boundary vertex, which lies inside the panel ([`jets_on_grid_at`]),
+//!   averaged over the edge's two ends. The face-normal kink includes the
+//!   discretization angle of the faces (3.7° on a coarse design with no
+//!   kink at all); the jets measure the surfaces' tangent planes at the
+//!   seam itself, which is what the joint step (`registration::joint`)
+//!   improves. Both are reported; the `kink_max_deg` tolerance judges the
+//!   face-normal kink. Cubic, because the measure should read no kink on a
+//!   smooth design: on the two-panel design of tests/joint.rs (17 × 17
+//!   panels) the unmoved design reads 0.061° mean with quadratic jets,
+//!   0.0067° with cubic ones (quartic 0.0001°, but it follows a one-row
+//!   crease of a moved design side into a 7.5° reading where cubic reads
+//!   1.4°).
 //!
 //! Deterministic: candidates are processed in index order; results are
 //! collected in panel order.
 
+use crate::curvature::jets::{jets_on_grid_at, JetOptions};
 use crate::mesh::Grid;
 use crate::Vec3;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
@@ -69,6 +84,10 @@ pub struct Seam {
     /// Seam edges found (both sides counted).
     pub edges: usize,
     pub kink_max_deg: f64,
+    /// Largest and mean angle between one-sided jet normals over the seam
+    /// edges (degrees).
+    pub kink_jet_max_deg: f64,
+    pub kink_jet_mean_deg: f64,
     /// Model units.
     pub gap_max: f64,
 }
@@ -79,8 +98,24 @@ pub struct Seams {
     /// Sorted by `(a, b)`.
     pub seams: Vec<Seam>,
     pub kink_max_deg: Vec<f64>,
+    /// Per panel, the largest jet kink over its seams.
+    pub kink_jet_max_deg: Vec<f64>,
     /// Model units.
     pub gap_max: Vec<f64>,
+}
+
+impl Seams {
+    /// The mean jet kink over all seam edges (degrees; 0 without seams).
+    pub fn kink_jet_mean_deg(&self) -> f64 {
+        let (sum, n) = self.seams.iter().fold((0.0, 0usize), |(s, n), e| {
+            (s + e.kink_jet_mean_deg * e.edges as f64, n + e.edges)
+        });
+        if n == 0 {
+            0.0
+        } else {
+            sum / n as f64
+        }
+    }
 }
 
 /// One panel's boundary as a closed polyline.
@@ -88,13 +123,33 @@ struct Boundary {
     /// Boundary loop as grid vertex indices.
     loop_idx: Vec<usize>,
     pts: Vec<Vec3>,
+    /// One-sided jet normal at each loop vertex.
+    jet_normals: Vec<Vec3>,
 }
 
 impl Boundary {
     fn new(g: &Grid) -> Self {
         let loop_idx = g.boundary_loop();
         let pts = loop_idx.iter().map(|&k| g.pts[k]).collect();
-        Boundary { loop_idx, pts }
+        let opts = JetOptions {
+            degree: 3,
+            neighbours: 24,
+            refits: 0,
+        };
+        let jet_normals = jets_on_grid_at(g, &opts, &loop_idx)
+            .into_iter()
+            .map(|c| c.normal)
+            .collect();
+        Boundary {
+            loop_idx,
+            pts,
+            jet_normals,
+        }
+    }
+    /// The jet normal of segment `s`: its ends' mean.
+    fn jet_normal(&self, s: usize) -> Vec3 {
+        let m = self.jet_normals[s] + self.jet_normals[(s + 1) % self.len()];
+        m.try_normalize(0.0).unwrap_or(self.jet_normals[s])
     }
     fn len(&self) -> usize {
         self.pts.len()
@@ -232,6 +287,18 @@ struct Side {
     edges: Vec<usize>,
     gap: f64,
     kink: f64,
+    kink_jet: f64,
+    kink_jet_sum: f64,
+}
+
+impl Side {
+    fn add(&mut self, t: usize, gap: f64, kink: f64, kink_jet: f64) {
+        self.edges.push(t);
+        self.gap = self.gap.max(gap);
+        self.kink = self.kink.max(kink);
+        self.kink_jet = self.kink_jet.max(kink_jet);
+        self.kink_jet_sum += kink_jet;
+    }
 }
 
 /// The closest point to `p` on segment `[a, b]`.
@@ -254,6 +321,7 @@ pub fn seams(panels: &[Grid], opts: &SeamOptions) -> Seams {
         return Seams {
             seams: Vec::new(),
             kink_max_deg: vec![0.0; n],
+            kink_jet_max_deg: vec![0.0; n],
             gap_max: vec![0.0; n],
         };
     }
@@ -297,10 +365,8 @@ pub fn seams(panels: &[Grid], opts: &SeamOptions) -> Seams {
                     let fb =
                         boundary_face(&panels[b], bb.loop_idx[s], bb.loop_idx[(s + 1) % bb.len()]);
                     let kink = line_angle_deg(&normal(a, fa), &normal(b, fb));
-                    let side = out.entry(b).or_default();
-                    side.edges.push(t);
-                    side.gap = side.gap.max(d0).max(d1);
-                    side.kink = side.kink.max(kink);
+                    let jet = line_angle_deg(&bd.jet_normal(t), &bb.jet_normal(s));
+                    out.entry(b).or_default().add(t, d0.max(d1), kink, jet);
                 }
             }
             // Edges on no seam: a panel ahead across an open joint.
@@ -336,10 +402,8 @@ pub fn seams(panels: &[Grid], opts: &SeamOptions) -> Seams {
                     let fb =
                         boundary_face(&panels[b], bb.loop_idx[s], bb.loop_idx[(s + 1) % bb.len()]);
                     let kink = line_angle_deg(&normal(a, fa), &normal(b, fb));
-                    let side = out.entry(b).or_default();
-                    side.edges.push(t);
-                    side.gap = side.gap.max(d);
-                    side.kink = side.kink.max(kink);
+                    let jet = line_angle_deg(&bd.jet_normal(t), &bb.jet_normal(s));
+                    out.entry(b).or_default().add(t, d, kink, jet);
                 }
             }
             out
@@ -355,25 +419,36 @@ pub fn seams(panels: &[Grid], opts: &SeamOptions) -> Seams {
                 b: key.1,
                 edges: 0,
                 kink_max_deg: 0.0,
+                kink_jet_max_deg: 0.0,
+                // The sum over edges until all sides are in.
+                kink_jet_mean_deg: 0.0,
                 gap_max: 0.0,
             });
             seam.edges += side.edges.len();
             seam.kink_max_deg = seam.kink_max_deg.max(side.kink);
+            seam.kink_jet_max_deg = seam.kink_jet_max_deg.max(side.kink_jet);
+            seam.kink_jet_mean_deg += side.kink_jet_sum;
             seam.gap_max = seam.gap_max.max(side.gap);
         }
     }
-    let seams: Vec<Seam> = pairs.into_values().collect();
+    let mut seams: Vec<Seam> = pairs.into_values().collect();
+    for s in &mut seams {
+        s.kink_jet_mean_deg /= s.edges.max(1) as f64;
+    }
     let mut kink_max_deg = vec![0.0f64; n];
+    let mut kink_jet_max_deg = vec![0.0f64; n];
     let mut gap_max = vec![0.0f64; n];
     for s in &seams {
         for p in [s.a, s.b] {
             kink_max_deg[p] = kink_max_deg[p].max(s.kink_max_deg);
+            kink_jet_max_deg[p] = kink_jet_max_deg[p].max(s.kink_jet_max_deg);
             gap_max[p] = gap_max[p].max(s.gap_max);
         }
     }
     Seams {
         seams,
         kink_max_deg,
+        kink_jet_max_deg,
         gap_max,
     }
 }

@@ -1,0 +1,494 @@
+//! The final joint optimization against kinks at seams (paper §5.1.1, last
+//! step: "a final round of global optimization … panels together with their
+//! immediate neighbourhood"; §6, Fig. 14).
+//!
+//! In: every panel's registration ([`PanelFit`]: design side `M_p`, on-mold
+//! panel `M'_p`, placed mold), its design grid `M₀_p` and design normals,
+//! its place in a grid layout, and the registration weights. Out: the same
+//! fits with `M_p` and `M'_p` optimized together across seams; molds stay
+//! where they are (each `M'_p` is tied to `M_p` only intrinsically).
+//!
+//! The energy of a window of neighbouring panels is one list of engine
+//! terms (no new solver):
+//! `Σ_p [λ_iso E_iso(M_p, M'_p) + λ_edge E_edge(M_p, M'_p) + λ_mold E_close^mold(M'_p)
+//! + λ_orth E_orth + λ_fair E_fair(M'_p)] + λ_panel E_close^panel(M) + λ_seam E_fair(M − M₀)`,
+//! the last on the polylines of the union grid, so its second differences
+//! straddle the seams; without them the joint solve kinks more than the
+//! local one. As in the local registration (`registration::local`), `M`
+//! moves along its design normals (`M = M₀ + h·n`), and its fairness is
+//! that of the displacement, which does not pull it off a curved design.
+//! The weights are those the local registration ends with (the paper's
+//! constant ones with `fair_decay = close_panel_decay = 1`).
+//!
+//! Solver: block Gauss–Seidel over windows of `window × window` panels in
+//! `window²` colour classes of disjoint windows, anchored at
+//! `(window·r + a, window·c + b)`. Within a class the windows run in
+//! parallel on the state at the class's start and are applied in window
+//! order, so the result does not depend on the thread count. A window's
+//! outer boundary and a halo of its neighbours' next vertices are fixed;
+//! its inner seams are free. A window's result is kept only if none of its
+//! panels goes from passing to failing or fails worse than before.
+//!
+//! Grid layouts only: neighbours must share their seam vertices. (In groups
+//! mode they do not after resampling; refused until seams are resampled at
+//! common points.)
+
+mod terms;
+pub mod window;
+
+use std::cell::RefCell;
+use std::collections::BTreeMap;
+
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::lsq::Solver;
+use crate::mesh::Grid;
+use crate::registration::local::{DesignSurface, PanelFit, RegistrationParams};
+use crate::registration::metrics::fit_metrics;
+use crate::report::seams::{seams, SeamOptions};
+use crate::Vec3;
+use window::{HaloIn, PanelIn, Union, Weights};
+
+/// `[seams]` of the project config: the joint step's switches.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointParams {
+    pub sweeps: usize,
+    /// Panels per window side.
+    pub window: usize,
+    /// A window whose seams' jet kinks are all at most this (degrees) is
+    /// left alone: nothing there for a shop to see (the run passes 1% of
+    /// `tolerance.kink_max_deg`).
+    pub skip_below_deg: f64,
+}
+
+impl Default for JointParams {
+    fn default() -> Self {
+        JointParams {
+            sweeps: 2,
+            window: 2,
+            skip_below_deg: 0.02,
+        }
+    }
+}
+
+/// Outer iterations of one window solve.
+const WINDOW_ITERATIONS: usize = 12;
+
+/// The joint step polishes fits that are already close, so isometry (edge
+/// lengths) and mold closeness weigh like hard constraints — at the local
+/// step's isometry-first cap — and the seams' fairness is what moves.
+/// Measured on the two-panel case of tests/joint.rs at the default weights
+/// (mean jet kink 1.39° after the local step): with the local step's own
+/// weights the joint step raised it to 3.2°; with these, 0.016°, and
+/// L-err, δ_mold and δ_panel all fell.
+const HARD: f64 = 1e3;
+
+/// Weight of the seams' fairness, times `lambda_fair`, and the factor by
+/// which a window retries when its result would break a tolerance.
+const SEAM_FAIR: f64 = 10.0;
+const SEAM_FAIR_RETRY: f64 = 0.1;
+const SEAM_FAIR_TRIES: usize = 3;
+
+/// The joint step's state over a grid layout.
+pub struct Joint<'a> {
+    bases: &'a [Grid],
+    normals: Vec<Vec<Vec3>>,
+    /// Current normal offsets of each design side.
+    h: Vec<Vec<f64>>,
+    on_mold: Vec<Grid>,
+    /// Panels a kept window changed.
+    moved: Vec<bool>,
+    fits: &'a [PanelFit],
+    ok: &'a [bool],
+    /// `(row, col) → panel`.
+    at: BTreeMap<(usize, usize), usize>,
+    rows: usize,
+    cols: usize,
+    weights: Weights,
+    params: &'a RegistrationParams,
+    jp: JointParams,
+    /// Windows solved, kept, and left alone for their small kinks, so far.
+    pub windows: usize,
+    pub kept: usize,
+    pub skipped: usize,
+}
+
+thread_local! {
+    /// Window solvers by shape and halo (patterns and symbolic factors are
+    /// kept; results do not depend on what a solver saw before).
+    static SOLVERS: RefCell<BTreeMap<(usize, usize, [bool; 4]), Solver>> =
+        RefCell::new(BTreeMap::new());
+}
+
+impl<'a> Joint<'a> {
+    /// The joint step over `fits`; `bases[p]` is panel `p`'s design grid
+    /// (on the design surface), `at[p]` its `(row, col)` in the layout, `ok[p]`
+    /// whether it registered (a window with a panel that did not is left
+    /// alone).
+    pub fn new(
+        fits: &'a [PanelFit],
+        bases: &'a [Grid],
+        at: &[(usize, usize)],
+        ok: &'a [bool],
+        design: &[&dyn DesignSurface],
+        params: &'a RegistrationParams,
+        jp: JointParams,
+    ) -> Result<Self> {
+        let n = fits.len();
+        assert!(bases.len() == n && at.len() == n && ok.len() == n && design.len() == n);
+        if n == 0 {
+            return Err(Error::Usage("the joint seam step needs panels".into()));
+        }
+        if jp.window < 1 || jp.sweeps < 1 {
+            return Err(Error::Usage(
+                "`seams.window` and `seams.sweeps` must be at least 1".into(),
+            ));
+        }
+        let map: BTreeMap<(usize, usize), usize> =
+            at.iter().enumerate().map(|(p, &rc)| (rc, p)).collect();
+        let rows = at.iter().map(|a| a.0 + 1).max().unwrap_or(0);
+        let cols = at.iter().map(|a| a.1 + 1).max().unwrap_or(0);
+        if map.len() != n || rows * cols != n {
+            return Err(Error::Usage(
+                "the joint seam step needs a full grid layout of panels".into(),
+            ));
+        }
+        let (nr, nc) = (bases[0].rows, bases[0].cols);
+        if bases.iter().any(|b| (b.rows, b.cols) != (nr, nc)) || nr < 3 || nc < 3 {
+            return Err(Error::Usage(
+                "the joint seam step needs panels of one grid size, at least 3 × 3".into(),
+            ));
+        }
+        // Neighbours must share their seam vertices.
+        for (&(r, c), &p) in &map {
+            let tol = 1e-9 * bases[p].bbox_diagonal();
+            let same = |q: usize, mine: &dyn Fn(usize) -> usize, theirs: &dyn Fn(usize) -> usize, len: usize| {
+                (0..len).all(|t| (bases[p].pts[mine(t)] - bases[q].pts[theirs(t)]).norm() <= tol)
+            };
+            if let Some(&q) = map.get(&(r + 1, c)) {
+                if !same(q, &|j| (nr - 1) * nc + j, &|j| j, nc) {
+                    return Err(seams_differ(p, q));
+                }
+            }
+            if let Some(&q) = map.get(&(r, c + 1)) {
+                if !same(q, &|i| i * nc + nc - 1, &|i| i * nc, nr) {
+                    return Err(seams_differ(p, q));
+                }
+            }
+        }
+        let normals: Vec<Vec<Vec3>> = bases
+            .par_iter()
+            .zip(design)
+            .map(|(b, d)| b.pts.iter().map(|q| d.foot(q).1).collect())
+            .collect();
+        let h = fits
+            .iter()
+            .zip(bases)
+            .zip(&normals)
+            .map(|((f, b), ns)| {
+                (0..b.pts.len())
+                    .map(|k| (f.design.pts[k] - b.pts[k]).dot(&ns[k]))
+                    .collect()
+            })
+            .collect();
+        let constant = |decay: f64, start: f64, floor: f64| if decay >= 1.0 { start } else { floor };
+        let lf = constant(params.fair_decay, params.lambda_fair, params.fair_floor);
+        let weights = Weights {
+            iso: params.lambda_iso,
+            edge: HARD * params.lambda_iso,
+            mold: HARD * params.lambda_close_mold,
+            orth: params.lambda_orth,
+            // Fairness of M' at its floor is dropped, as in the local step.
+            fair_mold_side: if params.fair_decay >= 1.0 { lf } else { 0.0 },
+            fair_seams: SEAM_FAIR * params.lambda_fair,
+            close_panel: constant(
+                params.close_panel_decay,
+                params.lambda_close_panel,
+                params.close_panel_floor,
+            ),
+            epsilon: params.epsilon,
+            iterations: WINDOW_ITERATIONS,
+            step_tolerance: params.step_tolerance,
+        };
+        Ok(Joint {
+            bases,
+            normals,
+            h,
+            on_mold: fits.iter().map(|f| f.on_mold.clone()).collect(),
+            moved: vec![false; n],
+            fits,
+            ok,
+            at: map,
+            rows,
+            cols,
+            weights,
+            params,
+            jp,
+            windows: 0,
+            kept: 0,
+            skipped: 0,
+        })
+    }
+
+    /// The current design sides `M_p = M₀_p + h_p·n_p`.
+    pub fn designs(&self) -> Vec<Grid> {
+        (0..self.fits.len())
+            .map(|p| window::design_side(&self.bases[p], &self.normals[p], &self.h[p]))
+            .collect()
+    }
+
+    /// One sweep: every colour class in turn.
+    pub fn sweep(&mut self) -> Result<()> {
+        let w = self.jp.window;
+        // On a layout narrower than a window, clipped classes repeat.
+        let mut seen = std::collections::BTreeSet::new();
+        for a in 0..w {
+            for b in 0..w {
+                let wins = self.windows_of(a, b);
+                if seen.insert(wins.clone()) {
+                    self.class(wins)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The windows of colour class `(a, b)`: row blocks `[w·k + a − w, …)`
+    /// clipped to the layout, so every panel is in one window per class.
+    fn windows_of(&self, a: usize, b: usize) -> Vec<(usize, usize, usize, usize)> {
+        let w = self.jp.window;
+        let starts = |off: usize, len: usize| -> Vec<(usize, usize)> {
+            let mut v = Vec::new();
+            let mut s = off as isize - if off > 0 { w as isize } else { 0 };
+            while s < len as isize {
+                let lo = s.max(0) as usize;
+                let hi = ((s + w as isize) as usize).min(len);
+                if hi > lo {
+                    v.push((lo, hi));
+                }
+                s += w as isize;
+            }
+            v
+        };
+        let mut out = Vec::new();
+        for &(r0, r1) in &starts(a, self.rows) {
+            for &(c0, c1) in &starts(b, self.cols) {
+                // A single panel has no inner seam.
+                if (r1 - r0) * (c1 - c0) >= 2 {
+                    out.push((r0, r1, c0, c1));
+                }
+            }
+        }
+        out
+    }
+
+    fn class(&mut self, wins: Vec<(usize, usize, usize, usize)>) -> Result<()> {
+        let this = &*self;
+        let results: Vec<Window> = wins
+            .par_iter()
+            .map(|&win| this.solve_window(win))
+            .collect::<Result<_>>()?;
+        for r in results.into_iter() {
+            if let Window::Small = r {
+                self.skipped += 1;
+                continue;
+            }
+            self.windows += 1;
+            if let Window::Kept(r) = r {
+                self.kept += 1;
+                for (p, out) in r {
+                    self.h[p] = out.h;
+                    self.on_mold[p] = out.on_mold;
+                    self.moved[p] = true;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Solve one window; `None` when it is left as it was (a panel without
+    /// a registration, or a panel the solve would make fail).
+    fn solve_window(
+        &self,
+        (r0, r1, c0, c1): (usize, usize, usize, usize),
+    ) -> Result<Window> {
+        let ids: Vec<usize> = (r0..r1)
+            .flat_map(|r| (c0..c1).map(move |c| (r, c)))
+            .map(|rc| self.at[&rc])
+            .collect();
+        if ids.iter().any(|&p| !self.ok[p]) {
+            return Ok(Window::Left);
+        }
+        let (nr, nc) = (self.bases[0].rows, self.bases[0].cols);
+        let union = Union::new(r1 - r0, c1 - c0, nr, nc);
+        let halo = self.halo(&union, (r0, r1, c0, c1));
+        let sides = [r0 > 0, r1 < self.rows, c0 > 0, c1 < self.cols];
+        let panels: Vec<PanelIn> = ids
+            .iter()
+            .map(|&p| {
+                let rc = self
+                    .at
+                    .iter()
+                    .find(|(_, &q)| q == p)
+                    .map(|(rc, _)| *rc)
+                    .expect("panel in the layout");
+                PanelIn {
+                    at: (rc.0 - r0, rc.1 - c0),
+                    base: &self.bases[p],
+                    normals: &self.normals[p],
+                    h: &self.h[p],
+                    on_mold: &self.on_mold[p],
+                    mold: &self.fits[p].mold,
+                }
+            })
+            .collect();
+        let ats: Vec<(usize, usize)> = panels.iter().map(|p| p.at).collect();
+        let present = window::present(&union, &ats, &halo);
+        let delta = self.params.delta_panel_max;
+        let kink_of = |hs: &[&[f64]]| {
+            let d: Vec<Grid> = panels
+                .iter()
+                .zip(hs)
+                .map(|(p, h)| window::design_side(p.base, p.normals, h))
+                .collect();
+            let s = seams(&d, &SeamOptions::default());
+            s.seams.iter().map(|e| e.kink_jet_max_deg).fold(0.0f64, f64::max)
+        };
+        let before: Vec<&[f64]> = panels.iter().map(|p| p.h).collect();
+        let kink_before = kink_of(&before);
+        if kink_before <= self.jp.skip_below_deg {
+            return Ok(Window::Small);
+        }
+        let mut w = self.weights;
+        for _ in 0..SEAM_FAIR_TRIES {
+            let out = SOLVERS.with_borrow_mut(|s| {
+                let solver = s
+                    .entry((r1 - r0, c1 - c0, sides))
+                    .or_insert_with(|| window::solver_for(panels.len(), &union, &present));
+                window::solve(&panels, &halo, &union, &w, delta, solver)
+            })?;
+            // Kept only if no panel goes from passing to failing or fails
+            // worse, and the window's seams kink no more than before.
+            let figures_ok = panels.iter().zip(&out).all(|(pin, o)| {
+                let before = self.merit(window::figures(pin.base, pin.normals, pin.h, pin.on_mold, pin.mold));
+                let after = self.merit(window::figures(pin.base, pin.normals, &o.h, &o.on_mold, pin.mold));
+                after <= 1.0 || after <= before
+            });
+            if figures_ok {
+                let after: Vec<&[f64]> = out.iter().map(|o| o.h.as_slice()).collect();
+                if kink_of(&after) <= kink_before {
+                    return Ok(Window::Kept(ids.into_iter().zip(out).collect()));
+                }
+                // Less isometric fits were not the trouble: weaker
+                // fairness will not lower the kink either.
+                return Ok(Window::Left);
+            }
+            // Too much fairness for the tolerances: less.
+            w.fair_seams *= SEAM_FAIR_RETRY;
+        }
+        Ok(Window::Left)
+    }
+
+    fn merit(&self, (l, dm, dp): (f64, f64, f64)) -> f64 {
+        let p = self.params;
+        let mut m = l / p.l_err_max;
+        if let Some(t) = p.delta_mold_max {
+            m = m.max(dm / t);
+        }
+        if let Some(t) = p.delta_panel_max {
+            m = m.max(dp / t);
+        }
+        if m.is_nan() {
+            f64::INFINITY
+        } else {
+            m
+        }
+    }
+
+    /// The fixed ring just outside the window: each neighbour panel's
+    /// vertices one row or column in from the shared seam.
+    fn halo(&self, u: &Union, (r0, r1, c0, c1): (usize, usize, usize, usize)) -> Vec<HaloIn> {
+        let (nr, nc) = (self.bases[0].rows, self.bases[0].cols);
+        let mut v = Vec::new();
+        let mut push = |p: usize, k: usize, at: (usize, usize)| {
+            v.push(HaloIn {
+                at,
+                base: self.bases[p].pts[k],
+                normal: self.normals[p][k],
+                h: self.h[p][k],
+            });
+        };
+        for c in c0..c1 {
+            let col = |j: usize| 1 + (c - c0) * (nc - 1) + j;
+            if r0 > 0 {
+                let p = self.at[&(r0 - 1, c)];
+                (0..nc).for_each(|j| push(p, (nr - 2) * nc + j, (0, col(j))));
+            }
+            if r1 < self.rows {
+                let p = self.at[&(r1, c)];
+                (0..nc).for_each(|j| push(p, nc + j, (u.rows - 1, col(j))));
+            }
+        }
+        for r in r0..r1 {
+            let row = |i: usize| 1 + (r - r0) * (nr - 1) + i;
+            if c0 > 0 {
+                let p = self.at[&(r, c0 - 1)];
+                (0..nr).for_each(|i| push(p, i * nc + nc - 2, (row(i), 0)));
+            }
+            if c1 < self.cols {
+                let p = self.at[&(r, c1)];
+                (0..nr).for_each(|i| push(p, i * nc + 1, (row(i), u.cols - 1)));
+            }
+        }
+        v
+    }
+
+    /// The fits with the joint step's panels, and which changed (metrics
+    /// of a changed panel recomputed against its `design` surface, merit
+    /// from `params`).
+    pub fn finish(self, design: &[&dyn DesignSurface]) -> (Vec<PanelFit>, Vec<bool>) {
+        let designs = self.designs();
+        let p = self.params;
+        let fits = self
+            .fits
+            .par_iter()
+            .zip(designs)
+            .zip(self.on_mold)
+            .zip(&self.moved)
+            .zip(design)
+            .map(|((((f, m), mp), &moved), design)| {
+                let mut f = f.clone();
+                if !moved {
+                    return f;
+                }
+                let dist = |_: usize, q: &Vec3| design.distance(q);
+                let it = f.metrics.iterations;
+                let conv = f.metrics.converged;
+                f.metrics = fit_metrics(&m, &mp, &f.mold, &dist, it, conv);
+                f.merit = p.merit(&f.metrics);
+                f.design = m;
+                f.on_mold = mp;
+                f
+            })
+            .collect();
+        (fits, self.moved)
+    }
+}
+
+/// What became of one window.
+enum Window {
+    /// Its seams kink less than `skip_below_deg`: not solved.
+    Small,
+    /// Solved and kept: the new offsets and on-mold panels.
+    Kept(Vec<(usize, window::PanelOut)>),
+    /// Left as it was (a panel without a registration, or the solve
+    /// would have broken a tolerance or raised a kink).
+    Left,
+}
+
+fn seams_differ(p: usize, q: usize) -> Error {
+    Error::Usage(format!(
+        "panels {p} and {q} do not share their seam vertices: the joint seam step needs a grid layout (set `[seams] optimize = false`)"
+    ))
+}
