@@ -72,6 +72,7 @@ pub fn optimize_seams(
         sweeps: cfg.seams.sweeps,
         window: cfg.seams.window,
         skip_below_deg: SKIP_FRACTION * cfg.tolerance.kink_max_deg,
+        kink_tolerance_deg: cfg.tolerance.kink_max_deg,
     };
     let largest = |s: &Seams| s.kink_jet_max_deg.iter().copied().fold(0.0f64, f64::max);
     let designs: Vec<_> = fits.iter().map(|f| f.design.clone()).collect();

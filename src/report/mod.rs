@@ -259,9 +259,9 @@ pub struct JointRow {
     pub windows_kept: usize,
     pub windows_left_alone: usize,
     pub skip_below_deg: f64,
-    /// Over all seams before the step.
+    /// Over all seams before the step. (Its time is in the manifest: the
+    /// report is the same bytes on every run.)
     pub before: SeamKinks,
-    pub seconds: f64,
 }
 
 /// The whole report; field order is the key order of `report.json`.

@@ -60,6 +60,8 @@ pub struct JointParams {
     /// left alone: nothing there for a shop to see (the run passes 1% of
     /// `tolerance.kink_max_deg`).
     pub skip_below_deg: f64,
+    /// The face-normal kink tolerance (`tolerance.kink_max_deg`).
+    pub kink_tolerance_deg: f64,
 }
 
 impl Default for JointParams {
@@ -68,6 +70,7 @@ impl Default for JointParams {
             sweeps: 2,
             window: 2,
             skip_below_deg: 0.02,
+            kink_tolerance_deg: 2.0,
         }
     }
 }
@@ -233,9 +236,33 @@ impl<'a> Joint<'a> {
 
     /// The current design sides `M_p = M₀_p + h_p·n_p`.
     pub fn designs(&self) -> Vec<Grid> {
-        (0..self.fits.len())
-            .map(|p| window::design_side(&self.bases[p], &self.normals[p], &self.h[p]))
-            .collect()
+        (0..self.fits.len()).map(|p| self.design(p)).collect()
+    }
+
+    fn design(&self, p: usize) -> Grid {
+        window::design_side(&self.bases[p], &self.normals[p], &self.h[p])
+    }
+
+    /// The panels sharing a seam with the window, outside it.
+    fn neighbours(&self, (r0, r1, c0, c1): (usize, usize, usize, usize)) -> Vec<usize> {
+        let mut v = Vec::new();
+        for c in c0..c1 {
+            if r0 > 0 {
+                v.push(self.at[&(r0 - 1, c)]);
+            }
+            if r1 < self.rows {
+                v.push(self.at[&(r1, c)]);
+            }
+        }
+        for r in r0..r1 {
+            if c0 > 0 {
+                v.push(self.at[&(r, c0 - 1)]);
+            }
+            if c1 < self.cols {
+                v.push(self.at[&(r, c1)]);
+            }
+        }
+        v
     }
 
     /// One sweep: every colour class in turn.
@@ -346,18 +373,35 @@ impl<'a> Joint<'a> {
         let ats: Vec<(usize, usize)> = panels.iter().map(|p| p.at).collect();
         let present = window::present(&union, &ats, &halo);
         let delta = self.params.delta_panel_max;
+        // The kinks of the window's seams: the jet kink of its inner seams
+        // (the ones it frees), the face-normal angle also of the seams with
+        // its neighbours (the faces next to its boundary move with it).
+        let around: Vec<Grid> = self
+            .neighbours((r0, r1, c0, c1))
+            .into_iter()
+            .map(|q| self.design(q))
+            .collect();
         let kink_of = |hs: &[&[f64]]| {
-            let d: Vec<Grid> = panels
+            let mut d: Vec<Grid> = panels
                 .iter()
                 .zip(hs)
                 .map(|(p, h)| window::design_side(p.base, p.normals, h))
                 .collect();
+            d.extend(around.iter().cloned());
             let s = seams(&d, &SeamOptions::default());
-            s.seams.iter().map(|e| e.kink_jet_max_deg).fold(0.0f64, f64::max)
+            let n = panels.len();
+            let max = |inner: bool, f: &dyn Fn(&crate::report::seams::Seam) -> f64| {
+                s.seams
+                    .iter()
+                    .filter(|e| e.a < n && (!inner || e.b < n))
+                    .map(f)
+                    .fold(0.0f64, f64::max)
+            };
+            (max(true, &|e| e.kink_jet_max_deg), max(false, &|e| e.kink_max_deg))
         };
         let before: Vec<&[f64]> = panels.iter().map(|p| p.h).collect();
         let kink_before = kink_of(&before);
-        if kink_before <= self.jp.skip_below_deg {
+        if kink_before.0 <= self.jp.skip_below_deg {
             return Ok(Window::Small);
         }
         let mut w = self.weights;
@@ -377,7 +421,18 @@ impl<'a> Joint<'a> {
             });
             if figures_ok {
                 let after: Vec<&[f64]> = out.iter().map(|o| o.h.as_slice()).collect();
-                if kink_of(&after) <= kink_before {
+                let kink_after = kink_of(&after);
+                // The kink itself may not rise on the freed seams (those
+                // with the neighbours are freed by another class's
+                // windows); the face-normal angle, which the `kink_max_deg`
+                // tolerance judges, may not cross that tolerance or rise
+                // above it. (It is mostly the faces' discretization angle
+                // and turns by a few thousandths of a degree either way as
+                // the faces next to a seam move: measured on the wave roof
+                // cut 3 × 3, 1.151° → 1.157° while the jet kink there fell
+                // 0.716° → 0.032°.)
+                let face_ok = kink_after.1 <= self.jp.kink_tolerance_deg.max(kink_before.1);
+                if kink_after.0 <= kink_before.0 && face_ok {
                     return Ok(Window::Kept(ids.into_iter().zip(out).collect()));
                 }
                 // Less isometric fits were not the trouble: weaker
