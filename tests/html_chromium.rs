@@ -96,7 +96,8 @@ fn synthetic() -> (isopanel::report::Report, Vec<Vec<Vec3>>) {
     let mut report = build(&panels, &molds, &Tolerances::default(), &units);
     let ids: Vec<String> = report.panels.iter().map(|p| p.id.clone()).collect();
     let found = seams(&grids, &SeamOptions::default());
-    report.seams = seam_rows(&found, &ids, units.mm_per_unit);
+    report.seams = seam_rows(&found, None, &ids, units.mm_per_unit);
+    report.set_jet_kinks(&found);
     assert_eq!(report.seams.len(), rows * (cols - 1) + cols * (rows - 1));
     (report, outlines)
 }

@@ -9,8 +9,8 @@ use isopanel::molds::MoldKind;
 use isopanel::report::json::{from_json, to_csv, to_json, CSV_HEADER};
 use isopanel::report::seams::{seams, SeamOptions};
 use isopanel::report::{
-    build, html, ClusteringRow, EdgeSums, InputFile, MoldMeasure, PanelMeasure, Report, RunId,
-    SeamRow, Tolerances, Units, CHECKS,
+    build, html, ClusteringRow, EdgeSums, InputFile, JointRow, MoldMeasure, PanelMeasure, Report,
+    RunId, SeamKinks, SeamRow, Tolerances, Units, CHECKS,
 };
 use isopanel::Vec3;
 use std::path::Path;
@@ -585,10 +585,10 @@ fn html_page_content() {
             "page refers to an external resource: {bad}"
         );
     }
-    // Four maps with a polygon per panel (the panel map outlines the 3
+    // Five maps with a polygon per panel (the panel map outlines the 3
     // failing panels once more), each with a north arrow's head; seven
     // histograms.
-    assert_eq!(page.matches("<polygon").count(), 4 * r.panels.len() + 3 + 4);
+    assert_eq!(page.matches("<polygon").count(), 5 * r.panels.len() + 3 + 5);
     assert_eq!(page.matches("class=\"hist\"").count(), 7);
     assert!(page.contains(html::COLOR_SPHERE) && page.contains(html::COLOR_PSEUDOSPHERE));
     // Failing panels first in the table, then by id.
@@ -704,12 +704,14 @@ fn html_identifies_the_run_and_draws_the_maps() {
             b: "R01C02".into(),
             kink_max_deg: 0.5,
             gap_max_mm: 0.1,
+            ..Default::default()
         },
         SeamRow {
             a: "R01C02".into(),
             b: "R01C03".into(),
             kink_max_deg: 3.0,
             gap_max_mm: 0.1,
+            ..Default::default()
         },
     ];
     let outlines = row_outlines(r.panels.len(), false);
@@ -739,8 +741,8 @@ fn html_identifies_the_run_and_draws_the_maps() {
     assert_eq!(legend_max(&page, 0), dmax);
     assert_eq!(legend_max(&page, 1), 3.0);
     assert!(page.contains(">2 mm</text>") && page.contains(">3 °</text>"));
-    // The kink map draws each seam once, along the shared edge.
-    assert_eq!(page.matches("<polyline").count(), 2);
+    // The kink and jet kink maps draw each seam once, along the shared edge.
+    assert_eq!(page.matches("<polyline").count(), 2 * 2);
     // Every id is written on the panel map, not only in a hover title.
     let map = &page[page.find("class=\"map panels\"").unwrap()..];
     let map = &map[..map.find("</svg>").unwrap()];
@@ -785,6 +787,126 @@ fn html_identifies_the_run_and_draws_the_maps() {
     assert_eq!(back.seams, r.seams);
 }
 
+/// The sample with two seams and their jet kinks, `joint` with the kinks
+/// before a joint seam step that lowered them.
+fn jet_sample(joint: bool) -> (Report, Vec<Vec<Vec3>>) {
+    let (_, mut r) = sample();
+    let seam = |a: &str, b: &str, kink: f64, jet: f64, before: (f64, f64)| SeamRow {
+        a: a.into(),
+        b: b.into(),
+        kink_max_deg: kink,
+        gap_max_mm: 0.01,
+        kink_jet_max_deg: jet,
+        kink_jet_mean_deg: jet / 2.0,
+        before: joint.then_some(SeamKinks {
+            kink_max_deg: before.0,
+            kink_jet_max_deg: before.1,
+            kink_jet_mean_deg: before.1 / 2.0,
+        }),
+    };
+    // The largest jet kink before the step (1.5°) and after it (0.25°) are
+    // on different seams.
+    r.seams = vec![
+        seam("R01C01", "R01C02", 0.4, 0.25, (0.9, 0.6)),
+        seam("R01C02", "R01C03", 3.0, 0.125, (3.5, 1.5)),
+    ];
+    for (p, jet) in r.panels.iter_mut().zip([0.25, 0.25, 0.125, f64::NAN, 0.0]) {
+        p.kink_jet_max_deg = jet;
+    }
+    r.summary.kink_jet_max_deg = 0.25;
+    r.summary.kink_jet_mean_deg = 0.0625;
+    if joint {
+        r.joint_seams = Some(JointRow {
+            sweeps: 2,
+            windows_solved: 7,
+            windows_kept: 5,
+            windows_left_alone: 3,
+            skip_below_deg: 0.05,
+            before: SeamKinks {
+                kink_max_deg: 3.5,
+                kink_jet_max_deg: 1.5,
+                kink_jet_mean_deg: 0.375,
+            },
+        });
+    }
+    let outlines = row_outlines(r.panels.len(), false);
+    (r, outlines)
+}
+
+/// The summary row `name` of a page: its value cell.
+fn summary_value<'a>(page: &'a str, name: &str) -> &'a str {
+    let key = format!("<tr><td class=\"t\">{name}</td><td>");
+    let at = page
+        .find(&key)
+        .unwrap_or_else(|| panic!("row {name} missing"))
+        + key.len();
+    &page[at..at + page[at..].find("</td>").unwrap()]
+}
+
+#[test]
+fn html_shows_the_kinks_before_and_after_the_joint_seam_step() {
+    let (r, outlines) = jet_sample(true);
+    let page = html::render(&r, &outlines);
+    assert_eq!(page, html::render(&r, &outlines), "deterministic");
+    // Summary: before → after; the jet rows carry no tolerance.
+    assert_eq!(summary_value(&page, "kink angle max (°)"), "3.5 → 3");
+    assert_eq!(summary_value(&page, "jet kink max (°)"), "1.5 → 0.25");
+    assert_eq!(summary_value(&page, "jet kink mean (°)"), "0.375 → 0.0625");
+    assert!(page.contains("jet kink max (°)</td><td>1.5 → 0.25</td><td></td><td></td>"));
+    assert!(page.contains("The kink tolerance judges the face-normal kink"));
+    assert!(page.contains(
+        "The joint seam step ran 2 sweeps, solved 7 windows of which 5 were kept, left 3 alone (seams kinking less than 0.05°); its run time is in manifest.json."
+    ));
+    // The face-normal kink map, then the jet kink before and after.
+    let at = |class: &str| {
+        page.find(&format!("class=\"map {class}\""))
+            .unwrap_or_else(|| panic!("map {class} missing"))
+    };
+    assert!(at("kink") < at("kink-jet-before") && at("kink-jet-before") < at("kink-jet-after"));
+    assert!(!page.contains("class=\"map kink-jet\""));
+    // Legends: deviation, face kink, jet before, jet after; the two jet
+    // maps on one scale, the largest jet kink before or after the step.
+    assert_eq!(legend_max(&page, 1), 3.0);
+    assert_eq!(legend_max(&page, 2), 1.5);
+    assert_eq!(legend_max(&page, 3), 1.5);
+    // So the same seam kink reads the same colour in both: the 0.25° seam
+    // after the step is in the second class of eight (0.25 / 1.5 · 8 = 1.3).
+    let after = &page[at("kink-jet-after")..];
+    let after = &after[..after.find("</svg>").unwrap()];
+    assert!(after.contains(&format!("stroke=\"{}\"", html::KINK_SCALE[1])));
+    // Each map draws each seam once.
+    assert_eq!(page.matches("<polyline").count(), 3 * 2);
+    // The panel table has the jet kink beside the kink.
+    assert!(page.contains("<th>kink °</th><th>jet kink °</th>"));
+    assert!(page.contains(r#"<td data-v="3e0" class="bad">3</td><td data-v="1.25e-1">0.125</td>"#));
+    // It round-trips through report.json.
+    let back = from_json(&to_json(&r), Path::new("report.json")).unwrap();
+    assert_eq!(back.seams, r.seams);
+    assert_eq!(back.joint_seams, r.joint_seams);
+}
+
+#[test]
+fn html_without_the_joint_seam_step_has_one_jet_kink_map() {
+    let (r, outlines) = jet_sample(false);
+    let page = html::render(&r, &outlines);
+    assert_eq!(summary_value(&page, "kink angle max (°)"), "3");
+    assert_eq!(summary_value(&page, "jet kink max (°)"), "0.25");
+    assert_eq!(summary_value(&page, "jet kink mean (°)"), "0.0625");
+    assert!(!page.contains("joint seam step ran"));
+    assert_eq!(page.matches("class=\"map kink-jet\"").count(), 1);
+    assert!(!page.contains("kink-jet-before") && !page.contains("kink-jet-after"));
+    // Its scale: 0 to the largest jet kink, no tolerance line (that judges
+    // the face-normal kink, whose legend keeps it).
+    assert_eq!(legend_max(&page, 2), 0.25);
+    let legend = |k: usize| {
+        let l = &page[page.match_indices("class=\"legend\"").nth(k).unwrap().0..];
+        &l[..l.find("</svg>").unwrap()]
+    };
+    assert!(legend(1).contains("tol 2"));
+    assert!(!legend(2).contains("tol") && !legend(2).contains("tolerance"));
+    assert_eq!(page.matches("<polyline").count(), 2 * 2);
+}
+
 /// A 100 × 100-panel wave roof at resolution 8 through the report writer:
 /// its seams found as in a run, the page under 10 MB.
 #[test]
@@ -821,7 +943,7 @@ fn report_of_10000_panels_stays_under_10_mb() {
         .collect();
     let mut r = build(&panels, &molds(), &tol(), &metres());
     let ids: Vec<String> = r.panels.iter().map(|p| p.id.clone()).collect();
-    r.seams = isopanel::report::seam_rows(&s, &ids, 1000.0);
+    r.seams = isopanel::report::seam_rows(&s, None, &ids, 1000.0);
     assert_eq!(r.seams.len(), 2 * rows * (cols - 1), "grid seams");
     assert_eq!(r.summary.failed, 200);
     // As `clustering.method = "fewest"` reports it: every curved panel has
@@ -868,6 +990,32 @@ fn report_of_10000_panels_stays_under_10_mb() {
     for p in r.panels.iter().filter(|p| !p.pass) {
         assert!(table.contains(&format!("<td class=\"t\">{}</td>", p.id)));
     }
+    // With the joint seam step the page has one seam map more (the jet
+    // kink before and after it).
+    for e in &mut r.seams {
+        e.before = Some(SeamKinks {
+            kink_max_deg: 2.0 * e.kink_max_deg,
+            kink_jet_max_deg: 2.0 * e.kink_jet_max_deg,
+            kink_jet_mean_deg: 2.0 * e.kink_jet_mean_deg,
+        });
+    }
+    r.joint_seams = Some(JointRow {
+        sweeps: 2,
+        windows_solved: 2500,
+        windows_kept: 2400,
+        windows_left_alone: 0,
+        skip_below_deg: 0.0,
+        before: SeamKinks::default(),
+    });
+    let t = std::time::Instant::now();
+    let joint = html::render(&r, &outlines);
+    eprintln!(
+        "10 000 panels with the joint seam step: report.html {} bytes in {:.2?}, {} seam polylines",
+        joint.len(),
+        t.elapsed(),
+        joint.matches("<polyline").count()
+    );
+    assert!(joint.len() < 10_000_000, "{} bytes", joint.len());
 }
 
 #[test]
@@ -973,11 +1121,13 @@ fn failing_panels_get_a_cause_and_a_split() {
     }
     assert!(v["summary"].get("suggestion").is_none());
     // CSV: the cause and suggestion columns (the text quoted: it has a
-    // comma), then the mold's K and the (here absent) interval columns.
+    // comma), then the mold's K, the (here absent) interval columns and
+    // the jet kink.
     let csv = to_csv(&r);
     assert!(
-        csv.contains(",curvature_range,\"split 3×3 (layout.rows = 6, layout.cols = 9)\",0.0,,,\n")
-            && csv.contains(",cut/R01C01.dxf,tolerance,,0.0,,,\n"),
+        csv.contains(
+            ",curvature_range,\"split 3×3 (layout.rows = 6, layout.cols = 9)\",0.0,,,,0.0\n"
+        ) && csv.contains(",cut/R01C01.dxf,tolerance,,0.0,,,,0.0\n"),
         "{csv}"
     );
 }

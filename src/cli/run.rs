@@ -46,9 +46,18 @@ pub fn run(args: Args) -> Result<i32> {
             num(s.delta_mold_max),
             s.delta_mold_max_rel,
         );
+        // With the joint seam step, the kinks as "before → after" it.
+        let kink = |before: Option<f64>, after: f64| match before {
+            Some(b) => format!("{b:.3}° → {after:.3}°"),
+            None => format!("{after:.3}°"),
+        };
+        let joint = outcome.report.joint_seams.as_ref();
         println!(
-            "  L-err {:.3e}, kink {:.3}°, gap {:.3} mm",
-            s.l_err, s.kink_max_deg, s.gap_max_mm
+            "  L-err {:.3e}, kink {} (jet {}), gap {:.3} mm",
+            s.l_err,
+            kink(joint.map(|j| j.before.kink_max_deg), s.kink_max_deg),
+            kink(joint.map(|j| j.before.kink_jet_max_deg), s.kink_jet_max_deg),
+            s.gap_max_mm
         );
         if let Some(n) = &outcome.report.nesting {
             println!("  {}", crate::pipeline::nesting::summary_line(n));

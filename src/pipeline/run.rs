@@ -338,7 +338,6 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
         windows_left_alone: j.skipped,
         skip_below_deg: j.skip_below_deg,
         before: report::seam_kinks(&j.before),
-        seconds: j.time.as_secs_f64(),
     });
     warnings.extend(blocks::report(&mut report, &a, &states));
     if let Some(n) = &nested {

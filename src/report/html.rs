@@ -10,8 +10,9 @@
 //! - the summary against the tolerances;
 //! - the maps ([`super::svg_maps`]): panel ids, molds in distinct hues,
 //!   failing panels outlined, axes in metres and a north arrow; δ_panel per
-//!   panel with its legend in mm; the seams' kinks with a legend in degrees;
-//!   pass/fail;
+//!   panel with its legend in mm; the seams' face-normal kinks and their jet
+//!   kinks (before and after the joint seam step, on one scale, when it
+//!   ran) with legends in degrees; pass/fail;
 //! - per-mold worst values; with `clustering.method = "fewest"` the panels'
 //!   intervals of mold curvatures and the chosen molds
 //!   ([`super::intervals_svg`]); histograms against the tolerance lines
@@ -163,6 +164,7 @@ fn panel_row(h: &mut String, p: &PanelRow) {
     h.push_str(&td_num(p.l_err, fails("l_err")));
     h.push_str(&td_num(p.diag_err, false));
     h.push_str(&td_num(p.kink_max_deg, fails("kink_max_deg")));
+    h.push_str(&td_num(p.kink_jet_max_deg, false));
     h.push_str(&td_num(p.gap_max_mm, fails("gap_max_mm")));
     h.push_str(&td_num(p.iterations as f64, false));
     h.push_str(&td_text(
@@ -229,7 +231,7 @@ fn full_rows(report: &Report) -> Vec<bool> {
 fn compact_line(h: &mut String, p: &PanelRow) {
     let _ = writeln!(
         h,
-        "{:<12} {:<6} {:<4} {:>9} {:>9} {:>9} {:>7} {:>8} {:>4} {}",
+        "{:<12} {:<6} {:<4} {:>9} {:>9} {:>9} {:>7} {:>7} {:>8} {:>4} {}",
         escape(&p.id),
         escape(&p.mold),
         if p.pass { "pass" } else { "FAIL" },
@@ -237,6 +239,7 @@ fn compact_line(h: &mut String, p: &PanelRow) {
         num(p.delta_mold_max),
         num(p.l_err),
         num(p.kink_max_deg),
+        num(p.kink_jet_max_deg),
         num(p.gap_max_mm),
         p.iterations,
         escape(&p.failures.join(","))
@@ -450,11 +453,32 @@ pub fn render_with_sheets(report: &Report, outlines: &[Vec<Vec3>], sheets: &[Str
         String::new(),
         None,
     );
+    // With the joint seam step, each kink as "before → after" it.
+    let joint = report.joint_seams.as_ref();
+    let kink = |before: Option<f64>, after: f64| match before {
+        Some(b) => format!("{} → {}", num(b), num(after)),
+        None => num(after),
+    };
     srow(
         "kink angle max (°)",
-        num(s.kink_max_deg),
+        kink(joint.map(|j| j.before.kink_max_deg), s.kink_max_deg),
         format!("≤ {}", num(t.kink_max_deg)),
         Some(failing("kink_max_deg")),
+    );
+    srow(
+        "jet kink max (°)",
+        kink(joint.map(|j| j.before.kink_jet_max_deg), s.kink_jet_max_deg),
+        String::new(),
+        None,
+    );
+    srow(
+        "jet kink mean (°)",
+        kink(
+            joint.map(|j| j.before.kink_jet_mean_deg),
+            s.kink_jet_mean_deg,
+        ),
+        String::new(),
+        None,
     );
     srow(
         "seam gap max (mm)",
@@ -465,11 +489,12 @@ pub fn render_with_sheets(report: &Report, outlines: &[Vec<Vec3>], sheets: &[Str
     h.push_str("</tbody></table>");
     let _ = write!(
         h,
-        r#"<p class="note">Lengths in mm (model unit “{}” = {} mm); curvatures K in 1/{}². Normalized values are divided by the mean panel bounding-box diagonal, {} mm (the paper’s Fig. 17 convention). Averages are over all vertices; L-err = ‖L′−L‖/‖L‖ over edge lengths. A panel passes when it converged and every toleranced value is within its limit.</p>"#,
+        r#"<p class="note">Lengths in mm (model unit “{}” = {} mm); curvatures K in 1/{}². Normalized values are divided by the mean panel bounding-box diagonal, {} mm (the paper’s Fig. 17 convention). Averages are over all vertices; L-err = ‖L′−L‖/‖L‖ over edge lengths. A panel passes when it converged and every toleranced value is within its limit. The kink tolerance judges the face-normal kink, which includes the faces’ discretization angle; the jet kink (between one-sided jet normals across the seam) does not.{}</p>"#,
         escape(&u.model),
         escape(&num(u.mm_per_unit)),
         escape(&u.model),
-        escape(&num(s.normalization_mm))
+        escape(&num(s.normalization_mm)),
+        joint.map(joint_sentence).unwrap_or_default()
     );
 
     // Maps.
@@ -498,9 +523,24 @@ pub fn render_with_sheets(report: &Report, outlines: &[Vec<Vec3>], sheets: &[Str
         h.push_str(&svg_maps::kink_map(report, &report.seams, &view));
         let _ = write!(
             h,
-            "<figcaption>Kink map: each seam coloured by its largest angle between the panels’ normals, degrees ({} seams).</figcaption></figure><figure>",
+            "<figcaption>Kink map: each seam coloured by its largest angle between the panels’ face normals, degrees ({} seams).</figcaption></figure><figure>",
             report.seams.len()
         );
+        let jet = svg_maps::jet_kink_maps(report, &report.seams, &view);
+        let captions: &[&str] = if jet.len() == 2 {
+            &[
+                "Jet kink before the joint seam step: each seam coloured by its largest angle between one-sided jet normals, degrees; same colour scale as the map after it.",
+                "Jet kink after the joint seam step, on the scale of the map before it.",
+            ]
+        } else {
+            &["Jet kink map: each seam coloured by its largest angle between one-sided jet normals (without the faces’ discretization angle), degrees."]
+        };
+        for (map, caption) in jet.iter().zip(captions) {
+            let _ = write!(
+                h,
+                "{map}<figcaption>{caption}</figcaption></figure><figure>"
+            );
+        }
         h.push_str(&svg_maps::pass_map(report, &view));
         let _ = write!(
             h,
@@ -635,6 +675,7 @@ pub fn render_with_sheets(report: &Report, outlines: &[Vec<Vec3>], sheets: &[Str
         ("L-err", false),
         ("diag err", false),
         ("kink °", false),
+        ("jet kink °", false),
         ("gap mm", false),
         ("iterations", false),
         ("converged", true),
@@ -660,8 +701,8 @@ pub fn render_with_sheets(report: &Report, outlines: &[Vec<Vec3>], sheets: &[Str
         h.push_str("<h2>Other panels</h2><pre class=\"compact\">");
         let _ = writeln!(
             h,
-            "{:<12} {:<6} {:<4} {:>9} {:>9} {:>9} {:>7} {:>8} {:>4} failed checks",
-            "id", "mold", "", "δp max mm", "δm max mm", "L-err", "kink °", "gap mm", "its"
+            "{:<12} {:<6} {:<4} {:>9} {:>9} {:>9} {:>7} {:>7} {:>8} {:>4} failed checks",
+            "id", "mold", "", "δp max mm", "δm max mm", "L-err", "kink °", "jet °", "gap mm", "its"
         );
         for &i in &order {
             if !full[i] {
@@ -672,6 +713,19 @@ pub fn render_with_sheets(report: &Report, outlines: &[Vec<Vec3>], sheets: &[Str
     }
     let _ = writeln!(h, "<script>{SCRIPT}</script></body></html>");
     h
+}
+
+/// The summary note's sentence on the joint seam step.
+fn joint_sentence(j: &super::JointRow) -> String {
+    let n = |k: usize, one: &str, many: &str| format!("{k} {}", if k == 1 { one } else { many });
+    format!(
+        " The joint seam step ran {}, solved {} of which {} kept, left {} alone (seams kinking less than {}°); its run time is in manifest.json.",
+        n(j.sweeps, "sweep", "sweeps"),
+        n(j.windows_solved, "window", "windows"),
+        n(j.windows_kept, "was", "were"),
+        j.windows_left_alone,
+        escape(&num(j.skip_below_deg))
+    )
 }
 
 /// "Why panels fail": per failing panel (at most [`CAUSE_ROWS`]) its

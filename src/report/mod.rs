@@ -42,8 +42,8 @@ mod svg_maps;
 use crate::mesh::Grid;
 use crate::molds::MoldKind;
 use cause::{Cause, CurvatureSpan, MoldFailure};
-use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// The configured acceptance limits a panel is judged against.
 /// Whether a value is within its tolerance; NaN never is.
@@ -259,9 +259,9 @@ pub struct JointRow {
     pub windows_kept: usize,
     pub windows_left_alone: usize,
     pub skip_below_deg: f64,
-    /// Over all seams before the step.
+    /// Over all seams before the step. (Its run time is in manifest.json's
+    /// timings, not here: a report is byte-identical between runs.)
     pub before: SeamKinks,
-    pub seconds: f64,
 }
 
 /// The whole report; field order is the key order of `report.json`.
@@ -611,7 +611,10 @@ pub fn build(
                 l_err: p.edges.l_err(),
                 diag_err: p.diag_err,
                 kink_max_deg: p.kink_max_deg,
-                kink_jet_max_deg: f64::NAN,
+                // 0 until `set_jet_kinks`, as for a panel without seams
+                // (and as an older report.json reads); NaN would make
+                // every report unequal to its own JSON round trip.
+                kink_jet_max_deg: 0.0,
                 gap_max_mm: p.gap_max * mm,
                 iterations: p.iterations,
                 converged: p.converged,
@@ -673,8 +676,8 @@ pub fn build(
         l_err: edges.l_err(),
         diag_err: nan_max(panels.iter().map(|p| p.diag_err)),
         kink_max_deg: nan_max(panels.iter().map(|p| p.kink_max_deg)),
-        kink_jet_max_deg: f64::NAN,
-        kink_jet_mean_deg: f64::NAN,
+        kink_jet_max_deg: 0.0,
+        kink_jet_mean_deg: 0.0,
         gap_max_mm: nan_max(panels.iter().map(|p| p.gap_max)) * mm,
         failed,
         pass: failed == 0,

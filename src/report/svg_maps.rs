@@ -1,7 +1,8 @@
 //! The report's maps of the skin as inline SVG (`docs/design.md`, "The
 //! report"): the panel map (ids, molds told apart, failing panels outlined),
-//! the deviation map (δ_panel,max per panel, legend in mm), the kink map of
-//! the seams (legend in degrees) and the pass/fail map.
+//! the deviation map (δ_panel,max per panel, legend in mm), the kink maps of
+//! the seams (face-normal and jet kinks, before and after the joint seam
+//! step when it ran; legends in degrees) and the pass/fail map.
 //!
 //! In: the report, each panel's boundary polyline in model units (design
 //! side). Out: SVG elements, deterministic for a given input.
@@ -766,9 +767,80 @@ fn median_edge(a: &[(f64, f64)]) -> f64 {
     e[e.len() / 2]
 }
 
-/// The kink map: panels in light grey, each seam drawn along the shared
-/// boundary coloured by its largest kink angle (degrees); then its legend.
+/// What a seam map colours: a value of each seam, the map's SVG class and
+/// label, the legend's text and the tolerance it marks (NaN: none).
+pub struct SeamMap<'a> {
+    pub value: &'a dyn Fn(&SeamRow) -> f64,
+    pub class: &'a str,
+    pub label: &'a str,
+    pub legend: &'a str,
+    pub tol: f64,
+}
+
+/// The kink map: each seam coloured by its largest face-normal kink angle
+/// (degrees) against the `kink_max_deg` tolerance.
 pub fn kink_map(report: &Report, seams: &[SeamRow], v: &View) -> String {
+    let value = |e: &SeamRow| e.kink_max_deg;
+    let max = finite_max(seams.iter().map(value));
+    let what = SeamMap {
+        value: &value,
+        class: "kink",
+        label: "kink map of the seams (degrees)",
+        legend: "seam kink max",
+        tol: report.tolerances.kink_max_deg,
+    };
+    seam_map(report, seams, v, &what, max)
+}
+
+/// The jet kink maps (largest jet kink per seam, degrees): "before" and
+/// "after" the joint seam step when it ran, on one scale so that their
+/// colours compare; otherwise one map. No tolerance line: the tolerance
+/// judges the face-normal kink.
+pub fn jet_kink_maps(report: &Report, seams: &[SeamRow], v: &View) -> Vec<String> {
+    let after = |e: &SeamRow| e.kink_jet_max_deg;
+    let map = |value: &dyn Fn(&SeamRow) -> f64, class, label, legend, max| {
+        let what = SeamMap {
+            value,
+            class,
+            label,
+            legend,
+            tol: f64::NAN,
+        };
+        seam_map(report, seams, v, &what, max)
+    };
+    if report.joint_seams.is_none() {
+        let max = finite_max(seams.iter().map(after));
+        return vec![map(
+            &after,
+            "kink-jet",
+            "jet kink map of the seams (degrees)",
+            "seam jet kink max",
+            max,
+        )];
+    }
+    let before = |e: &SeamRow| e.before.map_or(f64::NAN, |b| b.kink_jet_max_deg);
+    let max = finite_max(seams.iter().flat_map(|e| [before(e), after(e)]));
+    vec![
+        map(
+            &before,
+            "kink-jet-before",
+            "jet kink map of the seams before the joint seam step (degrees)",
+            "seam jet kink max before",
+            max,
+        ),
+        map(
+            &after,
+            "kink-jet-after",
+            "jet kink map of the seams after the joint seam step (degrees)",
+            "seam jet kink max after",
+            max,
+        ),
+    ]
+}
+
+/// A seam map: panels in light grey, each seam drawn along the shared
+/// boundary coloured by `what.value` on `[0, max]`; then its legend.
+pub fn seam_map(report: &Report, seams: &[SeamRow], v: &View, what: &SeamMap, max: f64) -> String {
     let f = v.fit(SMALL_MAP_W);
     let index: HashMap<&str, usize> = report
         .panels
@@ -776,8 +848,7 @@ pub fn kink_map(report: &Report, seams: &[SeamRow], v: &View) -> String {
         .enumerate()
         .map(|(i, p)| (p.id.as_str(), i))
         .collect();
-    let max = finite_max(seams.iter().map(|e| e.kink_max_deg));
-    let mut s = svg_open(&f, "kink", "kink map of the seams (degrees)");
+    let mut s = svg_open(&f, what.class, what.label);
     s += &filled(&f, &|_| "#f2f2f2", "#bbbbbb", 0.3, None);
     let width = (median_panel_px(&f) * 0.14).clamp(0.8, 3.0);
     let mut groups: Vec<(&'static str, String)> = Vec::new();
@@ -787,7 +858,7 @@ pub fn kink_map(report: &Report, seams: &[SeamRow], v: &View) -> String {
         };
         let (pa, pb) = (&f.raw[a], &f.raw[b]);
         let tol = 0.3 * median_edge(pa).min(median_edge(pb));
-        let c = class_color(e.kink_max_deg, max, &KINK_SCALE);
+        let c = class_color((what.value)(e), max, &KINK_SCALE);
         let at = match groups.iter().position(|g| g.0 == c) {
             Some(k) => k,
             None => {
@@ -817,7 +888,13 @@ pub fn kink_map(report: &Report, seams: &[SeamRow], v: &View) -> String {
             num_px(width)
         );
     }
-    let tol = report.tolerances.kink_max_deg;
-    s += &close_with_legend(v, &f, report, &KINK_SCALE, max, ("°", tol, "seam kink max"));
+    s += &close_with_legend(
+        v,
+        &f,
+        report,
+        &KINK_SCALE,
+        max,
+        ("°", what.tol, what.legend),
+    );
     s
 }

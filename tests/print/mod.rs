@@ -214,6 +214,7 @@ pub fn column_headers(model: &str) -> Vec<String> {
         "L-err",
         "diag err",
         "kink °",
+        "jet kink °",
         "gap mm",
         "iterations",
         "converged",
