@@ -30,15 +30,25 @@ fn height(x: f64, y: f64) -> f64 {
 /// The design `z = 0.3x² + 0.45y² + 0.35x³/3 + 0.15xy²` cut into
 /// `rows × cols` panels of `n × n` vertices over `[−1, 1] × [−½, ½]`
 /// (x along columns), with the design surface as a fine mesh.
-fn cubic_design(rows: usize, cols: usize, n: usize) -> (SurfaceIndex, Vec<Grid>, Vec<(usize, usize)>) {
+fn cubic_design(
+    rows: usize,
+    cols: usize,
+    n: usize,
+) -> (SurfaceIndex, Vec<Grid>, Vec<(usize, usize)>) {
     let f = |y: f64, x: f64| Vec3::new(x, y, height(x, y));
     let design = SurfaceIndex::from_grid(&Grid::from_fn(121, 241, (-0.6, 0.6), (-1.1, 1.1), f));
     let mut panels = Vec::new();
     let mut at = Vec::new();
     for r in 0..rows {
         for c in 0..cols {
-            let y = (-0.5 + r as f64 / rows as f64, -0.5 + (r + 1) as f64 / rows as f64);
-            let x = (-1.0 + 2.0 * c as f64 / cols as f64, -1.0 + 2.0 * (c + 1) as f64 / cols as f64);
+            let y = (
+                -0.5 + r as f64 / rows as f64,
+                -0.5 + (r + 1) as f64 / rows as f64,
+            );
+            let x = (
+                -1.0 + 2.0 * c as f64 / cols as f64,
+                -1.0 + 2.0 * (c + 1) as f64 / cols as f64,
+            );
             panels.push(Grid::from_fn(n, n, y, x, f));
             at.push((r, c));
         }
@@ -47,7 +57,11 @@ fn cubic_design(rows: usize, cols: usize, n: usize) -> (SurfaceIndex, Vec<Grid>,
 }
 
 /// Each panel registered onto the sphere of its own mean K.
-fn registered(design: &dyn DesignSurface, panels: &[Grid], p: &RegistrationParams) -> Vec<PanelFit> {
+fn registered(
+    design: &dyn DesignSurface,
+    panels: &[Grid],
+    p: &RegistrationParams,
+) -> Vec<PanelFit> {
     panels
         .iter()
         .map(|g| {
@@ -106,8 +120,18 @@ fn no_worse(before: &[PanelFit], after: &[PanelFit]) {
     for (b, a) in before.iter().zip(after) {
         let (b, a) = (&b.metrics, &a.metrics);
         assert!(a.l_err <= b.l_err, "L-err {} → {}", b.l_err, a.l_err);
-        assert!(a.delta_mold_max <= b.delta_mold_max, "δ_mold {} → {}", b.delta_mold_max, a.delta_mold_max);
-        assert!(a.delta_panel_max <= b.delta_panel_max, "δ_panel {} → {}", b.delta_panel_max, a.delta_panel_max);
+        assert!(
+            a.delta_mold_max <= b.delta_mold_max,
+            "δ_mold {} → {}",
+            b.delta_mold_max,
+            a.delta_mold_max
+        );
+        assert!(
+            a.delta_panel_max <= b.delta_panel_max,
+            "δ_panel {} → {}",
+            b.delta_panel_max,
+            a.delta_panel_max
+        );
     }
 }
 
@@ -173,7 +197,11 @@ fn two_panels_default_weights() {
     let gain = before.kink_jet_mean_deg() / s.kink_jet_mean_deg();
     eprintln!("mean jet kink gain {gain:.1}×");
     // Measured: 1.21° → 0.0024° (505×), max 1.62° → 0.0040°.
-    assert!(before.kink_jet_mean_deg() > 1.0, "{}", before.kink_jet_mean_deg());
+    assert!(
+        before.kink_jet_mean_deg() > 1.0,
+        "{}",
+        before.kink_jet_mean_deg()
+    );
     assert!(gain >= 300.0, "{gain}");
     assert!(largest(&s) <= 0.006, "{}", largest(&s));
     no_worse(&fits, &after);
@@ -188,7 +216,10 @@ fn two_panels_default_weights() {
 fn two_panels_paper_weights() {
     let (design, panels, at) = cubic_design(1, 2, 33);
     let unmoved = seams(&panels, &SeamOptions::default());
-    eprintln!("design itself: jet kink mean {:.4}°", unmoved.kink_jet_mean_deg());
+    eprintln!(
+        "design itself: jet kink mean {:.4}°",
+        unmoved.kink_jet_mean_deg()
+    );
     let p = RegistrationParams::paper();
     let fits = registered(&design, &panels, &p);
     let before = print("local, paper weights", &fits);
@@ -215,8 +246,12 @@ fn identical_for_1_2_and_8_threads() {
     };
     let mut runs = Vec::new();
     for threads in [1, 2, 8] {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        let after = pool.install(|| joint(&fits, &panels, &at, &design, &p, JointParams::default()));
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let after =
+            pool.install(|| joint(&fits, &panels, &at, &design, &p, JointParams::default()));
         runs.push(bits(&after));
     }
     assert_ne!(runs[0], bits(&fits), "the joint step changed nothing");
@@ -303,8 +338,14 @@ fn wave_roof_3x3_largest_kink_does_not_rise() {
     let r = run(&cfg, &dir.path().join("one"), Some(8));
     let j = &r["joint_seams"];
     let s = &r["summary"];
-    let (max0, max1) = (f(&j["before"], "kink_jet_max_deg"), f(s, "kink_jet_max_deg"));
-    let (mean0, mean1) = (f(&j["before"], "kink_jet_mean_deg"), f(s, "kink_jet_mean_deg"));
+    let (max0, max1) = (
+        f(&j["before"], "kink_jet_max_deg"),
+        f(s, "kink_jet_max_deg"),
+    );
+    let (mean0, mean1) = (
+        f(&j["before"], "kink_jet_mean_deg"),
+        f(s, "kink_jet_mean_deg"),
+    );
     eprintln!(
         "wave roof 3×3: jet kink max {max0:.4}° → {max1:.4}°, mean {mean0:.4}° → {mean1:.4}°, face kink max {:.4}° → {:.4}°",
         f(&j["before"], "kink_max_deg"),
@@ -381,7 +422,13 @@ fn groups_mode_refuses_the_joint_step() {
         for i in 0..2 {
             for j in 0..2 {
                 let v = |a: usize, b: usize| 9 * k + 3 * a + b + 1;
-                s += &format!("f {} {} {} {}\n", v(i, j), v(i, j + 1), v(i + 1, j + 1), v(i + 1, j));
+                s += &format!(
+                    "f {} {} {} {}\n",
+                    v(i, j),
+                    v(i, j + 1),
+                    v(i + 1, j + 1),
+                    v(i + 1, j)
+                );
             }
         }
     }
@@ -397,6 +444,9 @@ fn groups_mode_refuses_the_joint_step() {
     let o = Command::new(BIN).arg("check").arg(&cfg).output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("seams.optimize") && err.contains("grid"), "{err}");
+    assert!(
+        err.contains("seams.optimize") && err.contains("grid"),
+        "{err}"
+    );
     assert_eq!(err.trim().lines().count(), 1, "{err}");
 }

@@ -152,13 +152,21 @@ fn seams_pass(report: &Value) -> [(f64, f64); 2] {
     let j = &report["joint_seams"];
     let s = &report["summary"];
     let f = |v: &Value, k: &str| v[k].as_f64().unwrap_or_else(|| panic!("{k} in {v}"));
-    let before = (f(&j["before"], "kink_jet_max_deg"), f(&j["before"], "kink_jet_mean_deg"));
+    let before = (
+        f(&j["before"], "kink_jet_max_deg"),
+        f(&j["before"], "kink_jet_mean_deg"),
+    );
     let after = (f(s, "kink_jet_max_deg"), f(s, "kink_jet_mean_deg"));
     for p in panels(report) {
         let failures = p["failures"].as_array().unwrap();
         assert!(!failures.iter().any(|x| x == "kink_max_deg"), "{p}");
     }
-    assert!(after.0 <= before.0, "jet kink max {} → {}", before.0, after.0);
+    assert!(
+        after.0 <= before.0,
+        "jet kink max {} → {}",
+        before.0,
+        after.0
+    );
     [before, after]
 }
 
@@ -207,7 +215,10 @@ fn pillow_3x3_finishes_and_names_why_panels_fail() {
         .collect();
     assert_eq!(molds, ["S1", "S2", "N1"]);
     let [b, a] = seams_pass(&fewest.report());
-    eprintln!("pillow 3×3 joint seams: jet kink max {:.3}° → {:.3}°, mean {:.4}° → {:.4}°", b.0, a.0, b.1, a.1);
+    eprintln!(
+        "pillow 3×3 joint seams: jet kink max {:.3}° → {:.3}°, mean {:.4}° → {:.4}°",
+        b.0, a.0, b.1, a.1
+    );
     // The paper's k-means, five per kind, puts the corners on a mold too
     // tall to mill: the causes are named.
     let kmeans = "[clustering]\nmethod = \"kmeans\"\n";

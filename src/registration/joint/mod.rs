@@ -166,7 +166,10 @@ impl<'a> Joint<'a> {
         // Neighbours must share their seam vertices.
         for (&(r, c), &p) in &map {
             let tol = 1e-9 * bases[p].bbox_diagonal();
-            let same = |q: usize, mine: &dyn Fn(usize) -> usize, theirs: &dyn Fn(usize) -> usize, len: usize| {
+            let same = |q: usize,
+                        mine: &dyn Fn(usize) -> usize,
+                        theirs: &dyn Fn(usize) -> usize,
+                        len: usize| {
                 (0..len).all(|t| (bases[p].pts[mine(t)] - bases[q].pts[theirs(t)]).norm() <= tol)
             };
             if let Some(&q) = map.get(&(r + 1, c)) {
@@ -195,7 +198,8 @@ impl<'a> Joint<'a> {
                     .collect()
             })
             .collect();
-        let constant = |decay: f64, start: f64, floor: f64| if decay >= 1.0 { start } else { floor };
+        let constant =
+            |decay: f64, start: f64, floor: f64| if decay >= 1.0 { start } else { floor };
         let lf = constant(params.fair_decay, params.lambda_fair, params.fair_floor);
         let weights = Weights {
             iso: params.lambda_iso,
@@ -336,10 +340,7 @@ impl<'a> Joint<'a> {
 
     /// Solve one window; `None` when it is left as it was (a panel without
     /// a registration, or a panel the solve would make fail).
-    fn solve_window(
-        &self,
-        (r0, r1, c0, c1): (usize, usize, usize, usize),
-    ) -> Result<Window> {
+    fn solve_window(&self, (r0, r1, c0, c1): (usize, usize, usize, usize)) -> Result<Window> {
         let ids: Vec<usize> = (r0..r1)
             .flat_map(|r| (c0..c1).map(move |c| (r, c)))
             .map(|rc| self.at[&rc])
@@ -397,7 +398,10 @@ impl<'a> Joint<'a> {
                     .map(f)
                     .fold(0.0f64, f64::max)
             };
-            (max(true, &|e| e.kink_jet_max_deg), max(false, &|e| e.kink_max_deg))
+            (
+                max(true, &|e| e.kink_jet_max_deg),
+                max(false, &|e| e.kink_max_deg),
+            )
         };
         let before: Vec<&[f64]> = panels.iter().map(|p| p.h).collect();
         let kink_before = kink_of(&before);
@@ -415,8 +419,20 @@ impl<'a> Joint<'a> {
             // Kept only if no panel goes from passing to failing or fails
             // worse, and the window's seams kink no more than before.
             let figures_ok = panels.iter().zip(&out).all(|(pin, o)| {
-                let before = self.merit(window::figures(pin.base, pin.normals, pin.h, pin.on_mold, pin.mold));
-                let after = self.merit(window::figures(pin.base, pin.normals, &o.h, &o.on_mold, pin.mold));
+                let before = self.merit(window::figures(
+                    pin.base,
+                    pin.normals,
+                    pin.h,
+                    pin.on_mold,
+                    pin.mold,
+                ));
+                let after = self.merit(window::figures(
+                    pin.base,
+                    pin.normals,
+                    &o.h,
+                    &o.on_mold,
+                    pin.mold,
+                ));
                 after <= 1.0 || after <= before
             });
             if figures_ok {

@@ -90,7 +90,11 @@ impl Term for SeamFair<'_> {
             for d in 0..3 {
                 out.push(
                     ha * na[d] - 2.0 * hb * nb[d] + hc * nc[d],
-                    &[(o + t[0], na[d]), (o + t[1], -2.0 * nb[d]), (o + t[2], nc[d])],
+                    &[
+                        (o + t[0], na[d]),
+                        (o + t[1], -2.0 * nb[d]),
+                        (o + t[2], nc[d]),
+                    ],
                 );
             }
         }

@@ -117,27 +117,16 @@ pub fn solve(
     let nu = union.rows * union.cols;
     // Normalized like a single panel (centre at the window's centre, unit =
     // the mean panel diagonal), so the weights mean what they mean there.
-    let centre = panels
-        .iter()
-        .flat_map(|p| p.base.pts.iter())
-        .sum::<Vec3>()
-        / (panels.len() * n) as f64;
-    let scale = panels
-        .iter()
-        .map(|p| p.base.bbox_diagonal())
-        .sum::<f64>()
-        / panels.len() as f64;
+    let centre =
+        panels.iter().flat_map(|p| p.base.pts.iter()).sum::<Vec3>() / (panels.len() * n) as f64;
+    let scale = panels.iter().map(|p| p.base.bbox_diagonal()).sum::<f64>() / panels.len() as f64;
     let nz = Normalization {
         center: centre,
         scale,
     };
     let maps: Vec<Vec<usize>> = panels
         .iter()
-        .map(|p| {
-            (0..n)
-                .map(|k| union.of(p.at, k / nc, k % nc))
-                .collect()
-        })
+        .map(|p| (0..n).map(|k| union.of(p.at, k / nc, k % nc)).collect())
         .collect();
     let mut base = vec![Vec3::zeros(); nu];
     let mut normals = vec![Vec3::z(); nu];
@@ -168,7 +157,9 @@ pub fn solve(
         }
     }
     let molds: Vec<PlacedMold> = panels.iter().map(|p| p.mold.normalized(&nz)).collect();
-    let free: Vec<usize> = (0..nu).filter(|&u| union.interior(u) && present[u]).collect();
+    let free: Vec<usize> = (0..nu)
+        .filter(|&u| union.interior(u) && present[u])
+        .collect();
     let triples = union_triples(union, &present, &|u| union.interior(u));
 
     let iso = IsoTerm::between(nr, nc, 3 * n, 0);
@@ -345,7 +336,13 @@ fn vertex(x: &[f64], k: usize) -> Vec3 {
 
 /// The merit figures of one panel after a solve (model units): L-err,
 /// largest distance of `M'` to its mold, largest `|h|`.
-pub fn figures(base: &Grid, normals: &[Vec3], h: &[f64], on_mold: &Grid, mold: &PlacedMold) -> (f64, f64, f64) {
+pub fn figures(
+    base: &Grid,
+    normals: &[Vec3],
+    h: &[f64],
+    on_mold: &Grid,
+    mold: &PlacedMold,
+) -> (f64, f64, f64) {
     let m = design_side(base, normals, h);
     let d_mold = on_mold
         .pts
