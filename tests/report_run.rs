@@ -159,7 +159,9 @@ fn report_of_a_real_run_prints_every_column() {
     assert_eq!(run(&cfg, &out), 1, "the strict kink tolerance fails panels");
     let rep: Value = serde_json::from_slice(&fs::read(out.join("report.json")).unwrap()).unwrap();
     let pages = print::assert_prints_every_row(&out.join("report.html"), dir.path(), &rep);
-    assert!((3..=6).contains(&pages), "{pages} pages");
+    // 7 pages since the joint seam step's jet-kink maps (before and after)
+    // joined the seam maps; 6 before.
+    assert!((3..=7).contains(&pages), "{pages} pages");
     let failing = rep["panels"]
         .as_array()
         .unwrap()

@@ -520,10 +520,17 @@ pub fn render_with_sheets(report: &Report, outlines: &[Vec<Vec3>], sheets: &[Str
         h.push_str(r#"<div class="maps"><figure>"#);
         h.push_str(&svg_maps::deviation_map(report, &view));
         h.push_str("<figcaption>Deviation map: δ_panel max of each panel (distance of the placed panel to the design surface), mm.</figcaption></figure><figure>");
+        // Pass/fail next to the deviations, before the seam maps: the first
+        // thing a reviewer looks for.
+        h.push_str(&svg_maps::pass_map(report, &view));
+        let _ = write!(
+            h,
+            r#"<figcaption>By tolerance:<span class="sw" style="background:{COLOR_PASS}"></span>pass<span class="sw" style="background:{COLOR_FAIL}"></span>fail</figcaption></figure><figure>"#
+        );
         h.push_str(&svg_maps::kink_map(report, &report.seams, &view));
         let _ = write!(
             h,
-            "<figcaption>Kink map: each seam coloured by its largest angle between the panels’ face normals, degrees ({} seams).</figcaption></figure><figure>",
+            "<figcaption>Kink map: each seam coloured by its largest angle between the panels’ face normals, degrees ({} seams).</figcaption></figure>",
             report.seams.len()
         );
         let jet = svg_maps::jet_kink_maps(report, &report.seams, &view);
@@ -536,16 +543,9 @@ pub fn render_with_sheets(report: &Report, outlines: &[Vec<Vec3>], sheets: &[Str
             &["Jet kink map: each seam coloured by its largest angle between one-sided jet normals (without the faces’ discretization angle), degrees."]
         };
         for (map, caption) in jet.iter().zip(captions) {
-            let _ = write!(
-                h,
-                "{map}<figcaption>{caption}</figcaption></figure><figure>"
-            );
+            let _ = write!(h, "<figure>{map}<figcaption>{caption}</figcaption></figure>");
         }
-        h.push_str(&svg_maps::pass_map(report, &view));
-        let _ = write!(
-            h,
-            r#"<figcaption>By tolerance:<span class="sw" style="background:{COLOR_PASS}"></span>pass<span class="sw" style="background:{COLOR_FAIL}"></span>fail</figcaption></figure></div>"#
-        );
+        h.push_str("</div>");
     } else {
         h.push_str(r#"<h2>Panel map</h2><p class="note">No panel outlines were given.</p>"#);
     }
