@@ -263,7 +263,8 @@ impl Default for Tolerance {
 #[serde(deny_unknown_fields, default)]
 pub struct SeamsConfig {
     /// Optimize neighbouring panels together against seam kinks. Unset:
-    /// on in grid mode, off in groups mode (which it cannot do yet).
+    /// on in grid mode, off in groups mode (which it cannot do yet); a
+    /// loaded config has it set.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub optimize: Option<bool>,
     /// Block Gauss–Seidel sweeps over all windows.
@@ -423,6 +424,9 @@ impl Config {
         }
         cfg.resolve();
         cfg.validate(text)?;
+        // The resolved config says what will run.
+        let on = cfg.optimize_seams();
+        cfg.seams.optimize = Some(on);
         Ok(cfg)
     }
 

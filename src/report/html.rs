@@ -543,7 +543,10 @@ pub fn render_with_sheets(report: &Report, outlines: &[Vec<Vec3>], sheets: &[Str
             &["Jet kink map: each seam coloured by its largest angle between one-sided jet normals (without the faces’ discretization angle), degrees."]
         };
         for (map, caption) in jet.iter().zip(captions) {
-            let _ = write!(h, "<figure>{map}<figcaption>{caption}</figcaption></figure>");
+            let _ = write!(
+                h,
+                "<figure>{map}<figcaption>{caption}</figcaption></figure>"
+            );
         }
         h.push_str("</div>");
     } else {

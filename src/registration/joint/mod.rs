@@ -117,11 +117,13 @@ pub struct Joint<'a> {
     pub skipped: usize,
 }
 
+/// A window's shape: panels per side, and which sides have a halo.
+type Shape = (usize, usize, [bool; 4]);
+
 thread_local! {
-    /// Window solvers by shape and halo (patterns and symbolic factors are
-    /// kept; results do not depend on what a solver saw before).
-    static SOLVERS: RefCell<BTreeMap<(usize, usize, [bool; 4]), Solver>> =
-        RefCell::new(BTreeMap::new());
+    /// Window solvers by shape (patterns and symbolic factors are kept;
+    /// results do not depend on what a solver saw before).
+    static SOLVERS: RefCell<BTreeMap<Shape, Solver>> = const { RefCell::new(BTreeMap::new()) };
 }
 
 impl<'a> Joint<'a> {
