@@ -16,7 +16,7 @@ use crate::molds::MoldKind;
 use crate::pipeline::analyze::Analysis;
 use crate::pipeline::design_surface::DesignQuery;
 use crate::pipeline::progress::Progress;
-use crate::pipeline::register::{with_flattener, Registered};
+use crate::pipeline::register::{deviation, with_flattener, Registered};
 use crate::pipeline::unroll::unroll_on_plane;
 use crate::registration::joint::{Joint, JointParams};
 use crate::registration::{DesignSurface, PanelFit};
@@ -128,16 +128,7 @@ pub fn optimize_seams(
         } else {
             f
         };
-        r.deviation = r
-            .fit
-            .design
-            .pts
-            .iter()
-            .map(|q| {
-                let (foot, n) = s.foot(q);
-                (q - foot).dot(&n)
-            })
-            .collect();
+        r.deviation = deviation(&r.fit.design, *s);
     }
     Ok(Some(JointRun {
         before,

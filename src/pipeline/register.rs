@@ -124,6 +124,17 @@ pub fn probe(
     }
 }
 
+/// Signed distance of every vertex of `m` to the design surface.
+pub fn deviation(m: &Grid, surface: &dyn DesignSurface) -> Vec<f64> {
+    m.pts
+        .iter()
+        .map(|p| {
+            let (f, n) = surface.foot(p);
+            (p - f).dot(&n)
+        })
+        .collect()
+}
+
 /// Register one panel onto `mold`: the run's registration of it.
 pub fn register_panel(
     panel: &Panel,
@@ -148,15 +159,7 @@ pub fn register_panel(
         }
         _ => fit,
     };
-    let deviation = fit
-        .design
-        .pts
-        .iter()
-        .map(|p| {
-            let (f, n) = surface.foot(p);
-            (p - f).dot(&n)
-        })
-        .collect();
+    let deviation = deviation(&fit.design, surface);
     Registered {
         fit,
         deviation,

@@ -177,10 +177,15 @@ impl RegistrationParams {
     /// δ_mold,max / delta_mold_max, δ_panel,max / delta_panel_max)`, each
     /// δ term only when its bound is given; ≤ 1 within all tolerances.
     pub fn merit(&self, m: &FitMetrics) -> f64 {
+        self.merit_of(m.l_err, m.delta_mold_max, m.delta_panel_max)
+    }
+
+    /// [`RegistrationParams::merit`] of the figures themselves (model units).
+    pub fn merit_of(&self, l_err: f64, delta_mold_max: f64, delta_panel_max: f64) -> f64 {
         merit(
-            m.l_err,
-            m.delta_mold_max,
-            m.delta_panel_max,
+            l_err,
+            delta_mold_max,
+            delta_panel_max,
             &MeritTolerances::normalized(self, 1.0),
         )
     }

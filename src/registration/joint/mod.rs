@@ -464,19 +464,7 @@ impl<'a> Joint<'a> {
     }
 
     fn merit(&self, (l, dm, dp): (f64, f64, f64)) -> f64 {
-        let p = self.params;
-        let mut m = l / p.l_err_max;
-        if let Some(t) = p.delta_mold_max {
-            m = m.max(dm / t);
-        }
-        if let Some(t) = p.delta_panel_max {
-            m = m.max(dp / t);
-        }
-        if m.is_nan() {
-            f64::INFINITY
-        } else {
-            m
-        }
+        self.params.merit_of(l, dm, dp)
     }
 
     /// The fixed ring just outside the window: each neighbour panel's

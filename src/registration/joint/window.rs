@@ -20,7 +20,7 @@ use crate::isometry::terms::edge::EdgeLengthTerm;
 use crate::isometry::terms::fair::FairTerm;
 use crate::isometry::terms::iso::IsoTerm;
 use crate::isometry::terms::orth::OrthTerm;
-use crate::lsq::{Solver, Weighted};
+use crate::lsq::{Solver, Term, Weighted};
 use crate::mesh::{Grid, Normalization};
 use crate::molds::PlacedMold;
 use crate::registration::joint::terms::{Offsets, PanelView, SeamFair};
@@ -164,32 +164,9 @@ pub fn solve(
 
     let iso = IsoTerm::between(nr, nc, 3 * n, 0);
     let edges = EdgeLengthTerm::between(nr, nc, 3 * n, 0);
-    let iso_views: Vec<PanelView> = maps
-        .iter()
-        .enumerate()
-        .map(|(pi, map)| PanelView {
-            inner: &iso,
-            mp_offset: 3 * n * pi,
-            h_offset: h_off,
-            union: map,
-            base: &base,
-            normals: &normals,
-            name: "iso".into(),
-        })
-        .collect();
-    let edge_views: Vec<PanelView> = maps
-        .iter()
-        .enumerate()
-        .map(|(pi, map)| PanelView {
-            inner: &edges,
-            mp_offset: 3 * n * pi,
-            h_offset: h_off,
-            union: map,
-            base: &base,
-            normals: &normals,
-            name: "edges".into(),
-        })
-        .collect();
+    // Each panel's two-mesh terms, seen through the window's variables.
+    let views = |inner, name| panel_views(inner, name, &maps, h_off, &base, &normals);
+    let (iso_views, edge_views) = (views(&iso, "iso"), views(&edges, "edges"));
     let fair_mp: Vec<FairTerm> = (0..panels.len())
         .map(|pi| FairTerm::new(nr, nc, 3 * n * pi))
         .collect();
@@ -291,6 +268,30 @@ pub fn present(union: &Union, panels: &[(usize, usize)], halo: &[HaloIn]) -> Vec
         m[v.at.0 * union.cols + v.at.1] = true;
     }
     m
+}
+
+/// One term over `[M'_p | M_p]` per panel, seen through the window's
+/// variables (`M'_p` at `3·n·p`, the offsets at `h_off`).
+fn panel_views<'a>(
+    inner: &'a dyn Term,
+    name: &str,
+    maps: &'a [Vec<usize>],
+    h_off: usize,
+    base: &'a [Vec3],
+    normals: &'a [Vec3],
+) -> Vec<PanelView<'a>> {
+    maps.iter()
+        .enumerate()
+        .map(|(pi, map)| PanelView {
+            inner,
+            mp_offset: 3 * map.len() * pi,
+            h_offset: h_off,
+            union: map,
+            base,
+            normals,
+            name: name.into(),
+        })
+        .collect()
 }
 
 /// The solver for a window of `panels` panels of `nr × nc` vertices on
