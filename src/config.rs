@@ -263,8 +263,8 @@ impl Default for Tolerance {
 #[serde(deny_unknown_fields, default)]
 pub struct SeamsConfig {
     /// Optimize neighbouring panels together against seam kinks. Unset:
-    /// on in grid mode, off in groups mode (which it cannot do yet); a
-    /// loaded config has it set.
+    /// on in grid mode, off in groups mode (which it cannot do yet) and
+    /// for windows over [`MAX_WINDOW_VERTICES`]; a loaded config has it set.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub optimize: Option<bool>,
     /// Block Gauss–Seidel sweeps over all windows.
@@ -612,9 +612,16 @@ impl Config {
     /// Whether the joint seam step runs: `[seams] optimize`, by default on
     /// in grid mode.
     pub fn optimize_seams(&self) -> bool {
-        self.seams
-            .optimize
-            .unwrap_or(self.layout.mode == LayoutMode::Grid)
+        self.seams.optimize.unwrap_or(
+            self.layout.mode == LayoutMode::Grid
+                && self.joint_window_vertices() <= MAX_WINDOW_VERTICES,
+        )
+    }
+
+    /// Design vertices of one joint-seam window (`window² × resolution²`).
+    fn joint_window_vertices(&self) -> u128 {
+        let (w, r) = (self.seams.window as u128, self.layout.resolution as u128);
+        w * w * r * r
     }
 
     pub fn registration_params(&self) -> RegistrationParams {
@@ -859,6 +866,18 @@ impl Config {
             if let Some(msg) = self.panel_vertices_problem(rows * cols) {
                 return fail("layout.resolution", msg);
             }
+        }
+        if self.seams.optimize == Some(true) && self.joint_window_vertices() > MAX_WINDOW_VERTICES {
+            return fail(
+                "seams.window",
+                format!(
+                    "a window of seams.window² × layout.resolution² = {}² × {}² = {} vertices is more than the {MAX_WINDOW_VERTICES} the joint seam step solves at once; \
+                     lower seams.window or layout.resolution, or set seams.optimize = false",
+                    self.seams.window,
+                    l.resolution,
+                    self.joint_window_vertices()
+                ),
+            );
         }
 
         if let Some(st) = &self.stock {
@@ -1139,6 +1158,13 @@ pub fn numeric_range(key: &str) -> Option<&'static NumericRange> {
 /// 32² a large roof has, and far from the unbounded sizes that aborted on
 /// allocation.
 pub const MAX_PANEL_VERTICES: usize = 16_000_000;
+
+/// Most design vertices one window of the joint seam step may have: its
+/// sparse Cholesky factor grows like `n log n` (about 2 M entries at the
+/// default 2 × 2 panels of 32², 4 096 vertices), so this bound keeps it
+/// near 40 M entries (about 0.3 GB) per thread. Past it, the step is off
+/// unless asked for, and refused when asked for.
+pub const MAX_WINDOW_VERTICES: u128 = 65_536;
 
 /// The bounding-box diagonals (m) a building's skin plausibly has: `check`
 /// warns outside, with the unit the model was likely drawn in.

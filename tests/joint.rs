@@ -450,3 +450,30 @@ fn groups_mode_refuses_the_joint_step() {
     );
     assert_eq!(err.trim().lines().count(), 1, "{err}");
 }
+
+/// A window too large to solve at once: asked for, refused naming the key;
+/// left unset, the step is off (the resolved config says so).
+#[test]
+fn too_large_a_window_is_refused_or_off() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("big.toml");
+    let base = "[project]\nname = \"big\"\nunits = \"m\"\n[surface]\nsample = \"dome\"\n[layout]\nrows = 2\ncols = 2\nresolution = 256\n";
+    fs::write(&cfg, format!("{base}[seams]\noptimize = true\n")).unwrap();
+    let o = Command::new(BIN).arg("check").arg(&cfg).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("seams.window") && err.contains("262144"),
+        "{err}"
+    );
+    fs::write(&cfg, base).unwrap();
+    let o = Command::new(BIN).arg("check").arg(&cfg).output().unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(out.contains("[seams]\noptimize = false\n"), "{out}");
+}
