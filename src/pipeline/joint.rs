@@ -51,6 +51,7 @@ pub fn optimize_seams(
     registered: &mut [Registered],
     query: &DesignQuery,
     progress: Progress,
+    warnings: &mut Vec<String>,
 ) -> Result<Option<JointRun>> {
     if !cfg.optimize_seams() || a.panels.len() < 2 {
         return Ok(None);
@@ -77,7 +78,15 @@ pub fn optimize_seams(
     let largest = |s: &Seams| s.kink_jet_max_deg.iter().copied().fold(0.0f64, f64::max);
     let designs: Vec<_> = fits.iter().map(|f| f.design.clone()).collect();
     let before = seams(&designs, &SeamOptions::default());
-    let mut joint = Joint::new(&fits, &bases, &at, &ok, &d, &params, jp)?;
+    // A layout the step cannot work on (neighbours without common seam
+    // vertices) costs the step, not the job.
+    let mut joint = match Joint::new(&fits, &bases, &at, &ok, &d, &params, jp) {
+        Ok(j) => j,
+        Err(e) => {
+            warnings.push(format!("joint seam step skipped: {e}"));
+            return Ok(None);
+        }
+    };
     let mut last = largest(&before);
     let mut sweeps = 0;
     let mut after_mean = before.kink_jet_mean_deg();

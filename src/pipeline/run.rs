@@ -255,7 +255,14 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
     timings.push(("common pieces".into(), t.elapsed()));
     // The joint seam step: after the molds are final, before anything is
     // cut from the panels.
-    let joint = crate::pipeline::joint::optimize_seams(cfg, &a, &mut registered, &query, progress)?;
+    let joint = crate::pipeline::joint::optimize_seams(
+        cfg,
+        &a,
+        &mut registered,
+        &query,
+        progress,
+        &mut warnings,
+    )?;
     if let Some(j) = &joint {
         timings.push(("joint seams".into(), j.time));
         details.push(("joint_seam_windows".into(), j.windows as f64));

@@ -17,8 +17,11 @@
 //! local one. As in the local registration (`registration::local`), `M`
 //! moves along its design normals (`M = M₀ + h·n`), and its fairness is
 //! that of the displacement, which does not pull it off a curved design.
-//! The weights are those the local registration ends with (the paper's
-//! constant ones with `fair_decay = close_panel_decay = 1`).
+//! The step polishes fits that are already close: isometry and mold
+//! closeness weigh as hard constraints, the seams' fairness is what moves
+//! (see `HARD`); fairness of `M'` and closeness to the design keep the
+//! local step's final weights (the paper's constant ones with
+//! `fair_decay = close_panel_decay = 1`).
 //!
 //! Solver: block Gauss–Seidel over windows of `window × window` panels in
 //! `window²` colour classes of disjoint windows, anchored at
@@ -27,7 +30,9 @@
 //! order, so the result does not depend on the thread count. A window's
 //! outer boundary and a halo of its neighbours' next vertices are fixed;
 //! its inner seams are free. A window's result is kept only if none of its
-//! panels goes from passing to failing or fails worse than before.
+//! panels goes from passing to failing or fails worse than before, the jet
+//! kink of its inner seams does not rise, and the face-normal kink of its
+//! seams does not cross `kink_max_deg` (or rise above it).
 //!
 //! Grid layouts only: neighbours must share their seam vertices. (In groups
 //! mode they do not after resampling; refused until seams are resampled at
