@@ -345,42 +345,27 @@ impl<'a> Joint<'a> {
         Ok(())
     }
 
-    /// Solve one window; `None` when it is left as it was (a panel without
-    /// a registration, or a panel the solve would make fail).
+    /// Solve one window (see [`Window`] for what can become of it).
     fn solve_window(&self, (r0, r1, c0, c1): (usize, usize, usize, usize)) -> Result<Window> {
-        let ids: Vec<usize> = (r0..r1)
+        let cells: Vec<(usize, usize)> = (r0..r1)
             .flat_map(|r| (c0..c1).map(move |c| (r, c)))
-            .map(|rc| self.at[&rc])
             .collect();
+        let ids: Vec<usize> = cells.iter().map(|rc| self.at[rc]).collect();
         if ids.iter().any(|&p| !self.ok[p]) {
             return Ok(Window::Left);
         }
-        let (nr, nc) = (self.bases[0].rows, self.bases[0].cols);
-        let union = Union::new(r1 - r0, c1 - c0, nr, nc);
-        let halo = self.halo(&union, (r0, r1, c0, c1));
-        let sides = [r0 > 0, r1 < self.rows, c0 > 0, c1 < self.cols];
-        let panels: Vec<PanelIn> = ids
+        let panels: Vec<PanelIn> = cells
             .iter()
-            .map(|&p| {
-                let rc = self
-                    .at
-                    .iter()
-                    .find(|(_, &q)| q == p)
-                    .map(|(rc, _)| *rc)
-                    .expect("panel in the layout");
-                PanelIn {
-                    at: (rc.0 - r0, rc.1 - c0),
-                    base: &self.bases[p],
-                    normals: &self.normals[p],
-                    h: &self.h[p],
-                    on_mold: &self.on_mold[p],
-                    mold: &self.fits[p].mold,
-                }
+            .zip(&ids)
+            .map(|(&(r, c), &p)| PanelIn {
+                at: (r - r0, c - c0),
+                base: &self.bases[p],
+                normals: &self.normals[p],
+                h: &self.h[p],
+                on_mold: &self.on_mold[p],
+                mold: &self.fits[p].mold,
             })
             .collect();
-        let ats: Vec<(usize, usize)> = panels.iter().map(|p| p.at).collect();
-        let present = window::present(&union, &ats, &halo);
-        let delta = self.params.delta_panel_max;
         // The kinks of the window's seams: the jet kink of its inner seams
         // (the ones it frees), the face-normal angle also of the seams with
         // its neighbours (the faces next to its boundary move with it).
@@ -415,6 +400,17 @@ impl<'a> Joint<'a> {
         if kink_before.0 <= self.jp.skip_below_deg {
             return Ok(Window::Small);
         }
+        let (nr, nc) = (self.bases[0].rows, self.bases[0].cols);
+        let union = Union::new(r1 - r0, c1 - c0, nr, nc);
+        let halo = self.halo(&union, (r0, r1, c0, c1));
+        let sides = [r0 > 0, r1 < self.rows, c0 > 0, c1 < self.cols];
+        let ats: Vec<(usize, usize)> = panels.iter().map(|p| p.at).collect();
+        let present = window::present(&union, &ats, &halo);
+        let delta = self.params.delta_panel_max;
+        let merit_before: Vec<f64> = panels
+            .iter()
+            .map(|p| self.merit(p, p.h, p.on_mold))
+            .collect();
         let mut w = self.weights;
         for _ in 0..SEAM_FAIR_TRIES {
             let out = SOLVERS.with_borrow_mut(|s| {
@@ -425,23 +421,15 @@ impl<'a> Joint<'a> {
             })?;
             // Kept only if no panel goes from passing to failing or fails
             // worse, and the window's seams kink no more than before.
-            let figures_ok = panels.iter().zip(&out).all(|(pin, o)| {
-                let before = self.merit(window::figures(
-                    pin.base,
-                    pin.normals,
-                    pin.h,
-                    pin.on_mold,
-                    pin.mold,
-                ));
-                let after = self.merit(window::figures(
-                    pin.base,
-                    pin.normals,
-                    &o.h,
-                    &o.on_mold,
-                    pin.mold,
-                ));
-                after <= 1.0 || after <= before
-            });
+            let figures_ok =
+                panels
+                    .iter()
+                    .zip(&out)
+                    .zip(&merit_before)
+                    .all(|((pin, o), &before)| {
+                        let after = self.merit(pin, &o.h, &o.on_mold);
+                        after <= 1.0 || after <= before
+                    });
             if figures_ok {
                 let after: Vec<&[f64]> = out.iter().map(|o| o.h.as_slice()).collect();
                 let kink_after = kink_of(&after);
@@ -468,7 +456,9 @@ impl<'a> Joint<'a> {
         Ok(Window::Left)
     }
 
-    fn merit(&self, (l, dm, dp): (f64, f64, f64)) -> f64 {
+    /// The merit of panel `p` with offsets `h` and on-mold panel `on_mold`.
+    fn merit(&self, p: &PanelIn, h: &[f64], on_mold: &Grid) -> f64 {
+        let (l, dm, dp) = window::figures(p.base, p.normals, h, on_mold, p.mold);
         self.params.merit_of(l, dm, dp)
     }
 
