@@ -85,6 +85,7 @@ use crate::lsq::{Coupling, GridVars, Options, Solver, Term, Timing, Weighted};
 use crate::mesh::trimesh::SurfaceIndex;
 use crate::mesh::Grid;
 use crate::molds::{Mold, MoldKind, PlacedMold};
+use crate::registration::along_normals::{moved, AlongNormals};
 use crate::registration::global::place;
 use crate::registration::metrics::{fit_metrics, FitMetrics};
 use crate::Vec3;
@@ -739,53 +740,6 @@ impl Registrar {
     }
 }
 
-/// The design side moving along fixed normals, `M = M₀ + h·n`, one offset
-/// `h_k = x[3n + k]` per vertex: presents the full vector `[M' | M]` to the
-/// inner term and maps its Jacobian columns of `M` onto the offsets
-/// (`∂r/∂h_k = ⟨∂r/∂v_k, n_k⟩`). Tangential moves of `M` would only
-/// reparametrize the same piece of design surface; without them the coupled
-/// system has one unknown per design vertex instead of three.
-struct AlongNormals<'a> {
-    inner: &'a dyn Term,
-    base: &'a [Vec3],
-    normals: &'a [Vec3],
-}
-
-impl AlongNormals<'_> {
-    /// `M₀ + h·n` from the reduced vector.
-    fn design(base: &[Vec3], normals: &[Vec3], x: &[f64]) -> Vec<Vec3> {
-        let n = base.len();
-        (0..n)
-            .map(|k| base[k] + normals[k] * x[3 * n + k])
-            .collect()
-    }
-}
-
-impl Term for AlongNormals<'_> {
-    fn name(&self) -> &str {
-        self.inner.name()
-    }
-
-    fn eval(&self, x: &[f64], out: &mut crate::lsq::Rows) {
-        let n = self.base.len();
-        let mut full = Vec::with_capacity(6 * n);
-        full.extend_from_slice(&x[..3 * n]);
-        for v in Self::design(self.base, self.normals, x) {
-            full.extend_from_slice(&[v.x, v.y, v.z]);
-        }
-        let first = out.cols.len();
-        self.inner.eval(&full, out);
-        for e in first..out.cols.len() {
-            let c = out.cols[e];
-            if c >= 3 * n {
-                let (k, d) = ((c - 3 * n) / 3, (c - 3 * n) % 3);
-                out.cols[e] = 3 * n + k;
-                out.vals[e] *= self.normals[k][d];
-            }
-        }
-    }
-}
-
 /// A term evaluated on the displacement `x − origin` (same Jacobian): e.g.
 /// fairness (3) of the design-side panel's change `M − M₀` rather than of
 /// `M` itself, which vanishes at the start and so does not pull `M` off a
@@ -990,21 +944,19 @@ fn algorithm1(
     };
     let normals: Vec<Vec3> = design_feet.iter().map(|f| f.1).collect();
     let t_design_feet = tc.elapsed();
-    let iso_between_n = AlongNormals {
-        inner: &iso_between,
+    // M's terms see [M' | M₀ + h·n], one offset per vertex at 3n.
+    let identity: Vec<usize> = (0..n).collect();
+    let along = |inner| AlongNormals {
+        inner,
+        mp_offset: 0,
+        h_offset: off_m,
+        index: &identity,
         base: &m0.pts,
         normals: &normals,
     };
-    let edges_between_n = AlongNormals {
-        inner: &edges_between,
-        base: &m0.pts,
-        normals: &normals,
-    };
-    let fair_m = AlongNormals {
-        inner: &fair_m_disp,
-        base: &m0.pts,
-        normals: &normals,
-    };
+    let iso_between_n = along(&iso_between);
+    let edges_between_n = along(&edges_between);
+    let fair_m = along(&fair_m_disp);
 
     let mut timing = RegistrationTiming {
         closest: t_design_feet,
@@ -1084,7 +1036,7 @@ fn algorithm1(
                 );
                 panel_feet_found = true;
             }
-            let m = AlongNormals::design(&m0.pts, &normals, &x);
+            let m = moved(&m0.pts, &normals, &x[off_m..]);
             let worst = close_panel
                 .feet()
                 .iter()
@@ -1130,10 +1082,11 @@ fn algorithm1(
             Layout::MovePanel => list.push(Weighted::new(l_edge, &edges_between_n)),
             Layout::Scale => {}
         }
+        // (Not through `along`: its one borrow lifetime would outlive the
+        // feet refresh above.)
         let close_panel_n = AlongNormals {
             inner: &close_panel,
-            base: &m0.pts,
-            normals: &normals,
+            ..along(&iso_between)
         };
         if moving {
             list.push(Weighted::new(lp, &close_panel_n));
@@ -1322,7 +1275,7 @@ fn algorithm1(
     Ok(Alg1 {
         mp: m0.with_flat(&x[..3 * n]),
         m: (phase == Layout::MovePanel)
-            .then(|| Grid::new(rows, cols, AlongNormals::design(&m0.pts, &normals, &x))),
+            .then(|| Grid::new(rows, cols, moved(&m0.pts, &normals, &x[off_m..]))),
         mold_scale: if layout == Layout::Scale {
             x[off_m]
         } else {
@@ -1409,7 +1362,7 @@ fn figures(
     let n = m0.vertex_count();
     let mp = m0.with_flat(&x[..3 * n]);
     let (l_err, delta_panel) = if moving {
-        let m = Grid::new(m0.rows, m0.cols, AlongNormals::design(&m0.pts, normals, x));
+        let m = Grid::new(m0.rows, m0.cols, moved(&m0.pts, normals, &x[3 * n..]));
         let h = x[3 * n..4 * n].iter().fold(0.0f64, |a, v| a.max(v.abs()));
         (crate::isometry::metrics::l_err(&m, &mp), h)
     } else {

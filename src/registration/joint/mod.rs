@@ -322,10 +322,17 @@ impl<'a> Joint<'a> {
     }
 
     fn class(&mut self, wins: Vec<(usize, usize, usize, usize)>) -> Result<()> {
+        // The jet kink of every seam at the class's start, once for all its
+        // windows: most are left alone on it, without a seam check of their own.
+        let start: BTreeMap<(usize, usize), f64> = seams(&self.designs(), &SeamOptions::default())
+            .seams
+            .iter()
+            .map(|e| ((e.a, e.b), e.kink_jet_max_deg))
+            .collect();
         let this = &*self;
         let results: Vec<Window> = wins
             .par_iter()
-            .map(|&win| this.solve_window(win))
+            .map(|&win| this.solve_window(win, &start))
             .collect::<Result<_>>()?;
         for r in results.into_iter() {
             if let Window::Small = r {
@@ -346,11 +353,23 @@ impl<'a> Joint<'a> {
     }
 
     /// Solve one window (see [`Window`] for what can become of it).
-    fn solve_window(&self, (r0, r1, c0, c1): (usize, usize, usize, usize)) -> Result<Window> {
+    /// `start`: each seam's jet kink at the class's start.
+    fn solve_window(
+        &self,
+        (r0, r1, c0, c1): (usize, usize, usize, usize),
+        start: &BTreeMap<(usize, usize), f64>,
+    ) -> Result<Window> {
         let cells: Vec<(usize, usize)> = (r0..r1)
             .flat_map(|r| (c0..c1).map(move |c| (r, c)))
             .collect();
         let ids: Vec<usize> = cells.iter().map(|rc| self.at[rc]).collect();
+        let inner_kink = start
+            .iter()
+            .filter(|((a, b), _)| ids.contains(a) && ids.contains(b))
+            .fold(0.0f64, |m, (_, &k)| m.max(k));
+        if inner_kink <= self.jp.skip_below_deg {
+            return Ok(Window::Small);
+        }
         if ids.iter().any(|&p| !self.ok[p]) {
             return Ok(Window::Left);
         }
@@ -397,9 +416,6 @@ impl<'a> Joint<'a> {
         };
         let before: Vec<&[f64]> = panels.iter().map(|p| p.h).collect();
         let kink_before = kink_of(&before);
-        if kink_before.0 <= self.jp.skip_below_deg {
-            return Ok(Window::Small);
-        }
         let (nr, nc) = (self.bases[0].rows, self.bases[0].cols);
         let union = Union::new(r1 - r0, c1 - c0, nr, nc);
         let halo = self.halo(&union, (r0, r1, c0, c1));

@@ -23,7 +23,8 @@ use crate::isometry::terms::orth::OrthTerm;
 use crate::lsq::{Solver, Term, Weighted};
 use crate::mesh::{Grid, Normalization};
 use crate::molds::PlacedMold;
-use crate::registration::joint::terms::{Offsets, PanelView, SeamFair};
+use crate::registration::along_normals::{moved, AlongNormals};
+use crate::registration::joint::terms::{Offsets, SeamFair};
 use crate::Vec3;
 
 /// The weights of the joint energy and its stopping rule.
@@ -165,8 +166,8 @@ pub fn solve(
     let iso = IsoTerm::between(nr, nc, 3 * n, 0);
     let edges = EdgeLengthTerm::between(nr, nc, 3 * n, 0);
     // Each panel's two-mesh terms, seen through the window's variables.
-    let views = |inner, name| panel_views(inner, name, &maps, h_off, &base, &normals);
-    let (iso_views, edge_views) = (views(&iso, "iso"), views(&edges, "edges"));
+    let views = |inner| panel_views(inner, &maps, h_off, &base, &normals);
+    let (iso_views, edge_views) = (views(&iso), views(&edges));
     let fair_mp: Vec<FairTerm> = (0..panels.len())
         .map(|pi| FairTerm::new(nr, nc, 3 * n * pi))
         .collect();
@@ -274,22 +275,20 @@ pub fn present(union: &Union, panels: &[(usize, usize)], halo: &[HaloIn]) -> Vec
 /// variables (`M'_p` at `3·n·p`, the offsets at `h_off`).
 fn panel_views<'a>(
     inner: &'a dyn Term,
-    name: &str,
     maps: &'a [Vec<usize>],
     h_off: usize,
     base: &'a [Vec3],
     normals: &'a [Vec3],
-) -> Vec<PanelView<'a>> {
+) -> Vec<AlongNormals<'a>> {
     maps.iter()
         .enumerate()
-        .map(|(pi, map)| PanelView {
+        .map(|(pi, map)| AlongNormals {
             inner,
             mp_offset: 3 * map.len() * pi,
             h_offset: h_off,
-            union: map,
+            index: map,
             base,
             normals,
-            name: name.into(),
         })
         .collect()
 }
@@ -356,14 +355,5 @@ pub fn figures(
 
 /// `M = M₀ + h·n`.
 pub fn design_side(base: &Grid, normals: &[Vec3], h: &[f64]) -> Grid {
-    Grid::new(
-        base.rows,
-        base.cols,
-        base.pts
-            .iter()
-            .zip(normals)
-            .zip(h)
-            .map(|((p, n), h)| p + n * *h)
-            .collect(),
-    )
+    Grid::new(base.rows, base.cols, moved(&base.pts, normals, h))
 }
