@@ -16,6 +16,7 @@
 //! | [`registration`] | global placement and Algorithm 1 (§4, §5.1.1) |
 //! | [`fabricate`] | mold STL, cut DXF |
 //! | [`report`] | tolerance report (JSON, CSV, HTML) |
+//! | [`rotational`] | paneling with molds of rotational symmetry via near-Killing fields (§5.1.2) |
 //! | [`pipeline`] | `analyze` and `run`, joining the steps |
 
 pub mod cli;
@@ -33,6 +34,7 @@ pub mod param;
 pub mod pipeline;
 pub mod registration;
 pub mod report;
+pub mod rotational;
 
 pub use error::{Error, Result};
 

@@ -10,6 +10,7 @@
 //! - [`corners`]: the four boundary corners (sharpest turns, or given).
 //! - [`harmonic`]: the harmonic map of a disk onto the square.
 //! - [`uv`]: the mesh's texture coordinates as the parametrization.
+//! - [`killing_coords`]: Killing coordinates (φ, τ) of a near-Killing field.
 //! - [`locate`]: point location in the parameter triangulation.
 //! - [`resample`]: the smooth surface over the parameter domain.
 //! - [`groups`]: one group of a mesh as a disk with four corners.
@@ -17,6 +18,7 @@
 pub mod corners;
 pub mod groups;
 pub mod harmonic;
+pub mod killing_coords;
 pub mod locate;
 pub mod resample;
 pub mod triangulate;
