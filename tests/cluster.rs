@@ -55,6 +55,7 @@ fn check_consistent(c: &Clustering, n: usize) {
             MoldKind::Plane => assert_eq!(mold.curvature, 0.0),
             MoldKind::Sphere => assert!(mold.curvature > 0.0),
             MoldKind::Pseudosphere => assert!(mold.curvature < 0.0),
+            MoldKind::Revolution => panic!("k-means never makes a surface of revolution"),
         }
     }
     assert!(seen.iter().all(|&s| s));

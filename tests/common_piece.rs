@@ -26,7 +26,7 @@ fn exact_piece() -> Grid {
 /// design side fixed), then the move onto the common piece and the refinement.
 fn own_then_piece(panel: &Grid, lambda_fair: f64) -> (PanelFit, PanelFit) {
     let mold = Mold::Pseudosphere { scale: 8.0 };
-    let exact = PlacedMold::new(mold, Isometry3::identity());
+    let exact = PlacedMold::new(mold.clone(), Isometry3::identity());
     let pc = panel_curvature(panel, &jets_on_grid(panel, &JetOptions::default()));
     let placed = place(panel, &pc, &mold);
     // The placement of an exact piece is exact.

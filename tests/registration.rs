@@ -125,7 +125,7 @@ fn displaced(m: &PlacedMold, shift: Vec3, angle: Vec3, about: Vec3) -> PlacedMol
         Translation3::from(about + shift),
         UnitQuaternion::from_scaled_axis(angle),
     ) * Isometry3::from_parts(Translation3::from(-about), UnitQuaternion::identity());
-    PlacedMold::new(m.mold, d * m.placement)
+    PlacedMold::new(m.mold.clone(), d * m.placement)
 }
 
 fn centroid(g: &Grid) -> Vec3 {

@@ -953,7 +953,7 @@ fn report_of_10000_panels_stays_under_10_mb() {
         let k = match p.kind {
             MoldKind::Sphere => 0.01,
             MoldKind::Pseudosphere => -0.04,
-            MoldKind::Plane => continue,
+            MoldKind::Plane | MoldKind::Revolution => continue,
         } * (1.0 + 0.1 * (i % 7) as f64);
         let (a, b) = (k / 4.0, k * 4.0);
         p.k_interval = Some([a.min(b), a.max(b)]);

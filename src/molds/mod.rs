@@ -12,6 +12,7 @@ pub mod common_piece;
 pub mod hyperbolic;
 pub mod plane;
 pub mod pseudosphere;
+pub mod revolution;
 pub mod sphere;
 
 use crate::mesh::Normalization;
@@ -30,6 +31,8 @@ pub enum MoldKind {
     Sphere,
     /// K < 0.
     Pseudosphere,
+    /// A surface of revolution Ψ of varying curvature (paper §5.1.2).
+    Revolution,
 }
 
 impl MoldKind {
@@ -38,13 +41,15 @@ impl MoldKind {
             MoldKind::Plane => "plane",
             MoldKind::Sphere => "sphere",
             MoldKind::Pseudosphere => "pseudosphere",
+            MoldKind::Revolution => "revolution",
         }
     }
 
-    /// The sign of the kind's Gaussian curvature: 0, +1, −1.
+    /// The sign of the kind's Gaussian curvature: 0, +1, −1 (0 for a
+    /// surface of revolution, whose curvature varies).
     pub fn sign(&self) -> f64 {
         match self {
-            MoldKind::Plane => 0.0,
+            MoldKind::Plane | MoldKind::Revolution => 0.0,
             MoldKind::Sphere => 1.0,
             MoldKind::Pseudosphere => -1.0,
         }
@@ -59,12 +64,15 @@ impl MoldKind {
 ///   `−1/scale²` about the `y` axis, meridian `r = a sech t`,
 ///   `y = ±a (t − tanh t)`, rim circle `r = a` in `y = 0`; normal pointing
 ///   away from the axis.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+/// - `Revolution`: the surface of revolution of a meridian about the `z`
+///   axis ([`revolution`]); shared, since every panel of a band holds it.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase")]
 pub enum Mold {
     Plane,
     Sphere { radius: f64 },
     Pseudosphere { scale: f64 },
+    Revolution(std::sync::Arc<revolution::Revolution>),
 }
 
 /// Closest point on a mold: foot point, unit surface normal there (the
@@ -77,8 +85,12 @@ pub struct MoldFoot {
 }
 
 impl Mold {
-    /// The mold of kind `kind` with Gaussian curvature `k` (`k` ignored for
-    /// the plane; its sign is taken from `kind`).
+    /// The mold of a constant-curvature kind `kind` with Gaussian curvature
+    /// `k` (`k` ignored for the plane; its sign is taken from `kind`).
+    ///
+    /// A surface of revolution has no one curvature: it is built from its
+    /// meridian ([`Mold::revolution`]), and asking for one by curvature is a
+    /// bug in the caller.
     pub fn with_curvature(kind: MoldKind, k: f64) -> Mold {
         match kind {
             MoldKind::Plane => Mold::Plane,
@@ -88,10 +100,21 @@ impl Mold {
             MoldKind::Pseudosphere => Mold::Pseudosphere {
                 scale: k.abs().powf(-0.5),
             },
+            MoldKind::Revolution => {
+                panic!("a surface of revolution is built from its meridian, not a curvature")
+            }
         }
     }
 
-    /// The unit mold of a kind (radius or scale 1), used for registration up to scale.
+    /// The surface of revolution of meridian knots `(r, h)` ([`revolution`]).
+    pub fn revolution(knots: Vec<[f64; 2]>) -> crate::Result<Mold> {
+        Ok(Mold::Revolution(std::sync::Arc::new(
+            revolution::Revolution::new(knots)?,
+        )))
+    }
+
+    /// The unit mold of a constant-curvature kind (radius or scale 1), used
+    /// for registration up to scale.
     pub fn unit(kind: MoldKind) -> Mold {
         Mold::with_curvature(kind, 1.0)
     }
@@ -101,48 +124,60 @@ impl Mold {
             Mold::Plane => MoldKind::Plane,
             Mold::Sphere { .. } => MoldKind::Sphere,
             Mold::Pseudosphere { .. } => MoldKind::Pseudosphere,
+            Mold::Revolution(_) => MoldKind::Revolution,
         }
     }
 
-    /// Gaussian curvature: `0`, `1/R²`, `−1/a²`.
+    /// Gaussian curvature: `0`, `1/R²`, `−1/a²`; for a surface of
+    /// revolution, at its middle knot (it varies along the meridian).
     pub fn gaussian_curvature(&self) -> f64 {
-        match *self {
+        match self {
             Mold::Plane => 0.0,
             Mold::Sphere { radius } => 1.0 / (radius * radius),
             Mold::Pseudosphere { scale } => -1.0 / (scale * scale),
+            Mold::Revolution(r) => r.gaussian_curvature(0.5 * (r.knots().len() - 1) as f64),
         }
     }
 
-    /// The size parameter: sphere radius or pseudosphere scale (0 for the plane).
+    /// The size parameter: sphere radius or pseudosphere scale (0 for the
+    /// plane), the largest meridian radius of a surface of revolution.
     pub fn size(&self) -> f64 {
-        match *self {
+        match self {
             Mold::Plane => 0.0,
-            Mold::Sphere { radius } => radius,
-            Mold::Pseudosphere { scale } => scale,
+            Mold::Sphere { radius } => *radius,
+            Mold::Pseudosphere { scale } => *scale,
+            Mold::Revolution(r) => r.knots().iter().map(|k| k[0]).fold(0.0, f64::max),
         }
     }
 
-    /// This mold scaled by `s` about the canonical origin.
+    /// This mold scaled by `s > 0` about the canonical origin.
     pub fn scaled(&self, s: f64) -> Mold {
-        match *self {
+        match self {
             Mold::Plane => Mold::Plane,
             Mold::Sphere { radius } => Mold::Sphere { radius: radius * s },
             Mold::Pseudosphere { scale } => Mold::Pseudosphere { scale: scale * s },
+            // A scale that leaves no valid meridian (s ≤ 0, overflow)
+            // keeps the mold as it is.
+            Mold::Revolution(r) => r
+                .scaled(s)
+                .map(|r| Mold::Revolution(std::sync::Arc::new(r)))
+                .unwrap_or_else(|_| self.clone()),
         }
     }
 
     /// Closest point in canonical coordinates.
     pub fn closest(&self, q: &Vec3) -> MoldFoot {
-        match *self {
+        match self {
             Mold::Plane => plane::closest(q),
-            Mold::Sphere { radius } => sphere::closest(radius, q),
-            Mold::Pseudosphere { scale } => pseudosphere::closest(scale, q),
+            Mold::Sphere { radius } => sphere::closest(*radius, q),
+            Mold::Pseudosphere { scale } => pseudosphere::closest(*scale, q),
+            Mold::Revolution(r) => r.closest(q),
         }
     }
 }
 
 /// A mold under a rigid placement: `world = placement · canonical`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct PlacedMold {
     pub mold: Mold,
     pub placement: Isometry3<f64>,

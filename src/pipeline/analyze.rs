@@ -503,6 +503,7 @@ pub fn kind_color(kind: MoldKind) -> [u8; 3] {
         MoldKind::Sphere => [220, 40, 40],
         MoldKind::Pseudosphere => [40, 90, 220],
         MoldKind::Plane => [255, 255, 255],
+        MoldKind::Revolution => [40, 160, 90],
     }
 }
 

@@ -41,6 +41,7 @@ use crate::fabricate::mold_stl::{
     PanelSide, FACETING_KEY, MAX_TOP_VERTICES,
 };
 use crate::mesh::Grid;
+use crate::molds::revolution::Revolution;
 use crate::molds::{Mold, PlacedMold};
 use crate::report::cause::Cause;
 use crate::Vec3;
@@ -97,9 +98,10 @@ pub fn build(
         })
         .collect();
     let offset = 0.5 * fab.panel_thickness_mm;
-    match *mold {
-        Mold::Sphere { radius } => sphere(radius, &canon, fab, offset, mm),
-        Mold::Pseudosphere { scale } => pseudosphere(scale, &canon, fab, offset, mm),
+    match mold {
+        Mold::Sphere { radius } => sphere(*radius, &canon, fab, offset, mm),
+        Mold::Pseudosphere { scale } => pseudosphere(*scale, &canon, fab, offset, mm),
+        Mold::Revolution(psi) => revolution(psi, &canon, fab, offset, mm),
         Mold::Plane => Err(refused(Error::Numerical(
             "the flat mold is virtual: it has no solid".into(),
         ))),
@@ -338,6 +340,161 @@ fn pseudosphere(
     Ok(finish(solid, canon, aligns, mm))
 }
 
+/// A piece of a surface of revolution (paper §5.1.2): turned so the
+/// panels' mean normal is `+z` and their parallel runs along `x`, then
+/// milled as a height field over the rectangle of the panels plus the
+/// margin, like the sphere's cap. The height above `(x, y)` is where the
+/// vertical line meets the milled surface (Ψ offset by half the panel
+/// thickness towards the mold body), by Newton on the signed distance.
+fn revolution(
+    psi: &Revolution,
+    canon: &[(Isometry3<f64>, Vec<Vec3>)],
+    fab: &Fabrication,
+    offset: f64,
+    mm: f64,
+) -> std::result::Result<BuiltMold, Refused> {
+    let all: Vec<&Vec3> = canon.iter().flat_map(|(_, p)| p).collect();
+    if all.is_empty() {
+        return Err(refused(Error::Numerical("a mold without panels".into())));
+    }
+    let centre = all.iter().copied().sum::<Vec3>() / all.len() as f64;
+    let up = all
+        .iter()
+        .map(|p| psi.closest(p).normal)
+        .sum::<Vec3>()
+        .try_normalize(1e-12);
+    let along = Vec3::z().cross(&centre).try_normalize(1e-12);
+    let (Some(up), Some(along)) = (up, along) else {
+        return Err(refused(Error::Numerical(
+            "the panels of a surface-of-revolution mold have no mean normal".into(),
+        )));
+    };
+    // Frame (e1 along the parallel, e2, e3 = up), e1 made normal to up.
+    let e1 = (along - up * along.dot(&up)).normalize();
+    let e2 = up.cross(&e1);
+    let frame = nalgebra::Matrix3::from_rows(&[e1.transpose(), e2.transpose(), up.transpose()]);
+    let align = UnitQuaternion::from_matrix(&frame);
+    let to_mm = |p: &Vec3| (align * p) * mm;
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for p in &all {
+        let q = to_mm(p);
+        x0 = x0.min(q.x);
+        x1 = x1.max(q.x);
+        y0 = y0.min(q.y);
+        y1 = y1.max(q.y);
+    }
+    let m = fab.mold_margin_mm;
+    let (x0, x1, y0, y1) = (x0 - m, x1 + m, y0 - m, y1 + m);
+    let psi_mm = psi.scaled(mm).map_err(refused)?;
+    let inv = align.inverse();
+    let z_start = to_mm(&centre).z;
+    // The milled surface's height over (x, y) in the aligned frame (mm),
+    // and the normal's vertical component there (NaN: no crossing).
+    let height = |x: f64, y: f64| -> (f64, f64) {
+        let mut z = z_start;
+        for _ in 0..40 {
+            let q = inv * Vec3::new(x, y, z);
+            let f = psi_mm.closest(&q);
+            let nz = (align * f.normal).z;
+            if !(nz > 0.05) {
+                return (f64::NAN, nz);
+            }
+            let g = f.signed_distance + offset;
+            let dz = g / nz;
+            z -= dz;
+            if dz.abs() <= 1e-9 * (1.0 + z.abs()) {
+                return (z, nz);
+            }
+        }
+        (f64::NAN, 0.0)
+    };
+    // Tilt and curvature over a coarse sample: the slope a mill can cut, the
+    // spacing for the faceting tolerance, the lowest point for the base.
+    let (mut z_low, mut nz_min) = (f64::INFINITY, 1.0f64);
+    const PROBE: usize = 33;
+    for i in 0..PROBE {
+        for j in 0..PROBE {
+            let x = x0 + (x1 - x0) * j as f64 / (PROBE - 1) as f64;
+            let y = y0 + (y1 - y0) * i as f64 / (PROBE - 1) as f64;
+            let (z, nz) = height(x, y);
+            if !z.is_finite() {
+                return Err(Refused {
+                    cause: Cause::MoldUnmillable,
+                    split: Some(2),
+                    msg: format!(
+                        "the piece of the surface of revolution its panels need (with fabrication.mold_margin_mm = {m} mm) \
+                         is not a height field: it turns more than 87° from its mean normal (normal component {nz:.2}); \
+                         use smaller panels (more layout.rows and layout.cols) or a smaller fabrication.mold_margin_mm"
+                    ),
+                });
+            }
+            z_low = z_low.min(z);
+            nz_min = nz_min.min(nz);
+        }
+    }
+    let max_tilt = 80f64.to_radians();
+    if nz_min < max_tilt.cos() {
+        return Err(Refused {
+            cause: Cause::TooLargeForMold,
+            split: Some(2),
+            msg: format!(
+                "the piece of the surface of revolution its panels need tilts {:.1}° from its mean normal \
+                 (at most {:.0}° can be milled from above); use smaller panels (more layout.rows and \
+                 layout.cols) or a smaller fabrication.mold_margin_mm",
+                nz_min.acos().to_degrees(),
+                max_tilt.to_degrees()
+            ),
+        });
+    }
+    let kappa = psi
+        .knots()
+        .iter()
+        .enumerate()
+        .map(|(i, _)| {
+            let (a, b) = psi.principal_curvatures(i as f64);
+            a.abs().max(b.abs())
+        })
+        .fold(0.0f64, f64::max)
+        / mm;
+    // Chord sag κΔ²/8 within a quarter of the tolerance along the surface,
+    // shortened by the tilt as seen from above.
+    let spacing = if kappa > 0.0 {
+        (2.0 * fab.faceting_tolerance_mm / kappa).sqrt() * nz_min
+    } else {
+        (x1 - x0).max(y1 - y0)
+    };
+    let base = fab.base_thickness_mm;
+    let count = |len: f64| (len / spacing).ceil().min(1e12) as usize + 1;
+    check_vertices(count(x1 - x0).saturating_mul(count(y1 - y0)), fab)?;
+    let solid = height_field_mold(
+        &Footprint::Rect {
+            x: (x0, x1),
+            y: (y0, y1),
+        },
+        spacing,
+        |x, y| height(x, y).0 - z_low + base,
+    )
+    .map_err(refused)?;
+    let top_vertices = solid.vertices.len() / 2;
+    let cols = ((x1 - x0) / spacing).ceil().max(1.0) as usize + 1;
+    let solid = MoldSolid {
+        top_vertices,
+        resolution: (top_vertices / cols, cols),
+        solid,
+        placement: Isometry3::from_parts(
+            Translation3::new(0.0, 0.0, base - z_low),
+            UnitQuaternion::identity(),
+        ),
+    };
+    let aligns = vec![align; canon.len()];
+    Ok(finish(solid, canon, aligns, mm))
+}
+
 fn finish(
     solid: MoldSolid,
     canon: &[(Isometry3<f64>, Vec<Vec3>)],
@@ -355,4 +512,97 @@ fn finish(
         })
         .collect();
     BuiltMold { solid, to_solid }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A piece of the catenoid `r = 5 cosh(z/5)` (metres) and two panels on
+    /// it, side by side along the parallel.
+    fn catenoid_panels() -> (Mold, Vec<Grid>) {
+        let knots: Vec<[f64; 2]> = (0..41)
+            .map(|i| {
+                let z = -2.0 + 0.1 * i as f64;
+                [5.0 * (z / 5.0).cosh(), z]
+            })
+            .collect();
+        let psi = Mold::revolution(knots).unwrap();
+        let Mold::Revolution(r) = &psi else {
+            unreachable!()
+        };
+        let panels = [(-0.12, 0.0), (0.0, 0.12)]
+            .iter()
+            .map(|&(a, b)| Grid::from_fn(9, 9, (12.0, 28.0), (a, b), |t, phi| r.point(t, phi)))
+            .collect();
+        (psi, panels)
+    }
+
+    #[test]
+    fn a_surface_of_revolution_is_milled_half_a_thickness_below_its_panels() {
+        let (psi, panels) = catenoid_panels();
+        let placed = PlacedMold::new(psi.clone(), Isometry3::identity());
+        let list: Vec<(&Grid, &PlacedMold)> = panels.iter().map(|g| (g, &placed)).collect();
+        let fab = Fabrication::default();
+        let mm = 1000.0;
+        let built = build(&psi, &list, &fab, mm).unwrap();
+        let Mold::Revolution(r) = &psi else {
+            unreachable!()
+        };
+        let s = &built.solid;
+        // Every milled vertex lies on Ψ offset by half the panel thickness
+        // towards the mold body, back in canonical coordinates.
+        let t = &built.to_solid[0];
+        let back = |v: &Vec3| {
+            let q = s
+                .placement
+                .inverse_transform_point(&Point3::from(*v))
+                .coords
+                / mm;
+            t.align.inverse() * q
+        };
+        let mut worst = 0.0f64;
+        for v in &s.solid.vertices[..s.top_vertices] {
+            let d = r.closest(&back(v)).signed_distance * mm;
+            worst = worst.max((d + 0.5 * fab.panel_thickness_mm).abs());
+        }
+        assert!(worst < 1e-6, "milled surface off by {worst:e} mm");
+        // The base sits on z = 0; every panel point is above the top.
+        let zmin = s
+            .solid
+            .vertices
+            .iter()
+            .map(|v| v.z)
+            .fold(f64::INFINITY, f64::min);
+        assert!(zmin.abs() < 1e-9, "base at {zmin}");
+        for (g, ts) in panels.iter().zip(&built.to_solid) {
+            for p in &g.pts {
+                let q = ts.apply(p);
+                assert!(q.z > fab.base_thickness_mm, "{q:?}");
+                // Back on Ψ: the panel's mid-surface lies on the mold.
+                assert!(r.closest(&back(&q)).signed_distance.abs() * mm < 1e-6);
+            }
+        }
+        // The footprint is the panels' rectangle plus the margin: the two
+        // panels span 2·0.12 rad of a ~5.3 m parallel, 1.6 m of meridian.
+        let (lo, hi) = crate::mesh::grid::points_bbox(&s.solid.vertices);
+        let (w, l) = (hi.x - lo.x, hi.y - lo.y);
+        assert!((1300.0..1450.0).contains(&w), "width {w} mm");
+        assert!((1650.0..1800.0).contains(&l), "length {l} mm");
+    }
+
+    #[test]
+    fn a_piece_turning_too_far_is_refused() {
+        let (psi, _) = catenoid_panels();
+        let Mold::Revolution(r) = &psi else {
+            unreachable!()
+        };
+        // Half a turn about the axis is no height field.
+        let wide = Grid::from_fn(9, 9, (15.0, 25.0), (-1.6, 1.6), |t, phi| r.point(t, phi));
+        let placed = PlacedMold::new(psi.clone(), Isometry3::identity());
+        let e = build(&psi, &[(&wide, &placed)], &Fabrication::default(), 1000.0)
+            .err()
+            .unwrap();
+        assert!(e.msg.contains("layout.rows"), "{}", e.msg);
+    }
 }

@@ -145,7 +145,8 @@ fn plan_mold(
     }
     let canonical = |f: &PanelFit| f.on_mold.map(|p| f.mold.to_canonical(p));
     match kind {
-        MoldKind::Plane => fits.iter().map(|_| Plan::Keep).collect(),
+        // Rotational panels are placed on their band's piece when Ψ is built.
+        MoldKind::Plane | MoldKind::Revolution => fits.iter().map(|_| Plan::Keep).collect(),
         MoldKind::Sphere => {
             let grids: Vec<Grid> = fits.iter().map(|f| canonical(f)).collect();
             sphere_moves(&grids).into_iter().map(Plan::Sphere).collect()

@@ -210,7 +210,7 @@ fn unbent(panel: &Grid, mold: &PlacedMold, design: &dyn DesignSurface) -> PanelF
     PanelFit {
         design: panel.clone(),
         on_mold: panel.clone(),
-        mold: *mold,
+        mold: mold.clone(),
         metrics: fit_metrics(panel, panel, mold, &dist, 0, false),
         energy: Vec::new(),
         terms: Vec::new(),

@@ -29,13 +29,20 @@ const ICP_ITERATIONS: usize = 60;
 
 /// The initial placement of `mold` against `panel` (see module docs).
 pub fn place(panel: &Grid, pc: &PanelCurvature, mold: &Mold) -> PlacedMold {
-    match *mold {
+    match mold {
         Mold::Plane => fit_plane(panel, &pc.normal),
-        Mold::Sphere { radius } => fit_sphere(panel, radius),
+        Mold::Sphere { radius } => fit_sphere(panel, *radius),
         Mold::Pseudosphere { scale } => {
-            let start = place_pseudosphere_by_curvature(panel, pc, scale);
+            let start = place_pseudosphere_by_curvature(panel, pc, *scale);
             icp(panel, &start, ICP_ITERATIONS)
         }
+        // The rotational pipeline places its panels from Ψ's own grid;
+        // anything else starts from the canonical position.
+        Mold::Revolution(_) => icp(
+            panel,
+            &PlacedMold::new(mold.clone(), Isometry3::identity()),
+            ICP_ITERATIONS,
+        ),
     }
 }
 
@@ -269,7 +276,7 @@ pub fn icp(panel: &Grid, start: &PlacedMold, iterations: usize) -> PlacedMold {
             .map(|p| m.closest(p).signed_distance.powi(2))
             .sum()
     };
-    let mut mold = *start;
+    let mut mold = start.clone();
     let mut energy = sq(&mold);
     for _ in 0..iterations {
         // Normal equations of the linearized point motion p ↦ p + ω×(p−c) + τ
@@ -301,7 +308,7 @@ pub fn icp(panel: &Grid, start: &PlacedMold, iterations: usize) -> PlacedMold {
             let rot = UnitQuaternion::from_scaled_axis(omega * frac);
             let motion = Isometry3::from_parts(Translation3::from(c + tau * frac), rot)
                 * Isometry3::from_parts(Translation3::from(-c), UnitQuaternion::identity());
-            let trial = PlacedMold::new(mold.mold, motion.inverse() * mold.placement);
+            let trial = PlacedMold::new(mold.mold.clone(), motion.inverse() * mold.placement);
             let e = sq(&trial);
             if e < energy {
                 gained = energy - e;

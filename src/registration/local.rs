@@ -594,7 +594,7 @@ impl Registrar {
             None => design.distance(q),
         };
         let metrics = fit_metrics(&m, &mp, mold, &dist, out.iterations, out.converged);
-        let mut fit = out.into_fit(m, mp, *mold, metrics, t_all);
+        let mut fit = out.into_fit(m, mp, mold.clone(), metrics, t_all);
         fit.merit = p.merit(&fit.metrics);
         fit
     }
@@ -648,7 +648,7 @@ impl Registrar {
         let mp = out.mp.map(|q| nz.inverse(q));
         let zero = |_: usize, _: &Vec3| 0.0;
         let metrics = fit_metrics(panel, &mp, mold, &zero, out.iterations, out.converged);
-        let mut fit = out.into_fit(panel.clone(), mp, *mold, metrics, t_all);
+        let mut fit = out.into_fit(panel.clone(), mp, mold.clone(), metrics, t_all);
         fit.merit = p.merit(&fit.metrics);
         Ok(fit)
     }

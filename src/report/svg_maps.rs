@@ -57,6 +57,10 @@ const PSEUDOSPHERE_HUES: [&str; 8] = [
     "#9e9ac8",
 ];
 /// Plane molds in greys.
+/// Greens, for the bands of a surface of revolution.
+const REVOLUTION_HUES: [&str; 6] = [
+    "#1b7837", "#5aae61", "#a6dba0", "#00695c", "#4db6ac", "#2e7d32",
+];
 const PLANE_HUES: [&str; 3] = [COLOR_PLANE, "#b0b0b0", "#cfc6b8"];
 
 /// The sequential scale of the deviation and kink maps (light = small,
@@ -83,7 +87,7 @@ const PAD_B: f64 = 36.0;
 
 /// A fill colour per mold id: hues by kind, in the order of `report.molds`.
 pub fn mold_colors(report: &Report) -> HashMap<String, &'static str> {
-    let mut n = [0usize; 3];
+    let mut n = [0usize; 4];
     report
         .molds
         .iter()
@@ -92,6 +96,7 @@ pub fn mold_colors(report: &Report) -> HashMap<String, &'static str> {
                 MoldKind::Sphere => (0, &SPHERE_HUES),
                 MoldKind::Pseudosphere => (1, &PSEUDOSPHERE_HUES),
                 MoldKind::Plane => (2, &PLANE_HUES),
+                MoldKind::Revolution => (3, &REVOLUTION_HUES),
             };
             let c = pal[n[k] % pal.len()];
             n[k] += 1;
