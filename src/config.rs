@@ -43,6 +43,10 @@ pub struct Config {
     /// neighbouring panels against kinks at their seams.
     #[serde(default)]
     pub seams: SeamsConfig,
+    /// `[molds]`: the family of molds — constant curvature (paper §5.1.1)
+    /// or one surface of revolution (§5.1.2).
+    #[serde(default)]
+    pub molds: MoldsConfig,
     #[serde(default)]
     pub fabrication: Fabrication,
     /// `[machine]`: what the shop's milling machine can hold.
@@ -283,6 +287,30 @@ impl Default for SeamsConfig {
     }
 }
 
+/// `[molds]`: which molds the panels are bent onto.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MoldsConfig {
+    pub family: MoldFamily,
+    /// `family = "revolution"`: the free parameter ω of Ψ's family
+    /// `r = ρ/ω` (paper §5.1.2). Unset: Ψ's parallels turn like the
+    /// design's (`docs/rotational.md`). Larger ω, smaller and steeper Ψ.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub omega: Option<f64>,
+}
+
+/// The mold families.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MoldFamily {
+    /// Planes, spheres and pseudospheres, chosen by clustering (§5.1.1).
+    #[default]
+    ConstantCurvature,
+    /// Pieces of one surface of revolution Ψ along its meridian, for a
+    /// design with a near-Killing field (§5.1.2).
+    Revolution,
+}
+
 /// `[fabrication]`: sizes of molds and blanks, in mm.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -483,6 +511,7 @@ impl Config {
             ("tolerance.gap_max_mm", Some(t.gap_max_mm)),
             ("seams.sweeps", n(self.seams.sweeps)),
             ("seams.window", n(self.seams.window)),
+            ("molds.omega", self.molds.omega),
             ("fabrication.panel_thickness_mm", Some(f.panel_thickness_mm)),
             ("fabrication.mold_margin_mm", Some(f.mold_margin_mm)),
             ("fabrication.blank_margin_mm", Some(f.blank_margin_mm)),
@@ -614,6 +643,7 @@ impl Config {
     pub fn optimize_seams(&self) -> bool {
         self.seams.optimize.unwrap_or(
             self.layout.mode == LayoutMode::Grid
+                && self.molds.family == MoldFamily::ConstantCurvature
                 && self.joint_window_vertices() <= MAX_WINDOW_VERTICES,
         )
     }
@@ -867,6 +897,34 @@ impl Config {
                 return fail("layout.resolution", msg);
             }
         }
+        match self.molds.family {
+            MoldFamily::Revolution => {
+                if l.mode != LayoutMode::Grid {
+                    return fail(
+                        "molds.family",
+                        "family = \"revolution\" cuts the field-aligned grid into layout.rows × layout.cols panels; \
+                         use layout.mode = \"grid\""
+                            .into(),
+                    );
+                }
+                if self.seams.optimize == Some(true) {
+                    return fail(
+                        "seams.optimize",
+                        "the joint seam step works on constant-curvature molds only; with molds.family = \"revolution\" \
+                         the panels of a strip are congruent already — set `optimize = false` or remove it"
+                            .into(),
+                    );
+                }
+            }
+            MoldFamily::ConstantCurvature => {
+                if self.molds.omega.is_some() {
+                    return fail(
+                        "molds.omega",
+                        "only used with molds.family = \"revolution\"; remove it".into(),
+                    );
+                }
+            }
+        }
         if self.seams.optimize == Some(true) && self.joint_window_vertices() > MAX_WINDOW_VERTICES {
             return fail(
                 "seams.window",
@@ -1101,6 +1159,12 @@ pub const NUMERIC_RANGES: &[NumericRange] = &[
         "sweeps over all windows; 2 is typical",
     ),
     range_int("seams.window", 2, 8, "panels per window side; 2 is typical"),
+    range(
+        "molds.omega",
+        0.01,
+        100.0,
+        "Ψ's family parameter; 1 keeps the design's own radii",
+    ),
     range("fabrication.panel_thickness_mm", 0.01, 500.0, "mm"),
     range("fabrication.mold_margin_mm", 0.0, 1000.0, "mm"),
     range("fabrication.blank_margin_mm", 0.0, 1000.0, "mm"),

@@ -73,6 +73,7 @@ fn synthetic() -> (isopanel::report::Report, Vec<Vec<Vec3>>) {
             curvature: 0.0,
             radius: None,
             stl: None,
+            profile: None,
         },
         MoldMeasure {
             id: "S1".into(),
@@ -80,6 +81,7 @@ fn synthetic() -> (isopanel::report::Report, Vec<Vec<Vec3>>) {
             curvature: 0.004,
             radius: Some(15.8),
             stl: Some("molds/S1.stl".into()),
+            profile: None,
         },
         MoldMeasure {
             id: "N1".into(),
@@ -87,6 +89,7 @@ fn synthetic() -> (isopanel::report::Report, Vec<Vec<Vec3>>) {
             curvature: -0.004,
             radius: Some(15.8),
             stl: Some("molds/N1.stl".into()),
+            profile: None,
         },
     ];
     let units = Units {

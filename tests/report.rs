@@ -66,6 +66,7 @@ fn molds() -> Vec<MoldMeasure> {
             curvature: 0.0,
             radius: None,
             stl: None,
+            profile: None,
         },
         MoldMeasure {
             id: "S1".into(),
@@ -73,6 +74,7 @@ fn molds() -> Vec<MoldMeasure> {
             curvature: 0.01,
             radius: Some(10.0),
             stl: Some("molds/S1.stl".into()),
+            profile: None,
         },
         MoldMeasure {
             id: "N1".into(),
@@ -80,6 +82,7 @@ fn molds() -> Vec<MoldMeasure> {
             curvature: -0.04,
             radius: Some(5.0),
             stl: Some("molds/N1.stl".into()),
+            profile: None,
         },
     ]
 }
@@ -695,6 +698,7 @@ fn html_identifies_the_run_and_draws_the_maps() {
         curvature: 0.02,
         radius: Some(7.0),
         stl: Some("molds/S2.stl".into()),
+        profile: None,
     });
     let mut r = build(&p, &m, &tol(), &metres());
     r.run = run_id();
@@ -1197,6 +1201,7 @@ fn fewest_sample() -> Report {
         curvature: mold_k(id),
         radius: (kind != Plane).then(|| 1.0 / mold_k(id).abs().sqrt()),
         stl: (kind != Plane).then(|| format!("molds/{id}.stl")),
+        profile: None,
     })
     .collect();
     let mut r = build(&measures, &molds, &tol(), &metres());

@@ -29,7 +29,7 @@ pub struct SampleInfo {
     pub description: &'static str,
 }
 
-const SAMPLES: [SampleInfo; 6] = [
+const SAMPLES: [SampleInfo; 7] = [
     SampleInfo {
         name: "dome",
         description: "elliptic paraboloid dome, 30 x 24 m plan, rise 6 m; K > 0, varying (curvature radii 22.5-40 m at the crown)",
@@ -49,6 +49,10 @@ const SAMPLES: [SampleInfo; 6] = [
     SampleInfo {
         name: "pseudosphere-piece",
         description: "piece of a pseudosphere of scale a = 8 m (tractrix parameter 0.4..1.8, 137 degrees around the axis); constant K = -1/64 m^-2",
+    },
+    SampleInfo {
+        name: "helicoid-catenoid",
+        description: "a screw-shaped shell of the helicoid-catenoid family (theta = 45 degrees, scale 8 m), about 9 x 8 m, its parameter lines turned 20 degrees off the screw motion; isometric to a catenoid (K = -1/(64 cosh^4 v) m^-2), for molds.family = \"revolution\"",
     },
     SampleInfo {
         name: "wave-roof",
@@ -75,6 +79,7 @@ pub fn surface(name: &str) -> Option<Box<dyn ParamSurface>> {
         "sphere-piece" => Box::new(SpherePiece::default()),
         "pseudosphere-piece" => Box::new(PseudospherePiece::default()),
         "wave-roof" => Box::new(WaveRoof::default()),
+        "helicoid-catenoid" => Box::new(HelicoidCatenoid::default()),
         _ => return None,
     })
 }
@@ -89,6 +94,7 @@ pub fn grid_size(name: &str) -> Option<(usize, usize)> {
         "sphere-piece" => (97, 97),
         "pseudosphere-piece" => (121, 81),
         "wave-roof" => (161, 161),
+        "helicoid-catenoid" => (97, 97),
         _ => return None,
     })
 }
@@ -364,6 +370,62 @@ impl Bump {
             a * p2 * sx * sy,
             a * (p2 * sy * sy + p1 * sxx),
         ]
+    }
+}
+
+/// A member of the helicoid–catenoid associate family, scaled:
+/// `X_θ(u, v) = s [cos θ (sinh v sin u, −sinh v cos u, u) + sin θ (cosh v
+/// cos u, cosh v sin u, v)]`, every member isometric to the catenoid
+/// (metric `s² cosh² v (du² + dv²)`, `K = −1/(s² cosh⁴ v)`), with the exact
+/// Killing field `∂_u X_θ` (a screw motion). The sample's parameter square
+/// is a square of side `side` in `(u, v)`, centred at `(0, v_mid)` and
+/// turned by `turn`, so its grid lines are not the field's.
+#[derive(Clone, Debug)]
+pub struct HelicoidCatenoid {
+    pub theta: f64,
+    pub scale: f64,
+    pub v_mid: f64,
+    pub side: f64,
+    pub turn: f64,
+}
+
+impl Default for HelicoidCatenoid {
+    fn default() -> Self {
+        HelicoidCatenoid {
+            theta: std::f64::consts::FRAC_PI_4,
+            scale: 8.0,
+            v_mid: 0.7,
+            side: 0.75,
+            turn: 20f64.to_radians(),
+        }
+    }
+}
+
+impl HelicoidCatenoid {
+    /// The family parameters `(u, v)` of sample parameters `(a, b) ∈ [0,1]²`.
+    pub fn uv(&self, a: f64, b: f64) -> (f64, f64) {
+        let (x, y) = ((a - 0.5) * self.side, (b - 0.5) * self.side);
+        let (s, c) = self.turn.sin_cos();
+        (c * x - s * y, self.v_mid + s * x + c * y)
+    }
+
+    /// `X_θ(u, v)` (scaled).
+    pub fn point(&self, u: f64, v: f64) -> Vec3 {
+        let (st, ct) = self.theta.sin_cos();
+        let (su, cu) = u.sin_cos();
+        let (sh, ch) = (v.sinh(), v.cosh());
+        (Vec3::new(sh * su, -sh * cu, u) * ct + Vec3::new(ch * cu, ch * su, v) * st) * self.scale
+    }
+}
+
+impl ParamSurface for HelicoidCatenoid {
+    fn eval(&self, a: f64, b: f64) -> Vec3 {
+        let (u, v) = self.uv(a, b);
+        self.point(u, v)
+    }
+    fn gaussian_curvature(&self, a: f64, b: f64) -> Option<f64> {
+        let (_, v) = self.uv(a, b);
+        Some(-1.0 / (self.scale * self.scale * v.cosh().powi(4)))
     }
 }
 

@@ -28,6 +28,7 @@ use crate::mesh::layout::{detect_grid, split_grid, split_groups, GridSurface, Pa
 use crate::mesh::ply::{colormap_diverging, grids_to_polygons, write_ply_colored};
 use crate::mesh::poly::PolyMesh;
 use crate::mesh::trimesh::TriMesh;
+use crate::mesh::samples::ParamSurface;
 use crate::mesh::{samples, Grid};
 use crate::molds::MoldKind;
 use crate::param;
@@ -321,6 +322,37 @@ pub fn layout(cfg: &Config, design: &Design) -> Result<Vec<Panel>> {
             "layout.mode",
             "samples are single grids; use mode = \"grid\" with a sample".into(),
         )),
+    }
+}
+
+/// Run `f` on the design's smooth surface over its parameter square, the
+/// one grid mode splits (a sample's own, the spline through a structured
+/// grid, or the mesh's `uv` / harmonic parametrization).
+pub fn with_param_surface<R>(
+    cfg: &Config,
+    design: &Design,
+    f: impl FnOnce(&dyn ParamSurface) -> Result<R>,
+) -> Result<R> {
+    match (design, resolve_param(cfg, design)) {
+        (Design::Sample { surface, .. }, _) => f(surface.as_ref()),
+        (
+            Design::Obj {
+                grid: Some(g), ..
+            },
+            ParamMode::Grid,
+        ) => f(&GridSurface::new(g.clone())),
+        (
+            Design::Obj {
+                path,
+                mesh,
+                grid: None,
+            },
+            ParamMode::Grid,
+        ) => {
+            detect_grid(mesh, path)?;
+            Err(Error::input(path, "not a structured quad grid"))
+        }
+        (Design::Obj { path, mesh, .. }, p) => f(&param_surface(cfg, path, mesh, p)?),
     }
 }
 

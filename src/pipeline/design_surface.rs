@@ -144,6 +144,36 @@ impl<'a> DesignQuery<'a> {
         }
     }
 
+    /// The design surface near panel `p` whose vertices were sampled at
+    /// the design parameters `uv` (one per vertex; the rotational layout's
+    /// panels, which are no regular split of the parameter square).
+    pub fn for_panel_at(&self, p: &Panel, uv: &[[f64; 2]]) -> Box<dyn DesignSurface + '_> {
+        match &self.0 {
+            Query::Smooth { surface, .. } => {
+                let g = &p.grid;
+                let pick = |n: usize| -> Vec<usize> {
+                    let mut s: Vec<usize> = (0..=8).map(|k| k * (n - 1) / 8).collect();
+                    s.dedup();
+                    s
+                };
+                let mut seeds = Vec::new();
+                for i in pick(g.rows) {
+                    for j in pick(g.cols) {
+                        let k = g.idx(i, j);
+                        if let Some(&w) = uv.get(k) {
+                            seeds.push((g.pts[k], w));
+                        }
+                    }
+                }
+                Box::new(Patch {
+                    surface: surface.as_ref(),
+                    seeds,
+                })
+            }
+            _ => self.for_panel(p),
+        }
+    }
+
     /// The design surface near panel `p`.
     pub fn for_panel(&self, p: &Panel) -> Box<dyn DesignSurface + '_> {
         match (&self.0, p.row, p.col) {

@@ -15,6 +15,7 @@ pub mod pieces;
 pub mod pins;
 pub mod progress;
 pub mod register;
+pub mod rotational;
 pub mod run;
 pub mod survey;
 pub mod unroll;

@@ -203,6 +203,25 @@ pub fn register_panels(
     out
 }
 
+/// A panel whose registration failed with `error`: the stand-in fit of
+/// [`unbent`] on the placed mold.
+pub fn unregistered(
+    panel: &Grid,
+    placed: &PlacedMold,
+    surface: &dyn DesignSurface,
+    error: String,
+) -> Registered {
+    let fit = unbent(panel, placed, surface);
+    Registered {
+        deviation: deviation(&fit.design, surface),
+        fit,
+        error: Some(error),
+        flat: None,
+        placing: Duration::ZERO,
+        flattening: Duration::ZERO,
+    }
+}
+
 /// The stand-in fit of a panel whose registration failed: the design panel
 /// itself as `M'` on the globally placed mold, not converged.
 fn unbent(panel: &Grid, mold: &PlacedMold, design: &dyn DesignSurface) -> PanelFit {

@@ -31,7 +31,7 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 
 use crate::cluster::ClusterMethod;
-use crate::config::Config;
+use crate::config::{Config, MoldFamily};
 use crate::fabricate::blocks::PinHole;
 use crate::fabricate::dxf::part_dxf_bytes;
 use crate::fabricate::flatten::{grid_outline_2d, offset_outline, FlattenOptions};
@@ -41,6 +41,7 @@ use crate::mesh::io::write_obj_grid;
 use crate::mesh::ply::{colormap_diverging, grids_to_polygons, write_ply_colored};
 use crate::mesh::Grid;
 use crate::molds::{Mold, MoldKind, PlacedMold};
+use crate::pipeline::rotational;
 use crate::pipeline::analyze::{self, kind_color, Analysis};
 use crate::pipeline::blocks;
 use crate::pipeline::cut_parts::{self, Blank};
@@ -144,8 +145,29 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
     // The molds and every panel's registration on its mold: k-means first
     // then registration, or the fewest molds, which registers as it chooses.
     let t = Instant::now();
-    let (registered, chosen, molds) = match cfg.clustering.method {
-        ClusterMethod::Kmeans => {
+    let mut rotational_summary = None;
+    let (registered, chosen, molds) = match (cfg.molds.family, cfg.clustering.method) {
+        (MoldFamily::Revolution, _) => {
+            let r = analyze::with_param_surface(cfg, &a.design, |s| {
+                rotational::run(cfg, &a.design, s, &query, progress)
+            })?;
+            a.panels = r.panels;
+            a.per_panel = r.per_panel;
+            a.clustering = r.clustering;
+            a.intervals = Vec::new();
+            progress.line(&format!(
+                "{}: Ψ with ω = {} (eigenvalue ratio {:.1e}), strips congruent to {:.1e} (from {:.1e}), {} bands",
+                cfg.project.name,
+                r.summary.omega,
+                r.summary.eigenvalue_ratio,
+                r.summary.strip_spread_after,
+                r.summary.strip_spread_before,
+                r.summary.bands.len()
+            ));
+            rotational_summary = Some(r.summary);
+            (r.registered, None, r.molds)
+        }
+        (_, ClusterMethod::Kmeans) => {
             let all: Vec<usize> = (0..a.panels.len()).collect();
             let molds = molds_of(&a);
             let r = register_panels(
@@ -159,7 +181,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
             );
             (r, None, molds)
         }
-        ClusterMethod::Fewest => {
+        (_, ClusterMethod::Fewest) => {
             let f = fewest::choose(cfg, &a, &query, progress)?;
             timings.push(("mold curvatures".into(), f.search_time));
             a.clustering = f.clustering;
@@ -738,6 +760,10 @@ fn build_report(
             curvature: c.curvature,
             radius: (c.kind != MoldKind::Plane).then(|| m.size()),
             stl: None,
+            profile: match m {
+                Mold::Revolution(r) => Some(r.knots().to_vec()),
+                _ => None,
+            },
         })
         .collect();
     let t = &cfg.tolerance;

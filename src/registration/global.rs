@@ -46,6 +46,29 @@ pub fn place(panel: &Grid, pc: &PanelCurvature, mold: &Mold) -> PlacedMold {
     }
 }
 
+/// The rigid motion `T` minimizing `Σ |T·source_k − target_k|²` over
+/// corresponding points (Kabsch: the SVD of the cross-covariance, with the
+/// reflection removed).
+pub fn rigid_fit(source: &[Vec3], target: &[Vec3]) -> Isometry3<f64> {
+    let n = source.len().min(target.len());
+    if n == 0 {
+        return Isometry3::identity();
+    }
+    let (cs, ct) = (centroid(&source[..n]), centroid(&target[..n]));
+    let mut h = Matrix3::zeros();
+    for (s, t) in source.iter().zip(target) {
+        h += (s - cs) * (t - ct).transpose();
+    }
+    let svd = h.svd(true, true);
+    let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
+        return Isometry3::translation(ct.x - cs.x, ct.y - cs.y, ct.z - cs.z);
+    };
+    let d = (vt.transpose() * u.transpose()).determinant().signum();
+    let r = vt.transpose() * Matrix3::from_diagonal(&Vec3::new(1.0, 1.0, d)) * u.transpose();
+    let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
+    Isometry3::from_parts(Translation3::from(ct - rot * cs), rot)
+}
+
 fn centroid(pts: &[Vec3]) -> Vec3 {
     pts.iter().sum::<Vec3>() / pts.len() as f64
 }

@@ -191,6 +191,8 @@ pub struct MoldMeasure {
     pub radius: Option<f64>,
     /// Mold solid, relative to the output directory; `None` for the plane.
     pub stl: Option<String>,
+    /// A surface of revolution's meridian `[r, h]` (model units).
+    pub profile: Option<Vec<[f64; 2]>>,
 }
 
 /// JSON writes a non-finite float as `null`; read it back as NaN.
@@ -405,6 +407,10 @@ pub struct MoldRow {
     #[serde(deserialize_with = "nullable")]
     pub curvature: f64,
     pub radius_mm: Option<f64>,
+    /// A surface of revolution (paper §5.1.2): its meridian `[r, h]` in mm,
+    /// radius from the axis and height along it, one knot per parallel.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub profile_mm: Option<Vec<[f64; 2]>>,
     /// Ids of the panels on this mold, in panel order.
     pub panels: Vec<String>,
     pub stl: Option<String>,
@@ -695,6 +701,10 @@ pub fn build(
                 kind: m.kind,
                 curvature: m.curvature,
                 radius_mm: m.radius.map(|r| r * mm),
+                profile_mm: m
+                    .profile
+                    .as_ref()
+                    .map(|k| k.iter().map(|&[r, h]| [r * mm, h * mm]).collect()),
                 panels: on.iter().map(|p| p.id.clone()).collect(),
                 stl: m.stl.clone(),
                 failed: on.iter().filter(|p| !p.pass).count(),
