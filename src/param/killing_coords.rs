@@ -1,1 +1,331 @@
-//! (being written)
+//! Killing coordinates (φ, τ) of a near-Killing field on a triangulated disk
+//! (paper §5.1.2; the plan's building block B2, Killing case — the net the
+//! paper gets from mixed-integer quadrangulation, here without MIQ).
+//!
+//! In: vertex positions, triangles, one field vector `w` per vertex. Out:
+//! `(φ, τ)` per vertex, the minimizers of two cotangent-Poisson least-squares
+//! problems, each with one pinned vertex:
+//!
+//! ```text
+//! min Σ_T A_T |∇φ − w_T/|w_T|²|²        min Σ_T A_T |∇τ − (n_T × w_T)/|w_T|²|²
+//! ```
+//!
+//! `w_T` is the tangent part of the mean of the three vertex vectors and
+//! `n_T` the unit normal of `T` by its winding. Why: on a surface of
+//! revolution, `ds² = dσ² + ρ(σ)² dφ²` with `w = ∂_φ`, both 1-forms are
+//! closed, `w♭/|w|² = dφ` and `(n×w)♭/|w|² = dσ/ρ = dτ`, so the minimizers
+//! are exact and `ds² = ρ²(dφ² + dτ²)`: conformal coordinates whose φ-lines
+//! run across the parallels and τ-lines along them. For a near-Killing field
+//! the least squares take the closest closed forms.
+//!
+//! Orientation: the differential of `(φ, τ)` takes the frame `(w, n×w)` —
+//! positively oriented about `n` — to `(1, 0), (0, 1)`, so every triangle's
+//! `(φ, τ)` image has positive signed area (by the triangle's winding) when
+//! the map is good.
+//!
+//! Normal equations `L x = b` with `L_ab = Σ_T A_T ∇λ_a·∇λ_b` (the cotangent
+//! Laplacian) over the vertices that triangles use; the pinned vertex (the
+//! smallest such index, value 0) is removed, leaving `L` positive definite
+//! on a connected mesh (sparse Cholesky, faer, both right-hand sides at
+//! once). Vertices no triangle uses get `(0, 0)`.
+//!
+//! Refusals (`Error::Input`): a field that nearly vanishes somewhere
+//! (`min|w_T|/max|w_T| < 0.05`: an axis point, where the coordinates are
+//! singular), a triangle whose image is flipped or degenerate, zero-area
+//! triangles, a mesh in more than one piece.
+
+use std::path::Path;
+
+use faer::sparse::{SparseColMat, Triplet};
+use faer::MatMut;
+
+use crate::lsq::sparse::SpdFactor;
+use crate::param::harmonic::signed_area2;
+use crate::{Error, Result, Vec3};
+
+/// Smallest `min|w_T| / max|w_T|` accepted: below it the patch (nearly)
+/// holds a zero of the field, an axis point of the rotation.
+pub const MIN_FIELD_RATIO: f64 = 0.05;
+
+/// Triangles with less than this fraction of the mean area count as
+/// degenerate.
+const DEGENERATE_AREA: f64 = 1e-12;
+
+/// `(φ, τ)` per vertex (module docs); messages name `file`.
+pub fn killing_coords(
+    pts: &[Vec3],
+    tris: &[[usize; 3]],
+    w: &[Vec3],
+    file: &Path,
+) -> Result<Vec<[f64; 2]>> {
+    let n = pts.len();
+    if w.len() != n {
+        return Err(Error::input(
+            file,
+            format!(
+                "the vector field has {} vectors for {n} vertices; give one per vertex",
+                w.len()
+            ),
+        ));
+    }
+    if tris.is_empty() {
+        return Err(Error::input(file, "the surface has no faces"));
+    }
+    if let Some(t) = tris.iter().find(|t| t.iter().any(|&v| v >= n)) {
+        return Err(Error::input(
+            file,
+            format!(
+                "a face refers to vertex {} of {n}; fix the face indices",
+                t.iter().max().copied().unwrap_or(0) + 1
+            ),
+        ));
+    }
+    if pts
+        .iter()
+        .chain(w)
+        .any(|p| !p.iter().all(|c| c.is_finite()))
+    {
+        return Err(Error::input(
+            file,
+            "non-finite vertex coordinates or field vectors; fix the export",
+        ));
+    }
+
+    // per triangle: twice the area, unit normal, gradients of the barycentric
+    // coordinates, and the two target 1-forms
+    struct Tri {
+        area: f64,
+        grad: [Vec3; 3],
+        target: [Vec3; 2],
+    }
+    let area2: Vec<f64> = tris
+        .iter()
+        .map(|t| {
+            (pts[t[1]] - pts[t[0]])
+                .cross(&(pts[t[2]] - pts[t[0]]))
+                .norm()
+        })
+        .collect();
+    let mean2 = area2.iter().sum::<f64>() / tris.len() as f64;
+    if let Some(k) = area2.iter().position(|&a| !(a > DEGENERATE_AREA * mean2)) {
+        return Err(Error::input(
+            file,
+            format!(
+                "triangle {} (vertices {}, {}, {}) has zero area; remove degenerate faces",
+                k + 1,
+                tris[k][0] + 1,
+                tris[k][1] + 1,
+                tris[k][2] + 1
+            ),
+        ));
+    }
+    let mut data = Vec::with_capacity(tris.len());
+    let (mut wmin, mut wmax) = (f64::INFINITY, 0.0f64);
+    for (t, &a2) in tris.iter().zip(&area2) {
+        let p = t.map(|v| pts[v]);
+        let nrm = (p[1] - p[0]).cross(&(p[2] - p[0])) / a2;
+        // ∇λ_k = n × (edge opposite k, counter-clockwise) / (2A)
+        let grad = [0, 1, 2].map(|k| nrm.cross(&(p[(k + 2) % 3] - p[(k + 1) % 3])) / a2);
+        let wm = (w[t[0]] + w[t[1]] + w[t[2]]) / 3.0;
+        let wt = wm - nrm * wm.dot(&nrm);
+        let l2 = wt.norm_squared();
+        wmin = wmin.min(l2.sqrt());
+        wmax = wmax.max(l2.sqrt());
+        let target = if l2 > 0.0 {
+            [wt / l2, nrm.cross(&wt) / l2]
+        } else {
+            [Vec3::zeros(); 2]
+        };
+        data.push(Tri {
+            area: a2 / 2.0,
+            grad,
+            target,
+        });
+    }
+    if !(wmax > 0.0) || wmin < MIN_FIELD_RATIO * wmax {
+        return Err(Error::input(
+            file,
+            format!(
+                "the near-Killing field nearly vanishes in the patch (min|w|/max|w| = {:.3}, \
+                 below {MIN_FIELD_RATIO}): the patch holds an axis point of the rotation, where \
+                 parallels shrink to a point; cut the axis point out of the surface, or use \
+                 molds.family = \"constant-curvature\"",
+                if wmax > 0.0 { wmin / wmax } else { 0.0 }
+            ),
+        ));
+    }
+
+    // unknowns: used vertices but the pinned one, in vertex order
+    let mut used = vec![false; n];
+    tris.iter().flatten().for_each(|&v| used[v] = true);
+    let pin = used.iter().position(|&u| u).unwrap_or(0);
+    let mut index = vec![usize::MAX; n];
+    let mut m = 0;
+    for v in 0..n {
+        if used[v] && v != pin {
+            index[v] = m;
+            m += 1;
+        }
+    }
+    let mut out = vec![[0.0; 2]; n];
+    if m > 0 {
+        let mut trip = Vec::with_capacity(9 * tris.len());
+        let mut rhs = vec![0.0; 2 * m];
+        for (t, d) in tris.iter().zip(&data) {
+            for a in 0..3 {
+                let ia = index[t[a]];
+                if ia == usize::MAX {
+                    continue;
+                }
+                for c in 0..2 {
+                    rhs[c * m + ia] += d.area * d.grad[a].dot(&d.target[c]);
+                }
+                for b in 0..3 {
+                    let ib = index[t[b]];
+                    if ib != usize::MAX {
+                        trip.push(Triplet::new(ia, ib, d.area * d.grad[a].dot(&d.grad[b])));
+                    }
+                }
+            }
+        }
+        let a = SparseColMat::try_new_from_triplets(m, m, &trip)
+            .map_err(|e| Error::Numerical(format!("Killing-coordinate matrix: {e:?}")))?;
+        let f = SpdFactor::new(&a).map_err(|_| {
+            Error::input(
+                file,
+                "the surface is not one connected piece (or has needle faces), so its Killing \
+                 coordinates are undetermined; weld it into one piece",
+            )
+        })?;
+        f.solve_mat_in_place(MatMut::from_column_major_slice_mut(&mut rhs, m, 2));
+        for v in 0..n {
+            if index[v] != usize::MAX {
+                out[v] = [rhs[index[v]], rhs[m + index[v]]];
+            }
+        }
+    }
+    if out.iter().any(|c| !(c[0].is_finite() && c[1].is_finite())) {
+        return Err(Error::input(
+            file,
+            "the Killing coordinates came out non-finite; remove needle or degenerate faces",
+        ));
+    }
+    let bad: Vec<usize> = (0..tris.len())
+        .filter(|&k| !(signed_area2(&out, &tris[k]) > 0.0))
+        .collect();
+    if let Some(&k) = bad.first() {
+        return Err(Error::input(
+            file,
+            format!(
+                "the Killing coordinates (φ, τ) fold over: {} of {} triangles have a flipped or \
+                 degenerate image (first: triangle {}, vertices {}, {}, {}); the near-Killing field \
+                 is too far from a Killing field here (or the faces are inconsistently oriented), so \
+                 the surface is not close to isometric to a surface of revolution; use \
+                 molds.family = \"constant-curvature\"",
+                bad.len(),
+                tris.len(),
+                k + 1,
+                tris[k][0] + 1,
+                tris[k][1] + 1,
+                tris[k][2] + 1
+            ),
+        ));
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::Grid;
+
+    fn file() -> &'static Path {
+        Path::new("t.obj")
+    }
+
+    /// A flat annular sector r ∈ [1, 2], θ ∈ [0, 1], with the rotation field
+    /// ∂_θ = (−y, x, 0): exact coordinates φ = θ, τ = −ln r (+ constants).
+    fn sector(n: usize) -> (Grid, Vec<Vec3>) {
+        let g = Grid::from_fn(n, n, (1.0, 2.0), (0.0, 1.0), |r, t| {
+            Vec3::new(r * t.cos(), r * t.sin(), 0.0)
+        });
+        // Grid::triangles wind like its faces: normal ∂_i × ∂_j = r̂ × θ̂ = +z
+        let w = g.pts.iter().map(|p| Vec3::new(-p.y, p.x, 0.0)).collect();
+        (g, w)
+    }
+
+    fn max_error(g: &Grid, c: &[[f64; 2]]) -> f64 {
+        let k0 = 0;
+        let p0 = g.pts[k0];
+        let (r0, t0) = (p0.xy().norm(), p0.y.atan2(p0.x));
+        g.pts
+            .iter()
+            .zip(c)
+            .map(|(p, c)| {
+                let (r, t) = (p.xy().norm(), p.y.atan2(p.x));
+                ((c[0] - (t - t0)).abs()).max((c[1] + (r / r0).ln()).abs())
+            })
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn sector_has_angle_and_log_radius_as_coordinates() {
+        let (g, w) = sector(17);
+        let c = killing_coords(&g.pts, &g.triangles(), &w, file()).expect("good field");
+        let e17 = max_error(&g, &c);
+        let (g, w) = sector(33);
+        let c = killing_coords(&g.pts, &g.triangles(), &w, file()).expect("good field");
+        let e33 = max_error(&g, &c);
+        eprintln!("sector: max coordinate error {e17:.2e} (n=17), {e33:.2e} (n=33)");
+        assert!(e33 < 1e-3, "{e33}");
+        // second order: halving h divides the error by about four
+        assert!(e33 < 0.4 * e17, "{e17} {e33}");
+        // pinned vertex: the smallest index, at the origin of (φ, τ)
+        assert_eq!(c[0], [0.0, 0.0]);
+    }
+
+    #[test]
+    fn axis_point_is_refused() {
+        // a flat square around the centre of the rotation
+        let g = Grid::from_fn(9, 9, (-1.0, 1.0), (-1.0, 1.0), |x, y| Vec3::new(x, y, 0.0));
+        let w: Vec<Vec3> = g.pts.iter().map(|p| Vec3::new(-p.y, p.x, 0.0)).collect();
+        let e = killing_coords(&g.pts, &g.triangles(), &w, file()).unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+        let msg = e.to_string();
+        eprintln!("{msg}");
+        assert!(
+            msg.contains("axis point") && msg.contains("min|w|/max|w|"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn flipped_image_is_refused() {
+        let (g, w) = sector(9);
+        let mut tris = g.triangles();
+        tris[20].swap(1, 2); // one face wound the other way: its image flips
+        let e = killing_coords(&g.pts, &tris, &w, file()).unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+        let msg = e.to_string();
+        eprintln!("{msg}");
+        assert!(
+            msg.contains("fold over") && msg.contains("triangle 21"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn bad_inputs_are_input_errors() {
+        let (g, w) = sector(5);
+        let tris = g.triangles();
+        for e in [
+            killing_coords(&g.pts, &tris, &w[1..], file()).unwrap_err(),
+            killing_coords(&g.pts, &[[0, 1, 99]], &w, file()).unwrap_err(),
+            killing_coords(&g.pts, &[], &w, file()).unwrap_err(),
+            killing_coords(&g.pts, &[[0, 0, 1]], &w, file()).unwrap_err(),
+            killing_coords(&g.pts, &tris, &vec![Vec3::zeros(); w.len()], file()).unwrap_err(),
+        ] {
+            assert_eq!(e.exit_code(), 2, "{e}");
+        }
+    }
+}
