@@ -10,6 +10,7 @@ use std::f64::consts::FRAC_PI_4;
 use std::path::Path;
 
 use isopanel::mesh::Grid;
+use isopanel::param::killing_coords::killing_coords;
 use isopanel::rotational::aligned::aligned_grid;
 use isopanel::rotational::field::{rotational_field, RotationalField};
 use isopanel::Vec3;
@@ -145,10 +146,7 @@ fn t1_2_aligned_grid_rows_are_parallels_with_square_steps() {
 
     // orientation: i with τ, j with φ (the field's direction), normals on the
     // design's side
-    let w_mid = {
-        let k = (n / 2) * n + n / 2;
-        f.w[k]
-    };
+    let w_mid = f.w[(n / 2) * n + n / 2];
     let row_dir = m.at(m.rows / 2, m.cols / 2 + 1) - m.at(m.rows / 2, m.cols / 2);
     assert!(row_dir.dot(&w_mid) > 0.0, "j does not run along the field");
     let design_n = g.face_normal(g.face(n / 2, n / 2));
@@ -159,10 +157,8 @@ fn t1_2_aligned_grid_rows_are_parallels_with_square_steps() {
     );
     for f in m.faces() {
         let nf = m.face_normal(f);
-        let p = m.pts[f[0]];
         // the associate surface's normal at the node, oriented like the design's
         let (u, v) = nuv[f[0]];
-        let _ = p;
         let xu = associate_du(u, v);
         let h = 1e-6;
         let xv = (associate(u, v + h) - associate(u, v - h)) / (2.0 * h);
@@ -266,4 +262,24 @@ fn axis_point_in_the_patch_is_refused() {
     eprintln!("axis point: {msg}");
     assert_eq!(e.exit_code(), 2);
     assert!(msg.contains("axis point"), "{msg}");
+}
+
+#[test]
+fn killing_coords_refuses_a_folded_image() {
+    let n = 16;
+    let (g, uv) = rotated_grid(n);
+    let w: Vec<Vec3> = uv.iter().map(|&(u, v)| associate_du(u, v)).collect();
+    let mut tris = g.triangles();
+    let c = killing_coords(&g.pts, &tris, &w, file()).expect("exact field");
+    assert_eq!(c.len(), g.vertex_count());
+    // one face wound the other way: its image folds over its neighbours
+    tris[100].swap(0, 1);
+    let e = killing_coords(&g.pts, &tris, &w, file()).unwrap_err();
+    let msg = e.to_string();
+    eprintln!("flipped: {msg}");
+    assert_eq!(e.exit_code(), 2);
+    assert!(
+        msg.contains("fold over") && msg.contains("triangle 101"),
+        "{msg}"
+    );
 }

@@ -68,7 +68,7 @@ pub fn rotational_field(g: &Grid, file: &Path) -> Result<RotationalField> {
     if g.faces().iter().any(|&f| {
         let p = &g.pts;
         let n = (p[f[2]] - p[f[0]]).cross(&(p[f[3]] - p[f[1]])).norm();
-        !(n > 0.0)
+        n.is_nan() || n <= 0.0
     }) {
         return Err(Error::input(
             file,
@@ -170,12 +170,14 @@ fn list(v: &[f64]) -> String {
 mod tests {
     use super::*;
 
-    /// A shallow surface of revolution about z (paraboloid band away from
-    /// the axis), parameter lines skewed against the parallels.
+    /// A surface of revolution about the y axis, radius 1 + 0.3 cos 2.5y
+    /// (K changes sign), parameter lines skewed against the parallels.
     fn revolution() -> Grid {
-        Grid::from_fn(20, 20, (0.0, 1.0), (0.0, 1.0), |a, b| {
-            let (r, t) = (1.0 + 0.8 * a + 0.2 * b, 0.9 * b - 0.2 * a);
-            Vec3::new(r * t.cos(), r * t.sin(), 0.3 * r * r)
+        Grid::from_fn(32, 32, (0.0, 1.0), (0.0, 1.0), |u, v| {
+            let (a, b) = (u + 0.3 * v, v - 0.25 * u);
+            let (y, ph) = (-0.6 + 1.2 * a, 1.2 * b);
+            let r = 1.0 + 0.3 * (2.5 * y).cos();
+            Vec3::new(r * ph.cos(), y, r * ph.sin())
         })
     }
 
@@ -186,9 +188,9 @@ mod tests {
         let rms = (f.w.iter().map(|v| v.norm_squared()).sum::<f64>() / f.w.len() as f64).sqrt();
         assert!((rms - 1.0).abs() < 1e-12);
         assert_eq!(orientation(&g, &f.w), 1.0);
-        // the field is the rotation about z: w ∥ e_z × p
+        // the field is the rotation about y: w ∥ e_y × p
         for (p, v) in g.pts.iter().zip(&f.w) {
-            let t = Vec3::z().cross(p).normalize();
+            let t = Vec3::y().cross(p).normalize();
             assert!(t.cross(&v.normalize()).norm() < 1e-3);
         }
         // flipping the grid's index order flips the field's sign with it
