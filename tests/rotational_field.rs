@@ -9,6 +9,7 @@
 use std::f64::consts::FRAC_PI_4;
 use std::path::Path;
 
+use isopanel::isometry::killing::{killing_fields, KillingOptions};
 use isopanel::mesh::Grid;
 use isopanel::param::killing_coords::killing_coords;
 use isopanel::rotational::aligned::aligned_grid;
@@ -98,6 +99,24 @@ fn t1_1_associate_surface_has_exactly_one_killing_field_and_it_is_d_du() {
     eprintln!("T1.1: field vs ∂_u X_θ, relative max error {err:.2e} (scale {s:.4})");
     // measured 6.5e-4 (the plan's numpy experiment: 1.8e-5); the bound
     assert!(err <= 1e-3, "field error {err:e}");
+    // why the gate refines killing_fields' estimate (field.rs docs): that
+    // says 3 here, with a gap after ω₃ that does not grow with resolution
+    let raw = killing_fields(&g, &KillingOptions::default()).expect("eigenpairs");
+    let half = Grid::new(
+        16,
+        16,
+        (0..16)
+            .flat_map(|i| (0..16).map(move |j| (2 * i, 2 * j)))
+            .map(|(i, j)| g.at(i, j))
+            .collect(),
+    );
+    let coarse = killing_fields(&half, &KillingOptions::default()).expect("eigenpairs");
+    let growth = raw.gaps[2] / coarse.gaps[2];
+    eprintln!(
+        "T1.1: killing_fields alone: dimension {}, gaps {:?}; growth of the gap after ω₃ from 16² to 32²: {growth:.2}",
+        raw.dimension, raw.gaps
+    );
+    assert!(growth < 2.0, "{growth}");
     let rms = (f.w.iter().map(|w| w.norm_squared()).sum::<f64>() / f.w.len() as f64).sqrt();
     assert!((rms - 1.0).abs() < 1e-12);
 }

@@ -15,15 +15,24 @@
 //! Both refusals are [`Error::Input`] (exit 2): the user picks the other
 //! mold family.
 //!
-//! The gate refines [`killing_fields`]' estimate in one case: when it says 3
-//! (a gap of at least `gap_ratio` after `ω₃`) but the gap after `ω₁` is
-//! larger still, the dimension is 1. Why: a piece whose curvature varies
-//! but little at its own scale has two more strain modes far below the rest
-//! (`ω₂, ω₃`), yet still one field far below those. Measured on the
-//! associate-family piece of the tests (K from −0.92 to −0.16):
-//! `ω = 9.8e-14, 1.4e-9, 1.7e-8, 6.3e-6`, gaps 1.4e4 after `ω₁` and 365
-//! after `ω₃`; constant-curvature pieces have their largest gap after `ω₃`
-//! (sphere 7e6 against 1.5, cylinder 4.4e5 against 175).
+//! The gate refines [`killing_fields`]' estimate when it says 3 (a gap of
+//! at least `gap_ratio` after `ω₃`) on a grid of at least
+//! [`MIN_CHECK_SIDE`]² vertices: the gap after `ω₃` must also *grow* with
+//! the resolution. Why: on a constant-curvature piece `ω₁..ω₃` are Killing
+//! fields whose energy is discretization error, so the gap grows like
+//! `h⁻⁴` (measured: ×7–9 from 12² to 20² and from 20² to 32² on spheres and
+//! cylinders); on a piece whose curvature varies but little at its own
+//! scale, `ω₂, ω₃` are smooth strain modes that scale like `ω₄`, and the
+//! gap stays put (the associate-family piece of the tests, K from −0.92 to
+//! −0.16: `ω = 9.8e-14, 1.4e-9, 1.7e-8, 6.3e-6`, gap 365 after `ω₃` at 16²,
+//! 32² and 64² alike, 1.4e4 after `ω₁`). So the gap after `ω₃` is also
+//! taken on every other row and column ([`every_other`]); if it grew less
+//! than [`MIN_GAP_GROWTH`]-fold from there, the piece is not of constant
+//! curvature, and the dimension is 1 if the gap after `ω₁` reaches
+//! `gap_ratio`, else 0. Comparing the gaps after `ω₁` and `ω₃` alone would
+//! not do: an exact rigid motion (a translation along a cylinder) puts `ω₁`
+//! at the rounding floor and its gap above the cylinder's gap after `ω₃` on
+//! coarse grids.
 //!
 //! Normalization of the field (a Killing field is defined up to a factor):
 //! - scale: RMS `|w|` over the vertices is 1, `|w|` read as a length in the
@@ -89,8 +98,20 @@ pub fn rotational_field(g: &Grid, file: &Path) -> Result<RotationalField> {
         _ => f64::NAN,
     };
     let gap = |i: usize| k.gaps.get(i).copied().unwrap_or(0.0);
+    let gap_ratio = KillingOptions::default().gap_ratio;
+    let mut growth = None;
     let dimension = match k.dimension {
-        3 if gap(0) > gap(2) => 1,
+        3 if g.rows >= MIN_CHECK_SIDE && g.cols >= MIN_CHECK_SIDE => {
+            let coarse = killing_fields(&every_other(g), &KillingOptions::default())
+                .map_err(|e| Error::input(file, format!("cannot compute the near-Killing field ({e}); check the surface for degenerate faces")))?;
+            let grown = gap(2) / coarse.gaps.get(2).copied().unwrap_or(0.0);
+            growth = Some(grown);
+            match grown {
+                x if x.is_nan() || x >= MIN_GAP_GROWTH => 3,
+                _ if gap(0) >= gap_ratio => 1,
+                _ => 0,
+            }
+        }
         d => d,
     };
     match dimension {
@@ -100,10 +121,13 @@ pub fn rotational_field(g: &Grid, file: &Path) -> Result<RotationalField> {
                 file,
                 format!(
                     "the surface has constant Gaussian curvature (three near-Killing fields, \
-                     eigenvalues {}, gap {:.1e} after the third), so it has no single axis of \
+                     eigenvalues {}, gap {:.1e} after the third{}), so it has no single axis of \
                      rotation; use molds.family = \"constant-curvature\"",
                     list(&k.eigenvalues),
-                    gap(2)
+                    gap(2),
+                    growth.map_or(String::new(), |x| format!(
+                        ", {x:.1} times the gap at half the resolution"
+                    ))
                 ),
             ))
         }
@@ -114,7 +138,7 @@ pub fn rotational_field(g: &Grid, file: &Path) -> Result<RotationalField> {
                     "the surface has no near-Killing field (dimension estimate {d}, \
                      ω₁/ω₂ = {ratio:.3e}, a gap needs ω₁/ω₂ ≤ {:.0e}), so it is not close to isometric \
                      to a surface of revolution; use molds.family = \"constant-curvature\"",
-                    1.0 / KillingOptions::default().gap_ratio
+                    1.0 / gap_ratio
                 ),
             ))
         }
@@ -136,6 +160,25 @@ pub fn rotational_field(g: &Grid, file: &Path) -> Result<RotationalField> {
         ratio,
         dimension: 1,
     })
+}
+
+/// Smallest grid side on which the gap growth is checked (the coarse grid
+/// then has at least 8 vertices a side).
+pub const MIN_CHECK_SIDE: usize = 16;
+/// Smallest growth of the gap after `ω₃` from every other row and column
+/// to the full grid that counts as discretization error (expected about
+/// 2⁴ = 16 on a constant-curvature piece, about 1 otherwise).
+pub const MIN_GAP_GROWTH: f64 = 4.0;
+
+/// Rows and columns `0, 2, 4, …` of `g`: the same piece at twice the
+/// spacing (the last row or column dropped when the count is even, so the
+/// spacing stays uniform).
+fn every_other(g: &Grid) -> Grid {
+    let (rows, cols) = (g.rows.div_ceil(2), g.cols.div_ceil(2));
+    let pts = (0..rows)
+        .flat_map(|i| (0..cols).map(move |j| g.at(2 * i, 2 * j)))
+        .collect();
+    Grid { rows, cols, pts }
 }
 
 /// ±1: the sign that makes `w` run along increasing grid index (module docs).
@@ -204,6 +247,27 @@ mod tests {
         );
         let f2 = rotational_field(&flipped, Path::new("rev.obj")).expect("dimension 1");
         assert_eq!(orientation(&flipped, &f2.w), 1.0);
+    }
+
+    /// An exact translation puts `ω₁` at the rounding floor, so the gap
+    /// after it beats the gap after `ω₃` on coarse grids; the gate still
+    /// sees constant curvature (the gap after `ω₃` grows with resolution).
+    #[test]
+    fn coarse_cylinders_and_spheres_are_constant_curvature() {
+        for n in [16, 20, 24] {
+            let cyl = Grid::from_fn(n, n, (0.0, 1.0), (0.0, 1.0), |u, v| {
+                Vec3::new((3.0 * u).cos(), (3.0 * u).sin(), v)
+            });
+            let sph = Grid::from_fn(n, n, (0.0, 1.0), (0.0, 1.0), |a, b| {
+                let (th, ph) = (0.7 + 0.8 * (a + 0.3 * b), 0.9 * (b - 0.25 * a));
+                Vec3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos())
+            });
+            for g in [cyl, sph] {
+                let e = rotational_field(&g, Path::new("cc.obj")).unwrap_err();
+                eprintln!("{n}: {e}");
+                assert!(e.to_string().contains("constant Gaussian curvature"), "{e}");
+            }
+        }
     }
 
     #[test]
