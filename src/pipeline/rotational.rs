@@ -82,6 +82,10 @@ pub struct Rotational {
     pub clustering: Clustering,
     pub molds: Vec<Mold>,
     pub registered: Vec<Registered>,
+    /// Ψ itself (model units) and the height a band may have (the
+    /// machine's Z travel in model units), as the bands were chosen.
+    pub psi: Psi,
+    pub band_height: f64,
     pub summary: Summary,
     pub time: Duration,
 }
@@ -160,19 +164,20 @@ pub fn run(
         Error::input(
             &file,
             format!(
-                "no surface of revolution continues Ψ past strip {} ({}) with molds.omega = {omega}; \
-                 set a larger molds.omega",
+                "with molds.omega = {omega} no surface of revolution continues Ψ past strip {}: {} \
+                 (the key is molds.omega)",
                 b.strip, b.what
             ),
         )
     })?;
 
     // Bands over the panel rows.
-    let panel_rows: Vec<(usize, usize)> = (0..rows).map(|r| (r * q, (r + 1) * q)).collect();
+    let panel_rows = panel_rows(rows, q);
     let mm = cfg.mm_per_unit();
     let bands = greedy_bands(&panel_rows, |a, b| {
         band_fits(&psi, (a, b), q, cfg.machine.envelope_mm[2] / mm)
     });
+
 
     let mut panels = Vec::with_capacity(rows * cols);
     let mut params = Vec::with_capacity(rows * cols);
@@ -197,6 +202,7 @@ pub fn run(
     }
     let per_panel = analyze_panels(&panels);
     let (clustering, molds) = band_molds(&psi, &bands, cols, &file)?;
+    let band_height = cfg.machine.envelope_mm[2] / mm;
 
     let reg = cfg.registration_params();
     let stage = progress.stage("registration", panels.len());
@@ -245,6 +251,8 @@ pub fn run(
         clustering,
         molds,
         registered,
+        psi,
+        band_height,
         summary,
         time: t.elapsed(),
     })
@@ -258,10 +266,15 @@ fn mean_edge(g: &Grid, i: usize) -> f64 {
         / (g.cols - 1) as f64
 }
 
+/// The vertex-row intervals of `rows` panel rows of `q` quads each.
+pub fn panel_rows(rows: usize, q: usize) -> Vec<(usize, usize)> {
+    (0..rows).map(|r| (r * q, (r + 1) * q)).collect()
+}
+
 /// Whether Ψ's band over vertex rows `a..=b`, one panel wide (`q` quads),
 /// mills as one height field no taller than `height` (model units): its
 /// normals within [`BAND_TILT_DEG`] of their mean.
-fn band_fits(psi: &Psi, (a, b): (usize, usize), q: usize, height: f64) -> bool {
+pub fn band_fits(psi: &Psi, (a, b): (usize, usize), q: usize, height: f64) -> bool {
     let piece = canonical_block(psi, (a, b), (0, q));
     let normals = piece.vertex_normals();
     let Some(up) = normals.iter().sum::<Vec3>().try_normalize(1e-12) else {

@@ -156,7 +156,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
             a.clustering = r.clustering;
             a.intervals = Vec::new();
             progress.line(&format!(
-                "{}: Ψ with ω = {} (eigenvalue ratio {:.1e}), strips congruent to {:.1e} (from {:.1e}), {} bands",
+                "{}: Ψ with ω = {} (eigenvalue ratio {:.1e}), strips congruent to {:.1e} (from {:.1e}), {} band(s)",
                 cfg.project.name,
                 r.summary.omega,
                 r.summary.eigenvalue_ratio,
@@ -360,6 +360,23 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
         cfg.mm_per_unit(),
     );
     report.set_jet_kinks(&seam);
+    report.rotational = rotational_summary.map(|s| report::RotationalRow {
+        eigenvalue_ratio: s.eigenvalue_ratio,
+        omega: s.omega,
+        alpha_deg: s.alpha.to_degrees(),
+        strip_spread_before: s.strip_spread_before,
+        strip_spread_after: s.strip_spread_after,
+        moved_max_mm: s.moved_max * mm,
+        bands: s
+            .bands
+            .iter()
+            .enumerate()
+            .map(|(k, rows)| report::BandRow {
+                mold: a.clustering.molds[k].id.clone(),
+                panel_rows: rows.iter().map(|r| r + 1).collect(),
+            })
+            .collect(),
+    });
     report.joint_seams = joint.as_ref().map(|j| report::JointRow {
         sweeps: j.sweeps,
         windows_solved: j.windows,

@@ -613,6 +613,7 @@ pub fn render_with_sheets(report: &Report, outlines: &[Vec<Vec3>], sheets: &[Str
     }
 
     h.push_str(&super::intervals_svg::section(report));
+    h.push_str(&super::meridian_svg::section(report, &colors));
     h.push_str(&super::bom::html(report));
 
     // Distributions.

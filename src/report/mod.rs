@@ -35,6 +35,7 @@ pub mod cause;
 mod histogram;
 pub mod html;
 mod intervals_svg;
+pub mod meridian_svg;
 pub mod json;
 pub mod seams;
 mod svg_maps;
@@ -290,6 +291,42 @@ pub struct Report {
     /// The joint seam step, when it ran.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub joint_seams: Option<JointRow>,
+    /// `molds.family = "revolution"`: how Ψ was found (paper §5.1.2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotational: Option<RotationalRow>,
+}
+
+/// The rotational paneling's figures (paper §5.1.2), for QA: how close the
+/// design is to isometric to a surface of revolution and what it took.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RotationalRow {
+    /// `ω₁/ω₂` of the Killing matrix: the near-Killing field's eigenvalue
+    /// against the next (small: a field; the gate needs ≤ 1e-2).
+    #[serde(deserialize_with = "nullable")]
+    pub eigenvalue_ratio: f64,
+    /// Ψ's family parameter (relative to the design's turning) and the
+    /// angle between neighbouring meridians of Ψ, degrees.
+    pub omega: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub alpha_deg: f64,
+    /// Largest relative spread of a strip's face diagonals and their dot
+    /// product, before and after the strips were made congruent.
+    #[serde(deserialize_with = "nullable")]
+    pub strip_spread_before: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub strip_spread_after: f64,
+    /// How far that step moved the field-aligned grid, mm.
+    #[serde(deserialize_with = "nullable")]
+    pub moved_max_mm: f64,
+    /// Per mold (band of Ψ), the panel rows it serves (1-based).
+    pub bands: Vec<BandRow>,
+}
+
+/// One band of Ψ: a mold and its panel rows.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BandRow {
+    pub mold: String,
+    pub panel_rows: Vec<usize>,
 }
 
 /// How the molds were chosen (`[clustering]`).
@@ -731,6 +768,7 @@ pub fn build(
         nesting: None,
         clustering: None,
         joint_seams: None,
+        rotational: None,
     }
 }
 
