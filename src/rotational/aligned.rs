@@ -18,7 +18,8 @@
 //!    its four corners are. The largest rectangle of inside cells is found
 //!    row by row with the histogram/stack method (`O(cells)`, first maximum
 //!    in scan order kept: deterministic). It is shrunk by half a cell on
-//!    each side, against boundary notches narrower than a cell.
+//!    each side, against boundary notches narrower than a cell (by 1, 2, 4
+//!    cells should a node still fall outside).
 //! 3. `step` = τ-extent / `quads_along_tau`; as many columns as fit along φ,
 //!    centred.
 //! 4. Each node is located in the image and interpolated barycentrically:
@@ -65,6 +66,8 @@ const CELLS_PER_EDGE: f64 = 8.0;
 /// Lattice resolution bounds (cells along the longer side of the image).
 const MIN_CELLS: usize = 64;
 const MAX_CELLS: usize = 1024;
+/// Crop margins tried: ½ cell, doubled each time.
+const SHRINK_ATTEMPTS: u32 = 4;
 /// Largest aligned grid built (nodes).
 const MAX_NODES: usize = 50_000_000;
 /// A node counts as inside the image if its smallest barycentric
@@ -151,45 +154,88 @@ pub fn aligned_grid(
              molds.family = \"constant-curvature\"",
         ));
     };
-    let margin = 0.5 * cell;
-    let phi_lo = lo[0] + a0 as f64 * cell + margin;
-    let phi_hi = lo[0] + a1 as f64 * cell - margin;
-    let tau_lo = lo[1] + b0 as f64 * cell + margin;
-    let tau_hi = lo[1] + b1 as f64 * cell - margin;
-    let (phi_ext, tau_ext) = (phi_hi - phi_lo, tau_hi - tau_lo);
-    if !(phi_ext > 0.0 && tau_ext > 0.0) {
-        return Err(Error::input(
-            file,
-            "the largest rectangle of Killing coordinates inside the surface is too small to \
-             grid; refine the surface or use a larger piece",
-        ));
+    // a node outside the image (a notch narrower than the margin) shrinks
+    // the rectangle further: margins of ½, 1, 2, 4 cells
+    let mut last_miss = None;
+    for attempt in 0..SHRINK_ATTEMPTS {
+        let margin = 0.5 * cell * f64::from(1u32 << attempt);
+        let phi_lo = lo[0] + a0 as f64 * cell + margin;
+        let phi_hi = lo[0] + a1 as f64 * cell - margin;
+        let tau_lo = lo[1] + b0 as f64 * cell + margin;
+        let tau_hi = lo[1] + b1 as f64 * cell - margin;
+        let (phi_ext, tau_ext) = (phi_hi - phi_lo, tau_hi - tau_lo);
+        if !(phi_ext > 0.0 && tau_ext > 0.0) {
+            return Err(Error::input(
+                file,
+                "the largest rectangle of Killing coordinates inside the surface is too small to \
+                 grid; refine the surface or use a larger piece",
+            ));
+        }
+        let step = tau_ext / quads_along_tau as f64;
+        // as many columns as fit (rounding slack so an exact fit is not lost)
+        let cols = ((phi_ext / step) * (1.0 + 1e-12)).floor() as usize + 1;
+        if cols < 2 {
+            return Err(Error::input(
+                file,
+                format!(
+                    "the largest rectangle of Killing coordinates inside the surface is {:.3} × {:.3} \
+                     (φ × τ): narrower along the parallels than one square step of the \
+                     {quads_along_tau} quads along τ; ask for more panel rows (smaller steps) or use \
+                     a wider piece",
+                    phi_ext, tau_ext
+                ),
+            ));
+        }
+        let rows = quads_along_tau + 1;
+        if rows.saturating_mul(cols) > MAX_NODES {
+            return Err(Error::input(
+                file,
+                format!(
+                    "an aligned grid of {quads_along_tau} quads along τ would have {rows} × {cols} \
+                     nodes, more than {MAX_NODES}; ask for fewer panel rows"
+                ),
+            ));
+        }
+        let phi0 = phi_lo + 0.5 * (phi_ext - (cols - 1) as f64 * step).max(0.0);
+        let tau0 = tau_lo;
+        match resample(design, &tris, &inside, [phi0, tau0], step, rows, cols) {
+            Ok((pts, params)) => {
+                return Ok(AlignedGrid {
+                    grid: Grid { rows, cols, pts },
+                    step,
+                    phi0,
+                    tau0,
+                    params,
+                })
+            }
+            Err(miss) => last_miss = Some(miss),
+        }
     }
-    let step = tau_ext / quads_along_tau as f64;
-    // as many columns as fit (rounding slack so an exact fit is not lost)
-    let cols = ((phi_ext / step) * (1.0 + 1e-12)).floor() as usize + 1;
-    if cols < 2 {
-        return Err(Error::input(
-            file,
-            format!(
-                "the largest rectangle of Killing coordinates inside the surface is {:.3} × {:.3} \
-                 (φ × τ): narrower along the parallels than one square step of the {quads_along_tau} \
-                 quads along τ; ask for more panel rows (smaller steps) or use a wider piece",
-                phi_ext, tau_ext
-            ),
-        ));
-    }
-    let rows = quads_along_tau + 1;
-    if rows.saturating_mul(cols) > MAX_NODES {
-        return Err(Error::input(
-            file,
-            format!(
-                "an aligned grid of {quads_along_tau} quads along τ would have {rows} × {cols} nodes,                  more than {MAX_NODES}; ask for fewer panel rows"
-            ),
-        ));
-    }
-    let phi0 = phi_lo + 0.5 * (phi_ext - (cols - 1) as f64 * step).max(0.0);
-    let tau0 = tau_lo;
+    let (i, j, phi, tau) = last_miss.unwrap_or_default();
+    Err(Error::input(
+        file,
+        format!(
+            "node ({i}, {j}) of the aligned grid, (φ, τ) = ({phi:.4}, {tau:.4}), falls outside the \
+             surface's Killing coordinates even with the crop shrunk by {} cells; the image is too \
+             ragged at this resolution: refine the surface",
+            0.5 * f64::from(1u32 << (SHRINK_ATTEMPTS - 1))
+        ),
+    ))
+}
 
+/// Nodes `(φ0 + j·step, τ0 + i·step)` located and interpolated: points and
+/// fractional indices of the design grid; the first node outside the image
+/// as `(i, j, φ, τ)` otherwise.
+#[allow(clippy::type_complexity)]
+fn resample(
+    design: &Grid,
+    tris: &[[usize; 3]],
+    inside: &impl Fn(f64, f64) -> Option<(usize, [f64; 3])>,
+    [phi0, tau0]: [f64; 2],
+    step: f64,
+    rows: usize,
+    cols: usize,
+) -> std::result::Result<(Vec<Vec3>, Vec<[f64; 2]>), (usize, usize, f64, f64)> {
     let dcols = design.cols;
     let mut pts = Vec::with_capacity(rows * cols);
     let mut params = Vec::with_capacity(rows * cols);
@@ -197,14 +243,7 @@ pub fn aligned_grid(
         for j in 0..cols {
             let (phi, tau) = (phi0 + j as f64 * step, tau0 + i as f64 * step);
             let Some((t, l)) = inside(phi, tau) else {
-                return Err(Error::input(
-                    file,
-                    format!(
-                        "node ({i}, {j}) of the aligned grid, (φ, τ) = ({phi:.4}, {tau:.4}), falls \
-                         outside the surface's Killing coordinates; the image is too ragged at this \
-                         resolution: refine the surface"
-                    ),
-                ));
+                return Err((i, j, phi, tau));
             };
             let tri = tris[t];
             let mut p = Vec3::zeros();
@@ -218,13 +257,7 @@ pub fn aligned_grid(
             params.push(rc);
         }
     }
-    Ok(AlignedGrid {
-        grid: Grid { rows, cols, pts },
-        step,
-        phi0,
-        tau0,
-        params,
-    })
+    Ok((pts, params))
 }
 
 /// Cells along the longer side of the image: [`CELLS_PER_EDGE`] per mean
