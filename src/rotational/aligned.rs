@@ -324,6 +324,41 @@ fn largest_rectangle(
 mod tests {
     use super::*;
 
+    /// A flat sheet with the constant field e_x: φ = x, τ = −y (up to
+    /// constants), the image is the sheet itself, and the crop nearly all
+    /// of it.
+    #[test]
+    fn flat_sheet_with_a_translation_field() {
+        let design = Grid::from_fn(11, 11, (0.0, 1.0), (0.0, 2.0), |x, y| Vec3::new(x, y, 0.0));
+        let field = RotationalField {
+            w: vec![Vec3::x(); design.vertex_count()],
+            eigenvalues: vec![],
+            ratio: 0.0,
+            dimension: 1,
+        };
+        let a = aligned_grid(&design, &field, 10, Path::new("sheet.obj")).expect("a grid");
+        let m = &a.grid;
+        // τ runs along −y over nearly the whole height (the crop loses about
+        // a cell, 1/8 of an edge, on each side); φ along x, square steps
+        assert_eq!(m.rows, 11);
+        assert!(a.step * 10.0 > 2.0 * (1.0 - 0.02), "step {}", a.step);
+        // the crop is a little less than half as wide as high: 4 steps, 5 columns
+        assert_eq!(m.cols, 5);
+        for i in 0..m.rows {
+            for j in 0..m.cols {
+                let p = m.at(i, j);
+                let d = m.at(0, 0) + Vec3::new(j as f64 * a.step, -(i as f64) * a.step, 0.0);
+                assert!((p - d).norm() < 1e-12, "{p:?} vs {d:?}");
+                // fractional indices: row index follows x (design i), col y
+                let rc = a.params[m.idx(i, j)];
+                assert!((rc[0] - 10.0 * p.x).abs() < 1e-9 && (rc[1] - 5.0 * p.y).abs() < 1e-9);
+            }
+        }
+        // normals on the design's side
+        let n = m.face_normal(m.face(0, 0));
+        assert!((n - Vec3::z()).norm() < 1e-12, "{n:?}");
+    }
+
     #[test]
     fn largest_rectangle_by_brute_force() {
         // deterministic pseudo-random masks against an exhaustive search
