@@ -85,14 +85,20 @@ pub fn rotational_field(g: &Grid, file: &Path) -> Result<RotationalField> {
              remove them or remesh",
         ));
     }
-    let k = killing_fields(g, &KillingOptions::default()).map_err(|e| {
-        Error::input(
-            file,
-            format!(
-                "cannot compute the near-Killing field ({e}); check the surface for degenerate faces"
-            ),
-        )
-    })?;
+    // an eigen-solver failure on a grid that passed the checks above:
+    // blamed on the input (near-degenerate faces), as the harmonic map does
+    let fields = |g: &Grid| {
+        killing_fields(g, &KillingOptions::default()).map_err(|e| {
+            Error::input(
+                file,
+                format!(
+                    "cannot compute the near-Killing field ({e}); check the surface for \
+                     degenerate faces"
+                ),
+            )
+        })
+    };
+    let k = fields(g)?;
     let ratio = match k.gaps.first() {
         Some(&gap) if gap > 0.0 => 1.0 / gap,
         _ => f64::NAN,
@@ -102,8 +108,7 @@ pub fn rotational_field(g: &Grid, file: &Path) -> Result<RotationalField> {
     let mut growth = None;
     let dimension = match k.dimension {
         3 if g.rows >= MIN_CHECK_SIDE && g.cols >= MIN_CHECK_SIDE => {
-            let coarse = killing_fields(&every_other(g), &KillingOptions::default())
-                .map_err(|e| Error::input(file, format!("cannot compute the near-Killing field ({e}); check the surface for degenerate faces")))?;
+            let coarse = fields(&every_other(g))?;
             let grown = gap(2) / coarse.gaps.get(2).copied().unwrap_or(0.0);
             growth = Some(grown);
             match grown {
