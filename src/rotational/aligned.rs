@@ -13,7 +13,7 @@
 //!    compute `(φ, τ)` by [`killing_coords`].
 //! 2. Crop: the largest (by `(φ, τ)` area) axis-aligned rectangle inside
 //!    the image. The image's bounding box is covered by a lattice of square
-//!    cells (about 8 per design edge, [`cells_per_side`]); a lattice point
+//!    cells (about 8 per design edge); a lattice point
 //!    is inside if a triangle holds it ([`Locator`]), a cell is inside if
 //!    its four corners are. The largest rectangle of inside cells is found
 //!    row by row with the histogram/stack method (`O(cells)`, first maximum

@@ -26,7 +26,7 @@
 //! gap stays put (the associate-family piece of the tests, K from −0.92 to
 //! −0.16: `ω = 9.8e-14, 1.4e-9, 1.7e-8, 6.3e-6`, gap 365 after `ω₃` at 16²,
 //! 32² and 64² alike, 1.4e4 after `ω₁`). So the gap after `ω₃` is also
-//! taken on every other row and column ([`every_other`]); if it grew less
+//! taken on every other row and column; if it grew less
 //! than [`MIN_GAP_GROWTH`]-fold from there, the piece is not of constant
 //! curvature, and the dimension is 1 if the gap after `ω₁` reaches
 //! `gap_ratio`, else 0. Comparing the gaps after `ω₁` and `ω₃` alone would
