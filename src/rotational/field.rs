@@ -26,7 +26,7 @@
 //! gap stays put (the associate-family piece of the tests, K from −0.92 to
 //! −0.16: `ω = 9.8e-14, 1.4e-9, 1.7e-8, 6.3e-6`, gap 365 after `ω₃` at 16²,
 //! 32² and 64² alike, 1.4e4 after `ω₁`). So the gap after `ω₃` is also
-//! taken on every other row and column ([`every_other`]); if it grew less
+//! taken on every other row and column; if it grew less
 //! than [`MIN_GAP_GROWTH`]-fold from there, the piece is not of constant
 //! curvature, and the dimension is 1 if the gap after `ω₁` reaches
 //! `gap_ratio`, else 0. Comparing the gaps after `ω₁` and `ω₃` alone would
@@ -85,14 +85,20 @@ pub fn rotational_field(g: &Grid, file: &Path) -> Result<RotationalField> {
              remove them or remesh",
         ));
     }
-    let k = killing_fields(g, &KillingOptions::default()).map_err(|e| {
-        Error::input(
-            file,
-            format!(
-                "cannot compute the near-Killing field ({e}); check the surface for degenerate faces"
-            ),
-        )
-    })?;
+    // an eigen-solver failure on a grid that passed the checks above:
+    // blamed on the input (near-degenerate faces), as the harmonic map does
+    let fields = |g: &Grid| {
+        killing_fields(g, &KillingOptions::default()).map_err(|e| {
+            Error::input(
+                file,
+                format!(
+                    "cannot compute the near-Killing field ({e}); check the surface for \
+                     degenerate faces"
+                ),
+            )
+        })
+    };
+    let k = fields(g)?;
     let ratio = match k.gaps.first() {
         Some(&gap) if gap > 0.0 => 1.0 / gap,
         _ => f64::NAN,
@@ -102,8 +108,7 @@ pub fn rotational_field(g: &Grid, file: &Path) -> Result<RotationalField> {
     let mut growth = None;
     let dimension = match k.dimension {
         3 if g.rows >= MIN_CHECK_SIDE && g.cols >= MIN_CHECK_SIDE => {
-            let coarse = killing_fields(&every_other(g), &KillingOptions::default())
-                .map_err(|e| Error::input(file, format!("cannot compute the near-Killing field ({e}); check the surface for degenerate faces")))?;
+            let coarse = fields(&every_other(g))?;
             let grown = gap(2) / coarse.gaps.get(2).copied().unwrap_or(0.0);
             growth = Some(grown);
             match grown {
