@@ -341,6 +341,7 @@ fn sample_list_names_every_shipped_sample() {
         "sphere-piece",
         "pseudosphere-piece",
         "wave-roof",
+        "helicoid-catenoid",
     ] {
         assert!(
             out.lines()

@@ -840,6 +840,7 @@ fn samples_have_their_curvature_sign() {
         ("vault", 0.0),
         ("sphere-piece", 1.0),
         ("pseudosphere-piece", -1.0),
+        ("helicoid-catenoid", -1.0),
     ] {
         let s = samples::surface(name).unwrap();
         let g = samples::sample_grid(name).unwrap();
@@ -887,7 +888,7 @@ fn sample_cli_lists_writes_and_refuses() {
             "{n} missing from --list"
         );
     }
-    assert_eq!(text.lines().count(), 6);
+    assert_eq!(text.lines().count(), 7);
     let d = tmp();
     let p = d.path().join("v.obj");
     let out = std::process::Command::new(exe)

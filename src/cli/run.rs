@@ -24,14 +24,19 @@ pub fn run(args: Args) -> Result<i32> {
     )?;
     let s = &outcome.report.summary;
     if !args.quiet {
+        let kinds = if s.revolution > 0 {
+            format!("{} on a surface of revolution", s.revolution)
+        } else {
+            format!(
+                "{} flat, {} sphere, {} pseudosphere",
+                s.flat, s.positive, s.negative
+            )
+        };
         println!(
-            "{}: {} panels on {} molds ({} flat, {} sphere, {} pseudosphere); {} pass, {} fail",
+            "{}: {} panels on {} molds ({kinds}); {} pass, {} fail",
             cfg.project.name,
             s.panels,
             s.molds,
-            s.flat,
-            s.positive,
-            s.negative,
             s.panels - s.failed,
             s.failed
         );

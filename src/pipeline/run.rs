@@ -201,15 +201,17 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
     // (The search's own time is its stage above.)
     let search = chosen.as_ref().map_or(Duration::ZERO, |c| c.search_time);
     timings.push(("registration".into(), t.elapsed().saturating_sub(search)));
-    progress.line(&format!(
-        "{}: {} panels, {} molds ({} flat, {} sphere, {} pseudosphere panels)",
-        cfg.project.name,
-        a.panels.len(),
-        a.clustering.molds.len(),
-        count_kind(&a, MoldKind::Plane),
-        count_kind(&a, MoldKind::Sphere),
-        count_kind(&a, MoldKind::Pseudosphere),
-    ));
+    if rotational_summary.is_none() {
+        progress.line(&format!(
+            "{}: {} panels, {} molds ({} flat, {} sphere, {} pseudosphere panels)",
+            cfg.project.name,
+            a.panels.len(),
+            a.clustering.molds.len(),
+            count_kind(&a, MoldKind::Plane),
+            count_kind(&a, MoldKind::Sphere),
+            count_kind(&a, MoldKind::Pseudosphere),
+        ));
+    }
     let reg_cpu: f64 = registered
         .iter()
         .map(|r| r.fit.timing.total.as_secs_f64())

@@ -391,6 +391,9 @@ pub struct Summary {
     pub positive: usize,
     /// Panels on pseudosphere molds (K < 0).
     pub negative: usize,
+    /// Panels on bands of a surface of revolution (paper §5.1.2).
+    #[serde(default)]
+    pub revolution: usize,
     #[serde(deserialize_with = "nullable")]
     pub delta_panel_max: f64,
     #[serde(deserialize_with = "nullable")]
@@ -707,6 +710,7 @@ pub fn build(
         molds: molds.len(),
         flat: count(MoldKind::Plane),
         positive: count(MoldKind::Sphere),
+        revolution: count(MoldKind::Revolution),
         negative: count(MoldKind::Pseudosphere),
         delta_panel_max: dp_max * mm,
         delta_panel_avg: dp_avg * mm,

@@ -1,0 +1,286 @@
+//! `molds.family = "revolution"` end to end (paper §5.1.2): the shipped
+//! helicoid–catenoid skin (building size, its grid lines 20° off the field)
+//! through the real binary, and the stage itself through the library.
+//!
+//! - every panel passes; the molds are bands of one Ψ, no more than the
+//!   panel rows and exactly the greedy count; every STL block fits the
+//!   machine; `molds[]` carry `profile_mm` and their panels;
+//! - ω scales Ψ (`r = ρ/ω`); a too-small ω is refused naming the key;
+//! - a freeform without a near-Killing field and a constant-curvature piece
+//!   are refused with exit 2, nothing written;
+//! - the bytes do not depend on the thread count.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use isopanel::config::Config;
+use isopanel::pipeline::analyze::{read_design, with_param_surface};
+use isopanel::pipeline::design_surface::DesignQuery;
+use isopanel::pipeline::progress::Progress;
+use isopanel::pipeline::rotational::{band_fits, panel_rows, run};
+use isopanel::rotational::bands::greedy_bands;
+use serde_json::Value;
+
+const BIN: &str = env!("CARGO_BIN_EXE_isopanel");
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The shipped config with absolute paths, output into `dir`, plus `extra`
+/// TOML lines appended (to its last section, `[molds]`).
+fn config(dir: &Path, extra: &str, surface: &str) -> PathBuf {
+    let text = fs::read_to_string(root().join("configs/helicoid-catenoid.toml"))
+        .unwrap()
+        .replace(
+            "../samples/helicoid-catenoid.obj",
+            &root().join("samples").join(surface).display().to_string(),
+        )
+        .replace(
+            "../out/helicoid-catenoid",
+            &dir.join("out").display().to_string(),
+        );
+    assert!(text.trim_end().ends_with("family = \"revolution\""));
+    let path = dir.join("job.toml");
+    fs::write(&path, format!("{text}{extra}\n")).unwrap();
+    path
+}
+
+fn isopanel(cfg: &Path, threads: Option<usize>) -> std::process::Output {
+    let mut c = Command::new(BIN);
+    c.args(["run", "--quiet"]).arg(cfg);
+    if let Some(t) = threads {
+        c.env("RAYON_NUM_THREADS", t.to_string());
+    }
+    c.output().unwrap()
+}
+
+fn report(dir: &Path) -> Value {
+    serde_json::from_slice(&fs::read(dir.join("out/report.json")).unwrap()).unwrap()
+}
+
+/// Bounding box of a binary STL (mm) and its triangle count.
+fn stl_bbox(path: &Path) -> ([f32; 3], [f32; 3], usize) {
+    let b = fs::read(path).unwrap();
+    let n = u32::from_le_bytes(b[80..84].try_into().unwrap()) as usize;
+    assert_eq!(b.len(), 84 + 50 * n, "{}", path.display());
+    let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+    for t in 0..n {
+        for v in 0..3 {
+            for c in 0..3 {
+                let o = 84 + 50 * t + 12 + 12 * v + 4 * c;
+                let x = f32::from_le_bytes(b[o..o + 4].try_into().unwrap());
+                assert!(x.is_finite());
+                lo[c] = lo[c].min(x);
+                hi[c] = hi[c].max(x);
+            }
+        }
+    }
+    (lo, hi, n)
+}
+
+#[test]
+fn the_screw_shell_passes_on_bands_of_one_surface_of_revolution() {
+    let d = tempfile::tempdir().unwrap();
+    let cfg = config(d.path(), "", "helicoid-catenoid.obj");
+    let o = isopanel(&cfg, None);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let r = report(d.path());
+    let s = &r["summary"];
+    assert_eq!(s["panels"], 16);
+    assert_eq!(s["failed"], 0, "every panel passes");
+    assert_eq!(s["revolution"], 16);
+    // Measured: L-err 3.3e-6, δ_mold 5.0e-7 mm, δ_panel 0.024 mm.
+    assert!(s["l_err"].as_f64().unwrap() < 1e-5, "{}", s["l_err"]);
+    assert!(s["delta_mold_max"].as_f64().unwrap() < 1e-5);
+    assert!(s["delta_panel_max"].as_f64().unwrap() < 0.1);
+
+    let rot = &r["rotational"];
+    // Measured 1.2e-4 on the 48² sample of the skin.
+    assert!(rot["eigenvalue_ratio"].as_f64().unwrap() < 3e-4);
+    // Measured 3.0e-4 → 1.1e-8.
+    assert!(rot["strip_spread_after"].as_f64().unwrap() < 1e-7);
+    assert!(rot["strip_spread_before"].as_f64().unwrap() > 1e-4);
+    assert_eq!(rot["omega"], 1.0);
+
+    let molds = r["molds"].as_array().unwrap();
+    let bands = rot["bands"].as_array().unwrap();
+    assert_eq!(molds.len(), bands.len());
+    assert!(
+        (1..=4).contains(&molds.len()),
+        "at most one mold per panel row"
+    );
+    // The bands cover the panel rows in order, each once.
+    let rows: Vec<u64> = bands
+        .iter()
+        .flat_map(|b| b["panel_rows"].as_array().unwrap().iter())
+        .map(|v| v.as_u64().unwrap())
+        .collect();
+    assert_eq!(rows, vec![1, 2, 3, 4]);
+    let envelope = [3000.0f32, 1500.0, 500.0];
+    let mut panels_seen = 0;
+    for m in molds {
+        assert_eq!(m["kind"], "revolution");
+        let prof = m["profile_mm"].as_array().unwrap();
+        assert!(prof.len() >= 16);
+        // Radii of building size, positive, a smooth meridian (no jumps).
+        let rh: Vec<(f64, f64)> = prof
+            .iter()
+            .map(|p| (p[0].as_f64().unwrap(), p[1].as_f64().unwrap()))
+            .collect();
+        assert!(rh.iter().all(|&(r, _)| (5_000.0..30_000.0).contains(&r)));
+        let steps: Vec<f64> = rh
+            .windows(2)
+            .map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1))
+            .collect();
+        let (lo, hi) = steps
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(a, b), &s| (a.min(s), b.max(s)));
+        assert!(hi / lo < 1.2, "meridian steps {lo}..{hi} mm");
+        panels_seen += m["panels"].as_array().unwrap().len();
+        assert_eq!(m["failed"], 0);
+        let blocks = m["blocks"].as_array().unwrap();
+        assert!(!blocks.is_empty(), "mold {} is milled", m["id"]);
+        let dir = d.path().join("out").join(m["stl"].as_str().unwrap());
+        let stls: Vec<PathBuf> = fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "stl"))
+            .collect();
+        assert_eq!(stls.len(), blocks.len(), "{}", dir.display());
+        for p in stls {
+            let (lo, hi, n) = stl_bbox(&p);
+            assert!(n > 100);
+            for c in 0..3 {
+                assert!(
+                    hi[c] - lo[c] <= envelope[c] + 1e-3,
+                    "{}: {:?}..{:?}",
+                    p.display(),
+                    lo,
+                    hi
+                );
+            }
+            assert!(lo[2].abs() < 1e-3, "base on z = 0");
+        }
+    }
+    assert_eq!(panels_seen, 16);
+    let html = fs::read_to_string(d.path().join("out/report.html")).unwrap();
+    assert!(html.contains("<h2>Surface of revolution Ψ</h2>"));
+    assert!(html.contains("aria-label=\"meridian of the surface of revolution\""));
+}
+
+#[test]
+fn bands_are_the_greedy_cover_and_omega_scales_psi() {
+    let d = tempfile::tempdir().unwrap();
+    let mut radii = Vec::new();
+    for omega in [None, Some(1.5), Some(3.0)] {
+        let extra = omega.map(|w| format!("omega = {w}")).unwrap_or_default();
+        let cfg = Config::load(&config(d.path(), &extra, "helicoid-catenoid.obj")).unwrap();
+        let design = read_design(&cfg).unwrap();
+        let query = DesignQuery::of(&cfg, &design, None);
+        let r = with_param_surface(&cfg, &design, |s| {
+            run(&cfg, &design, s, &query, Progress::quiet())
+        })
+        .unwrap();
+        let q = cfg.layout.resolution - 1;
+        let greedy = greedy_bands(&panel_rows(4, q), |a, b| {
+            band_fits(&r.psi, (a, b), q, r.band_height)
+        });
+        assert_eq!(r.molds.len(), greedy.len(), "the greedy count");
+        assert!(r.molds.len() <= 4);
+        // Each band is as tall as fits: one more panel row would not.
+        for b in &greedy {
+            let next = b.rows.1 + q;
+            if next <= 4 * q {
+                assert!(!band_fits(&r.psi, (b.rows.0, next), q, r.band_height));
+            }
+        }
+        assert!(r.registered.iter().all(|p| p.error.is_none()));
+        radii.push(r.psi.r[r.psi.r.len() / 2]);
+    }
+    // r = ρ/ω: the middle parallel's radius scales as 1/ω (measured to
+    // the start value's (ω²−1)h² term).
+    for (k, w) in [(1, 1.5), (2, 3.0)] {
+        let ratio = radii[0] / radii[k];
+        assert!((ratio / w - 1.0).abs() < 2e-3, "ω = {w}: ratio {ratio}");
+    }
+}
+
+#[test]
+fn a_too_small_omega_is_refused_naming_the_key() {
+    let d = tempfile::tempdir().unwrap();
+    let cfg = config(d.path(), "omega = 0.9", "helicoid-catenoid.obj");
+    let o = isopanel(&cfg, None);
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("molds.omega") && e.contains("larger"), "{e}");
+    assert!(!d.path().join("out").exists(), "nothing written");
+}
+
+#[test]
+fn surfaces_without_one_field_are_refused() {
+    for (surface, says) in [
+        ("wave-roof.obj", "no near-Killing field"),
+        ("dome.obj", "ω₁/ω₂"),
+        ("sphere-piece.obj", "constant Gaussian curvature"),
+    ] {
+        let d = tempfile::tempdir().unwrap();
+        let cfg = config(d.path(), "", surface);
+        let o = isopanel(&cfg, None);
+        assert_eq!(o.status.code(), Some(2), "{surface}");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(e.lines().count(), 1, "one message: {e}");
+        assert!(e.contains(surface), "names the file: {e}");
+        assert!(e.contains(says), "{surface}: {e}");
+        assert!(e.contains("molds.family = \"constant-curvature\""), "{e}");
+        assert!(!d.path().join("out").exists(), "nothing written");
+    }
+}
+
+#[test]
+fn config_mistakes_are_exit_2_naming_the_key() {
+    let d = tempfile::tempdir().unwrap();
+    let base = config(d.path(), "", "helicoid-catenoid.obj");
+    let text = fs::read_to_string(&base).unwrap();
+    for (edit, key) in [
+        (text.replace("omega", "omega") + "omega = 0", "molds.omega"),
+        (
+            text.replace("family = \"revolution\"", "omega = 2.0"),
+            "molds.omega",
+        ),
+        (text.clone() + "\n[seams]\noptimize = true", "seams.optimize"),
+        (
+            text.replace("family = \"revolution\"", "family = \"torus\""),
+            "molds.family",
+        ),
+    ] {
+        let p = d.path().join("bad.toml");
+        fs::write(&p, edit).unwrap();
+        let o = Command::new(BIN).arg("check").arg(&p).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{key}");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(e.contains(key), "{key}: {e}");
+    }
+}
+
+#[test]
+fn the_bytes_do_not_depend_on_the_thread_count() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    for (d, t) in [(&a, 1), (&b, 2)] {
+        let o = isopanel(&config(d.path(), "", "helicoid-catenoid.obj"), Some(t));
+        assert_eq!(o.status.code(), Some(0));
+    }
+    for f in ["report.json", "report.csv", "report.html", "molds/R1/B1.stl"] {
+        let (x, y) = (
+            fs::read(a.path().join("out").join(f)).unwrap(),
+            fs::read(b.path().join("out").join(f)).unwrap(),
+        );
+        assert!(x == y, "{f} differs between 1 and 2 threads");
+    }
+}
