@@ -9,7 +9,10 @@
 
 use isopanel::mesh::Grid;
 use isopanel::rotational::bands::{canonical_block, greedy_bands, Band};
-use isopanel::rotational::profile::{alpha_for_omega, construct, default_alpha, Breakdown, Psi};
+use isopanel::rotational::profile::{
+    alpha_for_omega, alpha_for_omega_chord, construct, construct_from_radius, default_alpha,
+    Breakdown, Psi,
+};
 use isopanel::rotational::strips::{congruent_strips, strip_spread, StripOptions, StripTargets};
 use isopanel::Vec3;
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
@@ -177,10 +180,10 @@ fn t1_4_catenoid_reproduces_itself() {
 fn t1_4_helicoid_family_radii_are_second_order() {
     let theta = FRAC_PI_4;
     let mut errs = Vec::new();
-    // Regression bounds, about 2.5× the measured 4.1e-4, 9.5e-5, 2.3e-5
-    // (radii) and 9.3e-4, 2.2e-4, 5.5e-5 (catenary); the issue asks for
-    // 1e-3 and 3e-3 at n = 32.
-    let bounds = [(1e-3, 2.5e-3), (2.5e-4, 6e-4), (6e-5, 1.5e-4)];
+    // Regression bounds, about 2× the measured 1.8e-4, 4.3e-5, 1.0e-5
+    // (radii) and 4.4e-4, 9.9e-5, 2.4e-5 (catenary), with the smooth start;
+    // the issue asks for 1e-3 and 3e-3 at n = 32.
+    let bounds = [(4e-4, 9e-4), (9e-5, 2e-4), (2.2e-5, 5e-5)];
     for (n, (r_max, cat_max)) in [16, 32, 64].into_iter().zip(bounds) {
         let g = aligned(theta, n);
         let h = 1.0 / (n - 1) as f64;
@@ -214,18 +217,63 @@ fn t1_4_omega_family() {
     let n = 32;
     let h = 1.0 / (n - 1) as f64;
     let g = aligned(FRAC_PI_4, n);
-    // Measured 1.2e-4, 8.4e-5, 2.2e-4. At ω = 3 the start value
-    // `2 r₀ sin(α/2) = edge` is off the family by a relative
-    // `(ω²−1)h²/24 = 3.5e-4` (chord at α = 3h vs 3 × chord at h), just past
-    // the issue's 2e-4; it vanishes as h²: hence 3e-4 there.
-    for (omega, bound) in [(0.9, 2e-4), (1.5, 2e-4), (3.0, 3e-4)] {
-        let psi = psi_of(&g, alpha_for_omega(omega, h)).expect("real for ω ≥ tanh 1.2");
-        let err = (0..n)
-            .map(|i| (psi.r[i] - (V0 + i as f64 * h).cosh() / omega).abs())
-            .fold(0.0, f64::max);
-        eprintln!("T1.4 ω={omega}: max|r − cosh v/ω| {err:.2e}");
-        assert!(err <= bound);
+    let err_of = |psi: &Psi, reference: &dyn Fn(f64) -> f64| {
+        (0..n)
+            .map(|i| (psi.r[i] - reference(V0 + i as f64 * h)).abs())
+            .fold(0.0, f64::max)
+    };
+    // α = ω·h (what ω means). Measured 5.7e-5, 5.0e-5, 2.0e-4. At ω = 3 the
+    // floor is not the start: with α = 3h the discrete Ψ has radii
+    // `chord / (2 sin(α/2))`, i.e. `cosh v · sin(h/2)/sin(3h/2)`, which is
+    // `cosh v/ω · (1 + (ω²−1)h²/24)`, 2.09e-4 above cosh v/3 at v = 1.2 even
+    // for the exact catenoid grid. Against that reference the ω = 3 radii
+    // are within 1.4e-5 (`chord ref` below), so the
+    // bound there is pinned to that floor, not to the start.
+    for (omega, bound, chord_bound) in [
+        (0.9, 1.2e-4, 1.2e-4),
+        (1.5, 1e-4, 1e-4),
+        (3.0, 2.5e-4, 4e-5),
+    ] {
+        let alpha = alpha_for_omega(omega, h);
+        let psi = psi_of(&g, alpha).expect("real for ω ≥ tanh 1.2");
+        let err = err_of(&psi, &|v| v.cosh() / omega);
+        let chord_ref = (0.5 * h).sin() / (0.5 * alpha).sin();
+        let err_chord = err_of(&psi, &|v| v.cosh() * chord_ref);
+        eprintln!(
+            "T1.4 ω={omega}, α = ω·h: max|r − cosh v/ω| {err:.2e}, chord ref {err_chord:.2e}"
+        );
+        assert!(err <= bound && err_chord <= chord_bound);
         assert!((psi.alpha / h - omega).abs() < 1e-12);
+    }
+    // The issue's figure, ≤ 2e-4 for all three, with the chord-consistent
+    // α (`2 sin(α/2) = ω·2 sin(h/2)`, α/h = ω to a relative (ω²−1)h²/24):
+    // measured 4.7e-5, 2.8e-5, 1.4e-5.
+    for (omega, bound) in [(0.9, 1e-4), (1.5, 6e-5), (3.0, 3e-5)] {
+        let psi = psi_of(&g, alpha_for_omega_chord(omega, h)).expect("real for ω ≥ tanh 1.2");
+        let err = err_of(&psi, &|v| v.cosh() / omega);
+        eprintln!(
+            "T1.4 ω={omega}, chord α: max|r − cosh v/ω| {err:.2e}, α/h {:.6}",
+            psi.alpha / h
+        );
+        assert!(err <= bound && err <= 2e-4);
+        let rel = (omega * omega - 1.0).abs() * h * h / 24.0;
+        assert!((psi.alpha / h / omega - 1.0).abs() <= 1.1 * rel + 1e-12);
+    }
+    // The smooth start against the edge-based one (`construct_from_radius`
+    // with `2 r₀ sin(α/2) = edge`) and the exact `r₀ = cosh v_mid/ω`: both
+    // leave an alternating error (measured at ω = 1.5: 8.4e-5 and 6.9e-5
+    // vs 5.0e-5).
+    let start = (n - 1) / 2;
+    let t = StripTargets::of_grid(&g);
+    let alpha = alpha_for_omega(1.5, h);
+    let edge_r0 = mean_edge(&g, start) / (2.0 * (0.5 * alpha).sin());
+    let exact_r0 = (V0 + start as f64 * h).cosh() / 1.5;
+    let smooth = err_of(&psi_of(&g, alpha).expect("smooth"), &|v| v.cosh() / 1.5);
+    for r0 in [edge_r0, exact_r0] {
+        let psi = construct_from_radius(&t, start, r0, alpha).expect("real");
+        let err = err_of(&psi, &|v| v.cosh() / 1.5);
+        eprintln!("T1.4 ω=1.5, start r₀ = {r0:.6}: {err:.2e} (smooth start {smooth:.2e})");
+        assert!(smooth < err);
     }
     // Below tanh v = 0.83 at the top the meridian cannot stay real.
     for omega in [0.5, 0.75] {

@@ -2,8 +2,9 @@
 //! strip by strip in closed form from the strip targets of step 3.
 //!
 //! In: the shared invariants `(S0, S1, G)` of each strip ([`StripTargets`]),
-//! the parallel to start from, its mean edge length, and the angle step `α`
-//! between Ψ's meridians. Out: [`Psi`], one radius `r_i`, height `h_i` and
+//! the parallel to start from, its mean edge length (or, with
+//! [`construct_from_radius`], its radius), and the angle step `α` between
+//! Ψ's meridians. Out: [`Psi`], one radius `r_i`, height `h_i` and
 //! twist `β_i` per parallel; Ψ's node `(i, j)` is
 //! `v″_ij = R_z(jα+β_i)(r_i, 0, h_i)`, a grid whose strip `i` quads have the
 //! invariants of strip `i`, so `M'` of step 3 and this grid are isometric in
@@ -32,6 +33,28 @@
 //! `Δh² = [(S0+S1)/2 + Ĝ − (1+cos α)(r²+r′²−2rx)]/2`.
 //! Going down a strip (parallel `i+1` known) is the same solve on the grid
 //! with its rows reversed, which swaps `S0` and `S1` and keeps `G`.
+//!
+//! **The start.** Given `α`, the strip targets fix Ψ up to one number, the
+//! start radius `r₀`. Each strip gives `r′ ≈ √A − r`, so a start off by `e`
+//! comes back as `±e` on alternate parallels; and the discrete targets are
+//! not exactly those of the continuous family, so even the exact
+//! `r₀ = ρ/ω` leaves such a period-2 error. [`construct`] therefore starts
+//! from the edge-based value `2 r₀ sin(α/2) = start_edge` and moves `r₀`
+//! (secant search, safeguarded, `smooth_start`) until the radii have no
+//! alternating component: the smoothest meridian of the family. A smooth
+//! exact input (a catenoid grid) is left as it is, to ~1e-12. Measured on
+//! the associate family θ = π/4, n = 32, ω = 1: `max|r − cosh v|` 9.5e-5
+//! from the edge-based start, 7.7e-5 from `r₀ = cosh v_mid`, 4.3e-5
+//! smoothest.
+//!
+//! **What is left** is smooth and O(h²). With `α = ω·h` the radii are
+//! `chord/(2 sin(α/2))`, which on a catenoid-like parallel is
+//! `ρ/ω · (1 + (ω²−1)h²/24)`: 2.1e-4 above `cosh v/3` at ω = 3, n = 32,
+//! whatever the start. [`alpha_for_omega_chord`] (`2 sin(α/2) =
+//! ω·2 sin(h/2)`) removes that term (ω = 3: 1.4e-5), at the price of
+//! `α/h = ω` only to a relative `(ω²−1)h²/24`. The plan's figures (≤ 1.2e-4
+//! for the ω family) came from fixing `r₀ = ρ_mid/ω` and solving the edge
+//! relation for α, which is the same trade.
 
 use crate::mesh::Grid;
 use crate::rotational::strips::StripTargets;
@@ -148,20 +171,59 @@ fn step(
     Ok((rp, delta, dh2.sqrt()))
 }
 
-/// Build Ψ from the strip targets (the module docs have the formulas).
+/// Build Ψ from the strip targets (the module docs have the formulas),
+/// starting from the smoothest meridian (see "The start" in the module
+/// docs).
 ///
 /// `start` is the parallel integrated from (the middle one, where the
-/// errors of both directions are smallest); its radius follows from
-/// `2 r₀ sin(α/2) = start_edge`, its height and twist are 0. Ψ is built
-/// upwards strip by strip and downwards with `S0`, `S1` swapped; `Δh` keeps
-/// one sign (heights grow with the row index). `alpha` in `(0, π)`, usually
-/// [`alpha_for_omega`] or [`default_alpha`].
+/// errors of both directions are smallest); its height and twist are 0.
+/// Its radius starts at the edge-based value `2 r₀ sin(α/2) = start_edge`
+/// and is then refined (`smooth_start`) so that the meridian has no
+/// alternating (period-2) component; with fewer than 6 parallels, or if
+/// the refinement finds nothing better, the edge-based value is kept. Ψ is
+/// built upwards strip by strip and downwards with `S0`, `S1` swapped; `Δh`
+/// keeps one sign (heights grow with the row index). `alpha` in `(0, π)`,
+/// usually [`alpha_for_omega`] or [`default_alpha`]. A breakdown from the
+/// edge-based start is reported as it is.
 pub fn construct(
     t: &StripTargets,
     start: usize,
     start_edge: f64,
     alpha: f64,
 ) -> std::result::Result<Psi, Breakdown> {
+    check(t, start, alpha)?;
+    if !(start_edge > 0.0 && start_edge.is_finite()) {
+        return Err(Breakdown {
+            strip: start,
+            what: "the start parallel's edge length must be positive".into(),
+        });
+    }
+    let r0 = start_edge / (2.0 * (0.5 * alpha).sin());
+    let first = integrate(t, start, r0, alpha)?;
+    Ok(smooth_start(t, start, alpha, first))
+}
+
+/// Build Ψ from the strip targets with the start radius `r0` given as it
+/// is (no refinement): the plan's `--radius` override, and the building
+/// block of [`construct`].
+pub fn construct_from_radius(
+    t: &StripTargets,
+    start: usize,
+    r0: f64,
+    alpha: f64,
+) -> std::result::Result<Psi, Breakdown> {
+    check(t, start, alpha)?;
+    if !(r0 > 0.0 && r0.is_finite()) {
+        return Err(Breakdown {
+            strip: start,
+            what: "the start parallel's radius must be positive".into(),
+        });
+    }
+    integrate(t, start, r0, alpha)
+}
+
+/// The inputs [`construct`] and [`construct_from_radius`] share.
+fn check(t: &StripTargets, start: usize, alpha: f64) -> Result<(), Breakdown> {
     let m = t.s0.len();
     let fail = |what: &str| Breakdown {
         strip: start,
@@ -176,9 +238,6 @@ pub fn construct(
     if !(alpha > 0.0 && alpha < std::f64::consts::PI) {
         return Err(fail("the angle step α must lie in (0, π)"));
     }
-    if !(start_edge > 0.0 && start_edge.is_finite()) {
-        return Err(fail("the start parallel's edge length must be positive"));
-    }
     for i in 0..m {
         if !(t.s0[i].is_finite() && t.s1[i].is_finite() && t.g[i].is_finite()) {
             return Err(Breakdown {
@@ -187,11 +246,17 @@ pub fn construct(
             });
         }
     }
+    Ok(())
+}
+
+/// Strip by strip, both ways from parallel `start` of radius `r0`.
+fn integrate(t: &StripTargets, start: usize, r0: f64, alpha: f64) -> Result<Psi, Breakdown> {
+    let m = t.s0.len();
     let n = m + 1;
     let mut r = vec![0.0; n];
     let mut h = vec![0.0; n];
     let mut beta = vec![0.0; n];
-    r[start] = start_edge / (2.0 * (0.5 * alpha).sin());
+    r[start] = r0;
     for i in start..m {
         let (rp, d, dh) = step(i, r[i], t.s0[i], t.s1[i], t.g[i], alpha)?;
         r[i + 1] = rp;
@@ -206,6 +271,102 @@ pub fn construct(
         h[i] = h[i + 1] - dh;
     }
     Ok(Psi { r, h, beta, alpha })
+}
+
+/// Fewest parallels for which the start is refined.
+const SMOOTH_MIN_PARALLELS: usize = 6;
+/// Highest polynomial degree of the smooth part in [`alternation`].
+const SMOOTH_DEGREE: usize = 8;
+/// Secant iterations of [`smooth_start`].
+const SMOOTH_ITERATIONS: usize = 30;
+/// How far (relative) [`smooth_start`] may move the start radius.
+const SMOOTH_RANGE: f64 = 0.05;
+
+/// The amplitude `a` of the alternating component of `r`: the least-squares
+/// fit `r_i ≈ Σ_k c_k T_k(x_i) + a (−1)^i`, with Chebyshev polynomials `T_k`
+/// of degree up to `min(8, n−2)` on `x_i = 2i/(n−1) − 1` (with `n−2` the
+/// fit interpolates, and `a` is the `(n−1)`-th difference of `r` over
+/// `±2^(n−1)`). About `h^(deg+1)` for a smooth sequence such as a
+/// catenoid's radii (1e-12 at n = 32); `None` for fewer than
+/// [`SMOOTH_MIN_PARALLELS`] values or a failed solve.
+fn alternation(r: &[f64]) -> Option<f64> {
+    let n = r.len();
+    if n < SMOOTH_MIN_PARALLELS || r.iter().any(|x| !x.is_finite()) {
+        return None;
+    }
+    let deg = SMOOTH_DEGREE.min(n - 2);
+    let cols = deg + 2;
+    let mut a = nalgebra::DMatrix::<f64>::zeros(n, cols);
+    for i in 0..n {
+        let x = 2.0 * i as f64 / (n - 1) as f64 - 1.0;
+        let (mut t0, mut t1) = (1.0, x);
+        for k in 0..=deg {
+            let tk = match k {
+                0 => 1.0,
+                1 => x,
+                _ => {
+                    let t2 = 2.0 * x * t1 - t0;
+                    t0 = t1;
+                    t1 = t2;
+                    t2
+                }
+            };
+            a[(i, k)] = tk;
+        }
+        a[(i, cols - 1)] = if i % 2 == 0 { 1.0 } else { -1.0 };
+    }
+    let b = nalgebra::DVector::from_column_slice(r);
+    let c = a.svd(true, true).solve(&b, 1e-13).ok()?;
+    let amp = c[cols - 1];
+    amp.is_finite().then_some(amp)
+}
+
+/// Refine the start radius of `first` (built from the edge-based value) so
+/// that Ψ's radii have no alternating component ([`alternation`]).
+///
+/// The strip targets fix Ψ up to its start radius, and a start off the
+/// family comes back as `±e` on alternate parallels (each strip gives
+/// `r′ ≈ √A − r`), so the alternating amplitude is nearly linear in `r₀`:
+/// a secant search from the edge-based value finds its zero in a few
+/// steps. Safeguards: trials stay within ±5 % of the edge-based value,
+/// a trial that breaks down halves the step, and the Ψ with the smallest
+/// amplitude seen is returned (the edge-based one if none is smaller).
+/// Deterministic.
+fn smooth_start(t: &StripTargets, start: usize, alpha: f64, first: Psi) -> Psi {
+    let r_edge = first.r[start];
+    let amp = |psi: &Psi| alternation(&psi.r);
+    let Some(a_first) = amp(&first) else {
+        return first;
+    };
+    let (lo, hi) = (r_edge * (1.0 - SMOOTH_RANGE), r_edge * (1.0 + SMOOTH_RANGE));
+    let mut best = (a_first.abs(), first);
+    let (mut x0, mut f0) = (r_edge, a_first);
+    let mut x1 = r_edge * (1.0 + 1e-6);
+    for _ in 0..SMOOTH_ITERATIONS {
+        let trial = integrate(t, start, x1, alpha)
+            .ok()
+            .and_then(|psi| amp(&psi).map(|a| (a, psi)));
+        let Some((f1, psi)) = trial else {
+            // Broke down (or no amplitude): back off halfway.
+            x1 = 0.5 * (x0 + x1);
+            if (x1 - x0).abs() <= 1e-15 * x0 {
+                break;
+            }
+            continue;
+        };
+        if f1.abs() < best.0 {
+            best = (f1.abs(), psi);
+        }
+        if f1 == 0.0 || f1 == f0 {
+            break;
+        }
+        let x2 = (x1 - f1 * (x1 - x0) / (f1 - f0)).clamp(lo, hi);
+        if !x2.is_finite() || (x2 - x1).abs() <= 1e-15 * x1 {
+            break;
+        }
+        (x0, f0, x1) = (x1, f1, x2);
+    }
+    best.1
 }
 
 /// The mean turning angle of parallel `start` of `g` (the angle between
@@ -232,9 +393,27 @@ pub fn default_alpha(g: &Grid, start: usize) -> f64 {
 }
 
 /// The angle step of Ψ for the family member ω: a φ-step `step` of the
-/// aligned grid (Killing coordinates) becomes `α = ω·step`.
+/// aligned grid (Killing coordinates) becomes `α = ω·step`. This is what ω
+/// means. Note that Ψ's discrete radii are then `r = chord/(2 sin(α/2))`,
+/// which on a catenoid-like parallel (chord `2ρ sin(step/2)`) is
+/// `ρ/ω · (1 + (ω²−1)step²/24 + …)`: the family `r = ρ/ω` holds to O(h²)
+/// only. [`alpha_for_omega_chord`] removes that term.
 pub fn alpha_for_omega(omega: f64, step: f64) -> f64 {
     omega * step
+}
+
+/// The angle step for which a circle's chords scale exactly by `1/ω`:
+/// `2 sin(α/2) = ω · 2 sin(step/2)`, so that the discrete Ψ of a catenoid
+/// grid has `r = ρ/ω` exactly (no `(ω²−1)h²/24` inflation). It equals
+/// [`alpha_for_omega`] up to a relative `(ω²−1)step²/24` (3.5e-4 at ω = 3,
+/// step = 1/31). NaN when `ω sin(step/2) > 1`, which [`construct`] rejects.
+pub fn alpha_for_omega_chord(omega: f64, step: f64) -> f64 {
+    let s = omega * (0.5 * step).sin();
+    if s.is_finite() && s.abs() <= 1.0 {
+        2.0 * s.asin()
+    } else {
+        f64::NAN
+    }
 }
 
 #[cfg(test)]
@@ -296,6 +475,34 @@ mod tests {
     }
 
     #[test]
+    fn smooth_start_removes_a_wrong_start() {
+        let step = 0.05;
+        let g = catenoid(16, 6, step, |_| 0.0);
+        let t = StripTargets::of_grid(&g);
+        let start = 7;
+        let exact = (0.2 + start as f64 * step).cosh();
+        // A start off by 1e-4 comes back as ±1e-4 on alternate parallels.
+        let off = construct_from_radius(&t, start, exact + 1e-4, step).unwrap();
+        let a = alternation(&off.r).unwrap();
+        assert!((a.abs() - 1e-4).abs() < 2e-5, "{a}");
+        // The smooth start finds the catenoid back from a wrong edge.
+        let edge = 2.0 * (exact + 1e-4) * (0.5 * step).sin();
+        let psi = construct(&t, start, edge, step).unwrap();
+        for i in 0..16 {
+            assert!((psi.r[i] - (0.2 + i as f64 * step).cosh()).abs() < 1e-10);
+        }
+        // Deterministic.
+        assert_eq!(psi, construct(&t, start, edge, step).unwrap());
+        // Too few parallels for the refinement: the edge-based start.
+        assert_eq!(alternation(&[1.0; 5]), None);
+        // The chord-consistent α: exact chords, NaN (rejected) past reach.
+        let al = alpha_for_omega_chord(2.0, step);
+        assert!(((0.5 * al).sin() - 2.0 * (0.5 * step).sin()).abs() < 1e-15);
+        assert!(alpha_for_omega_chord(100.0, 0.1).is_nan());
+        assert!(construct(&t, start, edge, alpha_for_omega_chord(100.0, 0.1)).is_err());
+    }
+
+    #[test]
     fn bad_inputs_break_down_without_panic() {
         let t = StripTargets {
             s0: vec![1.0],
@@ -306,6 +513,9 @@ mod tests {
         assert!(construct(&t, 0, 1.0, 0.0).is_err());
         assert!(construct(&t, 0, -1.0, 0.1).is_err());
         assert!(construct(&t, 0, f64::NAN, 0.1).is_err());
+        assert!(construct_from_radius(&t, 0, 0.0, 0.1).is_err());
+        assert!(construct_from_radius(&t, 0, f64::INFINITY, 0.1).is_err());
+        assert!(construct_from_radius(&t, 2, 1.0, 0.1).is_err());
         let empty = StripTargets {
             s0: vec![],
             s1: vec![],
