@@ -135,14 +135,17 @@ fn the_screw_shell_passes_on_bands_of_one_surface_of_revolution() {
             .map(|p| (p[0].as_f64().unwrap(), p[1].as_f64().unwrap()))
             .collect();
         assert!(rh.iter().all(|&(r, _)| (5_000.0..30_000.0).contains(&r)));
+        // The meridian steps follow |w| (parallels one Killing step apart),
+        // so they change, but smoothly: neighbouring steps within 3%.
         let steps: Vec<f64> = rh
             .windows(2)
             .map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1))
             .collect();
-        let (lo, hi) = steps
-            .iter()
-            .fold((f64::INFINITY, 0.0f64), |(a, b), &s| (a.min(s), b.max(s)));
-        assert!(hi / lo < 1.2, "meridian steps {lo}..{hi} mm");
+        let jump = steps
+            .windows(2)
+            .map(|w| (w[1] / w[0] - 1.0).abs())
+            .fold(0.0, f64::max);
+        assert!(jump < 0.03, "meridian step jumps by {jump}");
         panels_seen += m["panels"].as_array().unwrap().len();
         assert_eq!(m["failed"], 0);
         let blocks = m["blocks"].as_array().unwrap();
@@ -185,7 +188,7 @@ fn bands_are_the_greedy_cover_and_omega_scales_psi() {
         let design = read_design(&cfg).unwrap();
         let query = DesignQuery::of(&cfg, &design, None);
         let r = with_param_surface(&cfg, &design, |s| {
-            run(&cfg, &design, s, &query, Progress::quiet())
+            run(&cfg, &design, s, &query, Progress::Quiet)
         })
         .unwrap();
         let q = cfg.layout.resolution - 1;
@@ -204,8 +207,8 @@ fn bands_are_the_greedy_cover_and_omega_scales_psi() {
         assert!(r.registered.iter().all(|p| p.error.is_none()));
         radii.push(r.psi.r[r.psi.r.len() / 2]);
     }
-    // r = ρ/ω: the middle parallel's radius scales as 1/ω (measured to
-    // the start value's (ω²−1)h² term).
+    // r = ρ/ω: the middle parallel's radius scales as 1/ω (chords scaled
+    // by exactly 1/ω).
     for (k, w) in [(1, 1.5), (2, 3.0)] {
         let ratio = radii[0] / radii[k];
         assert!((ratio / w - 1.0).abs() < 2e-3, "ω = {w}: ratio {ratio}");
@@ -271,15 +274,24 @@ fn config_mistakes_are_exit_2_naming_the_key() {
 
 #[test]
 fn the_bytes_do_not_depend_on_the_thread_count() {
-    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
-    for (d, t) in [(&a, 1), (&b, 2)] {
-        let o = isopanel(&config(d.path(), "", "helicoid-catenoid.obj"), Some(t));
+    // One config, two output directories.
+    let d = tempfile::tempdir().unwrap();
+    let cfg = config(d.path(), "", "helicoid-catenoid.obj");
+    for t in [1, 2] {
+        let o = Command::new(BIN)
+            .args(["run", "--quiet"])
+            .arg(&cfg)
+            .arg("--out")
+            .arg(d.path().join(format!("t{t}")))
+            .env("RAYON_NUM_THREADS", t.to_string())
+            .output()
+            .unwrap();
         assert_eq!(o.status.code(), Some(0));
     }
-    for f in ["report.json", "report.csv", "report.html", "molds/R1/B1.stl"] {
+    for f in ["report.json", "report.csv", "report.html", "molds/R1/R1-B1.stl"] {
         let (x, y) = (
-            fs::read(a.path().join("out").join(f)).unwrap(),
-            fs::read(b.path().join("out").join(f)).unwrap(),
+            fs::read(d.path().join("t1").join(f)).unwrap(),
+            fs::read(d.path().join("t2").join(f)).unwrap(),
         );
         assert!(x == y, "{f} differs between 1 and 2 threads");
     }

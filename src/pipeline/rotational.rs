@@ -14,8 +14,10 @@
 //! 2. The aligned grid with `rows·(resolution−1)` quads along the field's
 //!    orthogonal curves and `cols·(resolution−1)` along its parallels,
 //!    square steps, re-evaluated on the smooth design surface.
-//! 3. The strips made congruent; 4. Ψ from the strip targets, α =
-//!    `molds.omega` × the middle parallel's turning; 5. bands by greedy
+//! 3. The strips made congruent; 4. Ψ from the strip targets, its
+//!    meridians `α` apart with `2 sin(α/2) = ω · 2 sin(θ/2)`, `θ` the middle
+//!    parallel's turning and `ω` = `molds.omega` (default 1: Ψ's parallels
+//!    turn like the design's); 5. bands by greedy
 //!    cover, a band as tall as still mills as one height field.
 //!
 //! Each panel starts on its band's piece at the rigid motion that best
@@ -44,7 +46,7 @@ use crate::registration::global::rigid_fit;
 use crate::rotational::aligned::aligned_grid;
 use crate::rotational::bands::{canonical_block, greedy_bands, Band};
 use crate::rotational::field::rotational_field;
-use crate::rotational::profile::{construct, default_alpha, Psi};
+use crate::rotational::profile::{alpha_for_omega_chord, construct, default_alpha, Psi};
 use crate::rotational::strips::{congruent_strips, StripOptions};
 use crate::{Error, Result, Vec3};
 
@@ -158,7 +160,8 @@ pub fn run(
     let start = want_r / 2;
     let turning = default_alpha(m, start);
     let omega = cfg.molds.omega.unwrap_or(1.0);
-    let alpha = omega * turning;
+    // Chords scaled by exactly 1/ω, so r = ρ/ω holds on the discrete Ψ.
+    let alpha = alpha_for_omega_chord(omega, turning);
     let edge = mean_edge(m, start);
     let psi = construct(&strips.targets, start, edge, alpha).map_err(|b| {
         Error::input(
