@@ -301,6 +301,10 @@ fn range_config(key: &str, value: &str) -> String {
             lines.retain(|l| !l.starts_with(&format!("{name} =")));
             lines.push(line);
         }
+        // `molds.omega` belongs to the revolution family only.
+        None if section == "molds" => {
+            sections.push((section, vec!["family = \"revolution\"".into(), line]))
+        }
         None => sections.push((section, vec![line])),
     }
     sections

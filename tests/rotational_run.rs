@@ -96,16 +96,16 @@ fn the_screw_shell_passes_on_bands_of_one_surface_of_revolution() {
     assert_eq!(s["panels"], 16);
     assert_eq!(s["failed"], 0, "every panel passes");
     assert_eq!(s["revolution"], 16);
-    // Measured: L-err 3.3e-6, δ_mold 5.0e-7 mm, δ_panel 0.024 mm.
-    assert!(s["l_err"].as_f64().unwrap() < 1e-5, "{}", s["l_err"]);
-    assert!(s["delta_mold_max"].as_f64().unwrap() < 1e-5);
-    assert!(s["delta_panel_max"].as_f64().unwrap() < 0.1);
+    // Measured: L-err 2.7e-6, δ_mold 1.9e-7 mm, δ_panel 0.0064 mm.
+    assert!(s["l_err"].as_f64().unwrap() < 6e-6, "{}", s["l_err"]);
+    assert!(s["delta_mold_max"].as_f64().unwrap() < 6e-7);
+    assert!(s["delta_panel_max"].as_f64().unwrap() < 0.02);
 
     let rot = &r["rotational"];
     // Measured 1.2e-4 on the 48² sample of the skin.
     assert!(rot["eigenvalue_ratio"].as_f64().unwrap() < 3e-4);
     // Measured 3.0e-4 → 1.1e-8.
-    assert!(rot["strip_spread_after"].as_f64().unwrap() < 1e-7);
+    assert!(rot["strip_spread_after"].as_f64().unwrap() < 3e-8);
     assert!(rot["strip_spread_before"].as_f64().unwrap() > 1e-4);
     assert_eq!(rot["omega"], 1.0);
 
@@ -173,6 +173,33 @@ fn the_screw_shell_passes_on_bands_of_one_surface_of_revolution() {
         }
     }
     assert_eq!(panels_seen, 16);
+    // Pins per panel row: every hole serves one row, tabs stay short
+    // (measured 43 mm; one pair shared by three rows needed 784 mm).
+    for m in molds {
+        let csv = fs::read_to_string(
+            d.path()
+                .join("out")
+                .join(m["stl"].as_str().unwrap())
+                .join("holes.csv"),
+        )
+        .unwrap();
+        for line in csv.lines().skip(1) {
+            let panels = line.rsplit(',').next().unwrap();
+            let rows: std::collections::BTreeSet<&str> =
+                panels.split(';').map(|p| &p[..3]).collect();
+            assert_eq!(rows.len(), 1, "a hole of one panel row: {line}");
+        }
+    }
+    let manifest: Value =
+        serde_json::from_slice(&fs::read(d.path().join("out/manifest.json")).unwrap()).unwrap();
+    let tab = manifest["details"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|d| d[0] == "pin_tab_max_mm")
+        .map(|d| d[1].as_f64().unwrap())
+        .unwrap();
+    assert!(tab < 100.0, "pin tabs up to {tab} mm");
     let html = fs::read_to_string(d.path().join("out/report.html")).unwrap();
     assert!(html.contains("<h2>Surface of revolution Ψ</h2>"));
     assert!(html.contains("aria-label=\"meridian of the surface of revolution\""));
@@ -252,12 +279,15 @@ fn config_mistakes_are_exit_2_naming_the_key() {
     let base = config(d.path(), "", "helicoid-catenoid.obj");
     let text = fs::read_to_string(&base).unwrap();
     for (edit, key) in [
-        (text.replace("omega", "omega") + "omega = 0", "molds.omega"),
+        (text.clone() + "omega = 0", "molds.omega"),
         (
             text.replace("family = \"revolution\"", "omega = 2.0"),
             "molds.omega",
         ),
-        (text.clone() + "\n[seams]\noptimize = true", "seams.optimize"),
+        (
+            text.clone() + "\n[seams]\noptimize = true",
+            "seams.optimize",
+        ),
         (
             text.replace("family = \"revolution\"", "family = \"torus\""),
             "molds.family",
@@ -288,7 +318,12 @@ fn the_bytes_do_not_depend_on_the_thread_count() {
             .unwrap();
         assert_eq!(o.status.code(), Some(0));
     }
-    for f in ["report.json", "report.csv", "report.html", "molds/R1/R1-B1.stl"] {
+    for f in [
+        "report.json",
+        "report.csv",
+        "report.html",
+        "molds/V1/V1-B1.stl",
+    ] {
         let (x, y) = (
             fs::read(d.path().join("t1").join(f)).unwrap(),
             fs::read(d.path().join("t2").join(f)).unwrap(),

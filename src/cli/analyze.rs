@@ -36,6 +36,13 @@ pub fn run(args: Args) -> Result<i32> {
                 m.panels.len()
             );
         }
+        if cfg.molds.family == crate::config::MoldFamily::Revolution {
+            // The field-aligned panels and the bands of Ψ are `run`'s.
+            println!(
+                "  (molds.family = \"revolution\": this is the design's own split and clustering; \
+                 `isopanel run` cuts the field-aligned panels and chooses the bands of Ψ)"
+            );
+        }
         println!("written to {}", dir.display());
     }
     Ok(0)

@@ -409,12 +409,16 @@ impl HelicoidCatenoid {
         (c * x - s * y, self.v_mid + s * x + c * y)
     }
 
-    /// `X_θ(u, v)` (scaled).
+    /// `X_θ(u, v)` (scaled), turned a quarter about `y`, `(x, y, z) ↦ (−z,
+    /// y, x)`: the screw axis lies horizontal and the shell's outside (away
+    /// from the axis) faces up, like a vault.
     pub fn point(&self, u: f64, v: f64) -> Vec3 {
         let (st, ct) = self.theta.sin_cos();
         let (su, cu) = u.sin_cos();
         let (sh, ch) = (v.sinh(), v.cosh());
-        (Vec3::new(sh * su, -sh * cu, u) * ct + Vec3::new(ch * cu, ch * su, v) * st) * self.scale
+        let p = (Vec3::new(sh * su, -sh * cu, u) * ct + Vec3::new(ch * cu, ch * su, v) * st)
+            * self.scale;
+        Vec3::new(-p.z, p.y, p.x)
     }
 }
 

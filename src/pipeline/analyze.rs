@@ -27,8 +27,8 @@ use crate::mesh::io::{read_mesh, read_surface};
 use crate::mesh::layout::{detect_grid, split_grid, split_groups, GridSurface, Panel};
 use crate::mesh::ply::{colormap_diverging, grids_to_polygons, write_ply_colored};
 use crate::mesh::poly::PolyMesh;
-use crate::mesh::trimesh::TriMesh;
 use crate::mesh::samples::ParamSurface;
+use crate::mesh::trimesh::TriMesh;
 use crate::mesh::{samples, Grid};
 use crate::molds::MoldKind;
 use crate::param;
@@ -335,12 +335,7 @@ pub fn with_param_surface<R>(
 ) -> Result<R> {
     match (design, resolve_param(cfg, design)) {
         (Design::Sample { surface, .. }, _) => f(surface.as_ref()),
-        (
-            Design::Obj {
-                grid: Some(g), ..
-            },
-            ParamMode::Grid,
-        ) => f(&GridSurface::new(g.clone())),
+        (Design::Obj { grid: Some(g), .. }, ParamMode::Grid) => f(&GridSurface::new(g.clone())),
         (
             Design::Obj {
                 path,

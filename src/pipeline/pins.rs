@@ -24,7 +24,10 @@ use crate::config::Fabrication;
 use crate::error;
 use crate::fabricate::dxf::{setup_dxf_bytes, DrillHole, SetupSheet};
 use crate::fabricate::mold_stl::MoldSolid;
-use crate::fabricate::pins::{blank_point, choose_holes, convex_hull};
+use crate::fabricate::pins::{
+    blank_point, choose_holes, convex_hull, distance_to_polygon, point_in_polygon, HoleLayout,
+    TRIM_CLEARANCE,
+};
 use crate::fabricate::top_height::TopHeight;
 use crate::mesh::Grid;
 use crate::molds::PlacedMold;
@@ -76,6 +79,11 @@ pub struct PinPanel<'a> {
     pub flat: Option<&'a Grid>,
     pub mold: &'a PlacedMold,
     pub to_solid: &'a ModelToSolid,
+    /// Panels of one group sit on the same part of the mold and share its
+    /// holes: the whole mold is one group, except a band of a surface of
+    /// revolution, where each panel row is one (its rows lie one above the
+    /// other along the meridian, and shared holes would need long tabs).
+    pub group: usize,
 }
 
 /// The holes to drill into the mold's milled top.
@@ -130,7 +138,7 @@ pub fn mold_pins(panels: &[PinPanel], solid: &MoldSolid, fab: &Fabrication) -> M
             })
             && crate::fabricate::drill::drillable(solid, p[0], p[1], d)
     };
-    let layout = choose_holes(&trims, &footprint, &on_surface, d);
+    let layout = grouped_holes(panels, &trims, &footprint, &on_surface, d);
     let under: Vec<Option<Vec3>> = layout.holes.iter().map(|h| under_xy(*h)).collect();
     let mut holes: Vec<MoldHole> = layout
         .holes
@@ -223,6 +231,60 @@ pub fn mold_pins(panels: &[PinPanel], solid: &MoldSolid, fab: &Fabrication) -> M
         holes: kept,
         footprint,
         panels: per_panel,
+    }
+}
+
+/// The holes of each group of panels ([`PinPanel::group`]) chosen on its
+/// own — on the milled surface clear of the other groups' panels by the
+/// trim clearance — then put together; the whole mold's shared choice when
+/// there is one group, or when a group finds no place for its holes.
+fn grouped_holes(
+    panels: &[PinPanel],
+    trims: &[Vec<[f64; 2]>],
+    footprint: &[[f64; 2]],
+    on_surface: &dyn Fn([f64; 2], f64) -> bool,
+    d: f64,
+) -> HoleLayout {
+    let mut groups: Vec<usize> = panels.iter().map(|p| p.group).collect();
+    groups.sort_unstable();
+    groups.dedup();
+    let shared = || choose_holes(trims, footprint, on_surface, d);
+    if groups.len() < 2 {
+        return shared();
+    }
+    let mut holes: Vec<[f64; 2]> = Vec::new();
+    let mut picks: Vec<Result<[usize; 2], String>> = vec![Err(String::new()); panels.len()];
+    for g in groups {
+        let members: Vec<usize> = (0..panels.len())
+            .filter(|&k| panels[k].group == g)
+            .collect();
+        let own: Vec<Vec<[f64; 2]>> = members.iter().map(|&k| trims[k].clone()).collect();
+        let clear = TRIM_CLEARANCE * d;
+        let others: Vec<&Vec<[f64; 2]>> = (0..panels.len())
+            .filter(|&k| panels[k].group != g)
+            .map(|k| &trims[k])
+            .collect();
+        let free = |p: [f64; 2], r: f64| {
+            on_surface(p, r)
+                && others
+                    .iter()
+                    .all(|t| !point_in_polygon(&p, t) && distance_to_polygon(&p, t) >= clear)
+        };
+        let l = choose_holes(&own, footprint, &free, d);
+        if l.panels.iter().any(|p| p.is_err()) {
+            return shared();
+        }
+        let base = holes.len();
+        holes.extend(&l.holes);
+        for (&k, pick) in members.iter().zip(l.panels) {
+            picks[k] = pick.map(|[a, b]| [a + base, b + base]);
+        }
+    }
+    HoleLayout {
+        axis: [1.0, 0.0],
+        origin: [0.0, 0.0],
+        holes,
+        panels: picks,
     }
 }
 

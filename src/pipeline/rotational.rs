@@ -89,7 +89,10 @@ pub struct Rotational {
     pub psi: Psi,
     pub band_height: f64,
     pub summary: Summary,
+    /// The whole stage, and its part before the registrations (field,
+    /// aligned grid, strips, Ψ, bands).
     pub time: Duration,
+    pub psi_time: Duration,
 }
 
 /// The file a refusal names: the design mesh, or the config of a sample.
@@ -181,7 +184,6 @@ pub fn run(
         band_fits(&psi, (a, b), q, cfg.machine.envelope_mm[2] / mm)
     });
 
-
     let mut panels = Vec::with_capacity(rows * cols);
     let mut params = Vec::with_capacity(rows * cols);
     for r in 0..rows {
@@ -207,6 +209,7 @@ pub fn run(
     let (clustering, molds) = band_molds(&psi, &bands, cols, &file)?;
     let band_height = cfg.machine.envelope_mm[2] / mm;
 
+    let psi_time = t.elapsed();
     let reg = cfg.registration_params();
     let stage = progress.stage("registration", panels.len());
     let registered: Vec<Registered> = panels
@@ -221,7 +224,8 @@ pub fn run(
             let placed = PlacedMold::new(mold.clone(), rigid_fit(&canonical.pts, &p.grid.pts));
             let placing = t_place.elapsed();
             let design = query.for_panel_at(p, uv);
-            let fit = with_registrar(|g| g.register_to(&p.grid, &placed, Some(design.as_ref()), &reg));
+            let fit =
+                with_registrar(|g| g.register_to(&p.grid, &placed, Some(design.as_ref()), &reg));
             stage.inc();
             let mut r = match fit {
                 Ok(fit) => Registered {
@@ -258,6 +262,7 @@ pub fn run(
         band_height,
         summary,
         time: t.elapsed(),
+        psi_time,
     })
 }
 
@@ -327,7 +332,8 @@ fn band_molds(
             panel_mold[p] = k;
         }
         clusters.push(MoldCluster {
-            id: format!("R{}", k + 1),
+            // `V`: not `R`, which starts every panel id (`R01C01`).
+            id: format!("V{}", k + 1),
             kind: MoldKind::Revolution,
             curvature: mold.gaussian_curvature(),
             panels,

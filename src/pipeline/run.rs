@@ -41,7 +41,6 @@ use crate::mesh::io::write_obj_grid;
 use crate::mesh::ply::{colormap_diverging, grids_to_polygons, write_ply_colored};
 use crate::mesh::Grid;
 use crate::molds::{Mold, MoldKind, PlacedMold};
-use crate::pipeline::rotational;
 use crate::pipeline::analyze::{self, kind_color, Analysis};
 use crate::pipeline::blocks;
 use crate::pipeline::cut_parts::{self, Blank};
@@ -55,6 +54,7 @@ use crate::pipeline::pieces;
 use crate::pipeline::pins::{self, MoldPins, PinPanel};
 use crate::pipeline::progress::Progress;
 use crate::pipeline::register::{self, register_panels, Registered};
+use crate::pipeline::rotational;
 use crate::registration::global::fit_plane;
 use crate::registration::PanelFit;
 use crate::report::cause::{CurvatureSpan, MoldFailure};
@@ -146,6 +146,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
     // then registration, or the fewest molds, which registers as it chooses.
     let t = Instant::now();
     let mut rotational_summary = None;
+    let mut psi_time = Duration::ZERO;
     let (registered, chosen, molds) = match (cfg.molds.family, cfg.clustering.method) {
         (MoldFamily::Revolution, _) => {
             let r = analyze::with_param_surface(cfg, &a.design, |s| {
@@ -164,6 +165,8 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
                 r.summary.strip_spread_before,
                 r.summary.bands.len()
             ));
+            psi_time = r.psi_time;
+            timings.push(("field, aligned grid, strips, Ψ".into(), psi_time));
             rotational_summary = Some(r.summary);
             (r.registered, None, r.molds)
         }
@@ -198,8 +201,8 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
             (f.registered, Some(chosen), molds_of(&a))
         }
     };
-    // (The search's own time is its stage above.)
-    let search = chosen.as_ref().map_or(Duration::ZERO, |c| c.search_time);
+    // (The search's and Ψ's own times are their stages above.)
+    let search = chosen.as_ref().map_or(psi_time, |c| c.search_time);
     timings.push(("registration".into(), t.elapsed().saturating_sub(search)));
     if rotational_summary.is_none() {
         progress.line(&format!(
@@ -565,6 +568,10 @@ fn pins_all(
                     },
                     mold: &registered[i].fit.mold,
                     to_solid,
+                    group: match cluster.kind {
+                        MoldKind::Revolution => a.panels[i].row.unwrap_or(0),
+                        _ => 0,
+                    },
                 })
                 .collect();
             Some(pins::mold_pins(&panels, &built.solid, &cfg.fabrication))

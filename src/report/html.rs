@@ -368,15 +368,24 @@ pub fn render_with_sheets(report: &Report, outlines: &[Vec<Vec3>], sheets: &[Str
             status
         );
     };
-    srow(
-        "panels (plane / sphere / pseudosphere)",
-        format!(
-            "{} ({} / {} / {})",
-            s.panels, s.flat, s.positive, s.negative
-        ),
-        String::new(),
-        None,
-    );
+    if s.revolution > 0 {
+        srow(
+            "panels (on a surface of revolution)",
+            format!("{} ({})", s.panels, s.revolution),
+            String::new(),
+            None,
+        );
+    } else {
+        srow(
+            "panels (plane / sphere / pseudosphere)",
+            format!(
+                "{} ({} / {} / {})",
+                s.panels, s.flat, s.positive, s.negative
+            ),
+            String::new(),
+            None,
+        );
+    }
     srow("molds", s.molds.to_string(), String::new(), None);
     if let Some(c) = &report.clustering {
         let rounds = c
@@ -587,7 +596,12 @@ pub fn render_with_sheets(report: &Report, outlines: &[Vec<Vec3>], sheets: &[Str
             ));
         } else {
             h.push_str(&td_text(
-                &format!("{} blocks, {} m³", m.blocks.len(), num(m.stock_m3)),
+                &format!(
+                    "{} block{}, {} m³",
+                    m.blocks.len(),
+                    if m.blocks.len() == 1 { "" } else { "s" },
+                    num(m.stock_m3)
+                ),
                 false,
             ));
         }

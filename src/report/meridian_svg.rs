@@ -30,7 +30,7 @@ pub fn section(report: &Report, colors: &HashMap<String, &'static str>) -> Strin
         return String::new();
     };
     let mut h = String::new();
-    h.push_str("<h2>Surface of revolution Ψ</h2><div class=\"hists\"><table><tbody>");
+    h.push_str("<h2>Surface of revolution Ψ</h2><table><tbody>");
     let rows: [(&str, String); 6] = [
         (
             "near-Killing field: ω₁/ω₂ (a field: ≤ 1e-2)",
@@ -63,7 +63,6 @@ pub fn section(report: &Report, colors: &HashMap<String, &'static str>) -> Strin
     }
     h.push_str("</tbody></table>");
     h.push_str(&meridian(report, colors));
-    h.push_str("</div>");
     h
 }
 
@@ -126,7 +125,7 @@ fn meridian(report: &Report, colors: &HashMap<String, &'static str>) -> String {
             .iter()
             .map(|&[r, z]| format!("{:.1},{:.1}", x(r), y(z)))
             .collect();
-        let c = colors.get(*id).copied().unwrap_or("#1b7837");
+        let c = colors.get(*id).copied().unwrap_or("#000000");
         let _ = write!(
             h,
             r#"<polyline points="{}" fill="none" stroke="{c}" stroke-width="3"><title>{}</title></polyline>"#,

@@ -35,8 +35,8 @@ pub mod cause;
 mod histogram;
 pub mod html;
 mod intervals_svg;
-pub mod meridian_svg;
 pub mod json;
+pub mod meridian_svg;
 pub mod seams;
 mod svg_maps;
 

@@ -57,9 +57,10 @@ const PSEUDOSPHERE_HUES: [&str; 8] = [
     "#9e9ac8",
 ];
 /// Plane molds in greys.
-/// Greens, for the bands of a surface of revolution.
+/// For the bands of a surface of revolution: dark, far apart (neighbouring
+/// bands meet on the meridian picture).
 const REVOLUTION_HUES: [&str; 6] = [
-    "#1b7837", "#5aae61", "#a6dba0", "#00695c", "#4db6ac", "#2e7d32",
+    "#1b7837", "#b35806", "#542788", "#c51b7d", "#01665e", "#8c510a",
 ];
 const PLANE_HUES: [&str; 3] = [COLOR_PLANE, "#b0b0b0", "#cfc6b8"];
 
