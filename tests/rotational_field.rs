@@ -302,3 +302,92 @@ fn killing_coords_refuses_a_folded_image() {
         "{msg}"
     );
 }
+
+/// The whole of steps 1–4 from the rotated grid (the issue's Ψ figure): the
+/// field, the aligned grid re-evaluated on the exact surface at its nodes'
+/// interpolated (u, v) (as the run re-evaluates the smooth design), the
+/// congruent strips, Ψ at ω = 1 (meridians Δu apart, Δu measured along the
+/// middle parallel). Returns max|r_i − cosh v_i| and the meridian's largest
+/// radial distance from the best-placed catenary `r = cosh(±z − z₀)`.
+fn psi_from_rotated_grid(n: usize) -> (f64, f64) {
+    use isopanel::rotational::profile::construct;
+    use isopanel::rotational::strips::{congruent_strips, StripOptions};
+    let (g, uv) = rotated_grid(n);
+    let f = rotational_field(&g, file()).expect("one near-Killing field");
+    let a = aligned_grid(&g, &f, n - 1, file()).expect("aligned grid");
+    let (rows, cols) = (a.grid.rows, a.grid.cols);
+    let node_uv: Vec<(f64, f64)> = a.params.iter().map(|&p| uv_at(n, &uv, p)).collect();
+    let m0 = Grid::new(
+        rows,
+        cols,
+        node_uv.iter().map(|&(u, v)| associate(u, v)).collect(),
+    );
+    let s = congruent_strips(&m0, &StripOptions::default()).expect("strips");
+    let start = rows / 2;
+    let du = (node_uv[start * cols + cols - 1].0 - node_uv[start * cols].0) / (cols - 1) as f64;
+    let edge = (0..cols - 1)
+        .map(|j| (s.grid.at(start, j + 1) - s.grid.at(start, j)).norm())
+        .sum::<f64>()
+        / (cols - 1) as f64;
+    let psi = construct(&s.targets, start, edge, du.abs()).expect("a real Ψ at ω = 1");
+    let v_row: Vec<f64> = (0..rows)
+        .map(|i| (0..cols).map(|j| node_uv[i * cols + j].1).sum::<f64>() / cols as f64)
+        .collect();
+    let r_err = (0..rows)
+        .map(|i| (psi.r[i] - v_row[i].cosh()).abs())
+        .fold(0.0, f64::max);
+    // The catenary's offset along the axis by golden section, either way up.
+    let dist = |sign: f64, z0: f64| {
+        (0..rows)
+            .map(|i| (psi.r[i] - (sign * psi.h[i] - z0).cosh()).abs())
+            .fold(0.0, f64::max)
+    };
+    let best = [1.0, -1.0]
+        .iter()
+        .map(|&sign| {
+            let (mut lo, mut hi) = (-3.0, 3.0);
+            for _ in 0..200 {
+                let (a, b) = (lo + 0.382 * (hi - lo), lo + 0.618 * (hi - lo));
+                if dist(sign, a) < dist(sign, b) {
+                    hi = b;
+                } else {
+                    lo = a;
+                }
+            }
+            dist(sign, 0.5 * (lo + hi))
+        })
+        .fold(f64::INFINITY, f64::min);
+    (r_err, best)
+}
+
+#[test]
+fn t1_4_psi_from_the_rotated_grid_is_the_catenoid_to_second_order() {
+    let figures: Vec<(usize, f64, f64)> = [16, 32, 64]
+        .iter()
+        .map(|&n| {
+            let (r, c) = psi_from_rotated_grid(n);
+            eprintln!(
+                "T1.4 from the rotated grid, n = {n}: max|r − cosh v| {r:.2e}, catenary {c:.2e}"
+            );
+            (n, r, c)
+        })
+        .collect();
+    // Measured 1.15e-2 / 7.2e-4 / 6.0e-5 (radii) and 1.4e-2 / 9.3e-4 /
+    // 7.3e-5 (catenary) at n = 16 / 32 / 64: faster than h² (the field's
+    // error falls like h⁴). The issue asks ≤ 1e-3 and ≤ 3e-3 at n = 32.
+    let (_, r32, c32) = figures[1];
+    let (_, r64, c64) = figures[2];
+    assert!(r32 <= 1e-3, "radii {r32:e}");
+    assert!(c32 <= 2e-3, "catenary {c32:e}");
+    assert!(r64 <= 1.5e-4 && c64 <= 2e-4, "n = 64: {r64:e}, {c64:e}");
+    // At least second order: each halving of h divides the errors by 4 or more.
+    for w in figures.windows(2) {
+        assert!(w[0].1 / w[1].1 > 4.0, "radii {:e} → {:e}", w[0].1, w[1].1);
+        assert!(
+            w[0].2 / w[1].2 > 4.0,
+            "catenary {:e} → {:e}",
+            w[0].2,
+            w[1].2
+        );
+    }
+}

@@ -280,39 +280,18 @@ pub fn layout(cfg: &Config, design: &Design) -> Result<Vec<Panel>> {
             // Validation guarantees rows and cols in grid mode.
             let rows = cfg.layout.rows.unwrap_or(1);
             let cols = cfg.layout.cols.unwrap_or(1);
-            match (design, resolve_param(cfg, design)) {
-                (Design::Sample { surface, .. }, _) => {
-                    Ok(split_grid(surface.as_ref(), rows, cols, res))
-                }
-                (
-                    Design::Obj {
-                        path,
-                        grid: Some(g),
-                        ..
-                    },
-                    ParamMode::Grid,
-                ) => {
-                    check_split(cfg, path, g, rows, cols)?;
-                    let surface = GridSurface::new(g.clone());
-                    Ok(split_grid(&surface, rows, cols, res))
-                }
-                (
-                    Design::Obj {
-                        path,
-                        mesh,
-                        grid: None,
-                    },
-                    ParamMode::Grid,
-                ) => {
-                    // the reason it is no structured grid
-                    detect_grid(mesh, path)?;
-                    Err(Error::input(path, "not a structured quad grid"))
-                }
-                (Design::Obj { path, mesh, .. }, p) => {
-                    let surface = param_surface(cfg, path, mesh, p)?;
-                    Ok(split_grid(&surface, rows, cols, res))
-                }
+            if let (
+                Design::Obj {
+                    path,
+                    grid: Some(g),
+                    ..
+                },
+                ParamMode::Grid,
+            ) = (design, resolve_param(cfg, design))
+            {
+                check_split(cfg, path, g, rows, cols)?;
             }
+            with_param_surface(cfg, design, |s| Ok(split_grid(s, rows, cols, res)))
         }
         (LayoutMode::Groups, Design::Obj { path, mesh, .. }) => {
             cfg.check_panel_count(mesh.groups.len())?;

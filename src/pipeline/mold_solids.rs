@@ -243,26 +243,9 @@ fn sphere(
     // As the height field counts them.
     let along = |len: f64| (len / spacing).ceil().min(1e12) as usize + 1;
     check_vertices(along(x1 - x0).saturating_mul(along(y1 - y0)), fab)?;
-    let solid = height_field_mold(
-        &Footprint::Rect {
-            x: (x0, x1),
-            y: (y0, y1),
-        },
-        spacing,
-        |x, y| (rm * rm - x * x - y * y).sqrt() - z_low + base,
-    )
-    .map_err(refused)?;
-    let top_vertices = solid.vertices.len() / 2;
-    let cols = ((x1 - x0) / spacing).ceil().max(1.0) as usize + 1;
-    let solid = MoldSolid {
-        top_vertices,
-        resolution: (top_vertices / cols, cols),
-        solid,
-        placement: Isometry3::from_parts(
-            Translation3::new(0.0, 0.0, base - z_low),
-            UnitQuaternion::identity(),
-        ),
-    };
+    let solid = rect_solid((x0, x1), (y0, y1), spacing, base, z_low, |x, y| {
+        (rm * rm - x * x - y * y).sqrt()
+    })?;
     let aligns = vec![UnitQuaternion::identity(); canon.len()];
     Ok(finish(solid, canon, aligns, mm))
 }
@@ -471,18 +454,31 @@ fn revolution(
     let base = fab.base_thickness_mm;
     let count = |len: f64| (len / spacing).ceil().min(1e12) as usize + 1;
     check_vertices(count(x1 - x0).saturating_mul(count(y1 - y0)), fab)?;
-    let solid = height_field_mold(
-        &Footprint::Rect {
-            x: (x0, x1),
-            y: (y0, y1),
-        },
-        spacing,
-        |x, y| height(x, y).0 - z_low + base,
-    )
+    let solid = rect_solid((x0, x1), (y0, y1), spacing, base, z_low, |x, y| {
+        height(x, y).0
+    })?;
+    let aligns = vec![align; canon.len()];
+    Ok(finish(solid, canon, aligns, mm))
+}
+
+/// The height-field solid over a rectangle (mm) of the milled surface
+/// `z(x, y)`, its lowest point `z_low` lifted onto a base `base` thick; the
+/// placement takes canonical mm to these STL coordinates.
+fn rect_solid(
+    x: (f64, f64),
+    y: (f64, f64),
+    spacing: f64,
+    base: f64,
+    z_low: f64,
+    z: impl Fn(f64, f64) -> f64,
+) -> std::result::Result<MoldSolid, Refused> {
+    let solid = height_field_mold(&Footprint::Rect { x, y }, spacing, |a, b| {
+        z(a, b) - z_low + base
+    })
     .map_err(refused)?;
     let top_vertices = solid.vertices.len() / 2;
-    let cols = ((x1 - x0) / spacing).ceil().max(1.0) as usize + 1;
-    let solid = MoldSolid {
+    let cols = ((x.1 - x.0) / spacing).ceil().max(1.0) as usize + 1;
+    Ok(MoldSolid {
         top_vertices,
         resolution: (top_vertices / cols, cols),
         solid,
@@ -490,9 +486,7 @@ fn revolution(
             Translation3::new(0.0, 0.0, base - z_low),
             UnitQuaternion::identity(),
         ),
-    };
-    let aligns = vec![align; canon.len()];
-    Ok(finish(solid, canon, aligns, mm))
+    })
 }
 
 fn finish(
