@@ -74,6 +74,7 @@ fn synthetic() -> (isopanel::report::Report, Vec<Vec<Vec3>>) {
             radius: None,
             stl: None,
             profile: None,
+            angle_range: None,
         },
         MoldMeasure {
             id: "S1".into(),
@@ -82,6 +83,7 @@ fn synthetic() -> (isopanel::report::Report, Vec<Vec<Vec3>>) {
             radius: Some(15.8),
             stl: Some("molds/S1.stl".into()),
             profile: None,
+            angle_range: None,
         },
         MoldMeasure {
             id: "N1".into(),
@@ -90,6 +92,7 @@ fn synthetic() -> (isopanel::report::Report, Vec<Vec<Vec3>>) {
             radius: Some(15.8),
             stl: Some("molds/N1.stl".into()),
             profile: None,
+            angle_range: None,
         },
     ];
     let units = Units {

@@ -67,6 +67,7 @@ fn molds() -> Vec<MoldMeasure> {
             radius: None,
             stl: None,
             profile: None,
+            angle_range: None,
         },
         MoldMeasure {
             id: "S1".into(),
@@ -75,6 +76,7 @@ fn molds() -> Vec<MoldMeasure> {
             radius: Some(10.0),
             stl: Some("molds/S1.stl".into()),
             profile: None,
+            angle_range: None,
         },
         MoldMeasure {
             id: "N1".into(),
@@ -83,6 +85,7 @@ fn molds() -> Vec<MoldMeasure> {
             radius: Some(5.0),
             stl: Some("molds/N1.stl".into()),
             profile: None,
+            angle_range: None,
         },
     ]
 }
@@ -699,6 +702,7 @@ fn html_identifies_the_run_and_draws_the_maps() {
         radius: Some(7.0),
         stl: Some("molds/S2.stl".into()),
         profile: None,
+        angle_range: None,
     });
     let mut r = build(&p, &m, &tol(), &metres());
     r.run = run_id();
@@ -1202,6 +1206,7 @@ fn fewest_sample() -> Report {
         radius: (kind != Plane).then(|| 1.0 / mold_k(id).abs().sqrt()),
         stl: (kind != Plane).then(|| format!("molds/{id}.stl")),
         profile: None,
+        angle_range: None,
     })
     .collect();
     let mut r = build(&measures, &molds, &tol(), &metres());

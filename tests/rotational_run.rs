@@ -41,9 +41,11 @@ fn config(dir: &Path, extra: &str, surface: &str) -> PathBuf {
             "../out/helicoid-catenoid",
             &dir.join("out").display().to_string(),
         );
-    assert!(text.trim_end().ends_with("family = \"revolution\""));
+    // `extra` goes into `[molds]`, before `[stock]`.
+    let (head, stock) = text.split_at(text.find("\n# The shop's sheets").unwrap());
+    assert!(head.trim_end().ends_with("family = \"revolution\""));
     let path = dir.join("job.toml");
-    fs::write(&path, format!("{text}{extra}\n")).unwrap();
+    fs::write(&path, format!("{head}\n{extra}\n{stock}")).unwrap();
     path
 }
 
@@ -147,6 +149,11 @@ fn the_screw_shell_passes_on_bands_of_one_surface_of_revolution() {
             .fold(0.0, f64::max);
         assert!(jump < 0.03, "meridian step jumps by {jump}");
         panels_seen += m["panels"].as_array().unwrap().len();
+        // Its piece about the axis: a panel's width of the parallel (about
+        // 1.5 m of a 10–15 m radius), the same for all its rows.
+        let a = m["angle_range_deg"].as_array().unwrap();
+        let width = a[1].as_f64().unwrap() - a[0].as_f64().unwrap();
+        assert!((4.0..12.0).contains(&width), "angle range {a:?}");
         assert_eq!(m["failed"], 0);
         let blocks = m["blocks"].as_array().unwrap();
         assert!(!blocks.is_empty(), "mold {} is milled", m["id"]);
@@ -200,6 +207,12 @@ fn the_screw_shell_passes_on_bands_of_one_surface_of_revolution() {
         .map(|d| d[1].as_f64().unwrap())
         .unwrap();
     assert!(tab < 100.0, "pin tabs up to {tab} mm");
+    // Nested like every other job's blanks: every blank on a sheet.
+    let nesting = &r["nesting"];
+    assert_eq!(nesting["parts_placed"], 16, "{nesting}");
+    assert!(nesting["unfit"].as_array().unwrap().is_empty());
+    assert!(nesting["sheets"].as_u64().unwrap() >= 1);
+    assert!(d.path().join("out/sheets/sheet-001.dxf").is_file());
     let html = fs::read_to_string(d.path().join("out/report.html")).unwrap();
     assert!(html.contains("<h2>Surface of revolution Ψ</h2>"));
     assert!(html.contains("aria-label=\"meridian of the surface of revolution\""));
@@ -279,7 +292,10 @@ fn config_mistakes_are_exit_2_naming_the_key() {
     let base = config(d.path(), "", "helicoid-catenoid.obj");
     let text = fs::read_to_string(&base).unwrap();
     for (edit, key) in [
-        (text.clone() + "omega = 0", "molds.omega"),
+        (
+            fs::read_to_string(config(d.path(), "omega = 0", "helicoid-catenoid.obj")).unwrap(),
+            "molds.omega",
+        ),
         (
             text.replace("family = \"revolution\"", "omega = 2.0"),
             "molds.omega",

@@ -40,6 +40,10 @@ pub struct Revolution {
     /// `±1`: the normal is `side · (h', −r')/|·|` in the meridian half-plane.
     side: f64,
     tree: ImmutableKdTree<f64, 2>,
+    /// The mold's piece about the axis, `[from, to]` radians from the `x`
+    /// axis, when known (a band: where its panels lie). The surface itself
+    /// is the whole revolution; closest points ignore it.
+    angle_range: Option<[f64; 2]>,
 }
 
 /// The meridian as data: what report.json carries (`profile`: the list of
@@ -47,18 +51,23 @@ pub struct Revolution {
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Profile {
     pub profile: Vec<[f64; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub angle_range: Option<[f64; 2]>,
 }
 
 impl From<Revolution> for Profile {
     fn from(r: Revolution) -> Profile {
-        Profile { profile: r.knots }
+        Profile {
+            profile: r.knots,
+            angle_range: r.angle_range,
+        }
     }
 }
 
 impl TryFrom<Profile> for Revolution {
     type Error = Error;
     fn try_from(p: Profile) -> Result<Revolution> {
-        Revolution::new(p.profile)
+        Ok(Revolution::new(p.profile)?.with_angle_range(p.angle_range))
     }
 }
 
@@ -72,6 +81,7 @@ impl Clone for Revolution {
             tangents: self.tangents.clone(),
             side: self.side,
             tree,
+            angle_range: self.angle_range,
         }
     }
 }
@@ -88,7 +98,7 @@ impl std::fmt::Debug for Revolution {
 
 impl PartialEq for Revolution {
     fn eq(&self, o: &Revolution) -> bool {
-        self.knots == o.knots
+        self.knots == o.knots && self.angle_range == o.angle_range
     }
 }
 
@@ -127,12 +137,24 @@ impl Revolution {
             tangents,
             side,
             tree,
+            angle_range: None,
         })
+    }
+
+    /// The same surface with its piece's angle range about the axis.
+    pub fn with_angle_range(mut self, range: Option<[f64; 2]>) -> Revolution {
+        self.angle_range = range;
+        self
     }
 
     /// The meridian knots `(r, h)`.
     pub fn knots(&self) -> &[[f64; 2]] {
         &self.knots
+    }
+
+    /// The piece's angles about the axis, `[from, to]` radians, if known.
+    pub fn angle_range(&self) -> Option<[f64; 2]> {
+        self.angle_range
     }
 
     /// The meridian point `(r, h)` and its derivatives in `t` (first and
@@ -361,7 +383,10 @@ impl Revolution {
 
     /// This meridian scaled by `s` about the origin.
     pub fn scaled(&self, s: f64) -> Result<Revolution> {
-        Revolution::new(self.knots.iter().map(|k| [k[0] * s, k[1] * s]).collect())
+        Ok(
+            Revolution::new(self.knots.iter().map(|k| [k[0] * s, k[1] * s]).collect())?
+                .with_angle_range(self.angle_range),
+        )
     }
 }
 
@@ -512,8 +537,9 @@ mod tests {
 
     #[test]
     fn profiles_round_trip_through_json() {
-        let m = catenoid(7, 0.1);
+        let m = catenoid(7, 0.1).with_angle_range(Some([-0.2, 0.3]));
         let s = serde_json::to_string(&m).unwrap();
+        assert!(s.contains("\"angle_range\":[-0.2,0.3]"), "{s}");
         let back: Revolution = serde_json::from_str(&s).unwrap();
         assert_eq!(back, m);
     }

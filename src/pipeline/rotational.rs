@@ -206,7 +206,7 @@ pub fn run(
         }
     }
     let per_panel = analyze_panels(&panels);
-    let (clustering, molds) = band_molds(&psi, &bands, cols, &file)?;
+    let (clustering, molds) = band_molds(&psi, &bands, cols, q, &file)?;
     let band_height = cfg.machine.envelope_mm[2] / mm;
 
     let psi_time = t.elapsed();
@@ -299,11 +299,13 @@ pub fn band_fits(psi: &Psi, (a, b): (usize, usize), q: usize, height: f64) -> bo
 }
 
 /// One mold per band: Ψ's meridian over the band's rows and two beyond
-/// each end (so the margin past the last parallel is still Ψ).
+/// each end (so the margin past the last parallel is still Ψ), and the
+/// angles about the axis its panels cover.
 fn band_molds(
     psi: &Psi,
     bands: &[Band],
     cols: usize,
+    q: usize,
     file: &Path,
 ) -> Result<(Clustering, Vec<Mold>)> {
     let profile = psi.profile();
@@ -316,7 +318,18 @@ fn band_molds(
         let lo = b.rows.0.saturating_sub(2);
         let hi = (b.rows.1 + 2).min(profile.len() - 1);
         let knots = profile[lo..=hi].to_vec();
-        let rev = Revolution::new(knots).map_err(|e| {
+        // Where its panels lie about the axis: one block per panel row
+        // (the columns of a row coincide there).
+        let (mut a0, mut a1) = (f64::INFINITY, f64::NEG_INFINITY);
+        for &r in &b.panel_rows {
+            for p in canonical_block(psi, (r * q, (r + 1) * q), (0, q)).pts {
+                let a = p.y.atan2(p.x);
+                a0 = a0.min(a);
+                a1 = a1.max(a);
+            }
+        }
+        let range = (a0 <= a1).then_some([a0, a1]);
+        let rev = Revolution::new(knots).map(|r| r.with_angle_range(range)).map_err(|e| {
             Error::input(
                 file,
                 format!("Ψ's meridian over band {} is no surface of revolution ({e}); set a larger molds.omega", k + 1),

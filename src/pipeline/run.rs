@@ -790,6 +790,10 @@ fn build_report(
                 Mold::Revolution(r) => Some(r.knots().to_vec()),
                 _ => None,
             },
+            angle_range: match m {
+                Mold::Revolution(r) => r.angle_range(),
+                _ => None,
+            },
         })
         .collect();
     let t = &cfg.tolerance;

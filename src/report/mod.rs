@@ -192,8 +192,10 @@ pub struct MoldMeasure {
     pub radius: Option<f64>,
     /// Mold solid, relative to the output directory; `None` for the plane.
     pub stl: Option<String>,
-    /// A surface of revolution's meridian `[r, h]` (model units).
+    /// A surface of revolution's meridian `[r, h]` (model units) and its
+    /// piece's angles about the axis (radians).
     pub profile: Option<Vec<[f64; 2]>>,
+    pub angle_range: Option<[f64; 2]>,
 }
 
 /// JSON writes a non-finite float as `null`; read it back as NaN.
@@ -451,6 +453,10 @@ pub struct MoldRow {
     /// radius from the axis and height along it, one knot per parallel.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub profile_mm: Option<Vec<[f64; 2]>>,
+    /// Its piece's angles about the axis, `[from, to]` degrees (where the
+    /// panels lie; the solid adds `fabrication.mold_margin_mm`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub angle_range_deg: Option<[f64; 2]>,
     /// Ids of the panels on this mold, in panel order.
     pub panels: Vec<String>,
     pub stl: Option<String>,
@@ -746,6 +752,7 @@ pub fn build(
                     .profile
                     .as_ref()
                     .map(|k| k.iter().map(|&[r, h]| [r * mm, h * mm]).collect()),
+                angle_range_deg: m.angle_range.map(|a| a.map(f64::to_degrees)),
                 panels: on.iter().map(|p| p.id.clone()).collect(),
                 stl: m.stl.clone(),
                 failed: on.iter().filter(|p| !p.pass).count(),
