@@ -907,6 +907,20 @@ impl Config {
                             .into(),
                     );
                 }
+                let q = (l.resolution as u128).saturating_sub(1);
+                let side = |n: Option<usize>| (n.unwrap_or(1) as u128) * q + 1;
+                let vertices = side(l.rows) * side(l.cols);
+                if vertices > MAX_ROTATIONAL_VERTICES {
+                    return fail(
+                        "layout.resolution",
+                        format!(
+                            "with molds.family = \"revolution\" the strips of the whole field-aligned grid are made \
+                             congruent in one solve: (layout.rows × (layout.resolution − 1) + 1) × (layout.cols × \
+                             (layout.resolution − 1) + 1) = {vertices} vertices, more than the {MAX_ROTATIONAL_VERTICES} \
+                             it solves at once; lower layout.resolution or layout.rows and layout.cols"
+                        ),
+                    );
+                }
                 if self.seams.optimize == Some(true) {
                     return fail(
                         "seams.optimize",
@@ -1229,6 +1243,13 @@ pub const MAX_PANEL_VERTICES: usize = 16_000_000;
 /// near 40 M entries (about 0.3 GB) per thread. Past it, the step is off
 /// unless asked for, and refused when asked for.
 pub const MAX_WINDOW_VERTICES: u128 = 65_536;
+
+/// The largest field-aligned grid `molds.family = "revolution"` makes its
+/// strips congruent on, in one least-squares solve over every vertex:
+/// `(rows·(resolution−1)+1) × (cols·(resolution−1)+1)`. Measured on the
+/// helicoid–catenoid sample: 97 000 vertices (10 × 10 panels of 32²) in
+/// 54 s and 1 GB; 3.5 M vertices ran out of memory.
+pub const MAX_ROTATIONAL_VERTICES: u128 = 100_000;
 
 /// The bounding-box diagonals (m) a building's skin plausibly has: `check`
 /// warns outside, with the unit the model was likely drawn in.

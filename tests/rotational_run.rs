@@ -267,6 +267,20 @@ fn a_too_small_omega_is_refused_naming_the_key() {
 }
 
 #[test]
+fn a_too_large_omega_is_refused_naming_the_key() {
+    // ω = 100: each panel would wrap about 670° around a thin Ψ.
+    let d = tempfile::tempdir().unwrap();
+    let o = isopanel(
+        &config(d.path(), "omega = 100", "helicoid-catenoid.obj"),
+        None,
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("molds.omega") && e.contains("wraps"), "{e}");
+    assert!(!d.path().join("out").exists(), "nothing written");
+}
+
+#[test]
 fn surfaces_without_one_field_are_refused() {
     for (surface, says) in [
         ("wave-roof.obj", "no near-Killing field"),
@@ -307,6 +321,14 @@ fn config_mistakes_are_exit_2_naming_the_key() {
         (
             text.replace("family = \"revolution\"", "family = \"torus\""),
             "molds.family",
+        ),
+        // 60 × 60 panels of 32²: 3.5 M vertices in one strips solve (it
+        // ran out of memory before this bound).
+        (
+            text.replace("rows = 4", "rows = 60")
+                .replace("cols = 4", "cols = 60")
+                .replace("resolution = 16", "resolution = 32"),
+            "layout.resolution",
         ),
     ] {
         let p = d.path().join("bad.toml");

@@ -14,18 +14,18 @@
 //! 2. The aligned grid with `rows·(resolution−1)` quads along the field's
 //!    orthogonal curves and `cols·(resolution−1)` along its parallels,
 //!    square steps, re-evaluated on the smooth design surface.
-//! 3. The strips made congruent; 4. Ψ from the strip targets, its
-//!    meridians `α` apart with `2 sin(α/2) = ω · 2 sin(θ/2)`, `θ` the middle
-//!    parallel's turning and `ω` = `molds.omega` (default 1: Ψ's parallels
-//!    turn like the design's); 5. bands by greedy
-//!    cover, a band as tall as still mills as one height field.
+//! 3. The strips made congruent.
+//! 4. Ψ from the strip targets, its meridians `α` apart with
+//!    `2 sin(α/2) = ω · 2 sin(θ/2)`, `θ` the middle parallel's turning and
+//!    `ω` = `molds.omega` (default 1: Ψ's parallels turn like the design's).
+//! 5. Bands by greedy cover, a band as tall as still mills as one height
+//!    field.
 //!
 //! Each panel starts on its band's piece at the rigid motion that best
 //! maps Ψ's block of nodes onto the panel (the nodes correspond one to
 //! one), so Algorithm 1 begins next to its answer.
 
 use std::path::{Path, PathBuf};
-
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -57,6 +57,9 @@ const FIELD_SAMPLES: usize = 48;
 /// as one millable height field (the solid builder allows 80°; the margin
 /// and the faceting need some room).
 const BAND_TILT_DEG: f64 = 70.0;
+
+/// The most a panel may turn around Ψ's axis (one height field).
+const MAX_PANEL_TURN_DEG: f64 = 120.0;
 
 /// What the stage found, for the report and the progress line.
 #[derive(Clone, Debug, PartialEq)]
@@ -176,6 +179,20 @@ pub fn run(
             ),
         )
     })?;
+
+    // A panel wrapping half a turn or more around Ψ's axis is no piece a
+    // mold can carry (nor a blank that flattens): ω too large.
+    let wrap = (q as f64 * psi.alpha).to_degrees();
+    if !(wrap < MAX_PANEL_TURN_DEG) {
+        return Err(Error::input(
+            &file,
+            format!(
+                "with molds.omega = {omega} each panel wraps {wrap:.0}° around the axis of the surface of revolution \
+                 (at most {MAX_PANEL_TURN_DEG:.0}°); lower molds.omega, below {:.2}",
+                omega * MAX_PANEL_TURN_DEG / wrap
+            ),
+        ));
+    }
 
     // Bands over the panel rows.
     let panel_rows = panel_rows(rows, q);

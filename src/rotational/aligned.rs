@@ -68,8 +68,10 @@ const MIN_CELLS: usize = 64;
 const MAX_CELLS: usize = 1024;
 /// Crop margins tried: ½ cell, doubled each time.
 const SHRINK_ATTEMPTS: u32 = 4;
-/// Largest aligned grid built (nodes).
-const MAX_NODES: usize = 50_000_000;
+/// Largest aligned grid built (nodes; about 80 MB with its parameters). The
+/// run needs at most 100 000 of them (`config::MAX_ROTATIONAL_VERTICES`);
+/// the rest is the image being longer than the layout.
+const MAX_NODES: usize = 2_000_000;
 /// A node counts as inside the image if its smallest barycentric
 /// coordinate is at least this.
 const INSIDE: f64 = -1e-9;
