@@ -98,7 +98,7 @@ fn the_screw_shell_passes_on_bands_of_one_surface_of_revolution() {
     assert_eq!(s["panels"], 16);
     assert_eq!(s["failed"], 0, "every panel passes");
     assert_eq!(s["revolution"], 16);
-    // Measured: L-err 2.7e-6, δ_mold 1.9e-7 mm, δ_panel 0.0064 mm.
+    // Measured: L-err 2.9e-6, δ_mold 2.3e-7 mm, δ_panel 0.0080 mm.
     assert!(s["l_err"].as_f64().unwrap() < 6e-6, "{}", s["l_err"]);
     assert!(s["delta_mold_max"].as_f64().unwrap() < 6e-7);
     assert!(s["delta_panel_max"].as_f64().unwrap() < 0.02);
@@ -106,7 +106,7 @@ fn the_screw_shell_passes_on_bands_of_one_surface_of_revolution() {
     let rot = &r["rotational"];
     // Measured 1.2e-4 on the 48² sample of the skin.
     assert!(rot["eigenvalue_ratio"].as_f64().unwrap() < 3e-4);
-    // Measured 3.0e-4 → 1.1e-8.
+    // Measured 3.1e-4 → 1.3e-8.
     assert!(rot["strip_spread_after"].as_f64().unwrap() < 3e-8);
     assert!(rot["strip_spread_before"].as_f64().unwrap() > 1e-4);
     assert_eq!(rot["omega"], 1.0);
@@ -181,7 +181,7 @@ fn the_screw_shell_passes_on_bands_of_one_surface_of_revolution() {
     }
     assert_eq!(panels_seen, 16);
     // Pins per panel row: every hole serves one row, tabs stay short
-    // (measured 43 mm; one pair shared by three rows needed 784 mm).
+    // (measured 46 mm; one pair shared by three rows needed 784 mm).
     for m in molds {
         let csv = fs::read_to_string(
             d.path()

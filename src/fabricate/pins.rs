@@ -49,9 +49,6 @@ pub struct HoleLayout {
     /// Per panel (in the order given): its two holes (indices into `holes`,
     /// low end first), or why it has none.
     pub panels: Vec<Result<[usize; 2], String>>,
-    /// The common direction (unit) and the line's origin.
-    pub axis: [f64; 2],
-    pub origin: [f64; 2],
 }
 
 /// Choose a mold's holes. `trims`: each panel's trim outline (closed, STL
@@ -187,8 +184,6 @@ fn holes_along(
             .into_iter()
             .map(|p| p.map(|[a, b]| [renumber[a], renumber[b]]))
             .collect(),
-        axis,
-        origin,
     }
 }
 

@@ -362,8 +362,7 @@ impl Revolution {
     pub fn principal_curvatures(&self, t: f64) -> (f64, f64) {
         let ([r, _], d, dd) = self.meridian(t);
         let l2 = d[0] * d[0] + d[1] * d[1];
-        let l = l2.sqrt();
-        if l == 0.0 {
+        if l2 == 0.0 {
             return (0.0, 0.0);
         }
         // Signed curvature of the meridian (r(t), h(t)) and the parallel's
@@ -371,7 +370,6 @@ impl Revolution {
         let (nr, nz) = self.meridian_normal(d);
         let k_m = (dd[0] * nr + dd[1] * nz) / l2;
         let k_p = -nr / r;
-        let _ = l;
         (k_m, k_p)
     }
 

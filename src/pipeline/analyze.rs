@@ -142,6 +142,25 @@ pub fn analyze(cfg: &Config) -> Result<Analysis> {
     })
 }
 
+/// The design surface and reference mesh a config names, no panels yet:
+/// where a stage cuts its own (the rotational paneling's field-aligned
+/// grid). No files written.
+pub fn read(cfg: &Config) -> Result<Analysis> {
+    let design = read_design(cfg)?;
+    let reference = read_reference(cfg, &design)?;
+    Ok(Analysis {
+        design,
+        reference,
+        panels: Vec::new(),
+        per_panel: Vec::new(),
+        clustering: Clustering {
+            molds: Vec::new(),
+            panel_mold: Vec::new(),
+        },
+        intervals: Vec::new(),
+    })
+}
+
 /// `isopanel analyze`: analyse and write the outputs into `out` (default
 /// `project.output`), replacing that directory only once all are written.
 pub fn analyze_to_dir(

@@ -151,20 +151,11 @@ impl<'a> DesignQuery<'a> {
         match &self.0 {
             Query::Smooth { surface, .. } => {
                 let g = &p.grid;
-                let pick = |n: usize| -> Vec<usize> {
-                    let mut s: Vec<usize> = (0..=8).map(|k| k * (n - 1) / 8).collect();
-                    s.dedup();
-                    s
-                };
-                let mut seeds = Vec::new();
-                for i in pick(g.rows) {
-                    for j in pick(g.cols) {
-                        let k = g.idx(i, j);
-                        if let Some(&w) = uv.get(k) {
-                            seeds.push((g.pts[k], w));
-                        }
-                    }
-                }
+                let seeds = seed_lines(g.rows - 1)
+                    .into_iter()
+                    .flat_map(|i| seed_lines(g.cols - 1).into_iter().map(move |j| g.idx(i, j)))
+                    .filter_map(|k| uv.get(k).map(|&w| (g.pts[k], w)))
+                    .collect();
                 Box::new(Patch {
                     surface: surface.as_ref(),
                     seeds,
@@ -195,6 +186,13 @@ impl<'a> DesignQuery<'a> {
     }
 }
 
+/// The grid lines `0..=n` a panel's seeds sit on: nine, evenly spread.
+fn seed_lines(n: usize) -> Vec<usize> {
+    let mut s: Vec<usize> = (0..=8).map(|k| k * n / 8).collect();
+    s.dedup();
+    s
+}
+
 /// The smooth surface near one panel: seeds with known parameters.
 struct Patch<'a> {
     surface: &'a dyn Derivatives,
@@ -211,14 +209,9 @@ impl<'a> Patch<'a> {
         let g = &p.grid;
         // The parameters `split_grid` sampled the panel at.
         let (nu, nv) = (g.rows - 1, g.cols - 1);
-        let pick = |n: usize| -> Vec<usize> {
-            let mut s: Vec<usize> = (0..=8).map(|k| k * n / 8).collect();
-            s.dedup();
-            s
-        };
         let mut seeds = Vec::new();
-        for i in pick(nu) {
-            for j in pick(nv) {
+        for i in seed_lines(nu) {
+            for j in seed_lines(nv) {
                 let u = (r * nu + i) as f64 / (rows * nu) as f64;
                 let v = (c * nv + j) as f64 / (cols * nv) as f64;
                 seeds.push((g.at(i, j), [u, v]));

@@ -434,11 +434,8 @@ fn revolution(
             ),
         });
     }
-    let kappa = psi
-        .knots()
-        .iter()
-        .enumerate()
-        .map(|(i, _)| {
+    let kappa = (0..psi.knots().len())
+        .map(|i| {
             let (a, b) = psi.principal_curvatures(i as f64);
             a.abs().max(b.abs())
         })

@@ -281,8 +281,6 @@ fn grouped_holes(
         }
     }
     HoleLayout {
-        axis: [1.0, 0.0],
-        origin: [0.0, 0.0],
         holes,
         panels: picks,
     }

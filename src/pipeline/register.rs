@@ -77,22 +77,18 @@ pub fn probe_merit(fit: &PanelFit, params: &RegistrationParams) -> f64 {
     fit.merit.max(fit.metrics.diag_err / params.l_err_max)
 }
 
-/// Algorithm 1 of `panel` on `mold` (placed globally first), catching a
-/// solver panic; `Err` says why it failed.
-fn fit_panel(
+/// Algorithm 1 of `panel` from the placement `placed`, catching a solver
+/// panic; `Err` says why it failed.
+fn fit_placed(
     panel: &Grid,
-    pc: &PanelCurvature,
-    mold: &Mold,
+    placed: &PlacedMold,
     surface: &dyn DesignSurface,
     params: &RegistrationParams,
-) -> (PlacedMold, Duration, std::result::Result<PanelFit, String>) {
-    let t_place = Instant::now();
-    let placed = place(panel, pc, mold);
-    let placing = t_place.elapsed();
+) -> std::result::Result<PanelFit, String> {
     let attempt = catch_unwind(AssertUnwindSafe(|| {
-        with_registrar(|registrar| registrar.register_to(panel, &placed, Some(surface), params))
+        with_registrar(|registrar| registrar.register_to(panel, placed, Some(surface), params))
     }));
-    let fit = match attempt {
+    match attempt {
         Ok(Ok(fit)) => Ok(fit),
         Ok(Err(e)) => Err(e.to_string()),
         Err(panic) => {
@@ -105,8 +101,7 @@ fn fit_panel(
                 .unwrap_or_else(|| "panic".into());
             Err(format!("internal error: {msg}"))
         }
-    };
-    (placed, placing, fit)
+    }
 }
 
 /// The [`probe_merit`] of registering `panel` onto `mold` (NaN if the
@@ -118,7 +113,7 @@ pub fn probe(
     surface: &dyn DesignSurface,
     params: &RegistrationParams,
 ) -> f64 {
-    match fit_panel(panel, pc, mold, surface, params).2 {
+    match fit_placed(panel, &place(panel, pc, mold), surface, params) {
         Ok(fit) => probe_merit(&fit, params),
         Err(_) => f64::NAN,
     }
@@ -143,16 +138,30 @@ pub fn register_panel(
     surface: &dyn DesignSurface,
     params: &RegistrationParams,
 ) -> Registered {
-    let (placed, placing, attempt) = fit_panel(&panel.grid, pc, mold, surface, params);
-    let (fit, error) = match attempt {
+    let t_place = Instant::now();
+    let placed = place(&panel.grid, pc, mold);
+    register_placed(&panel.grid, placed, t_place.elapsed(), surface, params)
+}
+
+/// Register `panel` from the placement `placed` (found in `placing`): the
+/// run's registration of it once its mold is placed (the rotational
+/// paneling places its own).
+pub fn register_placed(
+    panel: &Grid,
+    placed: PlacedMold,
+    placing: Duration,
+    surface: &dyn DesignSurface,
+    params: &RegistrationParams,
+) -> Registered {
+    let (fit, error) = match fit_placed(panel, &placed, surface, params) {
         Ok(fit) => (fit, None),
-        Err(e) => (unbent(&panel.grid, &placed, surface), Some(e)),
+        Err(e) => (unbent(panel, &placed, surface), Some(e)),
     };
     let t_flat = Instant::now();
     // A flat panel's M' is its cut pattern: make it the exact unrolling.
-    let fit = match (mold.kind(), &error) {
+    let fit = match (placed.mold.kind(), &error) {
         (MoldKind::Plane, None) => {
-            let mut fit = with_flattener(|f| unroll_on_plane(&fit, &panel.grid, f, surface));
+            let mut fit = with_flattener(|f| unroll_on_plane(&fit, panel, f, surface));
             // The merit of the fit kept (the unrolling may be it).
             fit.merit = params.merit(&fit.metrics);
             fit
@@ -201,25 +210,6 @@ pub fn register_panels(
         .collect();
     stage.finish();
     out
-}
-
-/// A panel whose registration failed with `error`: the stand-in fit of
-/// [`unbent`] on the placed mold.
-pub fn unregistered(
-    panel: &Grid,
-    placed: &PlacedMold,
-    surface: &dyn DesignSurface,
-    error: String,
-) -> Registered {
-    let fit = unbent(panel, placed, surface);
-    Registered {
-        deviation: deviation(&fit.design, surface),
-        fit,
-        error: Some(error),
-        flat: None,
-        placing: Duration::ZERO,
-        flattening: Duration::ZERO,
-    }
 }
 
 /// The stand-in fit of a panel whose registration failed: the design panel

@@ -41,9 +41,9 @@ use crate::molds::{Mold, MoldKind, PlacedMold};
 use crate::pipeline::analyze::{analyze_panels, Design, PanelAnalysis};
 use crate::pipeline::design_surface::DesignQuery;
 use crate::pipeline::progress::Progress;
-use crate::pipeline::register::{deviation, unregistered, with_registrar, Registered};
+use crate::pipeline::register::{register_placed, Registered};
 use crate::registration::global::rigid_fit;
-use crate::rotational::aligned::aligned_grid;
+use crate::rotational::aligned::aligned_grid_at_least;
 use crate::rotational::bands::{canonical_block, greedy_bands, Band};
 use crate::rotational::field::rotational_field;
 use crate::rotational::profile::{alpha_for_omega_chord, construct, default_alpha, Psi};
@@ -123,14 +123,9 @@ pub fn run(
     let sampled = Grid::from_fn(n, n, (0.0, 1.0), (0.0, 1.0), |u, v| surface.eval(u, v));
     let field = rotational_field(&sampled, &file)?;
 
-    // Square steps: as many quads along τ as the rows need, fewer if the
-    // parallels are too short for the columns.
+    // Square steps, at least as many quads each way as the layout needs.
     let (want_r, want_c) = (rows * q, cols * q);
-    let mut aligned = aligned_grid(&sampled, &field, want_r, &file)?;
-    if aligned.grid.cols < want_c + 1 {
-        let more = (want_r * want_c).div_ceil(aligned.grid.cols.saturating_sub(1).max(1));
-        aligned = aligned_grid(&sampled, &field, more, &file)?;
-    }
+    let aligned = aligned_grid_at_least(&sampled, &field, [want_r, want_c], &file)?;
     if aligned.grid.cols < want_c + 1 || aligned.grid.rows < want_r + 1 {
         return Err(Error::input(
             &file,
@@ -180,8 +175,8 @@ pub fn run(
         )
     })?;
 
-    // A panel wrapping half a turn or more around Ψ's axis is no piece a
-    // mold can carry (nor a blank that flattens): ω too large.
+    // A panel wrapping far around Ψ's axis is no piece a mold can carry as
+    // one height field (nor a blank that flattens): ω too large.
     let wrap = (q as f64 * psi.alpha).to_degrees();
     if !(wrap < MAX_PANEL_TURN_DEG) {
         return Err(Error::input(
@@ -205,14 +200,10 @@ pub fn run(
     let mut params = Vec::with_capacity(rows * cols);
     for r in 0..rows {
         for c in 0..cols {
-            let block: Vec<Vec3> = (0..=q)
-                .flat_map(|i| (0..=q).map(move |j| (r * q + i, c * q + j)))
-                .map(|(i, j)| m.at(i, j))
-                .collect();
-            let ps: Vec<[f64; 2]> = (0..=q)
-                .flat_map(|i| (0..=q).map(move |j| (r * q + i, c * q + j)))
-                .map(|(i, j)| uv[i * (want_c + 1) + j])
-                .collect();
+            let (block, ps): (Vec<Vec3>, Vec<[f64; 2]>) = (0..=q)
+                .flat_map(|i| (0..=q).map(move |j| m.idx(r * q + i, c * q + j)))
+                .map(|k| (m.pts[k], uv[k]))
+                .unzip();
             panels.push(Panel {
                 id: panel_id(r, c),
                 row: Some(r),
@@ -241,21 +232,8 @@ pub fn run(
             let placed = PlacedMold::new(mold.clone(), rigid_fit(&canonical.pts, &p.grid.pts));
             let placing = t_place.elapsed();
             let design = query.for_panel_at(p, uv);
-            let fit =
-                with_registrar(|g| g.register_to(&p.grid, &placed, Some(design.as_ref()), &reg));
+            let r = register_placed(&p.grid, placed, placing, design.as_ref(), &reg);
             stage.inc();
-            let mut r = match fit {
-                Ok(fit) => Registered {
-                    deviation: deviation(&fit.design, design.as_ref()),
-                    fit,
-                    error: None,
-                    flat: None,
-                    placing: Duration::ZERO,
-                    flattening: Duration::ZERO,
-                },
-                Err(e) => unregistered(&p.grid, &placed, design.as_ref(), e.to_string()),
-            };
-            r.placing = placing;
             r
         })
         .collect();

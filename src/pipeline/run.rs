@@ -138,7 +138,11 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
     let dir = OutputDir::create(target)?;
 
     let t = Instant::now();
-    let mut a = analyze::analyze(cfg)?;
+    let mut a = match cfg.molds.family {
+        MoldFamily::ConstantCurvature => analyze::analyze(cfg)?,
+        // The rotational stage below cuts and clusters its own panels.
+        MoldFamily::Revolution => analyze::read(cfg)?,
+    };
     timings.push(("analyze".into(), t.elapsed()));
     let query = DesignQuery::of(cfg, &a.design, a.reference.as_ref());
 
@@ -155,7 +159,6 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<RunOutcome> {
             a.panels = r.panels;
             a.per_panel = r.per_panel;
             a.clustering = r.clustering;
-            a.intervals = Vec::new();
             progress.line(&format!(
                 "{}: Ψ with ω = {} (eigenvalue ratio {:.1e}), strips congruent to {:.1e} (from {:.1e}), {} band(s)",
                 cfg.project.name,

@@ -20,8 +20,9 @@
 //!    in scan order kept: deterministic). It is shrunk by half a cell on
 //!    each side, against boundary notches narrower than a cell (by 1, 2, 4
 //!    cells should a node still fall outside).
-//! 3. `step` = τ-extent / `quads_along_tau`; as many columns as fit along φ,
-//!    centred.
+//! 3. `step` = τ-extent / `quads_along_tau` (or smaller, when at least so
+//!    many quads are asked for along φ too); as many nodes as fit the
+//!    other way, centred.
 //! 4. Each node is located in the image and interpolated barycentrically:
 //!    its point (on the triangulated design) and its position in the design
 //!    grid's fractional index space `(row, col)`, where a caller with a
@@ -76,14 +77,27 @@ const MAX_NODES: usize = 2_000_000;
 /// coordinate is at least this.
 const INSIDE: f64 = -1e-9;
 
-/// The grid aligned with `field` on `design` (module docs); messages name
-/// `file`.
+/// The grid aligned with `field` on `design` (module docs), exactly
+/// `quads_along_tau` quads along τ; messages name `file`.
 pub fn aligned_grid(
     design: &Grid,
     field: &RotationalField,
     quads_along_tau: usize,
     file: &Path,
 ) -> Result<AlignedGrid> {
+    aligned_grid_at_least(design, field, [quads_along_tau, 0], file)
+}
+
+/// [`aligned_grid`] with at least `quads[0]` quads along τ and `quads[1]`
+/// along φ: the step is the larger one that gives both, and the other
+/// direction holds as many as fit, centred.
+pub fn aligned_grid_at_least(
+    design: &Grid,
+    field: &RotationalField,
+    quads: [usize; 2],
+    file: &Path,
+) -> Result<AlignedGrid> {
+    let quads_along_tau = quads[0];
     if quads_along_tau == 0 {
         return Err(Error::input(
             file,
@@ -173,9 +187,13 @@ pub fn aligned_grid(
                  grid; refine the surface or use a larger piece",
             ));
         }
-        let step = tau_ext / quads_along_tau as f64;
-        // as many columns as fit (rounding slack so an exact fit is not lost)
-        let cols = ((phi_ext / step) * (1.0 + 1e-12)).floor() as usize + 1;
+        let mut step = tau_ext / quads_along_tau as f64;
+        if quads[1] > 0 {
+            step = step.min(phi_ext / quads[1] as f64);
+        }
+        // as many nodes as fit (rounding slack so an exact fit is not lost)
+        let fit = |ext: f64| ((ext / step) * (1.0 + 1e-12)).floor() as usize + 1;
+        let cols = fit(phi_ext);
         if cols < 2 {
             return Err(Error::input(
                 file,
@@ -188,18 +206,19 @@ pub fn aligned_grid(
                 ),
             ));
         }
-        let rows = quads_along_tau + 1;
+        let rows = fit(tau_ext).max(quads_along_tau + 1);
         if rows.saturating_mul(cols) > MAX_NODES {
             return Err(Error::input(
                 file,
                 format!(
-                    "an aligned grid of {quads_along_tau} quads along τ would have {rows} × {cols} \
-                     nodes, more than {MAX_NODES}; ask for fewer panel rows"
+                    "an aligned grid of {} quads along τ would have {rows} × {cols} \
+                     nodes, more than {MAX_NODES}; ask for fewer panel rows",
+                    rows - 1
                 ),
             ));
         }
         let phi0 = phi_lo + 0.5 * (phi_ext - (cols - 1) as f64 * step).max(0.0);
-        let tau0 = tau_lo;
+        let tau0 = tau_lo + 0.5 * (tau_ext - (rows - 1) as f64 * step).max(0.0);
         match resample(design, &tris, &inside, [phi0, tau0], step, rows, cols) {
             Ok((pts, params)) => {
                 return Ok(AlignedGrid {
