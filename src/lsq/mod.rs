@@ -45,6 +45,22 @@ pub mod sparse;
 mod structure;
 mod term;
 
+/// Run `f` with this thread's cached value of `key` (a solver kept for its
+/// patterns and symbolic factorizations), or with a `fresh` one when the
+/// cache is in use already: a rayon task stolen inside that borrow (a
+/// parallel loop within a registration, on the same worker thread) asks
+/// again. The caches hold no numerical state, so the result is the same.
+pub fn with_cache<T, R>(
+    key: &'static std::thread::LocalKey<std::cell::RefCell<T>>,
+    fresh: impl FnOnce() -> T,
+    f: impl FnOnce(&mut T) -> R,
+) -> R {
+    key.with(|cell| match cell.try_borrow_mut() {
+        Ok(mut v) => f(&mut v),
+        Err(_) => f(&mut fresh()),
+    })
+}
+
 pub use coupling::{Coupling, GridVars};
 pub use options::Options;
 pub use report::{Report, Timing};

@@ -248,8 +248,9 @@ fn move_one(fit: &PanelFit, plan: Plan, params: &RegistrationParams) -> (PanelFi
                     .map(|q| placed.placement.transform_point(&Point3::from(*q)).coords)
                     .collect(),
             );
-            let refined =
-                REFINER.with_borrow_mut(|r| r.refine_from(&fit.design, &start, &placed, params));
+            let refined = crate::lsq::with_cache(&REFINER, Registrar::new, |r| {
+                r.refine_from(&fit.design, &start, &placed, params)
+            });
             match refined {
                 Ok(mut out) => {
                     let (m0, m1) = (&fit.metrics, &mut out.metrics);

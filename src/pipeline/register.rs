@@ -47,12 +47,12 @@ thread_local! {
 
 /// Run `f` with this thread's flattening solver.
 pub fn with_flattener<R>(f: impl FnOnce(&mut Flattener) -> R) -> R {
-    FLATTENER.with_borrow_mut(f)
+    crate::lsq::with_cache(&FLATTENER, Flattener::new, f)
 }
 
 /// Run `f` with this thread's registration solvers.
 pub fn with_registrar<R>(f: impl FnOnce(&mut Registrar) -> R) -> R {
-    REGISTRAR.with_borrow_mut(f)
+    crate::lsq::with_cache(&REGISTRAR, Registrar::new, f)
 }
 
 /// One registered panel.

@@ -429,7 +429,7 @@ impl<'a> Joint<'a> {
             .collect();
         let mut w = self.weights;
         for _ in 0..SEAM_FAIR_TRIES {
-            let out = SOLVERS.with_borrow_mut(|s| {
+            let out = crate::lsq::with_cache(&SOLVERS, BTreeMap::new, |s| {
                 let solver = s
                     .entry((r1 - r0, c1 - c0, sides))
                     .or_insert_with(|| window::solver_for(panels.len(), &union, &present));
