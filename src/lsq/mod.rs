@@ -66,3 +66,27 @@ pub use options::Options;
 pub use report::{Report, Timing};
 pub use solver::Solver;
 pub use term::{jacobian_fd_error, Rows, Term, Weighted};
+
+#[cfg(test)]
+mod tests {
+    use std::cell::RefCell;
+
+    thread_local! {
+        static CACHE: RefCell<Vec<u32>> = const { RefCell::new(Vec::new()) };
+    }
+
+    #[test]
+    fn a_cache_in_use_lends_a_fresh_value() {
+        // The inner call (a task stolen inside the outer borrow) gets a
+        // fresh value instead of panicking; the outer one keeps the cache.
+        let inner = super::with_cache(&CACHE, Vec::new, |outer| {
+            outer.push(1);
+            super::with_cache(&CACHE, Vec::new, |fresh| {
+                fresh.push(2);
+                fresh.clone()
+            })
+        });
+        assert_eq!(inner, vec![2]);
+        assert_eq!(CACHE.with_borrow(|c| c.clone()), vec![1]);
+    }
+}
