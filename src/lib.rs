@@ -17,6 +17,7 @@
 //! | [`fabricate`] | mold STL, cut DXF |
 //! | [`report`] | tolerance report (JSON, CSV, HTML) |
 //! | [`rotational`] | paneling with molds of rotational symmetry via near-Killing fields (§5.1.2) |
+//! | [`flex`] | flexible planar-quad meshes and normal-curvature ratios (§5.2.1, Remark 6) |
 //! | [`pipeline`] | `analyze` and `run`, joining the steps |
 
 pub mod cli;
@@ -25,6 +26,7 @@ pub mod config;
 pub mod curvature;
 pub mod error;
 pub mod fabricate;
+pub mod flex;
 pub mod isometry;
 pub mod lsq;
 pub mod mesh;

@@ -2,8 +2,10 @@
 //! Pouget 2003) — the "intrinsic patch analysis" of paper §5.1.1.
 //!
 //! [`jets`]: per-vertex curvature, principal directions and normal;
+//! [`forms`]: first and second fundamental forms on a grid (for §5.2.1);
 //! [`panel`]: area-weighted per-panel summaries for clustering and placement.
 
+pub mod forms;
 pub mod jets;
 pub mod panel;
 

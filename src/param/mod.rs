@@ -11,11 +11,15 @@
 //! - [`harmonic`]: the harmonic map of a disk onto the square.
 //! - [`uv`]: the mesh's texture coordinates as the parametrization.
 //! - [`killing_coords`]: Killing coordinates (φ, τ) of a near-Killing field.
+//! - [`direction_coords`]: a coordinate whose level sets follow a direction field.
+//! - [`coord_grid`]: a grid at square steps of two coordinates (crop and resample).
 //! - [`locate`]: point location in the parameter triangulation.
 //! - [`resample`]: the smooth surface over the parameter domain.
 //! - [`groups`]: one group of a mesh as a disk with four corners.
 
+pub mod coord_grid;
 pub mod corners;
+pub mod direction_coords;
 pub mod groups;
 pub mod harmonic;
 pub mod killing_coords;
