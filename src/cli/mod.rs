@@ -8,6 +8,7 @@ pub mod analyze;
 pub mod bend;
 pub mod check;
 pub mod killing;
+pub mod ratio;
 pub mod register;
 pub mod run;
 pub mod sample;
@@ -39,6 +40,8 @@ pub enum Command {
     Bend(bend::Args),
     /// Isometrically register one panel to a mold (paper §4).
     Register(register::Args),
+    /// Extremal ratios of normal curvatures under an isometric bending (paper Remark 6).
+    Ratio(ratio::Args),
 }
 
 /// The arguments of the commands that run a project config.
@@ -138,6 +141,7 @@ fn dispatch() -> i32 {
         Command::Killing(a) => killing::run(a),
         Command::Bend(a) => bend::run(a),
         Command::Register(a) => register::run(a),
+        Command::Ratio(a) => ratio::run(a),
     };
     match result {
         Ok(code) => code,

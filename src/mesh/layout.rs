@@ -64,8 +64,14 @@ fn fmt_point(p: &Vec3) -> String {
 /// direction (rows) follows the winding of that corner's face, so the grid's
 /// face normals agree with the file's face winding (by majority, if mixed).
 pub fn detect_grid(mesh: &PolyMesh, file: &Path) -> Result<Grid> {
+    Ok(detect_grid_order(mesh, file)?.0)
+}
+
+/// [`detect_grid`], and for each grid point (grid order) the index of its
+/// vertex in `mesh`, to map per-vertex results back to the file's order.
+pub fn detect_grid_order(mesh: &PolyMesh, file: &Path) -> Result<(Grid, Vec<usize>)> {
     let faces: Vec<usize> = (0..mesh.faces.len()).collect();
-    detect_grid_of_faces(mesh, &faces, file, "")
+    detect_grid_of_faces_order(mesh, &faces, file, "")
 }
 
 /// [`detect_grid`] restricted to some faces of `mesh`; `context` prefixes messages.
@@ -75,6 +81,15 @@ fn detect_grid_of_faces(
     file: &Path,
     context: &str,
 ) -> Result<Grid> {
+    Ok(detect_grid_of_faces_order(mesh, faces, file, context)?.0)
+}
+
+fn detect_grid_of_faces_order(
+    mesh: &PolyMesh,
+    faces: &[usize],
+    file: &Path,
+    context: &str,
+) -> Result<(Grid, Vec<usize>)> {
     let err = |msg: String| Error::input(file, format!("{context}{msg}"));
     if faces.is_empty() {
         return Err(err("no faces, so no quad grid".into()));
@@ -279,18 +294,18 @@ fn detect_grid_of_faces(
             a.signum()
         })
         .sum();
-    let (r, cc, pts): (usize, usize, Vec<Vec3>) = if votes < 0 {
+    let (r, cc, order): (usize, usize, Vec<usize>) = if votes < 0 {
         // transposing swaps the parameter directions, reversing the orientation
-        let pts = (0..cols)
+        let order = (0..cols)
             .flat_map(|j| (0..rows).map(move |i| (i, j)))
-            .map(|(i, j)| mesh.vertices[table[i][j]])
+            .map(|(i, j)| table[i][j])
             .collect();
-        (cols, rows, pts)
+        (cols, rows, order)
     } else {
-        let pts = table.iter().flatten().map(|&v| mesh.vertices[v]).collect();
-        (rows, cols, pts)
+        (rows, cols, table.iter().flatten().copied().collect())
     };
-    Ok(Grid::new(r, cc, pts))
+    let pts = order.iter().map(|&v| mesh.vertices[v]).collect();
+    Ok((Grid::new(r, cc, pts), order))
 }
 
 /// Uniform cubic B-spline basis on one knot span, `t ∈ [0, 1]`: values and

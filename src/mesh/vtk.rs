@@ -4,7 +4,8 @@
 //! In: a grid and named vector fields (one vector per vertex). Out: a
 //! `POLYDATA` file — the vertices as `POINTS`, the faces as 4-gon
 //! `POLYGONS` (the grid's face order and vertex order), and one
-//! `VECTORS <name> double` array per field under `POINT_DATA`. Numbers are
+//! `VECTORS <name> double` array per field under `POINT_DATA`
+//! (then `SCALARS <name> double 1` arrays, [`vtk_polydata_with_scalars`]). Numbers are
 //! written in Rust's shortest round-trip form, so values survive exactly.
 
 use crate::mesh::Grid;
@@ -28,6 +29,17 @@ fn array_name(name: &str, k: usize) -> String {
 /// The file text (see module docs). Panics if a field does not have one
 /// vector per vertex.
 pub fn vtk_polydata(g: &Grid, title: &str, fields: &[(&str, &[Vec3])]) -> String {
+    vtk_polydata_with_scalars(g, title, fields, &[])
+}
+
+/// [`vtk_polydata`] with scalar arrays too (`SCALARS <name> double 1`,
+/// after the vectors). Panics if an array does not have one value per vertex.
+pub fn vtk_polydata_with_scalars(
+    g: &Grid,
+    title: &str,
+    fields: &[(&str, &[Vec3])],
+    scalars: &[(&str, &[f64])],
+) -> String {
     let n = g.vertex_count();
     let mut s = String::with_capacity(80 * n * (1 + fields.len()));
     // the title line may not contain a newline and is at most 256 characters
@@ -49,7 +61,7 @@ pub fn vtk_polydata(g: &Grid, title: &str, fields: &[(&str, &[Vec3])]) -> String
     for f in &faces {
         let _ = writeln!(s, "4 {} {} {} {}", f[0], f[1], f[2], f[3]);
     }
-    if !fields.is_empty() {
+    if !fields.is_empty() || !scalars.is_empty() {
         let _ = writeln!(s, "POINT_DATA {n}");
     }
     for (k, (name, w)) in fields.iter().enumerate() {
@@ -57,6 +69,17 @@ pub fn vtk_polydata(g: &Grid, title: &str, fields: &[(&str, &[Vec3])]) -> String
         let _ = writeln!(s, "VECTORS {} double", array_name(name, k));
         for v in w.iter() {
             let _ = writeln!(s, "{:e} {:e} {:e}", v.x, v.y, v.z);
+        }
+    }
+    for (k, (name, w)) in scalars.iter().enumerate() {
+        assert_eq!(w.len(), n, "array `{name}` needs one value per vertex");
+        let _ = writeln!(
+            s,
+            "SCALARS {} double 1\nLOOKUP_TABLE default",
+            array_name(name, fields.len() + k)
+        );
+        for x in w.iter() {
+            let _ = writeln!(s, "{x:e}");
         }
     }
     s
