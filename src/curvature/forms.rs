@@ -17,6 +17,9 @@
 //! on a 33 × 33 sphere cap → spindle put λ off by 2e-4 inside and 1.1e-3 on
 //! the boundary, where 1e-4 is asked.
 
+// `!(x > t)`: a NaN fails the test, as it should.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use crate::mesh::Grid;
 use crate::{Error, Result, Vec3};
 use std::path::Path;
@@ -228,8 +231,8 @@ mod tests {
         let g = Grid::from_fn(6, 6, (0.0, 1.0), (0.0, 1.0), |u, v| Vec3::new(u, v, u * v));
         let f = grid_forms(&g, p).unwrap();
         let k = g.idx(2, 3);
-        let (u, v) = (0.4, 0.6);
-        let w = (1.0 + u * u + v * v as f64).sqrt();
+        let (u, v): (f64, f64) = (0.4, 0.6);
+        let w = (1.0 + u * u + v * v).sqrt();
         assert!((f[k].second[0][1] - 1.0 / w).abs() < 1e-12);
         assert!(f[k].second[0][0].abs() < 1e-12 && f[k].second[1][1].abs() < 1e-12);
     }

@@ -22,6 +22,9 @@
 //! `λ = q/a, c/q`, and each direction is the kernel of the singular 2 × 2
 //! `II′ − λ II` read off its larger row.
 
+// `!(x > t)` throughout: a NaN fails every such test, as it should.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use crate::curvature::forms::{grid_forms, Forms};
 use crate::mesh::Grid;
 use crate::{Error, Result, Vec3};
@@ -204,7 +207,8 @@ pub fn conjugate_at(f: &Forms, f2: &Forms) -> Conjugate {
         .all(|x| x.is_finite());
     let (a, c) = (det(&ii), det(&jj));
     if !finite
-        || !(first[0][0] > 0.0 && det(&first) > 0.0)
+        || !(first[0][0] > 0.0)
+        || !(det(&first) > 0.0)
         || !(a.abs() > PARABOLIC * fro2(&ii))
         || !(c.abs() > PARABOLIC * fro2(&jj))
     {
