@@ -29,6 +29,8 @@ pub struct Args {
 
 /// Above this `isometry_rel` the summary warns that Φ′ is not an isometric
 /// image of Φ (then λ₁λ₂ ≠ 1 and the ratios mix bending with stretching).
+/// A discrete bending keeps chords, not arcs, so a coarse grid shows ~h²κ²/12
+/// here: 1.8% on `isopanel bend`'s 9 × 9 curled sheet.
 const ISOMETRY_WARN: f64 = 1e-2;
 
 /// `ratio.json`. Arrays have one entry per vertex of PHI.obj, in its order;
@@ -187,7 +189,7 @@ pub fn run(args: Args) -> Result<i32> {
     );
     if field.isometry_rel > ISOMETRY_WARN {
         println!(
-            "warning: the first forms differ by up to {:.1}%: {name2} is not an isometric image of {name1}, so λ1λ2 ≠ 1 and the ratios include stretching",
+            "warning: the first forms differ by up to {:.1}%: {name2} is not an isometric image of {name1} at this resolution (a coarse grid or a stretched bending), so λ1λ2 ≠ 1 and the ratios include stretching",
             100.0 * field.isometry_rel
         );
     }
