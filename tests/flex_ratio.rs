@@ -464,6 +464,24 @@ fn cli_ratio_refuses_bad_inputs() {
     assert!(err.contains("phi.obj") && err.contains("other.obj"));
     assert!(!out.join("ratio.json").exists());
 
+    // same size, other vertex numbering: not the same connectivity
+    let c = dir.path().join("scrambled.obj");
+    write_scrambled_obj(&c, &Grid::from_fn(9, 9, S, PHI, spindle));
+    let r = isopanel(&[
+        "ratio",
+        a.to_str().unwrap(),
+        c.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    println!("{err}");
+    assert_eq!(r.status.code(), Some(2));
+    assert!(
+        err.contains("phi.obj") && err.contains("scrambled.obj") && err.contains("connectivity")
+    );
+    assert!(!out.join("ratio.json").exists());
+
     let stl = dir.path().join("phi.stl");
     std::fs::write(&stl, "solid x\nendsolid x\n").unwrap();
     let r = isopanel(&[
@@ -478,4 +496,57 @@ fn cli_ratio_refuses_bad_inputs() {
     assert_eq!(r.status.code(), Some(2));
     assert!(err.contains("phi.stl"));
     assert!(!out.join("ratio.json").exists());
+}
+
+/// A vertex on no face keeps its place in the arrays (null, flagged,
+/// `not-on-grid`); a translated copy is uninformative everywhere.
+#[test]
+fn cli_ratio_keeps_unused_vertices_in_place() {
+    let dir = tempfile::tempdir().unwrap();
+    let g = Grid::from_fn(9, 9, S, PHI, sphere);
+    let write = |path: &Path, shift: f64| {
+        let mut s = String::from("v 9 9 9\n");
+        for p in &g.pts {
+            s.push_str(&format!("v {:e} {:e} {:e}\n", p.x + shift, p.y, p.z));
+        }
+        for f in g.faces() {
+            s.push_str(&format!(
+                "f {} {} {} {}\n",
+                f[0] + 2,
+                f[1] + 2,
+                f[2] + 2,
+                f[3] + 2
+            ));
+        }
+        std::fs::write(path, s).unwrap();
+    };
+    let (a, b) = (dir.path().join("a.obj"), dir.path().join("b.obj"));
+    write(&a, 0.0);
+    write(&b, 1.5);
+    let out = dir.path().join("out");
+    let r = isopanel(&[
+        "ratio",
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        r.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("ratio.json")).unwrap()).unwrap();
+    let l1 = json["lambda1"].as_array().unwrap();
+    assert_eq!(l1.len(), 82);
+    assert!(l1[0].is_null() && json["dir1"][0].is_null());
+    assert_eq!(json["flag"][0].as_bool(), Some(true));
+    assert_eq!(json["reason"][0].as_str(), Some("not-on-grid"));
+    assert_eq!(json["flagged"].as_u64(), Some(81));
+    for v in 1..82 {
+        assert_eq!(json["reason"][v].as_str(), Some("uninformative"));
+        assert!((l1[v].as_f64().unwrap() - 1.0).abs() < 1e-10);
+    }
 }
