@@ -118,8 +118,8 @@ fn smoothing_restores_a_family_under_low_confidence_noise() {
         n * n,
         deg(err)
     );
-    // measured 0.026°
-    assert!(deg(err) < 0.1, "{}", deg(err));
+    // measured 0.013° (the issue's bound: 0.1°)
+    assert!(deg(err) < 0.05, "{}", deg(err));
     assert!(one_sign);
     // unit 3-D length
     let [xu, xv] = sheet_tangents(0.5, 0.5);
@@ -168,8 +168,8 @@ fn smoothing_gives_random_signs_one_sign() {
     );
     assert!(flips > 400 && flips < 600);
     assert!(one_sign);
-    // measured 0.022°
-    assert!(deg(err) < 0.1, "{}", deg(err));
+    // measured 0.0015°
+    assert!(deg(err) < 0.01, "{}", deg(err));
     // vertex 0 points to increasing u
     let [xu, xv] = sheet_tangents(0.0, 0.0);
     assert!((s[0][0] * xu + s[0][1] * xv).dot(&xu) > 0.0);
@@ -353,7 +353,9 @@ fn net_on_a_turned_translation_surface_follows_its_conjugate_lines() {
         assert!((net.normals2[f[0]].norm() - 1.0).abs() < 1e-12);
     }
     // deterministic
+    let t = Instant::now();
     let again = conjugate_net(&phi, &phi2, [&f1, &f2], 24, file()).expect("a net");
+    eprintln!("again: {:.3} s", t.elapsed().as_secs_f64());
     assert_eq!(again.m, net.m);
     assert_eq!(again.params, net.params);
 }
@@ -372,6 +374,51 @@ fn turned_net(n: usize) -> NetFigures {
 }
 
 #[test]
+fn noisy_families_smoothed_then_netted() {
+    // the families of the turned translation surface with ±2° noise and
+    // random signs at every vertex, smoothed, then the net
+    let n = 33;
+    let phi = Grid::from_fn(n, n, (0.0, 1.0), (0.0, 1.0), |s, t| {
+        let (u, v) = turned(s, t);
+        translation(u, v)
+    });
+    let mut rng = Lcg(11);
+    let mut noisy = |a0: f64| -> Vec<[f64; 2]> {
+        (0..n * n)
+            .map(|_| {
+                let a = a0 + (rng.next() - 0.5) * 4f64.to_radians();
+                let s = if rng.next() < 0.5 { -1.0 } else { 1.0 };
+                [s * a.cos(), s * a.sin()]
+            })
+            .collect()
+    };
+    let (r1, r2) = (noisy(-TURN), noisy(std::f64::consts::FRAC_PI_2 - TURN));
+    let w = vec![1.0; n * n];
+    let t = Instant::now();
+    // strength: measured max edge error 0.94° at μ = 1, 0.56° at 100, 2.1°
+    // at 1000 (strong smoothing pulls z towards bilinear in the grid's
+    // indices, and the frames turn with the surface)
+    let mu = 100.0;
+    let f1 = smooth_family(&phi, &r1, &w, mu, file()).expect("family 1");
+    let f2 = smooth_family(&phi, &r2, &w, mu, file()).expect("family 2");
+    let ts = t.elapsed().as_secs_f64();
+    let net = conjugate_net(&phi, &phi, [&f1, &f2], 24, file()).expect("a net");
+    let fig = net_figures(&net.m, &net.params, true);
+    eprintln!(
+        "noisy families (±2°), smoothed ({ts:.4} s for two) and netted: edges off avg {:.4}° \
+         max {:.4}°, planarity avg {:.2e} max {:.2e}",
+        deg(fig.dir_avg),
+        deg(fig.dir_max),
+        fig.planarity_avg,
+        fig.planarity_max
+    );
+    // measured avg 0.085°, max 0.56° (on the border, where the smoothing
+    // window is one-sided)
+    assert!(deg(fig.dir_avg) < 0.1, "{}", deg(fig.dir_avg));
+    assert!(deg(fig.dir_max) < 0.7, "{}", deg(fig.dir_max));
+}
+
+#[test]
 fn net_planarity_is_second_order() {
     let f: Vec<(usize, NetFigures)> = [17, 33, 65].map(|n| (n, turned_net(n))).into();
     for (n, g) in &f {
@@ -385,7 +432,8 @@ fn net_planarity_is_second_order() {
             g.square_max
         );
     }
-    // halving h divides the planarity by about four (or more)
+    // measured planarity avg 2.4e-5, 5.5e-6, 1.3e-6: halving h divides it
+    // by about four
     for k in 0..2 {
         let r = f[k].1.planarity_avg / f[k + 1].1.planarity_avg;
         assert!(r > 3.0, "n = {} → {}: ratio {r}", f[k].0, f[k + 1].0);
@@ -422,8 +470,9 @@ fn net_with_families_swapped_and_flipped_is_the_same_lines() {
         fig.planarity_avg,
         fig.planarity_max
     );
-    assert!(deg(fig.dir_max) < 0.5, "{}", deg(fig.dir_max));
-    assert!(fig.planarity_max < 2e-3, "{}", fig.planarity_max);
+    // measured avg 0.021°, max 0.114°, planarity max 5.6e-5
+    assert!(deg(fig.dir_max) < 0.2, "{}", deg(fig.dir_max));
+    assert!(fig.planarity_max < 1e-4, "{}", fig.planarity_max);
     for f in m.faces() {
         assert!(m.face_normal(f).dot(&net.normals[f[0]]) > 0.9);
     }
