@@ -313,7 +313,8 @@ fn rotational_mesh_flexes_exactly() {
             "rotational {size}² closed form: rigidity {rig:.2e}, planarity {pl:.2e}, σ7/σ1 {s7:.2e}"
         );
         assert!(rig <= 1e-14 && pl <= 1e-14);
-        assert!(s7 <= 1e-9);
+        // Measured ≤ 1.5e-15 (the brief asks ≤ 1e-9).
+        assert!(s7 <= 1e-13);
         assert!((measure_alpha(&closed[3]) - 0.13).abs() < 1e-12);
 
         // From M_0 fixed and the closed form perturbed by 1e-3.
@@ -338,14 +339,16 @@ fn rotational_mesh_flexes_exactly() {
             t0.elapsed(),
             path.stages
         );
-        assert!(path.residual <= 1e-10);
+        // Measured ≤ 6e-15 (9², 33²; the issue asks ≤ 1e-10).
+        assert!(path.residual <= 1e-12);
         assert_eq!(path.positions[0], m0);
         for (k, g) in path.positions.iter().enumerate().skip(1) {
             let a = measure_alpha(g);
             let want = rotational_flexed(&r, &h, size, alpha, a);
             let d = aligned_max(&want, g);
             eprintln!("  M_{k}: α = {a:.9}, closed-form match {d:.2e}");
-            assert!(d <= 1e-8, "M_{k}: {d:e}");
+            // Measured ≤ 1.2e-12 (33², M_4; the issue asks ≤ 1e-8).
+            assert!(d <= 1e-10, "M_{k}: {d:e}");
         }
     }
 }
@@ -371,14 +374,18 @@ fn rotational_own_flexion() {
             measure_alpha(last),
             path.stages
         );
-        assert!(path.residual <= 1e-10);
+        // Measured: residual ≤ 1.4e-13, procrustes 2.5e-2 (9²) and 4.1e-2 (33²).
+        assert!(path.residual <= 1e-12);
         assert!(met.procrustes_rel >= 1e-2);
-        assert!(met.sigma7_over_sigma1 <= 1e-9);
+        assert!(met.sigma7_over_sigma1 <= 1e-13);
+        let mut worst = 0.0f64;
         for (k, g) in path.positions.iter().enumerate().skip(1) {
             let a = measure_alpha(g);
             let d = aligned_max(&rotational_flexed(&r, &h, cols, alpha, a), g);
-            assert!(d <= 1e-8, "{rows}×{cols} M_{k}: α {a}, match {d:e}");
+            worst = worst.max(d);
+            assert!(d <= 1e-10, "{rows}×{cols} M_{k}: α {a}, match {d:e}");
         }
+        eprintln!("  closed-form match ≤ {worst:.2e}");
     }
 }
 
@@ -394,7 +401,7 @@ fn miura_returns_to_its_folding() {
     let s7 = sigma7_over_sigma1(&closed[0]).unwrap();
     eprintln!("miura closed form: rigidity {rig:.2e}, planarity {pl:.2e}, σ7/σ1 {s7:.2e}");
     assert!(rig <= 1e-14 && pl <= 1e-14);
-    assert!(s7 <= 1e-9);
+    assert!(s7 <= 1e-13);
     assert!((measure_fold(&closed[2]) - 0.5).abs() < 1e-13);
 
     let mut init = vec![closed[0].clone()];
@@ -418,12 +425,16 @@ fn miura_returns_to_its_folding() {
         t0.elapsed(),
         path.stages
     );
-    assert!(path.residual <= 1e-10);
+    // Measured 1.2e-15 (the issue asks ≤ 1e-10).
+    assert!(path.residual <= 1e-12);
+    let mut worst = 0.0f64;
     for (k, g) in path.positions.iter().enumerate().skip(1) {
         let hk = measure_fold(g);
         let d = aligned_max(&miura(9, 9, hk), g);
-        assert!(d <= 1e-8, "M_{k}: H {hk}, match {d:e}");
+        worst = worst.max(d);
+        assert!(d <= 1e-10, "M_{k}: H {hk}, match {d:e}");
     }
+    eprintln!("  closed-form match ≤ {worst:.2e}");
 
     let t0 = Instant::now();
     let own = own_flexion(&closed[0], 4, 0.1, &FlexOptions::default()).unwrap();
@@ -436,13 +447,17 @@ fn miura_returns_to_its_folding() {
         measure_fold(&own.positions[4]),
         own.stages
     );
-    assert!(own.residual <= 1e-10);
+    // Measured: residual 1.2e-15, procrustes 2.3e-2.
+    assert!(own.residual <= 1e-12);
     assert!(met.procrustes_rel >= 1e-2);
+    let mut worst = 0.0f64;
     for (k, g) in own.positions.iter().enumerate().skip(1) {
         let hk = measure_fold(g);
         let d = aligned_max(&miura(9, 9, hk), g);
-        assert!(d <= 1e-8, "own M_{k}: H {hk}, match {d:e}");
+        worst = worst.max(d);
+        assert!(d <= 1e-10, "own M_{k}: H {hk}, match {d:e}");
     }
+    eprintln!("  own closed-form match ≤ {worst:.2e}");
 }
 
 // ---------- T2.4 ----------
@@ -460,8 +475,9 @@ fn generic_pq_mesh_does_not_flex() {
         t0.elapsed(),
         path.stages
     );
-    assert!(s7 >= 1e-4);
-    assert!(path.residual >= 1e-4);
+    // Measured: σ7/σ1 5.0e-3, residual 8.4e-3 (the issue asks ≥ 1e-4).
+    assert!(s7 >= 1e-3);
+    assert!(path.residual >= 1e-3);
 }
 
 // ---------- input errors ----------
@@ -539,4 +555,79 @@ fn bad_input_is_refused() {
     )));
     assert!(matches!(flex_metrics(&[]), Err(Error::Input { .. })));
     assert!(matches!(smallest_singular(&m, 0), Err(Error::Input { .. })));
+}
+
+// ---------- the pipeline's case: M_0 free, M_0 near Φ, M_T near Φ′ ----------
+
+/// Tangent planes `(foot, unit normal)` at the vertices of `g`.
+fn planes_of(g: &Grid) -> Vec<(Vec3, Vec3)> {
+    g.pts.iter().copied().zip(g.vertex_normals()).collect()
+}
+
+/// Largest distance of `g`'s vertices to their planes, over `g`'s diagonal.
+fn plane_distance(g: &Grid, planes: &[(Vec3, Vec3)]) -> f64 {
+    g.pts
+        .iter()
+        .zip(planes)
+        .map(|(p, (f, n))| (p - f).dot(n).abs())
+        .fold(0.0, f64::max)
+        / g.bbox_diagonal()
+}
+
+#[test]
+fn rotational_path_between_planes() {
+    let (r, h) = profile(9);
+    let (alpha, alpha_t, steps) = (0.1, 0.14, 4);
+    let m0 = rotational(&r, &h, 9, alpha);
+    let mt = rotational_flexed(&r, &h, 9, alpha, alpha_t);
+    let (start, end) = (planes_of(&m0), planes_of(&mt));
+    for (noise_size, exact) in [(0.0, true), (1e-4, false)] {
+        let m0_init = perturbed(&m0, noise_size, 300);
+        // The paper's interpolation M_k = (1 − k/T) M + (k/T) M′.
+        let init: Vec<Grid> = (0..=steps)
+            .map(|k| {
+                let t = k as f64 / steps as f64;
+                let pts = m0_init.pts.iter().zip(&mt.pts);
+                Grid::new(9, 9, pts.map(|(a, b)| (1.0 - t) * a + t * b).collect())
+            })
+            .collect();
+        let t0 = Instant::now();
+        let path = solve_path(
+            &FlexProblem {
+                init: &init,
+                start_planes: Some(&start),
+                end_planes: Some(&end),
+                fix_first: false,
+                drive: None,
+            },
+            &FlexOptions::default(),
+        )
+        .unwrap();
+        let met = flex_metrics(&path.positions).unwrap();
+        let end_distance = plane_distance(&path.positions[steps], &end);
+        eprintln!(
+            "planes, M_0 noise {noise_size:e}: residual {:.2e} in {:?}, end distance {end_distance:.2e}, \
+             procrustes {:.3e}, start moved {:.2e}, stages {:?}",
+            path.residual,
+            t0.elapsed(),
+            met.procrustes_rel,
+            aligned_max(&m0, &path.positions[0]),
+            path.stages
+        );
+        // Measured: residual 1.7e-15 (exact), 7.4e-13 (noisy); end distance
+        // 1.4e-16, 1.4e-5; procrustes 1.46e-2 both.
+        assert!(path.residual <= 1e-11);
+        assert!(end_distance <= 1e-4);
+        assert!(met.procrustes_rel >= 1e-2);
+        if exact {
+            // A planar net on Φ does not move, and the path is the closed form.
+            assert!(aligned_max(&m0, &path.positions[0]) <= 1e-12);
+            for (k, g) in path.positions.iter().enumerate().skip(1) {
+                let a = measure_alpha(g);
+                let d = aligned_max(&rotational_flexed(&r, &h, 9, alpha, a), g);
+                assert!(d <= 1e-8, "M_{k}: α {a}, match {d:e}");
+            }
+            assert!((measure_alpha(&path.positions[steps]) - alpha_t).abs() < 1e-6);
+        }
+    }
 }

@@ -19,10 +19,13 @@
 //!    AMD orders it), the same terms, then the joint restore.
 //!
 //! The *restore* minimizes rigidity + planarity (+ drive) with a proximal
-//! gauge `10⁻⁸|x − x_cur|²` to the current point, repeated from the new
-//! point until the residual is at most `tolerance` or stops falling: the
-//! fixed point lies on the constraint set, so the closeness trade-off of
-//! the stage before does not stay in the residual.
+//! gauge `10⁻¹²|x − x_cur|²` to the current point, repeated from the new
+//! point until the residual is at most `10⁻³·tolerance` (one round past
+//! the tolerance is cheap and lands on the constraint set to rounding) or
+//! stops falling (or falls by less than half far above the tolerance: a
+//! net that does not flex). The fixed point lies on the constraint set, so
+//! the closeness trade-off of the stage before does not stay in the
+//! residual.
 //!
 //! Gauge of a drive without Φ′: the rigidity and planarity rows leave each
 //! `M_k` free to move rigidly, and a sparse drive could then be met by a
@@ -139,6 +142,14 @@ struct Setup {
     /// Vertices of the anchored face (see the module docs).
     anchor: Option<[usize; 4]>,
 }
+
+/// Weight of the restore's proximal gauge. The joint problem from a net
+/// that is not exactly flexible is overdetermined with a rank-deficient
+/// Jacobian, and the gauge's pull stays in the residual: measured on a
+/// rotational 9×9 net with 1e-4 noise, the joint restore ends at 5.3e-11
+/// with 1e-8, 1.7e-11 with 1e-10, 7.4e-13 with 1e-12; exact cases reach
+/// 1e-15 with any of them.
+const PROXIMAL: f64 = 1e-12;
 
 fn check(p: &FlexProblem, o: &FlexOptions) -> Result<()> {
     let bad = |m: String| Err(Error::input("flex problem", m));
@@ -432,7 +443,9 @@ fn stage(
     let mut res = current(x);
     let mut prox = PointTerm::new(gauge_targets(x), 0);
     for _ in 0..20 {
-        if res <= o.tolerance {
+        // Past the tolerance one more round is cheap and lands on the
+        // constraint set to rounding (quadratic convergence).
+        if res <= 1e-3 * o.tolerance {
             break;
         }
         prox.set_targets(gauge_targets(x));
@@ -444,7 +457,7 @@ fn stage(
         if let Some(d) = drive {
             terms.push(Weighted::new(1.0, d as &dyn Term));
         }
-        terms.push(Weighted::new(1e-8, &prox));
+        terms.push(Weighted::new(PROXIMAL, &prox));
         solver.reset_damping();
         let mut y = x.to_vec();
         iterations += solver.minimize(&terms, &mut y, &opts)?.iterations;
