@@ -275,15 +275,9 @@ fn sparse_singular_values_match_dense_svd() {
         let s = smallest_singular(&g, 8).unwrap();
         let s1 = dense[dense.len() - 1];
         assert!((s.sigma1 - s1).abs() < 1e-10 * s1, "{name}: σ1");
-        for k in 0..8 {
-            let err = (s.values[k] - dense[k]).abs() / s1;
-            assert!(
-                err < 1e-12,
-                "{name}: σ_{} {} vs {}",
-                k + 1,
-                s.values[k],
-                dense[k]
-            );
+        for (k, (got, want)) in s.values.iter().zip(&dense).enumerate() {
+            let err = (got - want).abs() / s1;
+            assert!(err < 1e-12, "{name}: σ_{} {got} vs {want}", k + 1);
         }
         eprintln!(
             "{name}: sparse σ7/σ1 = {:.3e}, dense {:.3e}, σ8/σ1 {:.3e}",
@@ -511,7 +505,7 @@ fn bad_input_is_refused() {
             &o,
         )
     };
-    assert!(is_input(p(&[m.clone()])));
+    assert!(is_input(p(std::slice::from_ref(&m))));
     assert!(is_input(p(&[m.clone(), miura(5, 6, 0.4)])));
     let planes = vec![(Vec3::zeros(), Vec3::z()); 3];
     let two = [m.clone(), m.clone()];

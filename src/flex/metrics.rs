@@ -161,9 +161,12 @@ pub fn rigidity_max(path: &[Grid]) -> f64 {
     worst
 }
 
-/// The flexibility Jacobian at `g`: `(rows, entries (row, col, value))`,
+/// One Jacobian entry `(row, column, value)`.
+pub type Entry = (usize, usize, f64);
+
+/// The flexibility Jacobian at `g`: `(rows, entries)`,
 /// 7 rows per face — the 6 distances `|v_a − v_b|`, then `det/ē²`.
-pub fn flex_jacobian(g: &Grid) -> Result<(usize, Vec<(usize, usize, f64)>)> {
+pub fn flex_jacobian(g: &Grid) -> Result<(usize, Vec<Entry>)> {
     let bad = |m: &str| Error::input("flex mesh", m.to_string());
     if !well_formed(g) {
         return Err(bad("needs a grid of at least 2×2 vertices"));
@@ -172,7 +175,7 @@ pub fn flex_jacobian(g: &Grid) -> Result<(usize, Vec<(usize, usize, f64)>)> {
         return Err(bad("has non-finite vertices"));
     }
     let e = mean_edge(g);
-    if !(e > 0.0) {
+    if e.is_nan() || e <= 0.0 {
         return Err(bad("has zero-size faces"));
     }
     let faces = grid_faces(g.rows, g.cols);
@@ -182,7 +185,7 @@ pub fn flex_jacobian(g: &Grid) -> Result<(usize, Vec<(usize, usize, f64)>)> {
         for &(a, b) in &FACE_PAIRS {
             let d = g.pts[f[a]] - g.pts[f[b]];
             let l = d.norm();
-            if !(l > 0.0) {
+            if l.is_nan() || l <= 0.0 {
                 return Err(bad(
                     "has a face with two coinciding vertices; remove degenerate faces",
                 ));
@@ -194,9 +197,9 @@ pub fn flex_jacobian(g: &Grid) -> Result<(usize, Vec<(usize, usize, f64)>)> {
             row += 1;
         }
         let (_, grad) = face_volume([0, 1, 2, 3].map(|q| g.pts[f[q]]));
-        for q in 0..4 {
+        for (q, gq) in grad.iter().enumerate() {
             for c in 0..3 {
-                t.push((row, 3 * f[q] + c, grad[q][c] / (e * e)));
+                t.push((row, 3 * f[q] + c, gq[c] / (e * e)));
             }
         }
         row += 1;

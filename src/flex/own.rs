@@ -60,7 +60,7 @@ pub fn own_flexion(net: &Grid, steps: usize, amount: f64, o: &FlexOptions) -> Re
         return bad("has zero-length edges; remove degenerate faces".into());
     }
     let pmax = planarity(&m).1;
-    if !(pmax <= PLANARITY_LIMIT) {
+    if pmax.is_nan() || pmax > PLANARITY_LIMIT {
         return bad(format!(
             "faces are not planar (planarity max {pmax:.3e} > {PLANARITY_LIMIT:e}); \
              make a planar-quad net first (isopanel flex PHI.obj PHI2.obj)"
@@ -76,7 +76,7 @@ pub fn own_flexion(net: &Grid, steps: usize, amount: f64, o: &FlexOptions) -> Re
         (0..n)
             .map(|v| (v, disp(v).norm()))
             .fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
-    if !(dmax > 0.0) {
+    if dmax.is_nan() || dmax <= 0.0 {
         return Err(Error::Numerical("flex tangent vanished".into()));
     }
     let s = amount / dmax;

@@ -258,7 +258,7 @@ pub fn solve_path(p: &FlexProblem, o: &FlexOptions) -> Result<FlexPath> {
     let n = rows * cols;
     let t = init.len() - 1;
     let e = mean_edge(&init[0]);
-    if !(e > 1e-12) {
+    if e.is_nan() || e <= 1e-12 {
         return Err(Error::input(
             "flex problem",
             "position 0 has zero-size faces; give a non-degenerate grid",
@@ -463,7 +463,7 @@ fn stage(
         iterations += solver.minimize(&terms, &mut y, &opts)?.iterations;
         check_finite(&y)?;
         let r = current(&y);
-        if !(r < res) {
+        if r.is_nan() || r >= res {
             break;
         }
         let slow = r > 0.5 * res;
