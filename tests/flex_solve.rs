@@ -184,10 +184,14 @@ fn term_jacobians() {
     let x: Vec<f64> = [&g0, &g1, &g2].iter().flat_map(|g| g.to_flat()).collect();
     let rigid = RigidFaces::new(3, 4, vec![1, 2], 0.4);
     let e = jacobian_fd_error(&rigid, &x, 1e-6);
-    assert!(e < 1e-8, "rigid {e:e}");
+    eprintln!("fd rigid {e:.2e}");
+    // Measured 8.7e-11.
+    assert!(e < 1e-9, "rigid {e:e}");
     let planar = PlanarFaces::new(3, 4, vec![0, 2], 0.4);
     let e = jacobian_fd_error(&planar, &x, 1e-6);
-    assert!(e < 1e-8, "planar {e:e}");
+    eprintln!("fd planar {e:.2e}");
+    // Measured 1.3e-11.
+    assert!(e < 1e-9, "planar {e:e}");
     let mut d = vec![0.0; 36];
     d[5] = 0.6;
     d[30] = -0.8;
@@ -274,11 +278,16 @@ fn sparse_singular_values_match_dense_svd() {
         dense.sort_by(f64::total_cmp);
         let s = smallest_singular(&g, 8).unwrap();
         let s1 = dense[dense.len() - 1];
+        eprintln!("{name}: σ1 rel err {:.2e}", (s.sigma1 - s1).abs() / s1);
         assert!((s.sigma1 - s1).abs() < 1e-10 * s1, "{name}: σ1");
+        let mut worst = 0.0f64;
         for (k, (got, want)) in s.values.iter().zip(&dense).enumerate() {
             let err = (got - want).abs() / s1;
-            assert!(err < 1e-12, "{name}: σ_{} {got} vs {want}", k + 1);
+            worst = worst.max(err);
+            // Measured ≤ 1.9e-16.
+            assert!(err < 1e-14, "{name}: σ_{} {got} vs {want}", k + 1);
         }
+        eprintln!("{name}: σ1..σ8 against dense, worst {worst:.2e} of σ1");
         eprintln!(
             "{name}: sparse σ7/σ1 = {:.3e}, dense {:.3e}, σ8/σ1 {:.3e}",
             s.values[6] / s.sigma1,
@@ -341,8 +350,8 @@ fn rotational_mesh_flexes_exactly() {
             let want = rotational_flexed(&r, &h, size, alpha, a);
             let d = aligned_max(&want, g);
             eprintln!("  M_{k}: α = {a:.9}, closed-form match {d:.2e}");
-            // Measured ≤ 1.2e-12 (33², M_4; the issue asks ≤ 1e-8).
-            assert!(d <= 1e-10, "M_{k}: {d:e}");
+            // Measured ≤ 1.3e-15 (33², M_4; the issue asks ≤ 1e-8).
+            assert!(d <= 1e-13, "M_{k}: {d:e}");
         }
     }
 }
@@ -353,6 +362,12 @@ fn rotational_own_flexion() {
         let (r, h) = profile(rows);
         let alpha = 0.1;
         let m0 = rotational(&r, &h, cols, alpha);
+        let t0 = Instant::now();
+        let s7 = sigma7_over_sigma1(&m0).unwrap();
+        eprintln!(
+            "rotational {rows}×{cols}: σ7/σ1 {s7:.2e} in {:?}",
+            t0.elapsed()
+        );
         let t0 = Instant::now();
         let path = own_flexion(&m0, 4, 0.1, &FlexOptions::default()).unwrap();
         let dt = t0.elapsed();
@@ -377,9 +392,17 @@ fn rotational_own_flexion() {
             let a = measure_alpha(g);
             let d = aligned_max(&rotational_flexed(&r, &h, cols, alpha, a), g);
             worst = worst.max(d);
-            assert!(d <= 1e-10, "{rows}×{cols} M_{k}: α {a}, match {d:e}");
+            // Measured ≤ 1.2e-15 (9²), 2.1e-13 (33²).
+            assert!(d <= 1e-12, "{rows}×{cols} M_{k}: α {a}, match {d:e}");
         }
-        eprintln!("  closed-form match ≤ {worst:.2e}");
+        let moved = m0
+            .pts
+            .iter()
+            .zip(&last.pts)
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0, f64::max)
+            / m0.bbox_diagonal();
+        eprintln!("  closed-form match ≤ {worst:.2e}, largest move of M_T {moved:.3}");
     }
 }
 
@@ -426,7 +449,8 @@ fn miura_returns_to_its_folding() {
         let hk = measure_fold(g);
         let d = aligned_max(&miura(9, 9, hk), g);
         worst = worst.max(d);
-        assert!(d <= 1e-10, "M_{k}: H {hk}, match {d:e}");
+        // Measured ≤ 4.3e-16.
+        assert!(d <= 1e-13, "M_{k}: H {hk}, match {d:e}");
     }
     eprintln!("  closed-form match ≤ {worst:.2e}");
 
@@ -449,7 +473,8 @@ fn miura_returns_to_its_folding() {
         let hk = measure_fold(g);
         let d = aligned_max(&miura(9, 9, hk), g);
         worst = worst.max(d);
-        assert!(d <= 1e-10, "own M_{k}: H {hk}, match {d:e}");
+        // Measured ≤ 4.0e-16.
+        assert!(d <= 1e-13, "own M_{k}: H {hk}, match {d:e}");
     }
     eprintln!("  own closed-form match ≤ {worst:.2e}");
 }
@@ -619,7 +644,9 @@ fn rotational_path_between_planes() {
             for (k, g) in path.positions.iter().enumerate().skip(1) {
                 let a = measure_alpha(g);
                 let d = aligned_max(&rotational_flexed(&r, &h, 9, alpha, a), g);
-                assert!(d <= 1e-8, "M_{k}: α {a}, match {d:e}");
+                eprintln!("  M_{k}: α {a:.9}, match {d:.2e}");
+                // Measured ≤ 4.5e-16.
+                assert!(d <= 1e-13, "M_{k}: α {a}, match {d:e}");
             }
             assert!((measure_alpha(&path.positions[steps]) - alpha_t).abs() < 1e-6);
         }
