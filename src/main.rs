@@ -12,5 +12,14 @@
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 fn main() {
+    // `isopanel … | head`: a closed pipe ends the process quietly, as Unix
+    // tools do, instead of a panic at the next print (Rust starts with
+    // SIGPIPE ignored). A job cut short so leaves its temporary directory to
+    // the next run's sweep, as after SIGKILL.
+    #[cfg(unix)]
+    // SAFETY: called first thing, before any thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     std::process::exit(isopanel::cli::main());
 }

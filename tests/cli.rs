@@ -760,3 +760,27 @@ fn check_warns_on_a_tiny_surface_naming_the_unit_it_was_likely_drawn_in() {
         "{msg}"
     );
 }
+
+#[test]
+fn a_closed_pipe_ends_the_process_quietly() {
+    // `isopanel sample --list | head -0`: the reader is gone before the
+    // first line; the process ends by SIGPIPE, with no "internal error".
+    use std::os::fd::FromRawFd;
+    use std::os::unix::process::ExitStatusExt;
+    let mut fds = [0; 2];
+    // SAFETY: a fresh pipe; the read end is closed before the child starts,
+    // the write end is owned by the Stdio from then on.
+    let stdout = unsafe {
+        assert_eq!(libc::pipe(fds.as_mut_ptr()), 0);
+        libc::close(fds[0]);
+        std::process::Stdio::from_raw_fd(fds[1])
+    };
+    let out = Command::new(env!("CARGO_BIN_EXE_isopanel"))
+        .args(["sample", "--list"])
+        .stdout(stdout)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.is_empty(), "stderr: {err}");
+    assert_eq!(out.status.signal(), Some(libc::SIGPIPE), "{:?}", out.status);
+}
