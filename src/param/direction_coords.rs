@@ -40,14 +40,8 @@
 
 use std::path::Path;
 
-use faer::sparse::{SparseColMat, Triplet};
-
-use crate::lsq::sparse::SpdFactor;
+use crate::param::pinned::{pinned_solve, tri_frames};
 use crate::{Error, Result, Vec3};
-
-/// Triangles with less than this fraction of the mean area count as
-/// degenerate.
-const DEGENERATE_AREA: f64 = 1e-12;
 
 /// A triangle's mean direction shorter than this fraction of the mean of
 /// its three directions' lengths counts as vanishing.
@@ -61,88 +55,18 @@ pub fn direction_coord(
     eps: f64,
     file: &Path,
 ) -> Result<Vec<f64>> {
-    let n = pts.len();
-    if dirs.len() != n {
-        return Err(Error::input(
-            file,
-            format!(
-                "the direction field has {} vectors for {n} vertices; give one per vertex",
-                dirs.len()
-            ),
-        ));
-    }
     if !(eps > 0.0 && eps.is_finite()) {
         return Err(Error::input(
             file,
             format!("the spacing weight ε = {eps} must be positive and finite"),
         ));
     }
-    if tris.is_empty() {
-        return Err(Error::input(file, "the surface has no faces"));
-    }
-    if let Some(t) = tris.iter().find(|t| t.iter().any(|&v| v >= n)) {
-        return Err(Error::input(
-            file,
-            format!(
-                "a face refers to vertex {} of {n}; fix the face indices",
-                t.iter().max().copied().unwrap_or(0) + 1
-            ),
-        ));
-    }
-    if pts
-        .iter()
-        .chain(dirs)
-        .any(|p| !p.iter().all(|c| c.is_finite()))
-    {
-        return Err(Error::input(
-            file,
-            "non-finite vertex coordinates or directions; fix the input",
-        ));
-    }
-    let area2: Vec<f64> = tris
-        .iter()
-        .map(|t| {
-            (pts[t[1]] - pts[t[0]])
-                .cross(&(pts[t[2]] - pts[t[0]]))
-                .norm()
-        })
-        .collect();
-    let mean2 = area2.iter().sum::<f64>() / tris.len() as f64;
-    if let Some(k) = area2
-        .iter()
-        .position(|&a| a.is_nan() || a <= DEGENERATE_AREA * mean2)
-    {
-        return Err(Error::input(
-            file,
-            format!(
-                "triangle {} (vertices {}, {}, {}) has zero area; remove degenerate faces",
-                k + 1,
-                tris[k][0] + 1,
-                tris[k][1] + 1,
-                tris[k][2] + 1
-            ),
-        ));
-    }
-
-    // unknowns: used vertices but the pinned one, in vertex order
-    let mut used = vec![false; n];
-    tris.iter().flatten().for_each(|&v| used[v] = true);
-    let pin = used.iter().position(|&u| u).unwrap_or(0);
-    let mut index = vec![usize::MAX; n];
-    let mut m = 0;
-    for v in 0..n {
-        if used[v] && v != pin {
-            index[v] = m;
-            m += 1;
-        }
-    }
-    let mut trip = Vec::with_capacity(9 * tris.len());
-    let mut rhs = vec![0.0; m];
-    for (k, (t, &a2)) in tris.iter().zip(&area2).enumerate() {
-        let p = t.map(|v| pts[v]);
-        let nrm = (p[1] - p[0]).cross(&(p[2] - p[0])) / a2;
-        // ∇λ_k = n × (edge opposite k, counter-clockwise) / (2A)
-        let grad = [0, 1, 2].map(|k| nrm.cross(&(p[(k + 2) % 3] - p[(k + 1) % 3])) / a2);
+    let frames = tri_frames(pts, tris, dirs, "direction field", file)?;
+    // per triangle the metric ξ̂ξ̂ᵀ + εI and the target ε ξ̂^⊥
+    let mut metric = Vec::with_capacity(tris.len());
+    let mut targets = Vec::with_capacity(tris.len());
+    for (k, (t, fr)) in tris.iter().zip(&frames).enumerate() {
+        let nrm = fr.normal;
         let d = t.map(|v| dirs[v]);
         let mean = (d[0] + d[1] + d[2]) / 3.0;
         let xi = mean - nrm * mean.dot(&nrm);
@@ -165,42 +89,22 @@ pub fn direction_coord(
             ));
         }
         let xi = xi.normalize();
-        let perp = nrm.cross(&xi);
-        let area = a2 / 2.0;
-        let gx = grad.map(|g| g.dot(&xi));
-        for a in 0..3 {
-            let ia = index[t[a]];
-            if ia == usize::MAX {
-                continue;
-            }
-            rhs[ia] += eps * area * grad[a].dot(&perp);
-            for b in 0..3 {
-                let ib = index[t[b]];
-                if ib != usize::MAX {
-                    let v = area * (gx[a] * gx[b] + eps * grad[a].dot(&grad[b]));
-                    trip.push(Triplet::new(ia, ib, v));
-                }
-            }
-        }
+        metric.push(xi * xi.transpose() + nalgebra::Matrix3::identity() * eps);
+        targets.push([nrm.cross(&xi) * eps]);
     }
-    let mut out = vec![0.0; n];
-    if m > 0 {
-        let a = SparseColMat::try_new_from_triplets(m, m, &trip)
-            .map_err(|e| Error::Numerical(format!("direction-coordinate matrix: {e:?}")))?;
-        let f = SpdFactor::new(&a).map_err(|_| {
-            Error::input(
-                file,
-                "the surface is not one connected piece (or has needle faces), so a coordinate \
-                 along the directions is undetermined; weld it into one piece",
-            )
-        })?;
-        f.solve_in_place(&mut rhs);
-        for v in 0..n {
-            if index[v] != usize::MAX {
-                out[v] = rhs[index[v]];
-            }
-        }
-    }
+    let out: Vec<f64> = pinned_solve(
+        pts.len(),
+        tris,
+        &frames,
+        Some(&metric),
+        &targets,
+        file,
+        "the surface is not one connected piece (or has needle faces), so a coordinate \
+         along the directions is undetermined; weld it into one piece",
+    )?
+    .into_iter()
+    .map(|[t]| t)
+    .collect();
     if out.iter().any(|t| !t.is_finite()) {
         return Err(Error::input(
             file,

@@ -36,20 +36,13 @@
 
 use std::path::Path;
 
-use faer::sparse::{SparseColMat, Triplet};
-use faer::MatMut;
-
-use crate::lsq::sparse::SpdFactor;
 use crate::param::harmonic::signed_area2;
+use crate::param::pinned::{pinned_solve, tri_frames};
 use crate::{Error, Result, Vec3};
 
 /// Smallest `min|w_T| / max|w_T|` accepted: below it the patch (nearly)
 /// holds a zero of the field, an axis point of the rotation.
 pub const MIN_FIELD_RATIO: f64 = 0.05;
-
-/// Triangles with less than this fraction of the mean area count as
-/// degenerate.
-const DEGENERATE_AREA: f64 = 1e-12;
 
 /// `(φ, τ)` per vertex (module docs); messages name `file`.
 pub fn killing_coords(
@@ -59,90 +52,21 @@ pub fn killing_coords(
     file: &Path,
 ) -> Result<Vec<[f64; 2]>> {
     let n = pts.len();
-    if w.len() != n {
-        return Err(Error::input(
-            file,
-            format!(
-                "the vector field has {} vectors for {n} vertices; give one per vertex",
-                w.len()
-            ),
-        ));
-    }
-    if tris.is_empty() {
-        return Err(Error::input(file, "the surface has no faces"));
-    }
-    if let Some(t) = tris.iter().find(|t| t.iter().any(|&v| v >= n)) {
-        return Err(Error::input(
-            file,
-            format!(
-                "a face refers to vertex {} of {n}; fix the face indices",
-                t.iter().max().copied().unwrap_or(0) + 1
-            ),
-        ));
-    }
-    if pts
-        .iter()
-        .chain(w)
-        .any(|p| !p.iter().all(|c| c.is_finite()))
-    {
-        return Err(Error::input(
-            file,
-            "non-finite vertex coordinates or field vectors; fix the export",
-        ));
-    }
-
-    // per triangle: twice the area, unit normal, gradients of the barycentric
-    // coordinates, and the two target 1-forms
-    struct Tri {
-        area: f64,
-        grad: [Vec3; 3],
-        target: [Vec3; 2],
-    }
-    let area2: Vec<f64> = tris
-        .iter()
-        .map(|t| {
-            (pts[t[1]] - pts[t[0]])
-                .cross(&(pts[t[2]] - pts[t[0]]))
-                .norm()
-        })
-        .collect();
-    let mean2 = area2.iter().sum::<f64>() / tris.len() as f64;
-    if let Some(k) = area2
-        .iter()
-        .position(|&a| a.is_nan() || a <= DEGENERATE_AREA * mean2)
-    {
-        return Err(Error::input(
-            file,
-            format!(
-                "triangle {} (vertices {}, {}, {}) has zero area; remove degenerate faces",
-                k + 1,
-                tris[k][0] + 1,
-                tris[k][1] + 1,
-                tris[k][2] + 1
-            ),
-        ));
-    }
-    let mut data = Vec::with_capacity(tris.len());
+    let frames = tri_frames(pts, tris, w, "vector field", file)?;
+    // per triangle the two target 1-forms w_T/|w_T|² and (n_T × w_T)/|w_T|²
+    let mut targets = Vec::with_capacity(tris.len());
     let (mut wmin, mut wmax) = (f64::INFINITY, 0.0f64);
-    for (t, &a2) in tris.iter().zip(&area2) {
-        let p = t.map(|v| pts[v]);
-        let nrm = (p[1] - p[0]).cross(&(p[2] - p[0])) / a2;
-        // ∇λ_k = n × (edge opposite k, counter-clockwise) / (2A)
-        let grad = [0, 1, 2].map(|k| nrm.cross(&(p[(k + 2) % 3] - p[(k + 1) % 3])) / a2);
+    for (t, d) in tris.iter().zip(&frames) {
+        let nrm = d.normal;
         let wm = (w[t[0]] + w[t[1]] + w[t[2]]) / 3.0;
         let wt = wm - nrm * wm.dot(&nrm);
         let l2 = wt.norm_squared();
         wmin = wmin.min(l2.sqrt());
         wmax = wmax.max(l2.sqrt());
-        let target = if l2 > 0.0 {
+        targets.push(if l2 > 0.0 {
             [wt / l2, nrm.cross(&wt) / l2]
         } else {
             [Vec3::zeros(); 2]
-        };
-        data.push(Tri {
-            area: a2 / 2.0,
-            grad,
-            target,
         });
     }
     // the vertex vectors too: an axis point on a vertex averages away in w_T
@@ -162,56 +86,16 @@ pub fn killing_coords(
             ),
         ));
     }
-
-    // unknowns: used vertices but the pinned one, in vertex order
-    let mut used = vec![false; n];
-    tris.iter().flatten().for_each(|&v| used[v] = true);
-    let pin = used.iter().position(|&u| u).unwrap_or(0);
-    let mut index = vec![usize::MAX; n];
-    let mut m = 0;
-    for v in 0..n {
-        if used[v] && v != pin {
-            index[v] = m;
-            m += 1;
-        }
-    }
-    let mut out = vec![[0.0; 2]; n];
-    if m > 0 {
-        let mut trip = Vec::with_capacity(9 * tris.len());
-        let mut rhs = vec![0.0; 2 * m];
-        for (t, d) in tris.iter().zip(&data) {
-            for a in 0..3 {
-                let ia = index[t[a]];
-                if ia == usize::MAX {
-                    continue;
-                }
-                for c in 0..2 {
-                    rhs[c * m + ia] += d.area * d.grad[a].dot(&d.target[c]);
-                }
-                for b in 0..3 {
-                    let ib = index[t[b]];
-                    if ib != usize::MAX {
-                        trip.push(Triplet::new(ia, ib, d.area * d.grad[a].dot(&d.grad[b])));
-                    }
-                }
-            }
-        }
-        let a = SparseColMat::try_new_from_triplets(m, m, &trip)
-            .map_err(|e| Error::Numerical(format!("Killing-coordinate matrix: {e:?}")))?;
-        let f = SpdFactor::new(&a).map_err(|_| {
-            Error::input(
-                file,
-                "the surface is not one connected piece (or has needle faces), so its Killing \
-                 coordinates are undetermined; weld it into one piece",
-            )
-        })?;
-        f.solve_mat_in_place(MatMut::from_column_major_slice_mut(&mut rhs, m, 2));
-        for v in 0..n {
-            if index[v] != usize::MAX {
-                out[v] = [rhs[index[v]], rhs[m + index[v]]];
-            }
-        }
-    }
+    let out = pinned_solve(
+        n,
+        tris,
+        &frames,
+        None,
+        &targets,
+        file,
+        "the surface is not one connected piece (or has needle faces), so its Killing \
+         coordinates are undetermined; weld it into one piece",
+    )?;
     if out.iter().any(|c| !(c[0].is_finite() && c[1].is_finite())) {
         return Err(Error::input(
             file,

@@ -13,6 +13,7 @@
 //! - [`killing_coords`]: Killing coordinates (φ, τ) of a near-Killing field.
 //! - [`direction_coords`]: a coordinate whose level sets follow a direction field.
 //! - [`coord_grid`]: a grid at square steps of two coordinates (crop and resample).
+//! - `pinned`: the one-pinned gradient least squares both coordinates solve.
 //! - [`locate`]: point location in the parameter triangulation.
 //! - [`resample`]: the smooth surface over the parameter domain.
 //! - [`groups`]: one group of a mesh as a disk with four corners.
@@ -24,6 +25,7 @@ pub mod groups;
 pub mod harmonic;
 pub mod killing_coords;
 pub mod locate;
+pub(crate) mod pinned;
 pub mod resample;
 pub mod triangulate;
 pub mod uv;
