@@ -573,6 +573,22 @@ fn bad_input_is_refused() {
         &bad_o
     )));
     assert!(matches!(flex_metrics(&[]), Err(Error::Input { .. })));
+    // Tiny grids: fewer Jacobian rows (7) than wanted vectors (11), no panic.
+    assert!(sigma7_over_sigma1(&miura(2, 2, 0.4)).is_ok());
+    assert!(sigma7_over_sigma1(&miura(2, 3, 0.4)).is_ok());
+    let mut short = m.clone();
+    short.pts.pop();
+    assert!(matches!(
+        flex_metrics(&[short.clone()]),
+        Err(Error::Input { .. })
+    ));
+    assert!(matches!(
+        smallest_singular(&short, 7),
+        Err(Error::Input { .. })
+    ));
+    assert_eq!(planarity(&short), (0.0, 0.0));
+    assert!(rigidity_max(&[m.clone(), short.clone()]).is_infinite());
+    assert!(is_input(own_flexion(&short, 4, 0.1, &o)));
     assert!(matches!(smallest_singular(&m, 0), Err(Error::Input { .. })));
 }
 
@@ -600,7 +616,18 @@ fn rotational_path_between_planes() {
     let m0 = rotational(&r, &h, 9, alpha);
     let mt = rotational_flexed(&r, &h, 9, alpha, alpha_t);
     let (start, end) = (planes_of(&m0), planes_of(&mt));
-    for (noise_size, exact) in [(0.0, true), (1e-4, false)] {
+    // With fairness on (it stays out of the restores), and strong fairness,
+    // whose first solve ends on a non-flexible M_0 whose restore would make
+    // the M_k rigid copies of M_0 (Procrustes 3e-11, 3e-2 off Φ′) but for
+    // the joint stage. Bounds: end distance measured 1.4e-16, 1.4e-5,
+    // 6.8e-5, 4.2e-4.
+    let cases = [
+        (0.0, true, 0.0, 1e-12),
+        (1e-4, false, 0.0, 1e-4),
+        (1e-4, false, 1e-4, 2e-4),
+        (1e-4, false, 1e-3, 1e-3),
+    ];
+    for (noise_size, exact, fair, end_bound) in cases {
         let m0_init = perturbed(&m0, noise_size, 300);
         // The paper's interpolation M_k = (1 − k/T) M + (k/T) M′.
         let init: Vec<Grid> = (0..=steps)
@@ -619,13 +646,16 @@ fn rotational_path_between_planes() {
                 fix_first: false,
                 drive: None,
             },
-            &FlexOptions::default(),
+            &FlexOptions {
+                lambda_fair: fair,
+                ..FlexOptions::default()
+            },
         )
         .unwrap();
         let met = flex_metrics(&path.positions).unwrap();
         let end_distance = plane_distance(&path.positions[steps], &end);
         eprintln!(
-            "planes, M_0 noise {noise_size:e}: residual {:.2e} in {:?}, end distance {end_distance:.2e}, \
+            "planes, M_0 noise {noise_size:e}, fair {fair:e}: residual {:.2e} in {:?}, end distance {end_distance:.2e}, \
              procrustes {:.3e}, start moved {:.2e}, stages {:?}",
             path.residual,
             t0.elapsed(),
@@ -633,10 +663,10 @@ fn rotational_path_between_planes() {
             aligned_max(&m0, &path.positions[0]),
             path.stages
         );
-        // Measured: residual 1.7e-15 (exact), 7.4e-13 (noisy); end distance
-        // 1.4e-16, 1.4e-5; procrustes 1.46e-2 both.
+        // Measured: residual 1.7e-15 (exact), ≤ 7.4e-13 (noisy); procrustes
+        // 1.43e-2…1.46e-2.
         assert!(path.residual <= 1e-11);
-        assert!(end_distance <= 1e-4);
+        assert!(end_distance <= end_bound);
         assert!(met.procrustes_rel >= 1e-2);
         if exact {
             // A planar net on Φ does not move, and the path is the closed form.

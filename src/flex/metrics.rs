@@ -294,10 +294,12 @@ pub fn smallest_singular(g: &Grid, count: usize) -> Result<Singular> {
         if it % 3 != 2 {
             continue;
         }
-        let mut w = DMatrix::zeros(m, b);
+        // At least b rows, so that the SVD has all b right vectors (a grid
+        // with fewer rows than b has exact zeros there).
+        let mut w = DMatrix::zeros(m.max(b), b);
         for c in 0..b {
             let col: Vec<f64> = basis.column(c).iter().copied().collect();
-            w.column_mut(c).copy_from_slice(&jv(&col));
+            w.column_mut(c).rows_mut(0, m).copy_from_slice(&jv(&col));
         }
         let svd = w.svd(false, true);
         let vt = svd

@@ -14,7 +14,9 @@
 //! 2. `M_0` fixed, all `M_k` (`k ≥ 1`) at once (they are decoupled, one
 //!    block each in `JᵀJ`): rigidity to `M_0`, planarity, closeness of
 //!    `M_T` to Φ′, the drive, gauge `ε|M_k − M_k^init|²`; then the restore.
-//! 3. only if the residual is still above `tolerance` and `M_0` is free:
+//! 3. only if `M_0` is free and the residual is still above `tolerance`
+//!    or the restore left Φ′ (a rigid copy of `M_0` satisfies it too), from
+//!    stage 2's first solve:
 //!    all positions free (the arrow: each `M_k` coupled only to `M_0`,
 //!    AMD orders it), the same terms, then the joint restore.
 //!
@@ -310,13 +312,22 @@ pub fn solve_path(p: &FlexProblem, o: &FlexOptions) -> Result<FlexPath> {
     let x_init = x.clone();
     let mut stages = Vec::new();
     if !p.fix_first {
-        stages.push(stage(&s, o, &[0], &x_init, &mut x, "start")?);
+        stages.push(stage(&s, o, &[0], &x_init, &mut x, "start")?.0);
     }
     let later: Vec<usize> = (1..=t).collect();
-    stages.push(stage(&s, o, &later, &x_init, &mut x, "positions")?);
-    if !p.fix_first && stages.last().map(|r| r.residual).unwrap_or(0.0) > o.tolerance {
+    let (report, compromise) = stage(&s, o, &later, &x_init, &mut x, "positions")?;
+    // The restore may reach the constraint set only by leaving Φ′: a rigid
+    // copy of a non-flexible M_0 is on it too (measured: with fairness on,
+    // a 9×9 rotational net with 1e-4 noise ended with residual 2e-14 at
+    // Procrustes 3e-11 from M_0, 3e-2 off Φ′). Then M_0 must move too.
+    let left_end = end_distance(&s, &x) > 10.0 * end_distance(&s, &compromise) + 1e-6;
+    let stalled = report.residual > o.tolerance;
+    stages.push(report);
+    if !p.fix_first && (stalled || left_end) {
+        // From the first solve's compromise, not from the restored point.
+        x.copy_from_slice(&compromise);
         let all: Vec<usize> = (0..=t).collect();
-        stages.push(stage(&s, o, &all, &x_init, &mut x, "joint")?);
+        stages.push(stage(&s, o, &all, &x_init, &mut x, "joint")?.0);
     }
 
     let mut positions = to_grids(&s, &x, |q| norm.inverse(q));
@@ -350,8 +361,20 @@ fn to_grids(s: &Setup, x: &[f64], f: impl Fn(&Vec3) -> Vec3) -> Vec<Grid> {
         .collect()
 }
 
+/// Largest distance of `M_T` to the planes of Φ′ (0 without them).
+fn end_distance(s: &Setup, x: &[f64]) -> f64 {
+    let Some(end) = &s.end else { return 0.0 };
+    let o = 3 * s.t * s.n;
+    end.iter()
+        .map(|(v, f, nr)| {
+            let c = o + 3 * v;
+            (Vec3::new(x[c], x[c + 1], x[c + 2]) - f).dot(nr).abs()
+        })
+        .fold(0.0, f64::max)
+}
+
 /// One stage over the free positions `free`: the first solve, then the
-/// restore rounds.
+/// restore rounds. Returns the report and the point after the first solve.
 fn stage(
     s: &Setup,
     o: &FlexOptions,
@@ -359,7 +382,7 @@ fn stage(
     x_init: &[f64],
     x: &mut [f64],
     name: &str,
-) -> Result<StageReport> {
+) -> Result<(StageReport, Vec<f64>)> {
     let n = s.n;
     let is_free = |k: usize| free.contains(&k);
     // Fixed variables: the positions not solved for, and the anchored face.
@@ -431,6 +454,7 @@ fn stage(
         iterations += solver.minimize(&terms, x, &opts)?.iterations;
     }
     check_finite(x)?;
+    let compromise = x.to_vec();
 
     // Restore onto the constraint set: proximal rounds.
     // The stage's own residual: M_0 and the free later positions.
@@ -475,11 +499,14 @@ fn stage(
             break;
         }
     }
-    Ok(StageReport {
-        name: name.to_string(),
-        iterations,
-        residual: res,
-    })
+    Ok((
+        StageReport {
+            name: name.to_string(),
+            iterations,
+            residual: res,
+        },
+        compromise,
+    ))
 }
 
 fn check_finite(x: &[f64]) -> Result<()> {
