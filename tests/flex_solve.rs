@@ -682,3 +682,49 @@ fn rotational_path_between_planes() {
         }
     }
 }
+
+#[test]
+#[ignore = "about a minute: run with --ignored for the 33×33 figures"]
+fn rotational_path_between_planes_33() {
+    // The pipeline's size: 33×33, T = 4, M_0 free with 1e-4 noise (joint
+    // stage). Not exactly flexible: the joint restore creeps (see solve.rs).
+    let (r, h) = profile(33);
+    let (alpha, alpha_t, steps) = (0.1, 0.14, 4);
+    let m0 = rotational(&r, &h, 33, alpha);
+    let mt = rotational_flexed(&r, &h, 33, alpha, alpha_t);
+    let (start, end) = (planes_of(&m0), planes_of(&mt));
+    let m0_init = perturbed(&m0, 1e-4, 301);
+    let init: Vec<Grid> = (0..=steps)
+        .map(|k| {
+            let t = k as f64 / steps as f64;
+            let pts = m0_init.pts.iter().zip(&mt.pts);
+            Grid::new(33, 33, pts.map(|(a, b)| (1.0 - t) * a + t * b).collect())
+        })
+        .collect();
+    let t0 = Instant::now();
+    let path = solve_path(
+        &FlexProblem {
+            init: &init,
+            start_planes: Some(&start),
+            end_planes: Some(&end),
+            fix_first: false,
+            drive: None,
+        },
+        &FlexOptions::default(),
+    )
+    .unwrap();
+    let met = flex_metrics(&path.positions).unwrap();
+    let end_distance = plane_distance(&path.positions[steps], &end);
+    eprintln!(
+        "planes 33²: residual {:.2e} in {:?}, end distance {end_distance:.2e}, procrustes {:.3e}, \
+         planarity avg {:.2e}, stages {:?}",
+        path.residual,
+        t0.elapsed(),
+        met.procrustes_rel,
+        met.planarity_avg,
+        path.stages
+    );
+    assert!(path.residual <= 1e-11);
+    assert!(end_distance <= 1e-4);
+    assert!(met.procrustes_rel >= 1e-2);
+}

@@ -25,7 +25,8 @@
 //! point until the residual is at most `10⁻³·tolerance` (one round past
 //! the tolerance is cheap and lands on the constraint set to rounding) or
 //! stops falling (or falls by less than half far above the tolerance: a
-//! net that does not flex). The fixed point lies on the constraint set, so
+//! net that does not flex), within a budget of `3 × iterations` steps per
+//! stage (the damping carries over between rounds). The fixed point lies on the constraint set, so
 //! the closeness trade-off of the stage before does not stay in the
 //! residual.
 //!
@@ -152,6 +153,9 @@ struct Setup {
 /// with 1e-8, 1.7e-11 with 1e-10, 7.4e-13 with 1e-12; exact cases reach
 /// 1e-15 with any of them.
 const PROXIMAL: f64 = 1e-12;
+
+/// Cap on a stage's restore steps, in multiples of [`FlexOptions::iterations`].
+const RESTORE_BUDGET: usize = 3;
 
 fn check(p: &FlexProblem, o: &FlexOptions) -> Result<()> {
     let bad = |m: String| Err(Error::input("flex problem", m));
@@ -466,7 +470,21 @@ fn stage(
     };
     let mut res = current(x);
     let mut prox = PointTerm::new(gauge_targets(x), 0);
+    // The damping carries over between rounds, so that they act as one LM
+    // run that keeps lowering μ (measured on the 33×33 joint case: 3.6e-10
+    // after 600 restore steps instead of 1.0e-9 with a reset per round).
+    let restore_opts = Options {
+        continue_damping: true,
+        ..opts.clone()
+    };
+    let mut restore_iterations = 0;
     for _ in 0..20 {
+        // A budget: far from an exactly flexible net the restore only
+        // creeps along a valley (33×33 joint case: the residual halves per
+        // 100 steps), and each step is a factorization.
+        if restore_iterations >= RESTORE_BUDGET * o.iterations {
+            break;
+        }
         // Past the tolerance one more round is cheap and lands on the
         // constraint set to rounding (quadratic convergence).
         if res <= 1e-3 * o.tolerance {
@@ -482,9 +500,8 @@ fn stage(
             terms.push(Weighted::new(1.0, d as &dyn Term));
         }
         terms.push(Weighted::new(PROXIMAL, &prox));
-        solver.reset_damping();
         let mut y = x.to_vec();
-        iterations += solver.minimize(&terms, &mut y, &opts)?.iterations;
+        restore_iterations += solver.minimize(&terms, &mut y, &restore_opts)?.iterations;
         check_finite(&y)?;
         let r = current(&y);
         if r.is_nan() || r >= res {
@@ -502,7 +519,7 @@ fn stage(
     Ok((
         StageReport {
             name: name.to_string(),
-            iterations,
+            iterations: iterations + restore_iterations,
             residual: res,
         },
         compromise,
