@@ -14,7 +14,9 @@
 //! 2. `M_0` fixed, all `M_k` (`k ≥ 1`) at once (they are decoupled, one
 //!    block each in `JᵀJ`): rigidity to `M_0`, planarity, closeness of
 //!    `M_T` to Φ′, the drive, gauge `ε|M_k − M_k^init|²`; then the restore.
-//! 3. only if the residual is still above `tolerance` and `M_0` is free:
+//! 3. only if `M_0` is free and the residual is still above `tolerance`
+//!    or the restore left Φ′ (a rigid copy of `M_0` satisfies it too), from
+//!    stage 2's first solve:
 //!    all positions free (the arrow: each `M_k` coupled only to `M_0`,
 //!    AMD orders it), the same terms, then the joint restore.
 //!
@@ -23,7 +25,8 @@
 //! point until the residual is at most `10⁻³·tolerance` (one round past
 //! the tolerance is cheap and lands on the constraint set to rounding) or
 //! stops falling (or falls by less than half far above the tolerance: a
-//! net that does not flex). The fixed point lies on the constraint set, so
+//! net that does not flex), within a budget of `3 × iterations` steps per
+//! stage (the damping carries over between rounds). The fixed point lies on the constraint set, so
 //! the closeness trade-off of the stage before does not stay in the
 //! residual.
 //!
@@ -150,6 +153,9 @@ struct Setup {
 /// with 1e-8, 1.7e-11 with 1e-10, 7.4e-13 with 1e-12; exact cases reach
 /// 1e-15 with any of them.
 const PROXIMAL: f64 = 1e-12;
+
+/// Cap on a stage's restore steps, in multiples of [`FlexOptions::iterations`].
+const RESTORE_BUDGET: usize = 3;
 
 fn check(p: &FlexProblem, o: &FlexOptions) -> Result<()> {
     let bad = |m: String| Err(Error::input("flex problem", m));
@@ -310,13 +316,22 @@ pub fn solve_path(p: &FlexProblem, o: &FlexOptions) -> Result<FlexPath> {
     let x_init = x.clone();
     let mut stages = Vec::new();
     if !p.fix_first {
-        stages.push(stage(&s, o, &[0], &x_init, &mut x, "start")?);
+        stages.push(stage(&s, o, &[0], &x_init, &mut x, "start")?.0);
     }
     let later: Vec<usize> = (1..=t).collect();
-    stages.push(stage(&s, o, &later, &x_init, &mut x, "positions")?);
-    if !p.fix_first && stages.last().map(|r| r.residual).unwrap_or(0.0) > o.tolerance {
+    let (report, compromise) = stage(&s, o, &later, &x_init, &mut x, "positions")?;
+    // The restore may reach the constraint set only by leaving Φ′: a rigid
+    // copy of a non-flexible M_0 is on it too (measured: with fairness on,
+    // a 9×9 rotational net with 1e-4 noise ended with residual 2e-14 at
+    // Procrustes 3e-11 from M_0, 3e-2 off Φ′). Then M_0 must move too.
+    let left_end = end_distance(&s, &x) > 10.0 * end_distance(&s, &compromise) + 1e-6;
+    let stalled = report.residual > o.tolerance;
+    stages.push(report);
+    if !p.fix_first && (stalled || left_end) {
+        // From the first solve's compromise, not from the restored point.
+        x.copy_from_slice(&compromise);
         let all: Vec<usize> = (0..=t).collect();
-        stages.push(stage(&s, o, &all, &x_init, &mut x, "joint")?);
+        stages.push(stage(&s, o, &all, &x_init, &mut x, "joint")?.0);
     }
 
     let mut positions = to_grids(&s, &x, |q| norm.inverse(q));
@@ -350,8 +365,20 @@ fn to_grids(s: &Setup, x: &[f64], f: impl Fn(&Vec3) -> Vec3) -> Vec<Grid> {
         .collect()
 }
 
+/// Largest distance of `M_T` to the planes of Φ′ (0 without them).
+fn end_distance(s: &Setup, x: &[f64]) -> f64 {
+    let Some(end) = &s.end else { return 0.0 };
+    let o = 3 * s.t * s.n;
+    end.iter()
+        .map(|(v, f, nr)| {
+            let c = o + 3 * v;
+            (Vec3::new(x[c], x[c + 1], x[c + 2]) - f).dot(nr).abs()
+        })
+        .fold(0.0, f64::max)
+}
+
 /// One stage over the free positions `free`: the first solve, then the
-/// restore rounds.
+/// restore rounds. Returns the report and the point after the first solve.
 fn stage(
     s: &Setup,
     o: &FlexOptions,
@@ -359,7 +386,7 @@ fn stage(
     x_init: &[f64],
     x: &mut [f64],
     name: &str,
-) -> Result<StageReport> {
+) -> Result<(StageReport, Vec<f64>)> {
     let n = s.n;
     let is_free = |k: usize| free.contains(&k);
     // Fixed variables: the positions not solved for, and the anchored face.
@@ -431,6 +458,7 @@ fn stage(
         iterations += solver.minimize(&terms, x, &opts)?.iterations;
     }
     check_finite(x)?;
+    let compromise = x.to_vec();
 
     // Restore onto the constraint set: proximal rounds.
     // The stage's own residual: M_0 and the free later positions.
@@ -442,7 +470,21 @@ fn stage(
     };
     let mut res = current(x);
     let mut prox = PointTerm::new(gauge_targets(x), 0);
+    // The damping carries over between rounds, so that they act as one LM
+    // run that keeps lowering μ (measured on the 33×33 joint case: 3.6e-10
+    // after 600 restore steps instead of 1.0e-9 with a reset per round).
+    let restore_opts = Options {
+        continue_damping: true,
+        ..opts.clone()
+    };
+    let mut restore_iterations = 0;
     for _ in 0..20 {
+        // A budget: far from an exactly flexible net the restore only
+        // creeps along a valley (33×33 joint case: the residual halves per
+        // 100 steps), and each step is a factorization.
+        if restore_iterations >= RESTORE_BUDGET * o.iterations {
+            break;
+        }
         // Past the tolerance one more round is cheap and lands on the
         // constraint set to rounding (quadratic convergence).
         if res <= 1e-3 * o.tolerance {
@@ -458,9 +500,8 @@ fn stage(
             terms.push(Weighted::new(1.0, d as &dyn Term));
         }
         terms.push(Weighted::new(PROXIMAL, &prox));
-        solver.reset_damping();
         let mut y = x.to_vec();
-        iterations += solver.minimize(&terms, &mut y, &opts)?.iterations;
+        restore_iterations += solver.minimize(&terms, &mut y, &restore_opts)?.iterations;
         check_finite(&y)?;
         let r = current(&y);
         if r.is_nan() || r >= res {
@@ -475,11 +516,14 @@ fn stage(
             break;
         }
     }
-    Ok(StageReport {
-        name: name.to_string(),
-        iterations,
-        residual: res,
-    })
+    Ok((
+        StageReport {
+            name: name.to_string(),
+            iterations: iterations + restore_iterations,
+            residual: res,
+        },
+        compromise,
+    ))
 }
 
 fn check_finite(x: &[f64]) -> Result<()> {
