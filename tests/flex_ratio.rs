@@ -203,15 +203,34 @@ fn closed_forms_check_by_finite_differences() {
     }
 }
 
+/// The conjugate field of `f → f2` on the N×N grid, measured against the
+/// meridian and λ_mer closed forms; printed under `name`.
+fn closed_form_case(
+    name: &str,
+    f: fn(f64, f64) -> Vec3,
+    f2: fn(f64, f64) -> Vec3,
+    meridian: fn(f64, f64) -> Vec3,
+    lambda_mer: fn(f64) -> f64,
+) -> (ConjugateField, Errors, Errors) {
+    let g = Grid::from_fn(N, N, S, PHI, f);
+    let g2 = Grid::from_fn(N, N, S, PHI, f2);
+    let field = conjugate_field(&g, &g2, Path::new(name)).unwrap();
+    let (inner, edge) = measure(&g, &field, meridian, lambda_mer);
+    println!(
+        "{name} {N}×{N}: isometry_rel {:.2e}\n  interior {inner:?}\n  boundary {edge:?}",
+        field.isometry_rel
+    );
+    (field, inner, edge)
+}
+
 #[test]
 fn sphere_cap_to_spindle() {
-    let g = Grid::from_fn(N, N, S, PHI, sphere);
-    let g2 = Grid::from_fn(N, N, S, PHI, spindle);
-    let field = conjugate_field(&g, &g2, Path::new("sphere")).unwrap();
-    let (inner, edge) = measure(&g, &field, sphere_meridian, sphere_lambda_mer);
-    println!(
-        "sphere → spindle {N}×{N}: isometry_rel {:.2e}\n  interior {inner:?}\n  boundary {edge:?}",
-        field.isometry_rel
+    let (field, inner, edge) = closed_form_case(
+        "sphere → spindle",
+        sphere,
+        spindle,
+        sphere_meridian,
+        sphere_lambda_mer,
     );
     assert!(field.at.iter().all(|c| c.flag == Flag::Reliable));
     // measured: isometry_rel 1.2e-7; directions 1.2e-6° inside, 8.5e-7° on
@@ -223,17 +242,18 @@ fn sphere_cap_to_spindle() {
     assert!(edge.lambda < 1e-5 && edge.product < 1e-5);
 }
 
+fn catenoid_lambda_mer(s: f64) -> f64 {
+    1.0 / catenoid_lambda_par(s)
+}
+
 #[test]
 fn catenoid_to_omega_bending() {
-    let g = Grid::from_fn(N, N, S, PHI, catenoid);
-    let g2 = Grid::from_fn(N, N, S, PHI, catenoid_bent);
-    let field = conjugate_field(&g, &g2, Path::new("catenoid")).unwrap();
-    let (inner, edge) = measure(&g, &field, catenoid_meridian, |s| {
-        1.0 / catenoid_lambda_par(s)
-    });
-    println!(
-        "catenoid → ω = {OMEGA} {N}×{N}: isometry_rel {:.2e}\n  interior {inner:?}\n  boundary {edge:?}",
-        field.isometry_rel
+    let (field, inner, edge) = closed_form_case(
+        "catenoid → ω-bending",
+        catenoid,
+        catenoid_bent,
+        catenoid_meridian,
+        catenoid_lambda_mer,
     );
     // K < 0: flagged, yet λ and the directions are reported
     assert!(field.at.iter().all(|c| c.flag == Flag::NegativeCurvature));

@@ -66,16 +66,7 @@ pub fn run(args: Args) -> Result<i32> {
     in_range(args.lambda_orth, "lambda-orth", WEIGHT, &mut o.lambda_orth)?;
     in_range(args.lambda_fair, "lambda-fair", WEIGHT, &mut o.lambda_fair)?;
     in_range(args.gap_ratio, "gap-ratio", (1.0, 1e12), &mut o.gap_ratio)?;
-    let is_obj = args
-        .mesh
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("obj"));
-    if !is_obj {
-        return Err(Error::input(
-            &args.mesh,
-            "`isopanel killing` reads a quad-grid OBJ file (.obj)",
-        ));
-    }
+    super::require_obj(&args.mesh, "killing")?;
     let g = read_obj_grid(&args.mesh)?;
     if args.count > 3 * g.vertex_count() {
         return Err(Error::Usage(format!(

@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 pub mod analyze;
 pub mod bend;
 pub mod check;
+pub mod flex;
 pub mod killing;
 pub mod ratio;
 pub mod register;
@@ -42,6 +43,8 @@ pub enum Command {
     Register(register::Args),
     /// Extremal ratios of normal curvatures under an isometric bending (paper Remark 6).
     Ratio(ratio::Args),
+    /// A flexible quad mesh with planar faces from an isometric bending (paper §5.2.1).
+    Flex(flex::Args),
 }
 
 /// The arguments of the commands that run a project config.
@@ -69,6 +72,24 @@ pub struct OutDir {
         value_name = "DIR"
     )]
     pub dir: Option<std::path::PathBuf>,
+}
+
+/// Refuse a `path` that is not an `.obj` file before reading it: the
+/// commands on quad grids (`command` names the one asking) read OBJ only.
+pub(crate) fn require_obj(path: &std::path::Path, command: &str) -> crate::Result<()> {
+    let is_obj = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("obj"));
+    if is_obj {
+        Ok(())
+    } else {
+        Err(crate::Error::input(
+            path,
+            format!(
+                "`isopanel {command}` reads quad-grid OBJ files (.obj); export the grid as OBJ"
+            ),
+        ))
+    }
 }
 
 /// Parse `std::env::args`, run, and return the exit status. Errors are
@@ -142,6 +163,7 @@ fn dispatch() -> i32 {
         Command::Bend(a) => bend::run(a),
         Command::Register(a) => register::run(a),
         Command::Ratio(a) => ratio::run(a),
+        Command::Flex(a) => flex::run(a),
     };
     match result {
         Ok(code) => code,

@@ -59,15 +59,7 @@ pub struct RatioJson {
 }
 
 fn read_grid(path: &Path) -> Result<(Grid, Vec<usize>, usize)> {
-    let is_obj = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("obj"));
-    if !is_obj {
-        return Err(Error::input(
-            path,
-            "`isopanel ratio` reads quad-grid OBJ files (.obj); export both states as OBJ",
-        ));
-    }
+    super::require_obj(path, "ratio")?;
     let mesh = read_obj(path)?;
     let (g, order) = detect_grid_order(&mesh, path)?;
     Ok((g, order, mesh.vertices.len()))

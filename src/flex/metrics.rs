@@ -43,6 +43,9 @@ pub struct FlexMetrics {
     pub positions: usize,
     /// [`procrustes_rel`] of `M_T` against `M_0`.
     pub procrustes_rel: f64,
+    /// [`procrustes_rel`] of every `M_k` to `M_0`: a flexion moves step by
+    /// step (about `k/T` of the last), a jump shows two rigid states.
+    pub procrustes_path: Vec<f64>,
     /// [`dihedral_change_deg`] from `M_0` to `M_T`.
     pub dihedral_change_deg: f64,
     /// [`voss`] over the interior vertices of all positions.
@@ -473,6 +476,7 @@ pub fn flex_metrics(path: &[Grid]) -> Result<FlexMetrics> {
         sigma7_over_sigma1: sigma7_over_sigma1(&path[0])?,
         positions: path.len(),
         procrustes_rel: procrustes_rel(last, &path[0]),
+        procrustes_path: path.iter().map(|g| procrustes_rel(g, &path[0])).collect(),
         dihedral_change_deg: dihedral_change_deg(&path[0], last),
         voss_avg_deg: vs / vc.max(1) as f64,
         voss_max_deg: vm,

@@ -18,7 +18,12 @@
 //!    or the restore left Φ′ (a rigid copy of `M_0` satisfies it too), from
 //!    stage 2's first solve:
 //!    all positions free (the arrow: each `M_k` coupled only to `M_0`,
-//!    AMD orders it), the same terms, then the joint restore.
+//!    AMD orders it), the same terms with rigid faces, closeness and the
+//!    gauge weighted up (see `JOINT_RIGID`), then the joint restore. The
+//!    restore is kept only if it stays near Φ′ and moves step by step
+//!    ([`gradual`]); otherwise the first solve's compromise is the answer:
+//!    a net that is not exactly flexible (the freeform case, as in the
+//!    paper's Fig. 11) keeps a small residual rather than jump.
 //!
 //! The *restore* minimizes rigidity + planarity (+ drive) with a proximal
 //! gauge `10⁻¹²|x − x_cur|²` to the current point, repeated from the new
@@ -36,7 +41,7 @@
 //! initial positions is *anchored*: each `M_k^init` is first fitted
 //! rigidly to `M_0` on it, then that face's vertices are fixed at `M_0`'s.
 
-use crate::flex::metrics::{mean_edge, planarity, rigidity_max};
+use crate::flex::metrics::{mean_edge, planarity, procrustes_rel, rigidity_max};
 use crate::flex::terms::{grid_faces, DriveTerm, PlanarFaces, RigidFaces};
 use crate::isometry::terms::close::{PlaneTerm, PointTerm};
 use crate::isometry::terms::fair::FairTerm;
@@ -315,11 +320,16 @@ pub fn solve_path(p: &FlexProblem, o: &FlexOptions) -> Result<FlexPath> {
     let mut x: Vec<f64> = init.iter().flat_map(|g| g.to_flat()).collect();
     let x_init = x.clone();
     let mut stages = Vec::new();
+    let plain = Weights {
+        rigid: o.lambda_rigid,
+        close: o.lambda_close,
+        gauge: o.epsilon,
+    };
     if !p.fix_first {
-        stages.push(stage(&s, o, &[0], &x_init, &mut x, "start")?.0);
+        stages.push(stage(&s, o, plain, &[0], &x_init, &mut x, "start")?.0);
     }
     let later: Vec<usize> = (1..=t).collect();
-    let (report, compromise) = stage(&s, o, &later, &x_init, &mut x, "positions")?;
+    let (report, compromise) = stage(&s, o, plain, &later, &x_init, &mut x, "positions")?;
     // The restore may reach the constraint set only by leaving Φ′: a rigid
     // copy of a non-flexible M_0 is on it too (measured: with fairness on,
     // a 9×9 rotational net with 1e-4 noise ended with residual 2e-14 at
@@ -331,7 +341,25 @@ pub fn solve_path(p: &FlexProblem, o: &FlexOptions) -> Result<FlexPath> {
         // From the first solve's compromise, not from the restored point.
         x.copy_from_slice(&compromise);
         let all: Vec<usize> = (0..=t).collect();
-        stages.push(stage(&s, o, &all, &x_init, &mut x, "joint")?.0);
+        let joint = Weights {
+            rigid: JOINT_RIGID * o.lambda_rigid,
+            close: JOINT_CLOSE * o.lambda_close,
+            gauge: JOINT_GAUGE * o.epsilon,
+        };
+        let (mut report, compromise) = stage(&s, o, joint, &all, &x_init, &mut x, "joint")?;
+        // Once more: a net that is not exactly flexible reaches the
+        // constraint set only away from Φ′ or by a jump to another rigid
+        // state (measured on the shipped freeform bending: `M_1 … M_3`
+        // rigid copies of `M_0`, `M_T` off by itself); then the compromise
+        // is the answer. A nearly flexible one lands close (the 9×9
+        // rotational net with 1e-4 noise: exact, 1.4e-5 off Φ′).
+        let near = end_distance(&s, &x) <= KEEP_END * end_distance(&s, &compromise) + END_SLACK;
+        if !(near && gradual(&to_grids(&s, &x, |q| *q))) {
+            x.copy_from_slice(&compromise);
+            report.residual = residual(&to_grids(&s, &x, |q| *q));
+            report.name = "joint (compromise kept)".into();
+        }
+        stages.push(report);
     }
 
     let mut positions = to_grids(&s, &x, |q| norm.inverse(q));
@@ -345,6 +373,44 @@ pub fn solve_path(p: &FlexProblem, o: &FlexOptions) -> Result<FlexPath> {
         stages,
         residual: res,
     })
+}
+
+/// The weights of one stage's first solve.
+#[derive(Clone, Copy, Debug)]
+struct Weights {
+    rigid: f64,
+    close: f64,
+    gauge: f64,
+}
+
+/// The joint stage's weights against the options': rigid faces 1000×,
+/// closeness 100×, the gauge to the interpolated positions 100×. Its first
+/// solve is the answer when the restore has to leave Φ′, so it must keep
+/// the faces rigid, and the gauge must hold the intermediate positions
+/// near the interpolation: with the options' gauge they fall back towards
+/// rigid copies of `M_0` and `M_T` jumps. Measured on the shipped freeform
+/// bending (Procrustes of `M_1 … M_4` to `M_0`): gauge 1×
+/// 1.3/1.4/2.0/13.2 e-3, 100× 3.1/6.6/9.6/13.2 e-3; then rigidity 2.0e-6,
+/// planarity avg 7.2e-5, `M_T` 6.3e-4 off Φ′ (closeness 10×: 1.2e-3).
+const JOINT_RIGID: f64 = 1000.0;
+const JOINT_CLOSE: f64 = 100.0;
+const JOINT_GAUGE: f64 = 100.0;
+/// The joint restore is kept if it ends at most this many times farther
+/// from Φ′ than the compromise it started from, plus `END_SLACK` (of the
+/// diagonal), and moves step by step ([`gradual`]).
+const KEEP_END: f64 = 2.0;
+const END_SLACK: f64 = 1e-4;
+
+/// Whether every `M_k` has moved `k/T` of the way to `M_T` (Procrustes
+/// distances to `M_0`) within a quarter: a flexion, not a jump between
+/// two rigid states of the net.
+fn gradual(path: &[Grid]) -> bool {
+    let t = path.len() - 1;
+    let last = procrustes_rel(&path[t], &path[0]);
+    if !(last > 0.0) {
+        return true;
+    }
+    (1..t).all(|k| (procrustes_rel(&path[k], &path[0]) / last - k as f64 / t as f64).abs() <= 0.25)
 }
 
 fn to_grids(s: &Setup, x: &[f64], f: impl Fn(&Vec3) -> Vec3) -> Vec<Grid> {
@@ -382,6 +448,7 @@ fn end_distance(s: &Setup, x: &[f64]) -> f64 {
 fn stage(
     s: &Setup,
     o: &FlexOptions,
+    w: Weights,
     free: &[usize],
     x_init: &[f64],
     x: &mut [f64],
@@ -439,22 +506,22 @@ fn stage(
     {
         let mut terms: Vec<Weighted> = Vec::new();
         if !rigid_k.is_empty() {
-            terms.push(Weighted::new(o.lambda_rigid, &rigid));
+            terms.push(Weighted::new(w.rigid, &rigid));
         }
         terms.push(Weighted::new(o.lambda_planar, &planar));
         if let Some(t) = &start {
-            terms.push(Weighted::new(o.lambda_close, t));
+            terms.push(Weighted::new(w.close, t));
         }
         if let Some(t) = &end {
-            terms.push(Weighted::new(o.lambda_close, t));
+            terms.push(Weighted::new(w.close, t));
         }
         if let Some(d) = drive {
-            terms.push(Weighted::new(o.lambda_rigid, d as &dyn Term));
+            terms.push(Weighted::new(w.rigid, d as &dyn Term));
         }
         for f in &fair {
             terms.push(Weighted::new(o.lambda_fair, f));
         }
-        terms.push(Weighted::new(o.epsilon, &gauge));
+        terms.push(Weighted::new(w.gauge, &gauge));
         iterations += solver.minimize(&terms, x, &opts)?.iterations;
     }
     check_finite(x)?;

@@ -425,6 +425,32 @@ impl GridSurface {
         }
         out
     }
+
+    /// The foot of `p` on the spline near the parameters `uv0` (e.g. from
+    /// the closest point on the grid's triangles): Gauss–Newton on
+    /// `|S(u, v) − p|²`, kept inside `[0,1]²`. Why not the triangles alone:
+    /// their chords sit `O(h²)` off the surface, more than the figures the
+    /// callers measure.
+    pub fn closest_from(&self, p: &Vec3, uv0: [f64; 2]) -> ([f64; 2], Vec3) {
+        let mut uv = [uv0[0].clamp(0.0, 1.0), uv0[1].clamp(0.0, 1.0)];
+        for _ in 0..8 {
+            let [s, su, sv, ..] = self.eval_derivatives(uv[0], uv[1]);
+            let r = s - p;
+            let (a, b, c) = (su.dot(&su), su.dot(&sv), sv.dot(&sv));
+            let det = a * c - b * b;
+            if !(det > 0.0) {
+                break;
+            }
+            let (gu, gv) = (su.dot(&r), sv.dot(&r));
+            let du = (c * gu - b * gv) / det;
+            let dv = (a * gv - b * gu) / det;
+            uv = [(uv[0] - du).clamp(0.0, 1.0), (uv[1] - dv).clamp(0.0, 1.0)];
+            if du.abs().max(dv.abs()) < 1e-15 {
+                break;
+            }
+        }
+        (uv, self.eval(uv[0], uv[1]))
+    }
 }
 
 impl ParamSurface for GridSurface {

@@ -1,0 +1,330 @@
+//! `isopanel flex PHI.obj PHI2.obj [--steps T] [--quads N] -o DIR` and
+//! `isopanel flex --net NET.obj [--steps T] [--amount A] -o DIR`: a
+//! flexible quad mesh with planar faces (paper §5.2.1; the algorithm is
+//! [`crate::flex`], which takes and returns plain data).
+//!
+//! Writes `net-NNN.obj` (`M_0 … M_T`), `directions.vtk` (the two conjugate
+//! families on Φ; with `--net`, the net's two edge families) and
+//! `metrics.json` ([`MetricsJson`]), all at once: a refusal or a failure
+//! leaves the previous folder as it was.
+
+use std::path::{Path, PathBuf};
+
+use crate::flex::conjugate::direction_3d;
+use crate::flex::metrics::FlexMetrics;
+use crate::flex::own::own_flexion;
+use crate::flex::pipeline::{flex_pair, FlexJob};
+use crate::flex::solve::FlexPath;
+use crate::mesh::io::{read_obj_grid, write_obj_grid};
+use crate::mesh::vtk::write_vtk_grid;
+use crate::mesh::Grid;
+use crate::pipeline::output::OutputDir;
+use crate::{Error, Result, Vec3};
+
+/// Largest `--steps` (each step is a copy of the net in the solve).
+const MAX_STEPS: usize = 64;
+/// Largest `--quads` (the net's vertices enter every position).
+const MAX_QUADS: usize = 96;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Φ and Φ′: one quad-grid OBJ in two isometric states (same rows ×
+    /// columns), e.g. the first and last frames of `isopanel bend`.
+    #[arg(num_args = 0..=2, value_name = "PHI.obj PHI2.obj")]
+    pub pair: Vec<PathBuf>,
+    /// Flex this planar-quad net along its own flexion instead.
+    #[arg(long, value_name = "NET.obj", conflicts_with = "quads")]
+    pub net: Option<PathBuf>,
+    /// T: the net is written in positions M_0 … M_T.
+    #[arg(long, default_value_t = 4)]
+    pub steps: usize,
+    /// Quads of the net along its longer side (Φ/Φ′ mode).
+    #[arg(long)]
+    pub quads: Option<usize>,
+    /// With --net: how far M_T moves, its largest vertex displacement over
+    /// the net's bounding-box diagonal.
+    #[arg(long, default_value_t = 0.1, allow_negative_numbers = true)]
+    pub amount: f64,
+    #[command(flatten)]
+    pub out: super::OutDir,
+}
+
+/// `metrics.json`. The first keys are fixed by the issue that asked for
+/// them (scripts read them); all figures are relative (dimensionless) or
+/// in degrees.
+#[derive(serde::Serialize, Debug)]
+pub struct MetricsJson {
+    /// Distance between the diagonal lines of a face over the mean edge:
+    /// mean over every face of every position, and the largest.
+    pub planarity_avg: f64,
+    pub planarity_max: f64,
+    /// Largest relative change of a face's six vertex distances, over all
+    /// positions against M_0.
+    pub rigidity_max: f64,
+    /// σ₇/σ₁ of the rigidity-and-planarity Jacobian at M_0 (the six rigid
+    /// motions give σ₁…₆ = 0; a flexible net has σ₇ ≈ 0 as well).
+    pub sigma7_over_sigma1: f64,
+    /// T + 1.
+    pub positions: usize,
+    /// Largest distance of M_T to Φ′ over Φ′'s bounding-box diagonal (null
+    /// with `--net`: there is no Φ′).
+    pub end_distance: Option<f64>,
+    /// RMS distance of M_T to M_0 after the best rigid fit, over the
+    /// diagonal: how far the net really moved.
+    pub procrustes_rel: f64,
+    /// The same for every `M_k` (k = 0…T): about `k/T` of the last for a
+    /// flexion, a jump for two rigid states of one net.
+    pub procrustes_path: Vec<f64>,
+    pub dihedral_change_deg: f64,
+    /// Remark 5: `|ω₁ − ω₃|`, `|ω₂ − ω₄|` at the interior vertices.
+    pub voss_avg_deg: f64,
+    pub voss_max_deg: f64,
+    /// max(rigidity_max, planarity_max).
+    pub residual: f64,
+    pub mode: &'static str,
+    pub inputs: Vec<String>,
+    pub net_rows: usize,
+    pub net_cols: usize,
+    /// The net is the input grid itself (it follows the directions already).
+    pub net_from_input: Option<bool>,
+    /// `max ‖I − I′‖/‖I‖` over Φ's vertices.
+    pub isometry_rel: Option<f64>,
+    /// Vertices of Φ whose conjugate directions are unreliable (K < 0,
+    /// II′ ∝ II, complex): they count less in the smoothing.
+    pub unreliable_vertices: Option<usize>,
+    pub stages: Vec<StageJson>,
+}
+
+#[derive(serde::Serialize, Debug)]
+pub struct StageJson {
+    pub name: String,
+    pub iterations: usize,
+    pub residual: f64,
+}
+
+fn metrics_json(
+    m: &FlexMetrics,
+    path: &FlexPath,
+    mode: &'static str,
+    inputs: Vec<String>,
+) -> MetricsJson {
+    let g = &path.positions[0];
+    MetricsJson {
+        planarity_avg: m.planarity_avg,
+        planarity_max: m.planarity_max,
+        rigidity_max: m.rigidity_max,
+        sigma7_over_sigma1: m.sigma7_over_sigma1,
+        positions: m.positions,
+        end_distance: None,
+        procrustes_rel: m.procrustes_rel,
+        procrustes_path: m.procrustes_path.clone(),
+        dihedral_change_deg: m.dihedral_change_deg,
+        voss_avg_deg: m.voss_avg_deg,
+        voss_max_deg: m.voss_max_deg,
+        residual: m.rigidity_max.max(m.planarity_max),
+        mode,
+        inputs,
+        net_rows: g.rows,
+        net_cols: g.cols,
+        net_from_input: None,
+        isometry_rel: None,
+        unreliable_vertices: None,
+        stages: path
+            .stages
+            .iter()
+            .map(|s| StageJson {
+                name: s.name.clone(),
+                iterations: s.iterations,
+                residual: s.residual,
+            })
+            .collect(),
+    }
+}
+
+fn read_grid(path: &Path) -> Result<Grid> {
+    super::require_obj(path, "flex")?;
+    read_obj_grid(path)
+}
+
+/// The two edge families of a net at its vertices (forward differences,
+/// backward on the last row / column): what `directions.vtk` shows in
+/// `--net` mode.
+fn edge_families(g: &Grid) -> [Vec<Vec3>; 2] {
+    let dir = |a: Vec3, b: Vec3| (b - a).try_normalize(0.0).unwrap_or_else(Vec3::zeros);
+    let mut rows = Vec::with_capacity(g.vertex_count());
+    let mut cols = Vec::with_capacity(g.vertex_count());
+    for i in 0..g.rows {
+        for j in 0..g.cols {
+            let (i0, i1) = if i + 1 < g.rows {
+                (i, i + 1)
+            } else {
+                (i - 1, i)
+            };
+            let (j0, j1) = if j + 1 < g.cols {
+                (j, j + 1)
+            } else {
+                (j - 1, j)
+            };
+            rows.push(dir(g.at(i0, j), g.at(i1, j)));
+            cols.push(dir(g.at(i, j0), g.at(i, j1)));
+        }
+    }
+    [rows, cols]
+}
+
+pub fn run(args: Args) -> Result<i32> {
+    if args.steps == 0 || args.steps > MAX_STEPS {
+        return Err(Error::Usage(format!(
+            "--steps {} is out of range; use 1 to {MAX_STEPS}",
+            args.steps
+        )));
+    }
+    let Some(out_dir) = args.out.dir.clone() else {
+        return Err(Error::Usage(
+            "`isopanel flex` needs an output folder: -o DIR".into(),
+        ));
+    };
+    match (&args.net, args.pair.as_slice()) {
+        (Some(net), []) => run_net(net, &args, &out_dir),
+        (None, [phi, phi2]) => run_pair(phi, phi2, &args, &out_dir),
+        (Some(_), _) => Err(Error::Usage(
+            "give either two grids PHI.obj PHI2.obj or --net NET.obj, not both".into(),
+        )),
+        (None, _) => Err(Error::Usage(
+            "`isopanel flex` needs two grids PHI.obj PHI2.obj (one surface in two isometric states), \
+             or --net NET.obj"
+                .into(),
+        )),
+    }
+}
+
+fn run_pair(phi_path: &Path, phi2_path: &Path, args: &Args, out: &Path) -> Result<i32> {
+    let quads = args.quads.unwrap_or(FlexJob::default().quads);
+    if !(2..=MAX_QUADS).contains(&quads) {
+        return Err(Error::Usage(format!(
+            "--quads {quads} is out of range; use 2 to {MAX_QUADS}"
+        )));
+    }
+    let phi = read_grid(phi_path)?;
+    let phi2 = read_grid(phi2_path)?;
+    if (phi.rows, phi.cols) != (phi2.rows, phi2.cols) {
+        return Err(Error::input(
+            phi2_path,
+            format!(
+                "is a {}×{} grid and {} is {}×{}; give one grid in two states (same rows and columns)",
+                phi2.rows,
+                phi2.cols,
+                phi_path.display(),
+                phi.rows,
+                phi.cols
+            ),
+        ));
+    }
+    let job = FlexJob {
+        quads,
+        steps: args.steps,
+        ..FlexJob::default()
+    };
+    let dir = OutputDir::create(out)?;
+    let run = flex_pair(&phi, &phi2, &job, phi2_path)?;
+    let mut json = metrics_json(
+        &run.metrics,
+        &run.path,
+        "pair",
+        vec![
+            phi_path.display().to_string(),
+            phi2_path.display().to_string(),
+        ],
+    );
+    json.end_distance = Some(run.end_distance);
+    json.net_from_input = Some(run.net.from_input);
+    json.isometry_rel = Some(run.field.isometry_rel);
+    json.unreliable_vertices = Some(run.field.at.iter().filter(|c| c.unreliable()).count());
+    let dirs: [Vec<Vec3>; 2] = [0, 1].map(|k| {
+        run.field
+            .forms
+            .iter()
+            .zip(&run.families[k])
+            .map(|(f, d)| {
+                direction_3d(f, *d)
+                    .try_normalize(0.0)
+                    .unwrap_or_else(Vec3::zeros)
+            })
+            .collect()
+    });
+    write_all(&dir, &run.path, &phi, &dirs, &json)?;
+    let target = dir.commit()?;
+    print_summary(&json, &target);
+    Ok(0)
+}
+
+fn run_net(net_path: &Path, args: &Args, out: &Path) -> Result<i32> {
+    if !(args.amount > 0.0 && args.amount <= 1.0) {
+        return Err(Error::Usage(format!(
+            "--amount {} is out of range; use a number above 0 and at most 1 (a fraction of the net's diagonal)",
+            args.amount
+        )));
+    }
+    let net = read_grid(net_path)?;
+    let dir = OutputDir::create(out)?;
+    let path = own_flexion(&net, args.steps, args.amount, &FlexJob::default().options).map_err(
+        |e| match e {
+            Error::Input { msg, .. } => Error::input(net_path, msg),
+            e => e,
+        },
+    )?;
+    let metrics = crate::flex::metrics::flex_metrics(&path.positions)?;
+    let json = metrics_json(&metrics, &path, "net", vec![net_path.display().to_string()]);
+    let dirs = edge_families(&path.positions[0]);
+    write_all(&dir, &path, &path.positions[0], &dirs, &json)?;
+    let target = dir.commit()?;
+    print_summary(&json, &target);
+    Ok(0)
+}
+
+fn write_all(
+    dir: &OutputDir,
+    path: &FlexPath,
+    on: &Grid,
+    dirs: &[Vec<Vec3>; 2],
+    json: &MetricsJson,
+) -> Result<()> {
+    let width = 3.max(path.positions.len().saturating_sub(1).to_string().len());
+    for (k, g) in path.positions.iter().enumerate() {
+        write_obj_grid(&dir.file(format!("net-{k:0width$}.obj"))?, g)?;
+    }
+    write_vtk_grid(
+        &dir.file("directions.vtk")?,
+        on,
+        "isopanel flex: the two conjugate families",
+        &[("family1", &dirs[0]), ("family2", &dirs[1])],
+    )?;
+    let text = serde_json::to_string_pretty(json).expect("plain data serializes");
+    let p = dir.file("metrics.json")?;
+    std::fs::write(&p, text + "\n").map_err(|source| Error::Output { path: p, source })?;
+    Ok(())
+}
+
+fn print_summary(j: &MetricsJson, target: &Path) {
+    println!(
+        "net {}×{} in {} positions; planarity avg {:.2e}, max {:.2e}; rigidity {:.2e}; σ7/σ1 {:.2e}",
+        j.net_rows,
+        j.net_cols,
+        j.positions,
+        j.planarity_avg,
+        j.planarity_max,
+        j.rigidity_max,
+        j.sigma7_over_sigma1
+    );
+    match j.end_distance {
+        Some(d) => println!(
+            "moved {:.2e} (Procrustes, of the diagonal); M_T within {:.2e} of Φ′",
+            j.procrustes_rel, d
+        ),
+        None => println!(
+            "moved {:.2e} (Procrustes, of the diagonal)",
+            j.procrustes_rel
+        ),
+    }
+    println!("wrote {}", target.display());
+}
