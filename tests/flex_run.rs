@@ -135,7 +135,9 @@ fn catenoid_to_its_omega_bending_flexes_exactly_as_the_closed_form() {
     // meridians and parallels are the common conjugate directions: the net
     // is the input grid itself
     assert!(run.net.from_input);
-    assert!(run.path.residual <= 1e-10, "residual {}", run.path.residual);
+    // the issue asks ≤ 1e-10 and a closed-form match ≤ 1e-8; measured
+    // 2.8e-15 and 1.3e-15 (bounds near them)
+    assert!(run.path.residual <= 1e-13, "residual {}", run.path.residual);
     assert!(
         run.end_distance <= 1e-3,
         "end distance {}",
@@ -150,7 +152,7 @@ fn catenoid_to_its_omega_bending_flexes_exactly_as_the_closed_form() {
         println!("  M_{k}: α = {alpha:.9}, closed form within {d:.3e}");
         worst = worst.max(d);
     }
-    assert!(worst <= 1e-8, "closed form off by {worst}");
+    assert!(worst <= 1e-13, "closed form off by {worst}");
     // the flexion turns the meridian planes from α towards ωα
     let (a0, at) = (
         measured_alpha(m0),
