@@ -314,6 +314,13 @@ fn every_shipped_config_is_valid() {
     for entry in fs::read_dir(&configs).unwrap() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "toml") {
+            // a bend spec (`isopanel bend`) lists handles instead of a project
+            let text = fs::read_to_string(&path).unwrap();
+            let table: toml::Table = text.parse().unwrap();
+            if table.contains_key("handles") {
+                isopanel::cli::bend::spec::BendSpec::load(&path).unwrap_or_else(|e| panic!("{e}"));
+                continue;
+            }
             let c = Config::load(&path).unwrap_or_else(|e| panic!("{e}"));
             assert_eq!(c.project.name, path.file_stem().unwrap().to_string_lossy());
             assert!(c

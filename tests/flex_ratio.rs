@@ -203,15 +203,26 @@ fn closed_forms_check_by_finite_differences() {
     }
 }
 
-/// The conjugate field of `f → f2` on the N×N grid, measured against the
-/// meridian and λ_mer closed forms; printed under `name`.
+/// Bounds of one closed-form case: isometry_rel, directions (degrees, both
+/// inside and on the boundary), λ and λ₁λ₂ − 1 inside, the same on the
+/// boundary.
+struct Bounds {
+    iso: f64,
+    dir: f64,
+    inner: f64,
+    edge: f64,
+}
+
+/// The conjugate field of `f → f2` on the N×N grid against the meridian and
+/// λ_mer closed forms: every vertex flagged `flag`, the errors within `b`.
 fn closed_form_case(
     name: &str,
-    f: fn(f64, f64) -> Vec3,
-    f2: fn(f64, f64) -> Vec3,
-    meridian: fn(f64, f64) -> Vec3,
+    maps: [fn(f64, f64) -> Vec3; 3],
     lambda_mer: fn(f64) -> f64,
-) -> (ConjugateField, Errors, Errors) {
+    flag: Flag,
+    b: Bounds,
+) {
+    let [f, f2, meridian] = maps;
     let g = Grid::from_fn(N, N, S, PHI, f);
     let g2 = Grid::from_fn(N, N, S, PHI, f2);
     let field = conjugate_field(&g, &g2, Path::new(name)).unwrap();
@@ -220,26 +231,32 @@ fn closed_form_case(
         "{name} {N}×{N}: isometry_rel {:.2e}\n  interior {inner:?}\n  boundary {edge:?}",
         field.isometry_rel
     );
-    (field, inner, edge)
+    assert!(field.at.iter().all(|c| c.flag == flag));
+    assert!(field.isometry_rel < b.iso);
+    assert!(inner.dir < b.dir && edge.dir < b.dir);
+    assert!(inner.lambda < b.inner && inner.product < b.inner);
+    assert!(edge.lambda < b.edge && edge.product < b.edge);
 }
 
 #[test]
 fn sphere_cap_to_spindle() {
-    let (field, inner, edge) = closed_form_case(
-        "sphere → spindle",
-        sphere,
-        spindle,
-        sphere_meridian,
-        sphere_lambda_mer,
-    );
-    assert!(field.at.iter().all(|c| c.flag == Flag::Reliable));
     // measured: isometry_rel 1.2e-7; directions 1.2e-6° inside, 8.5e-7° on
     // the boundary; λ 3.4e-7 / 3.6e-6; λ₁λ₂ − 1 2.2e-7 / 2.3e-6 (the issue
     // asks 0.1°, 1e-4, 1e-4)
-    assert!(field.isometry_rel < 3e-7);
-    assert!(inner.dir < 4e-6 && edge.dir < 4e-6);
-    assert!(inner.lambda < 1e-6 && inner.product < 1e-6);
-    assert!(edge.lambda < 1e-5 && edge.product < 1e-5);
+    let b = Bounds {
+        iso: 3e-7,
+        dir: 4e-6,
+        inner: 1e-6,
+        edge: 1e-5,
+    };
+    let maps = [sphere, spindle, sphere_meridian];
+    closed_form_case(
+        "sphere → spindle",
+        maps,
+        sphere_lambda_mer,
+        Flag::Reliable,
+        b,
+    );
 }
 
 fn catenoid_lambda_mer(s: f64) -> f64 {
@@ -248,21 +265,18 @@ fn catenoid_lambda_mer(s: f64) -> f64 {
 
 #[test]
 fn catenoid_to_omega_bending() {
-    let (field, inner, edge) = closed_form_case(
-        "catenoid → ω-bending",
-        catenoid,
-        catenoid_bent,
-        catenoid_meridian,
-        catenoid_lambda_mer,
-    );
-    // K < 0: flagged, yet λ and the directions are reported
-    assert!(field.at.iter().all(|c| c.flag == Flag::NegativeCurvature));
-    // measured: isometry_rel 3.3e-7; directions 2.7e-5°; λ 5.4e-7 inside,
-    // 6.3e-6 on the boundary; λ₁λ₂ − 1 7.7e-7 / 8.9e-6
-    assert!(field.isometry_rel < 1e-6);
-    assert!(inner.dir < 1e-4 && edge.dir < 1e-4);
-    assert!(inner.lambda < 2e-6 && inner.product < 2e-6);
-    assert!(edge.lambda < 2e-5 && edge.product < 2e-5);
+    // K < 0: flagged, yet λ and the directions are reported. Measured:
+    // isometry_rel 3.3e-7; directions 2.7e-5°; λ 5.4e-7 inside, 6.3e-6 on
+    // the boundary; λ₁λ₂ − 1 7.7e-7 / 8.9e-6
+    let b = Bounds {
+        iso: 1e-6,
+        dir: 1e-4,
+        inner: 2e-6,
+        edge: 2e-5,
+    };
+    let maps = [catenoid, catenoid_bent, catenoid_meridian];
+    let flag = Flag::NegativeCurvature;
+    closed_form_case("catenoid → ω-bending", maps, catenoid_lambda_mer, flag, b);
 }
 
 /// Reversing one parameter flips both normals (II and II′ change sign):

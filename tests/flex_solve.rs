@@ -4,10 +4,12 @@
 
 use isopanel::flex::metrics::{
     dihedral_change_deg, flex_jacobian, flex_metrics, planarity, procrustes_rel, rigidity_max,
-    sigma7_over_sigma1, smallest_singular, voss,
+    sigma7_over_sigma1, smallest_singular, voss, FlexMetrics,
 };
 use isopanel::flex::own::own_flexion;
-use isopanel::flex::solve::{residual, solve_path, Drive, FlexOptions, FlexProblem};
+use isopanel::flex::solve::{
+    interpolated, residual, solve_path, Drive, FlexOptions, FlexPath, FlexProblem,
+};
 use isopanel::flex::terms::{DriveTerm, PlanarFaces, RigidFaces};
 use isopanel::lsq::jacobian_fd_error;
 use isopanel::mesh::Grid;
@@ -609,13 +611,38 @@ fn plane_distance(g: &Grid, planes: &[(Vec3, Vec3)]) -> f64 {
         / g.bbox_diagonal()
 }
 
+/// The pipeline's problem: `M_0` free near the tangent planes of `m0`,
+/// `M_T` near those of `mt`, from the paper's interpolation between
+/// `m0_init` and `mt`; the path, its metrics and `M_T`'s distance to its
+/// planes.
+fn between_planes(
+    m0: &Grid,
+    m0_init: &Grid,
+    mt: &Grid,
+    steps: usize,
+    o: &FlexOptions,
+) -> (FlexPath, FlexMetrics, f64) {
+    let (start, end) = (planes_of(m0), planes_of(mt));
+    let init = interpolated(m0_init, mt, steps);
+    let problem = FlexProblem {
+        init: &init,
+        start_planes: Some(&start),
+        end_planes: Some(&end),
+        fix_first: false,
+        drive: None,
+    };
+    let path = solve_path(&problem, o).unwrap();
+    let met = flex_metrics(&path.positions).unwrap();
+    let end_distance = plane_distance(&path.positions[steps], &end);
+    (path, met, end_distance)
+}
+
 #[test]
 fn rotational_path_between_planes() {
     let (r, h) = profile(9);
     let (alpha, alpha_t, steps) = (0.1, 0.14, 4);
     let m0 = rotational(&r, &h, 9, alpha);
     let mt = rotational_flexed(&r, &h, 9, alpha, alpha_t);
-    let (start, end) = (planes_of(&m0), planes_of(&mt));
     // With fairness on (it stays out of the restores), and strong fairness,
     // whose first solve ends on a non-flexible M_0 whose restore would make
     // the M_k rigid copies of M_0 (Procrustes 3e-11, 3e-2 off Φ′) but for
@@ -629,31 +656,12 @@ fn rotational_path_between_planes() {
     ];
     for (noise_size, exact, fair, end_bound) in cases {
         let m0_init = perturbed(&m0, noise_size, 300);
-        // The paper's interpolation M_k = (1 − k/T) M + (k/T) M′.
-        let init: Vec<Grid> = (0..=steps)
-            .map(|k| {
-                let t = k as f64 / steps as f64;
-                let pts = m0_init.pts.iter().zip(&mt.pts);
-                Grid::new(9, 9, pts.map(|(a, b)| (1.0 - t) * a + t * b).collect())
-            })
-            .collect();
+        let o = FlexOptions {
+            lambda_fair: fair,
+            ..FlexOptions::default()
+        };
         let t0 = Instant::now();
-        let path = solve_path(
-            &FlexProblem {
-                init: &init,
-                start_planes: Some(&start),
-                end_planes: Some(&end),
-                fix_first: false,
-                drive: None,
-            },
-            &FlexOptions {
-                lambda_fair: fair,
-                ..FlexOptions::default()
-            },
-        )
-        .unwrap();
-        let met = flex_metrics(&path.positions).unwrap();
-        let end_distance = plane_distance(&path.positions[steps], &end);
+        let (path, met, end_distance) = between_planes(&m0, &m0_init, &mt, steps, &o);
         eprintln!(
             "planes, M_0 noise {noise_size:e}, fair {fair:e}: residual {:.2e} in {:?}, end distance {end_distance:.2e}, \
              procrustes {:.3e}, start moved {:.2e}, stages {:?}",
@@ -692,29 +700,10 @@ fn rotational_path_between_planes_33() {
     let (alpha, alpha_t, steps) = (0.1, 0.14, 4);
     let m0 = rotational(&r, &h, 33, alpha);
     let mt = rotational_flexed(&r, &h, 33, alpha, alpha_t);
-    let (start, end) = (planes_of(&m0), planes_of(&mt));
     let m0_init = perturbed(&m0, 1e-4, 301);
-    let init: Vec<Grid> = (0..=steps)
-        .map(|k| {
-            let t = k as f64 / steps as f64;
-            let pts = m0_init.pts.iter().zip(&mt.pts);
-            Grid::new(33, 33, pts.map(|(a, b)| (1.0 - t) * a + t * b).collect())
-        })
-        .collect();
     let t0 = Instant::now();
-    let path = solve_path(
-        &FlexProblem {
-            init: &init,
-            start_planes: Some(&start),
-            end_planes: Some(&end),
-            fix_first: false,
-            drive: None,
-        },
-        &FlexOptions::default(),
-    )
-    .unwrap();
-    let met = flex_metrics(&path.positions).unwrap();
-    let end_distance = plane_distance(&path.positions[steps], &end);
+    let o = FlexOptions::default();
+    let (path, met, end_distance) = between_planes(&m0, &m0_init, &mt, steps, &o);
     eprintln!(
         "planes 33²: residual {:.2e} in {:?}, end distance {end_distance:.2e}, procrustes {:.3e}, \
          planarity avg {:.2e}, stages {:?}",

@@ -19,7 +19,7 @@ use crate::flex::conjugate::{conjugate_field, ConjugateField, Flag};
 use crate::flex::metrics::{flex_metrics, FlexMetrics};
 use crate::flex::net::{conjugate_net, ConjugateNet};
 use crate::flex::smooth::smooth_family;
-use crate::flex::solve::{solve_path, FlexOptions, FlexPath, FlexProblem};
+use crate::flex::solve::{interpolated, solve_path, FlexOptions, FlexPath, FlexProblem};
 use crate::mesh::layout::GridSurface;
 use crate::mesh::trimesh::SurfaceIndex;
 use crate::mesh::Grid;
@@ -111,21 +111,7 @@ pub fn flex_pair(phi: &Grid, phi2: &Grid, job: &FlexJob, file: &Path) -> Result<
     ];
     let net = conjugate_net(phi, phi2, [&families[0], &families[1]], job.quads, file)?;
 
-    // Step 4: the paper's linear interpolation between M and M′.
-    let t = job.steps as f64;
-    let init: Vec<Grid> = (0..=job.steps)
-        .map(|k| {
-            let s = k as f64 / t;
-            let pts = net
-                .m
-                .pts
-                .iter()
-                .zip(&net.m2.pts)
-                .map(|(a, b)| a * (1.0 - s) + b * s)
-                .collect();
-            Grid::new(net.m.rows, net.m.cols, pts)
-        })
-        .collect();
+    let init = interpolated(&net.m, &net.m2, job.steps);
     let start: Vec<(Vec3, Vec3)> = net
         .m
         .pts

@@ -122,6 +122,23 @@ pub struct FlexPath {
     pub residual: f64,
 }
 
+/// Step 4, the paper's "crude method": `M_k = (1 − k/T) M + (k/T) M′`,
+/// `k = 0…T` (`M` and `M′` of one size).
+pub fn interpolated(m: &Grid, m2: &Grid, steps: usize) -> Vec<Grid> {
+    let t = steps.max(1) as f64;
+    (0..=steps)
+        .map(|k| {
+            let s = k as f64 / t;
+            let pts = m.pts.iter().zip(&m2.pts);
+            Grid::new(
+                m.rows,
+                m.cols,
+                pts.map(|(a, b)| a * (1.0 - s) + b * s).collect(),
+            )
+        })
+        .collect()
+}
+
 /// `max(rigidity_max, planarity_max)` of a path: 0 on an exactly flexing
 /// planar-quad path. NaN for non-finite grids.
 pub fn residual(path: &[Grid]) -> f64 {
