@@ -229,9 +229,10 @@ fn freeform_bending_gives_planar_rigid_faces_that_move() {
         f("procrustes_rel")
     );
     // regression bounds near the figures measured (7.2e-5, 4.0e-4, 2.0e-6,
-    // 6.3e-4, 1.33e-2)
+    // 6.3e-4, 1.32e-2; shortest edge 0.48 of the mean)
     assert!(f("planarity_avg") <= 1.5e-4 && f("planarity_max") <= 8e-4);
     assert!(f("rigidity_max") <= 4e-6);
+    assert!(f("edge_min_rel") >= 0.4);
     // a flexion, not two rigid states: M_k moves about k/T of the way
     let path: Vec<f64> = j["procrustes_path"]
         .as_array()
@@ -365,4 +366,64 @@ fn flex_net_folds_a_miura_sheet_along_its_own_flexion() {
             "M_{k} is M_0 moved rigidly"
         );
     }
+}
+
+#[test]
+fn flex_net_on_a_translational_net_finds_no_flexion_and_says_so() {
+    // The paraboloid's own grid is a translational net a_i + b_j: planar
+    // faces and infinitesimally flexible (σ₇/σ₁ ~ 1e-11), yet it has no
+    // finite flexion: everything is written, a warning names the residual,
+    // exit 1.
+    let dir = tempfile::tempdir().unwrap();
+    let g = Grid::from_fn(9, 9, (-3.0, 3.0), (-2.0, 2.0), |x, y| {
+        Vec3::new(x, y, 1.5 - x * x / 16.0 - y * y / 12.0)
+    });
+    let net = dir.path().join("cap.obj");
+    write_obj_grid(&net, &g).unwrap();
+    let out = dir.path().join("out");
+    let r = isopanel(&[
+        "flex",
+        "--net",
+        net.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    println!("{}{err}", String::from_utf8_lossy(&r.stdout));
+    assert_eq!(r.status.code(), Some(1));
+    assert!(err.contains("no flexion found"), "{err}");
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    assert!(j["sigma7_over_sigma1"].as_f64().unwrap() < 1e-8);
+    assert!(j["residual"].as_f64().unwrap() > 1e-6);
+}
+
+#[test]
+fn ratio_writes_only_into_its_own_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (phi, phi2) = catenoid_pair(9, 9, 1.25);
+    write_obj_grid(&d.join("phi.obj"), &phi).unwrap();
+    write_obj_grid(&d.join("phi2.obj"), &phi2).unwrap();
+    let s = |p: &str| d.join(p).to_str().unwrap().to_string();
+    // a folder someone else made is not written into
+    std::fs::create_dir(d.join("theirs")).unwrap();
+    std::fs::write(d.join("theirs/keep.txt"), "mine").unwrap();
+    for out in [vec!["-o".to_string(), s("theirs")], vec![]] {
+        let mut a = vec!["ratio".to_string(), s("phi.obj"), s("phi2.obj")];
+        a.extend(out);
+        let a: Vec<&str> = a.iter().map(|x| x.as_str()).collect();
+        let r = isopanel(&a);
+        let err = String::from_utf8_lossy(&r.stderr);
+        println!("{a:?}: {err}");
+        assert_eq!(r.status.code(), Some(2));
+        assert_eq!(err.lines().count(), 1, "{err}");
+    }
+    assert!(!d.join("theirs/ratio.json").exists());
+    // its own folder: written, with the marker, and replaced on a rerun
+    for _ in 0..2 {
+        let r = isopanel(&["ratio", &s("phi.obj"), &s("phi2.obj"), "-o", &s("mine")]);
+        assert_eq!(r.status.code(), Some(0));
+    }
+    assert!(d.join("mine/ratio.json").is_file() && d.join("mine/.isopanel-output").is_file());
 }

@@ -23,8 +23,9 @@ use crate::{Error, Result, Vec3};
 
 /// Largest `--steps` (each step is a copy of the net in the solve).
 const MAX_STEPS: usize = 64;
-/// Largest `--quads` (the net's vertices enter every position).
-const MAX_QUADS: usize = 96;
+/// Largest `--quads`: the joint stage grows about as quads^2.8 (2.9 s at
+/// 12, 33 s at 24, 104 s at 36 on the shipped pair).
+const MAX_QUADS: usize = 24;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -43,7 +44,12 @@ pub struct Args {
     pub quads: Option<usize>,
     /// With --net: how far M_T moves, its largest vertex displacement over
     /// the net's bounding-box diagonal.
-    #[arg(long, default_value_t = 0.1, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        default_value_t = 0.1,
+        allow_negative_numbers = true,
+        requires = "net"
+    )]
     pub amount: f64,
     #[command(flatten)]
     pub out: super::OutDir,
@@ -75,6 +81,8 @@ pub struct MetricsJson {
     /// The same for every `M_k` (k = 0…T): about `k/T` of the last for a
     /// flexion, a jump for two rigid states of one net.
     pub procrustes_path: Vec<f64>,
+    /// Shortest edge of M_0 over its mean edge.
+    pub edge_min_rel: f64,
     pub dihedral_change_deg: f64,
     /// Remark 5: `|ω₁ − ω₃|`, `|ω₂ − ω₄|` at the interior vertices.
     pub voss_avg_deg: f64,
@@ -118,6 +126,7 @@ fn metrics_json(
         end_distance: None,
         procrustes_rel: m.procrustes_rel,
         procrustes_path: m.procrustes_path.clone(),
+        edge_min_rel: m.edge_min_rel,
         dihedral_change_deg: m.dihedral_change_deg,
         voss_avg_deg: m.voss_avg_deg,
         voss_max_deg: m.voss_max_deg,
@@ -255,7 +264,7 @@ fn run_pair(phi_path: &Path, phi2_path: &Path, args: &Args, out: &Path) -> Resul
     write_all(&dir, &run.path, &phi, &dirs, &json)?;
     let target = dir.commit()?;
     print_summary(&json, &target);
-    Ok(0)
+    Ok(verdict(&json))
 }
 
 fn run_net(net_path: &Path, args: &Args, out: &Path) -> Result<i32> {
@@ -279,7 +288,62 @@ fn run_net(net_path: &Path, args: &Args, out: &Path) -> Result<i32> {
     write_all(&dir, &path, &path.positions[0], &dirs, &json)?;
     let target = dir.commit()?;
     print_summary(&json, &target);
-    Ok(0)
+    Ok(verdict(&json))
+}
+
+/// The targets a flexible planar-quad mesh is held to (the issue's; the
+/// paper's Fig. 11 reaches planarity 7e-4 on average).
+const PLANARITY_AVG_MAX: f64 = 1e-3;
+const RIGIDITY_MAX: f64 = 1e-5;
+const END_DISTANCE_MAX: f64 = 1e-3;
+/// `--net`: a given net flexes exactly or not at all.
+const NET_RESIDUAL_MAX: f64 = 1e-6;
+/// Below this shortest-edge ratio the net is squeezed: a warning.
+const EDGE_MIN_REL: f64 = 0.2;
+
+/// Exit status 0 when the result meets its targets, else 1 with one
+/// warning line per missed target on stderr (everything is written).
+fn verdict(j: &MetricsJson) -> i32 {
+    let mut missed = Vec::new();
+    if j.mode == "net" {
+        if !(j.residual <= NET_RESIDUAL_MAX) {
+            missed.push(format!(
+                "no flexion found: the faces stay rigid and planar only to {:.1e} (a net that flexes \
+                 reaches about 1e-15); this net does not flex, or not as far as --amount asks",
+                j.residual
+            ));
+        }
+    } else {
+        if !(j.planarity_avg <= PLANARITY_AVG_MAX) {
+            missed.push(format!(
+                "planarity {:.1e} on average, above {PLANARITY_AVG_MAX:e}",
+                j.planarity_avg
+            ));
+        }
+        if !(j.rigidity_max <= RIGIDITY_MAX) {
+            missed.push(format!(
+                "faces rigid only to {:.1e}, above {RIGIDITY_MAX:e}",
+                j.rigidity_max
+            ));
+        }
+        if !j.end_distance.is_some_and(|d| d <= END_DISTANCE_MAX) {
+            missed.push(format!(
+                "M_T ends {:.1e} of the diagonal off Φ′, above {END_DISTANCE_MAX:e}",
+                j.end_distance.unwrap_or(f64::NAN)
+            ));
+        }
+    }
+    if !(j.edge_min_rel >= EDGE_MIN_REL) {
+        eprintln!(
+            "isopanel: warning: the net's shortest edge is {:.2} of its mean (families nearly meet); \
+             try a smaller --quads",
+            j.edge_min_rel
+        );
+    }
+    for m in &missed {
+        eprintln!("isopanel: warning: {m}");
+    }
+    i32::from(!missed.is_empty())
 }
 
 fn write_all(

@@ -63,8 +63,9 @@ pub struct ProjectArgs {
 /// that writes a folder.
 #[derive(clap::Args, Debug)]
 pub struct OutDir {
-    /// Write into DIR [default: the config's `project.output`; for `bend` the
-    /// spec's `output`; for `killing` the current folder].
+    /// Write into DIR [default: for `run` and `analyze` the config's
+    /// `project.output`, for `bend` the spec's `output`, for `killing` the
+    /// current folder; `flex` and `ratio` need it].
     #[arg(
         short = 'o',
         long = "out",

@@ -1,4 +1,4 @@
-//! `isopanel ratio PHI.obj PHI2.obj [-o/--out DIR]`: the extremal ratios of
+//! `isopanel ratio PHI.obj PHI2.obj -o/--out DIR`: the extremal ratios of
 //! normal curvatures under the isometric bending Φ → Φ′ (paper Remark 6;
 //! the algorithm is [`crate::flex::conjugate`]).
 //!
@@ -6,14 +6,16 @@
 //! numbering) in two isometric states. Out: `DIR/ratio.json` (per vertex, in
 //! PHI.obj's vertex order: λ₁ ≤ λ₂, the two conjugate 3-D directions on Φ,
 //! whether the vertex is unreliable and why) and `DIR/ratio.vtk` (the grid
-//! with the same arrays as point data), each written to a temporary file
-//! and renamed, so a failure leaves no partial file; a short summary on
-//! stdout.
+//! with the same arrays as point data), written together into a
+//! temporary folder moved into place when complete (a refusal or failure
+//! leaves the previous folder, and a folder isopanel did not make is never
+//! replaced); a short summary on stdout.
 
 use crate::flex::conjugate::{conjugate_field_files, direction_3d, Flag, UNINFORMATIVE_GAP};
-use crate::mesh::io::{read_obj, write_atomic};
+use crate::mesh::io::read_obj;
 use crate::mesh::layout::detect_grid_order;
 use crate::mesh::Grid;
+use crate::pipeline::output::OutputDir;
 use crate::{Error, Result, Vec3};
 use std::path::{Path, PathBuf};
 
@@ -71,6 +73,11 @@ fn unit(v: Vec3) -> Option<[f64; 3]> {
 }
 
 pub fn run(args: Args) -> Result<i32> {
+    let Some(out_dir) = args.out.dir.clone() else {
+        return Err(Error::Usage(
+            "`isopanel ratio` needs an output folder: -o DIR".into(),
+        ));
+    };
     let (g1, order1, n1) = read_grid(&args.mesh)?;
     let (g2, order2, n2) = read_grid(&args.mesh2)?;
     let (name1, name2) = (args.mesh.display(), args.mesh2.display());
@@ -92,6 +99,8 @@ pub fn run(args: Args) -> Result<i32> {
             ),
         ));
     }
+    // the folder is checked (a foreign one refused) before any work
+    let out = OutputDir::create(&out_dir)?;
     let field = conjugate_field_files(&g1, &g2, &args.mesh, &args.mesh2)?;
 
     // per grid vertex
@@ -166,14 +175,15 @@ pub fn run(args: Args) -> Result<i32> {
         &[("lambda1", &l1), ("lambda2", &l2), ("flag", &fl)],
     );
 
-    let dir = args.out.dir.as_deref().unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).map_err(|source| Error::Output {
-        path: dir.to_path_buf(),
-        source,
-    })?;
-    let (json_path, vtk_path) = (dir.join("ratio.json"), dir.join("ratio.vtk"));
-    write_atomic(&json_path, |w| w.write_all(text.as_bytes()))?;
-    write_atomic(&vtk_path, |w| w.write_all(vtk.as_bytes()))?;
+    let (json_path, vtk_path) = (out.file("ratio.json")?, out.file("ratio.vtk")?);
+    for (path, bytes) in [(&json_path, text.as_bytes()), (&vtk_path, vtk.as_bytes())] {
+        std::fs::write(path, bytes).map_err(|source| Error::Output {
+            path: path.clone(),
+            source,
+        })?;
+    }
+    let target = out.commit()?;
+    let (json_path, vtk_path) = (target.join("ratio.json"), target.join("ratio.vtk"));
 
     println!(
         "{name1} -> {name2}: {}×{} grid, {n} vertices, isometry_rel {:.3e}",

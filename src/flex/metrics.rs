@@ -46,6 +46,9 @@ pub struct FlexMetrics {
     /// [`procrustes_rel`] of every `M_k` to `M_0`: a flexion moves step by
     /// step (about `k/T` of the last), a jump shows two rigid states.
     pub procrustes_path: Vec<f64>,
+    /// The shortest edge of `M_0` over its mean edge: a net squeezed where
+    /// the families nearly meet shows it.
+    pub edge_min_rel: f64,
     /// [`dihedral_change_deg`] from `M_0` to `M_T`.
     pub dihedral_change_deg: f64,
     /// [`voss`] over the interior vertices of all positions.
@@ -80,6 +83,19 @@ pub fn mean_edge(g: &Grid) -> f64 {
         .map(|&(a, b)| (g.pts[a] - g.pts[b]).norm())
         .sum::<f64>()
         / e.len() as f64
+}
+
+/// The shortest edge of `g` over its mean edge (0 for a malformed grid).
+pub fn edge_min_rel(g: &Grid) -> f64 {
+    let mean = mean_edge(g);
+    if !(mean > 0.0) {
+        return 0.0;
+    }
+    let e = g.edges();
+    e.iter()
+        .map(|&(a, b)| (g.pts[a] - g.pts[b]).norm())
+        .fold(f64::INFINITY, f64::min)
+        / mean
 }
 
 /// Distance between the diagonal lines of face `f` (parallel lines: their
@@ -475,8 +491,9 @@ pub fn flex_metrics(path: &[Grid]) -> Result<FlexMetrics> {
         rigidity_max: rigidity_max(path),
         sigma7_over_sigma1: sigma7_over_sigma1(&path[0])?,
         positions: path.len(),
-        procrustes_rel: procrustes_rel(last, &path[0]),
-        procrustes_path: path.iter().map(|g| procrustes_rel(g, &path[0])).collect(),
+        procrustes_rel: procrustes_rel(&path[0], last),
+        procrustes_path: path.iter().map(|g| procrustes_rel(&path[0], g)).collect(),
+        edge_min_rel: edge_min_rel(&path[0]),
         dihedral_change_deg: dihedral_change_deg(&path[0], last),
         voss_avg_deg: vs / vc.max(1) as f64,
         voss_max_deg: vm,

@@ -423,11 +423,11 @@ const END_SLACK: f64 = 1e-4;
 /// two rigid states of the net.
 fn gradual(path: &[Grid]) -> bool {
     let t = path.len() - 1;
-    let last = procrustes_rel(&path[t], &path[0]);
+    let last = procrustes_rel(&path[0], &path[t]);
     if !(last > 0.0) {
         return true;
     }
-    (1..t).all(|k| (procrustes_rel(&path[k], &path[0]) / last - k as f64 / t as f64).abs() <= 0.25)
+    (1..t).all(|k| (procrustes_rel(&path[0], &path[k]) / last - k as f64 / t as f64).abs() <= 0.25)
 }
 
 fn to_grids(s: &Setup, x: &[f64], f: impl Fn(&Vec3) -> Vec3) -> Vec<Grid> {
