@@ -1,6 +1,6 @@
-//! Step 3 of flexible planar-quad meshes (paper §5.2.1; plan §2 step 3):
+//! Step 3 of flexible planar-quad meshes (paper §5.2.1; docs/flex.md, step 3):
 //! the families smoothed by angle doubling, coordinates whose level sets
-//! follow a family (plan B2, general case), and the conjugate net on Φ and
+//! follow a family (docs/flex.md), and the conjugate net on Φ and
 //! Φ′. Ground truths: a plane (the coordinate is exactly linear), a
 //! translation surface `x = a(u) + b(v)` (its parameter lines are conjugate,
 //! and the net along them has planar faces) sampled on a grid turned 20° in

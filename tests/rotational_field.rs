@@ -4,7 +4,7 @@
 //! `X_θ(u,v) = cos θ (sinh v sin u, −sinh v cos u, u) + sin θ (cosh v cos u,
 //! cosh v sin u, v)`, metric `cosh²v (du² + dv²)`, exact Killing field
 //! `∂_u X_θ`, at θ = π/4 on a 32² grid whose parameter lines are rotated 30°
-//! in the (u, v) plane (plan tests T1.1, T1.2, T1.6).
+//! in the (u, v) plane (docs/rotational.md).
 
 use std::f64::consts::FRAC_PI_4;
 use std::path::Path;
@@ -84,7 +84,7 @@ fn t1_1_associate_surface_has_exactly_one_killing_field_and_it_is_d_du() {
         f.eigenvalues, f.ratio, f.dimension
     );
     assert_eq!(f.dimension, 1);
-    // measured 7.1e-5 (the plan's experiment: 1e-7); the issue's bound
+    // measured 7.1e-5 (a numpy experiment: 1e-7); the issue's bound
     assert!(f.ratio <= 1e-4, "ω₁/ω₂ = {:e}", f.ratio);
     // best scalar fit s·∂_u X to w, relative max error
     let t: Vec<Vec3> = uv.iter().map(|&(u, v)| associate_du(u, v)).collect();
@@ -97,7 +97,7 @@ fn t1_1_associate_surface_has_exactly_one_killing_field_and_it_is_d_du() {
             .fold(0.0, f64::max)
             / t.iter().map(|t| (s * t).norm()).fold(0.0, f64::max);
     eprintln!("T1.1: field vs ∂_u X_θ, relative max error {err:.2e} (scale {s:.4})");
-    // measured 6.5e-4 (the plan's numpy experiment: 1.8e-5); the issue's bound
+    // measured 6.5e-4 (a numpy experiment: 1.8e-5); the issue's bound
     assert!(err <= 1e-3, "field error {err:e}");
     // why the gate refines killing_fields' estimate (field.rs docs): that
     // says 3 here, with a gap after ω₃ that does not grow with resolution
@@ -150,7 +150,7 @@ fn t1_2_aligned_grid_rows_are_parallels_with_square_steps() {
         })
         .fold(0.0, f64::max);
     eprintln!("T1.2: max over parallels of std(v) = {row_std:.2e}");
-    // measured 2.9e-5 (issue: ≤ 1e-4, plan 7.7e-5)
+    // measured 2.9e-5 (issue: ≤ 1e-4)
     assert!(row_std <= 6e-5, "std of v along a parallel {row_std:e}");
 
     // square steps: along each parallel Δu, across Δv·… — in the conformal

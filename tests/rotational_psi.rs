@@ -1,5 +1,4 @@
-//! Steps 3–5 of the rotational paneling (paper §5.1.2; plan
-//! `PAPER-APPLICATIONS.md` §1, tests T1.3–T1.5) on the catenoid–helicoid
+//! Steps 3–5 of the rotational paneling (paper §5.1.2; docs/rotational.md) on the catenoid–helicoid
 //! associate family with c = 1,
 //! `X_θ(u,v) = cos θ (sinh v sin u, −sinh v cos u, u) + sin θ (cosh v cos u, cosh v sin u, v)`:
 //! its metric is `cosh²v (du² + dv²)`, so `(u, v)` are exactly the Killing

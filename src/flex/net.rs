@@ -14,7 +14,7 @@
 //!   the largest integer stride that keeps at least `quads` quads along the
 //!   longer side (rows and columns `0, s, 2s, …`: the last is kept only if
 //!   it lands on the stride). `from_input = true`.
-//! - **Otherwise** (plan B2, general case): `t₁` and `t₂` by
+//! - **Otherwise** (docs/flex.md, step 3): `t₁` and `t₂` by
 //!   [`direction_coord`] (`ε = 1e-3`) on Φ's triangles, the level sets of
 //!   `t_k` following family `k`; the net by [`coord_grid`] at square steps
 //!   of `(t₁, t₂)` with `quads` quads along the longer side of the
@@ -65,7 +65,7 @@ pub struct ConjugateNet {
 /// to count as aligned: 0.01°.
 const ALIGNED: f64 = 0.01 * std::f64::consts::PI / 180.0;
 
-/// `ε` of [`direction_coord`] (plan B2).
+/// `ε` of [`direction_coord`] (docs/flex.md, step 3).
 const EPS: f64 = 1e-3;
 
 /// The conjugate net of `phi` and `phi2` along `families` with `quads`

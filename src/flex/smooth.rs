@@ -5,7 +5,7 @@
 //! In: the grid Φ, one direction per vertex in the parameter plane
 //! `[du, dv]` (`u = i/(rows−1)` along rows, `v = j/(cols−1)` along columns;
 //! sign arbitrary; zero or non-finite = no direction), a confidence weight
-//! per vertex (`|λ₂ − λ₁|`, plan §2 step 2) and a smoothing strength `μ`.
+//! per vertex (`|λ₂ − λ₁|`, docs/flex.md, step 2) and a smoothing strength `μ`.
 //! Out: one direction per vertex, `[du, dv]` with `du x_u + dv x_v` a unit
 //! 3-D vector, smooth and with one sign.
 //!

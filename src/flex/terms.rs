@@ -9,7 +9,7 @@
 //! - [`RigidFaces`]: per face of `M_k` (`k ≥ 1`), its 6 vertex pairs (4
 //!   edges, 2 diagonals), `(|v_a^k − v_b^k|² − |v_a^0 − v_b^0|²)/ē²`. Both
 //!   `M_k` and `M_0` are variables: each position couples only to `M_0`,
-//!   the arrow pattern of the plan.
+//!   the arrow pattern (docs/flex.md, step 5).
 //! - [`PlanarFaces`]: per face, `det[v1−v0, v2−v0, v3−v0]/ē³`, the volume
 //!   of the tetrahedron of the four vertices. Chosen over Tang et al.'s
 //!   auxiliary normals because it needs no extra unknowns and, with

@@ -1,5 +1,5 @@
 //! A grid at square steps of two coordinates on a triangulated design grid
-//! (plan B2, "Resampling"): how the rotational net (paper §5.1.2, Killing
+//! (docs/flex.md, step 3; docs/rotational.md): how the rotational net (paper §5.1.2, Killing
 //! coordinates) and the conjugate net (§5.2.1, coordinates whose level sets
 //! follow the families) are cut from the design.
 //!

@@ -1,5 +1,5 @@
 //! A coordinate whose level sets follow a direction field on a triangulated
-//! disk (plan B2, general case: the conjugate nets of paper §5.2.1, made
+//! disk (docs/flex.md, step 3: the conjugate nets of paper §5.2.1, made
 //! without mixed-integer quadrangulation).
 //!
 //! In: vertex positions, triangles, one tangent direction per vertex (3-D,

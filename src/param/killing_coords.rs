@@ -1,5 +1,5 @@
 //! Killing coordinates (φ, τ) of a near-Killing field on a triangulated disk
-//! (paper §5.1.2; the plan's building block B2, Killing case — the net the
+//! (paper §5.1.2; docs/rotational.md — the net the
 //! paper gets from mixed-integer quadrangulation, here without MIQ).
 //!
 //! In: vertex positions, triangles, one field vector `w` per vertex. Out:

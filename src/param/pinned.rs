@@ -1,4 +1,4 @@
-//! The least-squares solve behind the coordinates of plan B2: scalar
+//! The least-squares solve behind two coordinate constructions (docs/rotational.md, docs/flex.md): scalar
 //! functions on a triangulated surface whose gradients best match given
 //! per-triangle 1-forms (Killing coordinates, §5.1.2; coordinates along a
 //! direction field, §5.2.1).

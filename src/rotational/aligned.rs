@@ -1,7 +1,7 @@
 //! Step 2 of paneling with molds of rotational symmetry (paper §5.1.2,
 //! Fig. 10b): the quad grid aligned with the near-Killing field — the net the
 //! paper gets by mixed-integer quadrangulation, here by resampling the
-//! design at square steps of its Killing coordinates (plan B2).
+//! design at square steps of its Killing coordinates (docs/rotational.md).
 //!
 //! In: the design grid, its [`RotationalField`] (step 1) and the number of
 //! quads along τ. Out: an [`AlignedGrid`] whose row `i` is the parallel

@@ -9,8 +9,7 @@
 //! `v″_ij = R_z(jα+β_i)(r_i, 0, h_i)`, a grid whose strip `i` quads have the
 //! invariants of strip `i`, so `M'` of step 3 and this grid are isometric in
 //! the sense of the paper's (1). The paper leaves the construction to Wang
-//! et al. 2019; the formulas are the plan's (`PAPER-APPLICATIONS.md` §1,
-//! step 4), derived below.
+//! et al. 2019; the formulas are derived below (docs/rotational.md, step 4).
 //!
 //! **The family, ω.** Where the metric is `ds² = dσ² + ρ(σ)²dφ²` (the
 //! Killing field `∂_φ` has length `ρ`), every surface of revolution
@@ -25,7 +24,7 @@
 //! `(p, R_δ q, R_{α+δ} q, R_α p)` in [`Grid`]'s order `(v0, v1, v2, v3)`, so
 //! `S0 = |v0−v2|² = r²+r′²−2rr′cos(α+δ)+Δh²`, `S1` the same with `α−δ`, and
 //! `G = (v0−v2)·(v1−v3) = 2rr′cos δ − (r²+r′²)cos α − Δh²`. **Sign:** that
-//! is the negative of the plan's `G` (checked numerically in the tests on a
+//! is the negative of the usual `G` (checked numerically in the tests on a
 //! catenoid grid), so the solve uses `Ĝ = −G`. Then, with
 //! `(x, y) = r′(cos δ, sin δ)`:
 //! `A = ((S0+S1)/2 − Ĝ)/(1−cos α) = (r+x)² + y²`,
@@ -52,7 +51,7 @@
 //! `ρ/ω · (1 + (ω²−1)h²/24)`: 2.1e-4 above `cosh v/3` at ω = 3, n = 32,
 //! whatever the start. [`alpha_for_omega_chord`] (`2 sin(α/2) =
 //! ω·2 sin(h/2)`) removes that term (ω = 3: 1.4e-5), at the price of
-//! `α/h = ω` only to a relative `(ω²−1)h²/24`. The plan's figures (≤ 1.2e-4
+//! `α/h = ω` only to a relative `(ω²−1)h²/24`. Earlier figures (≤ 1.2e-4
 //! for the ω family) came from fixing `r₀ = ρ_mid/ω` and solving the edge
 //! relation for α, which is the same trade.
 
@@ -134,7 +133,7 @@ fn step(
     alpha: f64,
 ) -> Result<(f64, f64, f64), Breakdown> {
     let fail = |what: String| Breakdown { strip, what };
-    let gh = -g; // the plan's G (see the module docs on the sign)
+    let gh = -g; // Ĝ = −G (see the module docs on the sign)
     let mean = 0.5 * (s0 + s1);
     let one_minus_cos = 2.0 * (0.5 * alpha).sin().powi(2);
     let a = (mean - gh) / one_minus_cos;
@@ -204,7 +203,7 @@ pub fn construct(
 }
 
 /// Build Ψ from the strip targets with the start radius `r0` given as it
-/// is (no refinement): the plan's `--radius` override, and the building
+/// is (no refinement): a `--radius` override, and the building
 /// block of [`construct`].
 pub fn construct_from_radius(
     t: &StripTargets,

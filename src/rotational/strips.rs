@@ -9,8 +9,7 @@
 //! and how far the nodes moved.
 //!
 //! One least-squares problem on the shared engine. Unknowns: the vertex
-//! positions and `s_i` per strip. Energy (plan `PAPER-APPLICATIONS.md` §1,
-//! step 3):
+//! positions and `s_i` per strip. Energy (docs/rotational.md, step 3):
 //! - per face of strip `i`: `|v0−v2|²−S0_i`, `|v1−v3|²−S1_i`,
 //!   `(v0−v2)·(v1−v3)−G_i` (the paper's (1) against a shared target),
 //!   divided by the grid's mean squared diagonal so that they are
@@ -21,7 +20,7 @@
 //!   normal = the input's vertex normal), weight 0.1;
 //! - proximity `ε|v−v⁰|²`, `ε = 1e-4`: along the Killing field the other
 //!   terms have a null direction (the grid slides along the parallels), so
-//!   without it the parallels drift out of alignment (plan: the spread of
+//!   without it the parallels drift out of alignment (measured: the spread of
 //!   v along parallels reached 5e-2).
 //!
 //! Work happens on the grid normalized to unit bounding-box diagonal
@@ -95,7 +94,7 @@ pub struct StripOptions {
 }
 
 impl Default for StripOptions {
-    /// The plan's weights: 1, 0.1 and 1e-4.
+    /// The weights: 1, 0.1 and 1e-4.
     fn default() -> Self {
         StripOptions {
             lambda_strip: 1.0,
