@@ -14,7 +14,7 @@ use crate::flex::conjugate::direction_3d;
 use crate::flex::metrics::FlexMetrics;
 use crate::flex::own::own_flexion;
 use crate::flex::pipeline::{flex_pair, FlexJob};
-use crate::flex::solve::FlexPath;
+use crate::flex::solve::{FlexPath, StageReport};
 use crate::mesh::io::{read_obj_grid, write_obj_grid};
 use crate::mesh::vtk::write_vtk_grid;
 use crate::mesh::Grid;
@@ -55,38 +55,16 @@ pub struct Args {
     pub out: super::OutDir,
 }
 
-/// `metrics.json`. The first keys are fixed by the issue that asked for
-/// them (scripts read them); all figures are relative (dimensionless) or
-/// in degrees.
+/// `metrics.json`: the figures of [`FlexMetrics`] (their keys are fixed by
+/// the issue that asked for them: scripts read them) and how they were
+/// made. All figures are relative (dimensionless) or in degrees.
 #[derive(serde::Serialize, Debug)]
 pub struct MetricsJson {
-    /// Distance between the diagonal lines of a face over the mean edge:
-    /// mean over every face of every position, and the largest.
-    pub planarity_avg: f64,
-    pub planarity_max: f64,
-    /// Largest relative change of a face's six vertex distances, over all
-    /// positions against M_0.
-    pub rigidity_max: f64,
-    /// σ₇/σ₁ of the rigidity-and-planarity Jacobian at M_0 (the six rigid
-    /// motions give σ₁…₆ = 0; a flexible net has σ₇ ≈ 0 as well).
-    pub sigma7_over_sigma1: f64,
-    /// T + 1.
-    pub positions: usize,
+    #[serde(flatten)]
+    pub metrics: FlexMetrics,
     /// Largest distance of M_T to Φ′ over Φ′'s bounding-box diagonal (null
     /// with `--net`: there is no Φ′).
     pub end_distance: Option<f64>,
-    /// RMS distance of M_T to M_0 after the best rigid fit, over the
-    /// diagonal: how far the net really moved.
-    pub procrustes_rel: f64,
-    /// The same for every `M_k` (k = 0…T): about `k/T` of the last for a
-    /// flexion, a jump for two rigid states of one net.
-    pub procrustes_path: Vec<f64>,
-    /// Shortest edge of M_0 over its mean edge.
-    pub edge_min_rel: f64,
-    pub dihedral_change_deg: f64,
-    /// Remark 5: `|ω₁ − ω₃|`, `|ω₂ − ω₄|` at the interior vertices.
-    pub voss_avg_deg: f64,
-    pub voss_max_deg: f64,
     /// max(rigidity_max, planarity_max).
     pub residual: f64,
     pub mode: &'static str,
@@ -100,37 +78,20 @@ pub struct MetricsJson {
     /// Vertices of Φ whose conjugate directions are unreliable (K < 0,
     /// II′ ∝ II, complex): they count less in the smoothing.
     pub unreliable_vertices: Option<usize>,
-    pub stages: Vec<StageJson>,
-}
-
-#[derive(serde::Serialize, Debug)]
-pub struct StageJson {
-    pub name: String,
-    pub iterations: usize,
-    pub residual: f64,
+    pub stages: Vec<StageReport>,
 }
 
 fn metrics_json(
-    m: &FlexMetrics,
+    metrics: FlexMetrics,
     path: &FlexPath,
     mode: &'static str,
     inputs: Vec<String>,
 ) -> MetricsJson {
     let g = &path.positions[0];
     MetricsJson {
-        planarity_avg: m.planarity_avg,
-        planarity_max: m.planarity_max,
-        rigidity_max: m.rigidity_max,
-        sigma7_over_sigma1: m.sigma7_over_sigma1,
-        positions: m.positions,
+        metrics,
         end_distance: None,
-        procrustes_rel: m.procrustes_rel,
-        procrustes_path: m.procrustes_path.clone(),
-        edge_min_rel: m.edge_min_rel,
-        dihedral_change_deg: m.dihedral_change_deg,
-        voss_avg_deg: m.voss_avg_deg,
-        voss_max_deg: m.voss_max_deg,
-        residual: m.rigidity_max.max(m.planarity_max),
+        residual: path.residual,
         mode,
         inputs,
         net_rows: g.rows,
@@ -138,15 +99,7 @@ fn metrics_json(
         net_from_input: None,
         isometry_rel: None,
         unreliable_vertices: None,
-        stages: path
-            .stages
-            .iter()
-            .map(|s| StageJson {
-                name: s.name.clone(),
-                iterations: s.iterations,
-                residual: s.residual,
-            })
-            .collect(),
+        stages: path.stages.clone(),
     }
 }
 
@@ -237,7 +190,7 @@ fn run_pair(phi_path: &Path, phi2_path: &Path, args: &Args, out: &Path) -> Resul
     let dir = OutputDir::create(out)?;
     let run = flex_pair(&phi, &phi2, &job, phi2_path)?;
     let mut json = metrics_json(
-        &run.metrics,
+        run.metrics.clone(),
         &run.path,
         "pair",
         vec![
@@ -283,7 +236,7 @@ fn run_net(net_path: &Path, args: &Args, out: &Path) -> Result<i32> {
         },
     )?;
     let metrics = crate::flex::metrics::flex_metrics(&path.positions)?;
-    let json = metrics_json(&metrics, &path, "net", vec![net_path.display().to_string()]);
+    let json = metrics_json(metrics, &path, "net", vec![net_path.display().to_string()]);
     let dirs = edge_families(&path.positions[0]);
     write_all(&dir, &path, &path.positions[0], &dirs, &json)?;
     let target = dir.commit()?;
@@ -314,16 +267,16 @@ fn verdict(j: &MetricsJson) -> i32 {
             ));
         }
     } else {
-        if !(j.planarity_avg <= PLANARITY_AVG_MAX) {
+        if !(j.metrics.planarity_avg <= PLANARITY_AVG_MAX) {
             missed.push(format!(
                 "planarity {:.1e} on average, above {PLANARITY_AVG_MAX:e}",
-                j.planarity_avg
+                j.metrics.planarity_avg
             ));
         }
-        if !(j.rigidity_max <= RIGIDITY_MAX) {
+        if !(j.metrics.rigidity_max <= RIGIDITY_MAX) {
             missed.push(format!(
                 "faces rigid only to {:.1e}, above {RIGIDITY_MAX:e}",
-                j.rigidity_max
+                j.metrics.rigidity_max
             ));
         }
         if !j.end_distance.is_some_and(|d| d <= END_DISTANCE_MAX) {
@@ -333,11 +286,11 @@ fn verdict(j: &MetricsJson) -> i32 {
             ));
         }
     }
-    if !(j.edge_min_rel >= EDGE_MIN_REL) {
+    if !(j.metrics.edge_min_rel >= EDGE_MIN_REL) {
         eprintln!(
             "isopanel: warning: the net's shortest edge is {:.2} of its mean (families nearly meet); \
              try a smaller --quads",
-            j.edge_min_rel
+            j.metrics.edge_min_rel
         );
     }
     for m in &missed {
@@ -374,20 +327,20 @@ fn print_summary(j: &MetricsJson, target: &Path) {
         "net {}×{} in {} positions; planarity avg {:.2e}, max {:.2e}; rigidity {:.2e}; σ7/σ1 {:.2e}",
         j.net_rows,
         j.net_cols,
-        j.positions,
-        j.planarity_avg,
-        j.planarity_max,
-        j.rigidity_max,
-        j.sigma7_over_sigma1
+        j.metrics.positions,
+        j.metrics.planarity_avg,
+        j.metrics.planarity_max,
+        j.metrics.rigidity_max,
+        j.metrics.sigma7_over_sigma1
     );
     match j.end_distance {
         Some(d) => println!(
             "moved {:.2e} (Procrustes, of the diagonal); M_T within {:.2e} of Φ′",
-            j.procrustes_rel, d
+            j.metrics.procrustes_rel, d
         ),
         None => println!(
             "moved {:.2e} (Procrustes, of the diagonal)",
-            j.procrustes_rel
+            j.metrics.procrustes_rel
         ),
     }
     println!("wrote {}", target.display());

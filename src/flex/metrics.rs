@@ -29,7 +29,7 @@ use crate::registration::global::rigid_fit;
 use crate::{Error, Result, Vec3};
 
 /// The figures of a path (`metrics.json`).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct FlexMetrics {
     /// Mean over all faces of all positions of [`planarity`]'s measure.
     pub planarity_avg: f64,

@@ -107,7 +107,7 @@ pub struct FlexProblem<'a> {
 }
 
 /// One stage's solves: accepted LM steps and the residual after it.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct StageReport {
     pub name: String,
     pub iterations: usize,
